@@ -54,6 +54,23 @@ impl Film {
         }
     }
 
+    /// Adds another film's samples of the same image (a further pass).
+    pub fn add(&mut self, o: &Film) {
+        debug_assert_eq!((self.width, self.height), (o.width, o.height));
+        for (a, b) in self.xyz.iter_mut().zip(&o.xyz) {
+            *a = [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+        }
+        for (a, b) in self.emission.iter_mut().zip(&o.emission) {
+            *a = [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+        }
+        for (a, b) in self.transmittance.iter_mut().zip(&o.transmittance) {
+            *a += b;
+        }
+        for (a, b) in self.samples.iter_mut().zip(&o.samples) {
+            *a += b;
+        }
+    }
+
     /// Mean linear sRGB of pixel `i`.
     pub fn rgb(&self, i: usize) -> [f32; 3] {
         xyz_to_linear_srgb(self.mean_xyz(i))

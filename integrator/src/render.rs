@@ -119,6 +119,9 @@ pub struct Settings {
     pub rr_depth: u32,
     /// The pixel filter.
     pub filter: Filter,
+    /// Shutter open and close times: each path gets a time drawn uniformly between them
+    /// (static volumes ignore it). Equal times: every path at that instant.
+    pub shutter: (f32, f32),
 }
 
 /// The pixel filter, importance-sampled: each sample's film position is drawn from the
@@ -160,7 +163,8 @@ pub struct Stats {
 }
 
 impl Stats {
-    fn add(&mut self, o: &Stats) {
+    /// Adds another render's counts.
+    pub fn add(&mut self, o: &Stats) {
         self.paths += o.paths;
         self.lookups += o.lookups;
         self.null_collisions += o.null_collisions;
@@ -246,6 +250,8 @@ fn trace<W: MajorantWalk, const N: usize>(
     s: &Scene<'_, W>,
     settings: &Settings,
     ray: WorldRay,
+    // The path's time in the shutter: static volumes do not depend on it.
+    _time: f32,
     w: &Wavelengths<N>,
     rng: &mut Pcg32,
     st: &mut Stats,
@@ -377,7 +383,56 @@ pub fn render<W: MajorantWalk + Sync, const N: usize>(
     settings: &Settings,
     progress: &(dyn Fn() + Sync),
 ) -> (Film, Stats) {
+    render_pass::<W, N>(scene, settings, 0, progress)
+}
+
+/// Renders passes of `settings.spp` samples per pixel until `limit` would be exceeded (at
+/// least one pass), summing them into one film: progressive rendering for a time budget.
+/// `progress` gets the seconds spent after each pass. Pass `p` draws from its own streams,
+/// so its samples are independent of every other pass's.
+pub fn render_for<W: MajorantWalk + Sync, const N: usize>(
+    scene: &Scene<'_, W>,
+    settings: &Settings,
+    limit: std::time::Duration,
+    progress: &dyn Fn(f64),
+) -> (Film, Stats, u32) {
+    let start = std::time::Instant::now();
+    let (mut film, mut stats) = render_pass::<W, N>(scene, settings, 0, &|| {});
+    let mut passes = 1u32;
+    progress(start.elapsed().as_secs_f64());
+    loop {
+        let spent = start.elapsed();
+        // The next pass would take about as long as the mean pass so far.
+        if spent + spent / passes > limit {
+            break;
+        }
+        let (f, s) = render_pass::<W, N>(scene, settings, passes, &|| {});
+        film.add(&f);
+        stats.add(&s);
+        passes += 1;
+        progress(start.elapsed().as_secs_f64());
+    }
+    (film, stats, passes)
+}
+
+/// The base-2 radical inverse of `n` (van der Corput): any prefix of 2^k indices is
+/// stratified over [0, 1).
+fn radical_inverse(n: u32) -> f32 {
+    (f64::from(n.reverse_bits()) / 4_294_967_296.0) as f32
+}
+
+/// One pass: `settings.spp` samples per pixel, from the streams of pass `pass`.
+fn render_pass<W: MajorantWalk + Sync, const N: usize>(
+    scene: &Scene<'_, W>,
+    settings: &Settings,
+    pass: u32,
+    progress: &(dyn Fn() + Sync),
+) -> (Film, Stats) {
     let (wd, ht) = (settings.width, settings.height);
+    let seed = settings
+        .seed
+        .wrapping_add(u64::from(pass).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let (open, close) = settings.shutter;
     type Row = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, Stats);
     let rows: Vec<Row> = (0..ht)
         .into_par_iter()
@@ -388,17 +443,25 @@ pub fn render<W: MajorantWalk + Sync, const N: usize>(
             let mut st = Stats::default();
             for x in 0..wd {
                 let pixel = u64::from(y) * u64::from(wd) + u64::from(x);
-                let mut rng = Pcg32::new(settings.seed, pixel);
+                let mut rng = Pcg32::new(seed, pixel);
+                // The pixel's hero wavelengths are stratified over its samples, across passes
+                // too: the van der Corput sequence of the sample index, rotated per pixel.
+                let rotation = Pcg32::new(settings.seed, pixel).next_f32();
                 for k in 0..settings.spp {
-                    // The pixel's hero wavelengths are stratified over its samples.
-                    let w =
-                        Wavelengths::<N>::sample((k as f32 + rng.next_f32()) / settings.spp as f32);
+                    let n = pass * settings.spp + k;
+                    let w = Wavelengths::<N>::sample((radical_inverse(n) + rotation).fract());
                     let (jx, jy) = settings.filter.sample(&mut rng);
                     let ray = scene.camera.ray(
                         (f64::from(x) + 0.5 + f64::from(jx)) / f64::from(wd),
                         (f64::from(y) + 0.5 + f64::from(jy)) / f64::from(ht),
                     );
-                    let (l, le, escaped) = trace(scene, settings, ray, &w, &mut rng, &mut st);
+                    // A shutter that is open for a while gives each path its own time.
+                    let time = if close > open {
+                        open + (close - open) * rng.next_f32()
+                    } else {
+                        open
+                    };
+                    let (l, le, escaped) = trace(scene, settings, ray, time, &w, &mut rng, &mut st);
                     st.paths += 1;
                     let c = to_xyz(&l, &w);
                     let ce = to_xyz(&le, &w);

@@ -106,6 +106,7 @@ fn settings(width: u32, height: u32, spp: u32, seed: u64, max_depth: u32) -> Set
         max_depth,
         rr_depth: 3,
         filter: integrator::render::Filter::Box,
+        shutter: (0.0, 0.0),
     }
 }
 
@@ -367,6 +368,7 @@ fn extreme_densities_and_grazing_rays_stay_finite() {
                 max_depth: 64,
                 rr_depth: 3,
                 filter: integrator::render::Filter::Gaussian { sigma: 0.7 },
+                shutter: (0.0, 0.5),
             };
             let (film, stats) = render::<_, 4>(&scene, &settings, &|| {});
             assert_eq!(stats.non_finite, 0, "σ_t {sigma_t}: non-finite samples");
@@ -520,6 +522,7 @@ fn a_constant_map_with_mis_matches_the_constant_sky_by_phase_sampling() {
             max_depth: 0,
             rr_depth: 3,
             filter: integrator::render::Filter::Box,
+            shutter: (0.0, 0.0),
         };
         render::<_, 4>(&scene, &settings, &|| {}).0
     };
@@ -580,10 +583,38 @@ fn a_small_sun_disc_lights_like_the_delta_sun_and_a_wide_one_softens_shadows() {
         "0.5° sun {m1} vs {truth}"
     );
     // A 60° disc: most of its directions cross more of the cube than the vertical one, so the
-    // image must come out dimmer — a check that the disc is sampled at all.
-    let (m2, _) = image(60f64.to_radians());
+    // image comes out dimmer (about 3.5%). Its truth by midpoint quadrature over the
+    // camera ray's collision point and the cone's directions (uniform in cos θ and φ).
+    let cos_max = 60f64.to_radians().cos();
+    let exit = |p: f64, d: f64| {
+        if d > 0.0 {
+            (1.0 - p) / d
+        } else if d < 0.0 {
+            -p / d
+        } else {
+            f64::INFINITY
+        }
+    };
+    let (nx, nc, nphi) = (64, 64, 128);
+    let mut wide = 0.0;
+    for i in 0..nx {
+        let x = (i as f64 + 0.5) / nx as f64;
+        for j in 0..nc {
+            let c = 1.0 - (j as f64 + 0.5) / nc as f64 * (1.0 - cos_max);
+            let sn = (1.0 - c * c).sqrt();
+            for k in 0..nphi {
+                let phi = std::f64::consts::TAU * (k as f64 + 0.5) / nphi as f64;
+                let len = exit(x, sn * phi.cos())
+                    .min(exit(0.5, sn * phi.sin()))
+                    .min(exit(0.5, c));
+                wide += (-mu * x).exp() * (-mu * len).exp();
+            }
+        }
+    }
+    let wide = wide / (nx * nc * nphi) as f64 * 0.5 * mu / (4.0 * std::f64::consts::PI) * 2.0;
+    let (m2, s2) = image(60f64.to_radians());
     assert!(
-        m2 < 0.97 * truth,
-        "a wide disc should dim the light through the cube: {m2} vs {truth}"
+        (m2 - wide).abs() < 4.0 * s2 / 4.0 + 3e-3 * wide && wide < 0.97 * truth,
+        "60° sun {m2} vs {wide} (delta sun {truth})"
     );
 }

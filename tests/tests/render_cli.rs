@@ -111,7 +111,8 @@ fn bad_shot_files_get_clear_errors() {
             std::fs::read_to_string(smoke_shot(&dir, ""))
                 .expect("read")
                 .replace("albedo = 0.95", "albedo = 1.5"),
-            "albedo",
+            // A bad value names its line (the shot's 6th) and key.
+            "line 6, column 1: medium.albedo",
         ),
         (
             std::fs::read_to_string(smoke_shot(&dir, ""))
@@ -424,5 +425,79 @@ fn the_exr_carries_emission_and_sample_count_aovs() {
                 "{c}: total {t} vs emitted {e} with no other light"
             );
         }
+    }
+}
+
+#[test]
+fn render_options_override_the_shot_and_report_figures() {
+    let dir = tmp("options");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    let exr = |name: &str| dir.join(name).display().to_string();
+    // -o, --png, --seed, --threads and --stats-json.
+    let mut images = Vec::new();
+    for threads in ["1", "2"] {
+        let (o, json) = (
+            exr(&format!("t{threads}.exr")),
+            exr(&format!("t{threads}.json")),
+        );
+        let r = plume(&[
+            "render",
+            s,
+            "-o",
+            &o,
+            "--png",
+            &exr("p.png"),
+            "--seed",
+            "7",
+            "--threads",
+            threads,
+            "--stats-json",
+            &json,
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        assert!(String::from_utf8_lossy(&r.stdout).contains(&format!("({threads} threads")));
+        let j: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).expect("stats json"))
+                .expect("valid json");
+        assert_eq!(j["paths"], 48 * 48 * 8, "{j}");
+        for key in [
+            "seconds",
+            "paths_per_second",
+            "density_lookups_per_path",
+            "null_collisions_per_path",
+        ] {
+            assert!(j[key].as_f64().is_some_and(|v| v > 0.0), "{key}: {j}");
+        }
+        images.push(exr_channels(std::path::Path::new(&o))["R"].clone());
+    }
+    assert!(dir.join("p.png").exists() && !dir.join("out.exr").exists());
+    assert_eq!(images[0], images[1], "1 and 2 threads differ");
+    // Another seed gives another image.
+    let r = plume(&["render", s, "-o", &exr("s8.exr"), "--seed", "8"]);
+    assert!(r.status.success());
+    assert_ne!(exr_channels(&dir.join("s8.exr"))["R"], images[0]);
+    // A time budget renders passes until it is spent and writes what it has.
+    let r = plume(&["render", s, "-o", &exr("tl.exr"), "--time-limit", "1.0"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let samples = &exr_channels(&dir.join("tl.exr"))["samples"];
+    assert!(
+        samples[0] >= 2.0 && samples.iter().all(|&v| v == samples[0]),
+        "{}",
+        samples[0]
+    );
+    for bad in [
+        vec!["--time-limit", "0"],
+        vec!["--threads", "0"],
+        vec!["--time-limit", "1", "--spp", "2"],
+    ] {
+        let mut args = vec!["render", s];
+        args.extend(bad.iter().copied());
+        let r = plume(&args);
+        assert!(!r.status.success(), "accepted {bad:?}");
+        assert!(
+            String::from_utf8_lossy(&r.stderr).contains(bad[0]),
+            "{bad:?}"
+        );
     }
 }

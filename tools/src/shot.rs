@@ -19,6 +19,7 @@
 //! width = 320
 //! height = 400
 //! filter = "box"      # or "gaussian", with filter_sigma = 0.5 (pixels)
+//! shutter = [0.0, 0.0] # open, close in frames (e.g. [-0.25, 0.25] for 180°)
 //!
 //! [render]
 //! spp = 64
@@ -26,6 +27,7 @@
 //! max_depth = 0       # 0: Russian roulette ends paths
 //! wavelengths = 4     # hero wavelengths per path: 1, 4 or 8
 //! tracking = "delta"  # delta (+ ratio) over the structure, or regular (+ exact)
+//! # time_limit = 30.0 # seconds: progressive passes of `spp` instead of one pass
 //!
 //! [environment]
 //! intensity = 0.3     # luminance of a constant D65 sky
@@ -162,6 +164,10 @@ pub struct CameraSection {
     /// The Gaussian's standard deviation, pixels.
     #[serde(default = "default_filter_sigma")]
     pub filter_sigma: f32,
+    /// Shutter open and close, in frames relative to the rendered frame (each path gets a
+    /// time between them; static volumes ignore it).
+    #[serde(default)]
+    pub shutter: [f32; 2],
 }
 
 fn default_filter() -> String {
@@ -195,6 +201,8 @@ pub struct RenderSection {
     /// exact transmittance over the voxel walk).
     #[serde(default = "default_tracking")]
     pub tracking: String,
+    /// Render progressively (passes of `spp`) for about this many seconds instead.
+    pub time_limit: Option<f64>,
 }
 
 fn default_tracking() -> String {
@@ -219,6 +227,7 @@ impl Default for RenderSection {
             max_depth: 0,
             wavelengths: default_wavelengths(),
             tracking: default_tracking(),
+            time_limit: None,
         }
     }
 }
@@ -285,6 +294,30 @@ fn default_colorspace() -> String {
     "srgb".into()
 }
 
+/// Where `key` (`table.key`, or a top-level `key`) is set in TOML `text`: its 1-based line
+/// and column, or `None` when the file leaves it at its default (or uses inline tables).
+fn locate(text: &str, key: &str) -> Option<(usize, usize)> {
+    let (table, leaf) = key.rsplit_once('.').unwrap_or(("", key));
+    let mut current = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let body = line.split('#').next().unwrap_or("").trim();
+        if let Some(h) = body.strip_prefix('[') {
+            current = h
+                .trim_matches(|c| c == '[' || c == ']' || c == ' ')
+                .to_string();
+            continue;
+        }
+        if current == table {
+            if let Some((k, _)) = body.split_once('=') {
+                if k.trim() == leaf {
+                    return Some((i + 1, line.len() - line.trim_start().len() + 1));
+                }
+            }
+        }
+    }
+    None
+}
+
 /// A shot file that cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ShotError {
@@ -332,7 +365,13 @@ impl Shot {
         shot.output.exr = resolve(&shot.output.exr);
         shot.output.png = shot.output.png.as_deref().map(resolve);
         shot.environment.map = shot.environment.map.as_deref().map(resolve);
-        let bad = |what: &str| Err(ShotError::Invalid(name.clone(), what.to_string()));
+        let bad = |what: &str| {
+            // Point at the offending key: the message starts with its dotted name.
+            let key = what.split_whitespace().next().unwrap_or("");
+            let at = locate(&text, key)
+                .map_or(String::new(), |(l, c)| format!("line {l}, column {c}: "));
+            Err(ShotError::Invalid(name.clone(), format!("{at}{what}")))
+        };
         let m = &shot.medium;
         if !(m.sigma_t.is_finite() && m.sigma_t >= 0.0) {
             return bad("medium.sigma_t must be a finite number ≥ 0");
@@ -361,11 +400,21 @@ impl Shot {
         if !(c.fov > 0.0 && c.fov < 180.0) {
             return bad("camera.fov must lie in (0, 180) degrees");
         }
+        if let Some(t) = shot.render.time_limit {
+            if !(t.is_finite() && t > 0.0) {
+                return bad("render.time_limit must be a positive number of seconds");
+            }
+        }
         if shot.render.spp == 0 {
             return bad("render.spp must be at least 1");
         }
         if ![1, 4, 8].contains(&shot.render.wavelengths) {
             return bad("render.wavelengths must be 1, 4 or 8");
+        }
+        if !(c.shutter.iter().all(|t| t.is_finite() && t.abs() <= 1.0)
+            && c.shutter[0] <= c.shutter[1])
+        {
+            return bad("camera.shutter must be [open, close] with open ≤ close, within ±1 frame");
         }
         if !["srgb", "acescg"].contains(&shot.output.colorspace.as_str()) {
             return bad("output.colorspace must be srgb or acescg");

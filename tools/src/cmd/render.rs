@@ -8,7 +8,9 @@ use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::light::{Environment, PointLight, Sun};
 use integrator::phase::HenyeyGreenstein;
-use integrator::render::{render, Emission, Filter, Medium, Scene, Settings, Stats, Tracking};
+use integrator::render::{
+    render, render_for, Emission, Filter, Medium, Scene, Settings, Stats, Tracking,
+};
 use volume_core::bounds::CellBounds;
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
 use volume_core::{Asset, Mix, Volume};
@@ -21,9 +23,29 @@ use plume::shot::Shot;
 pub struct Args {
     /// The shot file (TOML).
     pub shot: PathBuf,
+    /// The EXR to write (overrides the shot's output.exr).
+    #[arg(short = 'o', long = "output", value_name = "OUT.exr")]
+    pub output: Option<PathBuf>,
+    /// The PNG preview to write (overrides the shot's output.png).
+    #[arg(long, value_name = "OUT.png")]
+    pub png: Option<PathBuf>,
     /// Samples per pixel (overrides the shot's).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "time_limit")]
     pub spp: Option<u32>,
+    /// Render progressively for about this many seconds (passes of the shot's spp, at least
+    /// one), then write what it has.
+    #[arg(long, value_name = "S")]
+    pub time_limit: Option<f64>,
+    /// The random seed (overrides the shot's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Writes the render's figures as JSON: seconds, paths, paths_per_second,
+    /// density_lookups_per_path, null_collisions_per_path, ….
+    #[arg(long, value_name = "FILE")]
+    pub stats_json: Option<PathBuf>,
     /// Majorant structure (overrides the shot's): global, supervoxel or kdtree.
     #[arg(long, value_parser = ["global", "supervoxel", "kdtree"])]
     pub structure: Option<String>,
@@ -62,15 +84,46 @@ fn build_structure(volume: &Volume, kind: &str) -> Structure {
 }
 
 pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
+    if let Some(n) = a.threads {
+        if n == 0 {
+            return Err("--threads must be at least 1".into());
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| format!("--threads {n}: {e}"))?;
+        return pool.install(|| run_shots(a));
+    }
+    run_shots(a)
+}
+
+fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     let mut shot = Shot::load(&a.shot)?;
     if let Some(spp) = a.spp {
         shot.render.spp = spp.max(1);
+    }
+    if let Some(seed) = a.seed {
+        shot.render.seed = seed;
+    }
+    if let Some(t) = a.time_limit {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(format!("--time-limit {t}: must be a positive number of seconds").into());
+        }
+        shot.render.time_limit = Some(t);
+    } else if a.spp.is_some() {
+        shot.render.time_limit = None;
+    }
+    if let Some(o) = &a.output {
+        shot.output.exr = o.clone();
+    }
+    if let Some(p) = &a.png {
+        shot.output.png = Some(p.clone());
     }
     if let Some(st) = &a.structure {
         shot.volume.structure = st.clone();
     }
     let Some(range) = &a.frames else {
-        return render_shot(a, &shot);
+        return render_shot(a, &shot, a.stats_json.as_deref());
     };
     let frames = plume::inputs::parse_frames(range)?;
     let pattern = |p: &std::path::Path, what: &str| -> Result<String, CmdError> {
@@ -92,6 +145,11 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
         .as_deref()
         .map(|p| pattern(p, "output.png"))
         .transpose()?;
+    let stats_json = a
+        .stats_json
+        .as_deref()
+        .map(|p| pattern(p, "--stats-json"))
+        .transpose()?;
     let t = Instant::now();
     let mut failed = 0;
     for &n in &frames {
@@ -104,7 +162,8 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
         f.volume.file = fill(&vol);
         f.output.exr = fill(&exr);
         f.output.png = png.as_deref().map(fill);
-        if let Err(e) = render_shot(a, &f) {
+        let stats = stats_json.as_deref().map(fill);
+        if let Err(e) = render_shot(a, &f, stats.as_deref()) {
             eprintln!("plume: error: frame {n}: {e}");
             failed += 1;
         }
@@ -122,7 +181,15 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
     })
 }
 
-/// Renders one shot (one frame) and prints its summary line.
+/// A progress bar of `len` steps, or a hidden one.
+fn bar_or_hidden(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
+    if show {
+        plume::progress::bar(len, what)
+    } else {
+        indicatif::ProgressBar::hidden()
+    }
+}
+
 /// A finished render: the film, its cost, seconds rendering and loading, the structure used.
 pub struct Rendered {
     pub film: integrator::film::Film,
@@ -250,21 +317,35 @@ pub fn render_film_with(
         max_depth: shot.render.max_depth,
         rr_depth: 3,
         filter,
+        shutter: (c.shutter[0], c.shutter[1]),
     };
-    let bar = if progress_bar {
-        plume::progress::bar(u64::from(c.height), "render")
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    let progress = || bar.inc(1);
     let t = Instant::now();
-    let (film, stats): (integrator::film::Film, Stats) = match shot.render.wavelengths {
-        1 => render::<_, 1>(&scene, &settings, &progress),
-        8 => render::<_, 8>(&scene, &settings, &progress),
-        _ => render::<_, 4>(&scene, &settings, &progress),
+    let (film, stats) = if let Some(limit) = shot.render.time_limit {
+        // One sample per pixel per pass, so the budget is met closely.
+        let settings = Settings { spp: 1, ..settings };
+        // Progressive: the bar counts tenths of the time budget.
+        let bar = bar_or_hidden(progress_bar, (limit * 10.0).ceil() as u64, "render");
+        let progress = |secs: f64| bar.set_position((secs * 10.0) as u64);
+        let limit = std::time::Duration::from_secs_f64(limit);
+        let (film, stats, _passes) = match shot.render.wavelengths {
+            1 => render_for::<_, 1>(&scene, &settings, limit, &progress),
+            8 => render_for::<_, 8>(&scene, &settings, limit, &progress),
+            _ => render_for::<_, 4>(&scene, &settings, limit, &progress),
+        };
+        bar.finish_and_clear();
+        (film, stats)
+    } else {
+        let bar = bar_or_hidden(progress_bar, u64::from(c.height), "render");
+        let progress = || bar.inc(1);
+        let r = match shot.render.wavelengths {
+            1 => render::<_, 1>(&scene, &settings, &progress),
+            8 => render::<_, 8>(&scene, &settings, &progress),
+            _ => render::<_, 4>(&scene, &settings, &progress),
+        };
+        bar.finish_and_clear();
+        r
     };
     let secs = t.elapsed().as_secs_f64();
-    bar.finish_and_clear();
     Ok(Rendered {
         film,
         stats,
@@ -274,7 +355,12 @@ pub fn render_film_with(
     })
 }
 
-fn render_shot(a: &Args, shot: &Shot) -> Result<ExitCode, CmdError> {
+/// Renders one shot (one frame), writes its outputs and prints its summary line.
+fn render_shot(
+    a: &Args,
+    shot: &Shot,
+    stats_json: Option<&std::path::Path>,
+) -> Result<ExitCode, CmdError> {
     let Rendered {
         mut film,
         stats,
@@ -304,11 +390,33 @@ fn render_shot(a: &Args, shot: &Shot) -> Result<ExitCode, CmdError> {
     }
     let threads = rayon::current_num_threads();
     let paths = stats.paths.max(1) as f64;
+    let spp = film.samples.first().copied().unwrap_or(0);
+    if let Some(path) = stats_json {
+        let json = serde_json::json!({
+            "seconds": secs,
+            "load_seconds": load,
+            "paths": stats.paths,
+            "paths_per_second": paths / secs,
+            "paths_per_second_per_core": paths / secs / threads as f64,
+            "density_lookups_per_path": stats.lookups as f64 / paths,
+            "null_collisions_per_path": stats.null_collisions as f64 / paths,
+            "non_finite_samples": stats.non_finite,
+            "spp": spp,
+            "width": c.width,
+            "height": c.height,
+            "wavelengths": shot.render.wavelengths,
+            "tracking": shot.render.tracking,
+            "structure": structure,
+            "threads": threads,
+        });
+        std::fs::write(path, format!("{json:#}\n"))
+            .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    }
     println!(
         "rendered {}x{} at {} spp, {} wavelengths, {} tracking, {} structure in {secs:.2} s ({threads} threads; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{} → {}{}",
         c.width,
         c.height,
-        shot.render.spp,
+        spp,
         shot.render.wavelengths,
         shot.render.tracking,
         structure,
