@@ -18,6 +18,8 @@ pub type Spectrum<const N: usize> = [f32; N];
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Wavelengths<const N: usize> {
     pub nm: [f32; N],
+    /// Each wavelength's density ([`visible_pdf`]), nm⁻¹.
+    pub pdf: [f32; N],
 }
 
 impl<const N: usize> Wavelengths<N> {
@@ -26,15 +28,22 @@ impl<const N: usize> Wavelengths<N> {
     /// are drawn. Each wavelength alone follows [`visible_pdf`].
     pub fn sample(u: f32) -> Wavelengths<N> {
         let mut nm = [0.0; N];
-        for (i, l) in nm.iter_mut().enumerate() {
-            *l = sample_visible((u + i as f32 / N as f32).fract());
+        let mut pdf = [0.0; N];
+        for i in 0..N {
+            // λ = 538 − atanh(z) / 0.0072, so cosh²(0.0072 (λ − 538)) = 1 / (1 − z²): the
+            // density needs no transcendental function.
+            let v = u + i as f32 / N as f32;
+            let z = visible_z(if v >= 1.0 { v - 1.0 } else { v });
+            nm[i] = from_visible_z(z);
+            pdf[i] = VISIBLE_PDF_PEAK * (1.0 - z * z);
         }
-        Wavelengths { nm }
+        Wavelengths { nm, pdf }
     }
 
     /// The density of wavelength `i`, nm⁻¹.
+    #[inline]
     pub fn pdf(&self, i: usize) -> f32 {
-        visible_pdf(self.nm[i])
+        self.pdf[i]
     }
 }
 
@@ -47,12 +56,26 @@ pub fn visible_pdf(nm: f32) -> f32 {
         return 0.0;
     }
     let c = (0.0072 * (nm - 538.0)).cosh();
-    0.003_939_804 / (c * c)
+    VISIBLE_PDF_PEAK / (c * c)
 }
+
+/// The peak of [`visible_pdf`] (at 538 nm), nm⁻¹.
+const VISIBLE_PDF_PEAK: f32 = 0.003_939_804;
 
 /// Inverts the CDF of [`visible_pdf`] at `u` ∈ [0, 1).
 pub fn sample_visible(u: f32) -> f32 {
-    (538.0 - 138.888_89 * (0.856_910_6 - 1.827_502 * u).atanh()).clamp(LAMBDA_MIN, LAMBDA_MAX)
+    from_visible_z(visible_z(u))
+}
+
+/// `tanh(0.0072 (538 − λ))` of the wavelength at CDF value `u`.
+#[inline]
+fn visible_z(u: f32) -> f32 {
+    0.856_910_6 - 1.827_502 * u
+}
+
+#[inline]
+fn from_visible_z(z: f32) -> f32 {
+    (538.0 - 138.888_89 * z.atanh()).clamp(LAMBDA_MIN, LAMBDA_MAX)
 }
 
 struct Tables {
@@ -107,7 +130,7 @@ fn tables() -> &'static Tables {
 
 fn d65_at(t: &Tables, nm: f32) -> f32 {
     let x = (nm - 300.0) / 5.0;
-    let i = x.floor().clamp(0.0, (t.d65.len() - 2) as f32) as usize;
+    let i = (x.max(0.0) as usize).min(t.d65.len() - 2);
     let f = (x - i as f32).clamp(0.0, 1.0);
     t.d65[i] * (1.0 - f) + t.d65[i + 1] * f
 }
@@ -119,7 +142,7 @@ pub fn cmf(nm: f32) -> [f32; 3] {
     if !(0.0..=RANGE).contains(&x) {
         return [0.0; 3];
     }
-    let i = (x.floor() as usize).min(t.cmf.len() - 2);
+    let i = (x as usize).min(t.cmf.len() - 2);
     let f = x - i as f32;
     let (a, b) = (t.cmf[i], t.cmf[i + 1]);
     [
@@ -176,16 +199,37 @@ impl Blackbody {
 /// The Monte Carlo estimate of XYZ from radiance `l` at wavelengths `w` (each of density
 /// [`Wavelengths::pdf`]), normalised so that a constant spectrum of 1 has Y = 1.
 pub fn to_xyz<const N: usize>(l: &Spectrum<N>, w: &Wavelengths<N>) -> [f32; 3] {
-    let t = tables();
-    let mut xyz = [0.0f32; 3];
-    for (i, (v, nm)) in l.iter().zip(w.nm).enumerate() {
-        let k = 1.0 / (w.pdf(i) * t.y_integral * N as f32);
-        let c = cmf(nm);
-        for a in 0..3 {
-            xyz[a] += v * c[a] * k;
+    XyzWeights::new(w).xyz(l)
+}
+
+/// The factors that turn radiance at a path's wavelengths into XYZ (see [`to_xyz`]),
+/// computed once per path for all the spectra it estimates.
+pub struct XyzWeights<const N: usize> {
+    k: [[f32; 3]; N],
+}
+
+impl<const N: usize> XyzWeights<N> {
+    pub fn new(w: &Wavelengths<N>) -> XyzWeights<N> {
+        let y = tables().y_integral;
+        XyzWeights {
+            k: std::array::from_fn(|i| {
+                let k = 1.0 / (w.pdf(i) * y * N as f32);
+                cmf(w.nm[i]).map(|c| c * k)
+            }),
         }
     }
-    xyz
+
+    /// The XYZ estimate of radiance `l`.
+    #[inline]
+    pub fn xyz(&self, l: &Spectrum<N>) -> [f32; 3] {
+        let mut xyz = [0.0f32; 3];
+        for (v, k) in l.iter().zip(&self.k) {
+            for a in 0..3 {
+                xyz[a] += v * k[a];
+            }
+        }
+        xyz
+    }
 }
 
 /// Linear Rec.709 RGB illuminants as spectra: three smooth bands (blue below ~490 nm, red

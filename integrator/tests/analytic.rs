@@ -1,11 +1,12 @@
 //! Analytic truths: homogeneous slab transmittance for every estimator, the delta-tracking
 //! distance law, the white furnace, and thread-independent images.
 
+mod common;
+
+use common::{along_x, cube, grey, luminance, scene, settings};
 use glam::DVec3;
 use integrator::camera::Camera;
-use integrator::light::Environment;
-use integrator::phase::HenyeyGreenstein;
-use integrator::render::{render, Medium, Scene, Settings, Tracking};
+use integrator::render::{render, Coefficient, Medium, Scene, Settings, Tracking};
 use integrator::rng::Pcg32;
 use integrator::track::{
     delta_tracking, exact_transmittance, ratio_tracking, regular_tracking, residual_ratio_tracking,
@@ -17,111 +18,6 @@ use volume_core::{
     ChannelBuilder, ChannelKind, IndexTransform, Lookup, Mix, NonFinitePolicy, TileInput, Volume,
     VoxelCenter, WorldRay,
 };
-
-/// A 64³-voxel cube of density `value` (voxel size 1/64: the unit cube), made of active
-/// tiles, plus one voxel of density `hot` far from the centre line so that the global
-/// majorant is `hot` (about 2σ_t: ratio tracking is really tested).
-fn cube(value: f32, hot: f32) -> Volume {
-    let mut b = ChannelBuilder::new(
-        ChannelKind::Density,
-        IndexTransform::uniform(1.0 / 64.0),
-        NonFinitePolicy::Reject,
-    );
-    for x in 0..8 {
-        for y in 0..8 {
-            for z in 0..8 {
-                let v = if (x, y, z) == (0, 0, 0) { hot } else { value };
-                b.add_tile(&TileInput {
-                    origin: [x * 8, y * 8, z * 8],
-                    dim: 8,
-                    value: [v, 0.0, 0.0],
-                })
-                .expect("tile");
-            }
-        }
-    }
-    Volume::new(
-        vec![b.finish().expect("build").0],
-        Lookup::Nearest,
-        VoxelCenter::Cell,
-    )
-    .expect("volume")
-}
-
-/// A grey medium of density-channel extinction `sigma_t`, `albedo` and HG `g`, no emission.
-fn grey(sigma_t: f32, albedo: f32, g: f32) -> Medium {
-    Medium {
-        sigma_t,
-        albedo,
-        phase: HenyeyGreenstein { g },
-        mix: Mix::DENSITY,
-        emission: None,
-    }
-}
-
-/// A scene of `v` walked by `kd`: delta tracking with ratio-tracked shadow rays, a constant
-/// sky of luminance `sky`, no sun, lights or map.
-fn scene<'a>(
-    v: &'a Volume,
-    kd: &'a KdTree,
-    medium: Medium,
-    camera: Camera,
-    sky: f32,
-) -> Scene<'a, KdTree> {
-    Scene {
-        volume: v,
-        walk: kd,
-        voxels: None,
-        tracking: Tracking::DeltaRatio,
-        medium,
-        camera,
-        environment: Environment { intensity: sky },
-        sun: None,
-        lights: Vec::new(),
-        env_map: None,
-    }
-}
-
-/// Far away with a tiny field of view: every ray crosses the unit cube along x through
-/// y = z = ½.
-fn along_x() -> Camera {
-    Camera::look_at(
-        DVec3::new(-1000.0, 0.5, 0.5),
-        DVec3::new(0.5, 0.5, 0.5),
-        DVec3::Z,
-        0.001,
-        4,
-        4,
-    )
-    .expect("camera")
-}
-
-/// Render settings with Russian roulette from bounce 3 and a box filter.
-fn settings(width: u32, height: u32, spp: u32, seed: u64, max_depth: u32) -> Settings {
-    Settings {
-        width,
-        height,
-        spp,
-        seed,
-        max_depth,
-        rr_depth: 3,
-        filter: integrator::render::Filter::Box,
-        shutter: (0.0, 0.0),
-    }
-}
-
-/// The mean of the pixels' luminance and the spread (σ) of the pixel means.
-fn luminance(film: &integrator::film::Film) -> (f64, f64) {
-    let y: Vec<f64> = (0..film.xyz.len())
-        .map(|i| film.xyz[i][1] / f64::from(film.samples[i]))
-        .collect();
-    let n = y.len() as f64;
-    let mean = y.iter().sum::<f64>() / n;
-    (
-        mean,
-        (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt(),
-    )
-}
 
 #[test]
 fn slab_transmittance_matches_exp_for_every_estimator_and_structure() {
@@ -268,64 +164,98 @@ fn delta_tracking_distances_follow_the_exponential_law() {
     );
 }
 
-fn furnace(g: f32, threads: usize) -> integrator::film::Film {
+/// The white furnace: albedo 1 in a cube under a constant sky of luminance 1, with
+/// `tracking` and extinction `sigma_t` (per density unit; chromatic needs regular tracking).
+fn furnace(
+    g: f32,
+    threads: usize,
+    tracking: Tracking,
+    sigma_t: Coefficient,
+) -> integrator::film::Film {
     let v = cube(1.0, 1.0);
     let cells = CellBounds::new(&v);
     let kd = KdTree::build(&cells, KdParams::default());
-    let scene = scene(
-        &v,
-        &kd,
-        grey(4.0, 1.0, g),
-        Camera::look_at(
-            DVec3::new(0.5, -1.5, 0.5),
-            DVec3::new(0.5, 0.5, 0.5),
-            DVec3::Z,
-            40.0,
-            16,
-            16,
+    let voxels = VoxelGrid::build(&cells);
+    let scene = Scene {
+        tracking,
+        voxels: Some(&voxels),
+        ..scene(
+            &v,
+            &kd,
+            Medium {
+                sigma_t,
+                ..grey(4.0, 1.0, g)
+            },
+            Camera::look_at(
+                DVec3::new(0.5, -1.5, 0.5),
+                DVec3::new(0.5, 0.5, 0.5),
+                DVec3::Z,
+                40.0,
+                16,
+                16,
+            )
+            .expect("camera"),
+            1.0,
         )
-        .expect("camera"),
-        1.0,
-    );
+    };
     let settings = settings(16, 16, 64, 1, 0);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .expect("pool");
-    pool.install(|| render::<_, 4>(&scene, &settings, &|| {}).0)
+    pool.install(|| render::<_, 4>(&scene, &settings, &|| {}).expect("render").0)
 }
 
 #[test]
 fn white_furnace_returns_the_environment() {
-    for g in [0.0f32, 0.7] {
-        let film = furnace(g, 2);
-        // Every pixel's mean luminance is 1 (sRGB white at Y = 1): check the image mean and
-        // each pixel against the spread of pixel means.
-        let lum: Vec<f64> = (0..film.xyz.len())
-            .map(|i| film.xyz[i][1] / f64::from(film.samples[i]))
-            .collect();
-        let mean = lum.iter().sum::<f64>() / lum.len() as f64;
-        let sd =
-            (lum.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (lum.len() - 1) as f64).sqrt();
-        assert!(
-            (mean - 1.0).abs() < 4.0 * sd / (lum.len() as f64).sqrt() + 1e-3,
-            "g {g}: mean Y {mean} (pixel σ {sd})"
-        );
-        for (i, y) in lum.iter().enumerate() {
-            assert!((y - 1.0).abs() < 5.0 * sd + 1e-3, "g {g}: pixel {i} Y {y}");
+    // Every tracker with grey extinction, and regular tracking with an extinction that
+    // varies fourfold over wavelength (hero-wavelength MIS: any error in its weights shows
+    // as a coloured or dimmed furnace).
+    let chromatic = Coefficient::table(&[400.0, 700.0], &[8.0, 2.0]).expect("table");
+    let cases = [
+        (Tracking::DeltaRatio, Coefficient::Constant(4.0)),
+        (Tracking::Regular, Coefficient::Constant(4.0)),
+        (Tracking::Regular, chromatic),
+    ];
+    for (tracking, sigma_t) in cases {
+        for g in [0.0f32, 0.7] {
+            let what = format!("{tracking:?}, σ_t {sigma_t:?}, g {g}");
+            let film = furnace(g, 2, tracking, sigma_t.clone());
+            // Every pixel's mean luminance is 1 (sRGB white at Y = 1): check the image mean
+            // and each pixel against the spread of pixel means.
+            let lum: Vec<f64> = (0..film.xyz.len())
+                .map(|i| film.xyz[i][1] / f64::from(film.samples[i]))
+                .collect();
+            let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+            let sd = (lum.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (lum.len() - 1) as f64)
+                .sqrt();
+            assert!(
+                (mean - 1.0).abs() < 4.0 * sd / (lum.len() as f64).sqrt() + 1e-3,
+                "{what}: mean Y {mean} (pixel σ {sd})"
+            );
+            for (i, y) in lum.iter().enumerate() {
+                assert!((y - 1.0).abs() < 5.0 * sd + 1e-3, "{what}: pixel {i} Y {y}");
+            }
+            // White: the image's mean colour.
+            let n = film.xyz.len();
+            let mut rgb = [0.0f32; 3];
+            for i in 0..n {
+                for (a, c) in rgb.iter_mut().zip(film.rgb(i)) {
+                    *a += c / n as f32;
+                }
+            }
+            assert!(
+                rgb.iter().all(|c| (c - 1.0).abs() < 0.03),
+                "{what}: mean rgb {rgb:?}"
+            );
         }
-        let rgb = film.rgb(0);
-        assert!(
-            rgb.iter().all(|c| (c - 1.0).abs() < 0.2),
-            "g {g}: pixel 0 rgb {rgb:?}"
-        );
     }
 }
 
 #[test]
 fn images_do_not_depend_on_the_thread_count() {
-    let a = furnace(0.3, 1);
-    let b = furnace(0.3, 2);
+    let a = furnace(0.3, 1, Tracking::DeltaRatio, Coefficient::Constant(4.0));
+    let b = furnace(0.3, 2, Tracking::DeltaRatio, Coefficient::Constant(4.0));
     assert_eq!(a.xyz, b.xyz);
     assert_eq!(a.transmittance, b.transmittance);
 }
@@ -370,7 +300,7 @@ fn extreme_densities_and_grazing_rays_stay_finite() {
                 filter: integrator::render::Filter::Gaussian { sigma: 0.7 },
                 shutter: (0.0, 0.5),
             };
-            let (film, stats) = render::<_, 4>(&scene, &settings, &|| {});
+            let (film, stats) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
             assert_eq!(stats.non_finite, 0, "σ_t {sigma_t}: non-finite samples");
             assert!(
                 film.xyz.iter().flatten().all(|c| c.is_finite()),
@@ -422,19 +352,16 @@ fn emission_through_an_absorbing_cube_matches_the_analytic_radiance() {
             &v,
             &kd,
             Medium {
-                sigma_t,
-                albedo: 0.0,
-                phase: HenyeyGreenstein { g: 0.0 },
-                mix: Mix::DENSITY,
                 emission: Some(integrator::render::Emission::new(
                     intensity, 2000.0, 2000.0, rate,
                 )),
+                ..grey(sigma_t, 0.0, 0.0)
             },
             along_x(),
             env,
         );
         let settings = settings(4, 4, 4096, 8, 0);
-        let (film, _) = render::<_, 4>(&scene, &settings, &|| {});
+        let (film, _) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
         let (mean, sd) = luminance(&film);
         let mu = f64::from(sigma_t);
         let truth =
@@ -477,7 +404,7 @@ fn single_scattering_from_a_point_or_sphere_light_matches_quadrature() {
             ..scene(&v, &kd, grey(mu as f32, albedo as f32, 0.0), along_x(), 0.0)
         };
         let settings = settings(4, 4, 8192, 12, 1);
-        let (film, _) = render::<_, 4>(&scene, &settings, &|| {});
+        let (film, _) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
         let (mean, sd) = luminance(&film);
         assert!(
             (mean - truth).abs() < 4.0 * sd / 4.0 + 3e-3 * truth,
@@ -524,7 +451,7 @@ fn a_constant_map_with_mis_matches_the_constant_sky_by_phase_sampling() {
             filter: integrator::render::Filter::Box,
             shutter: (0.0, 0.0),
         };
-        render::<_, 4>(&scene, &settings, &|| {}).0
+        render::<_, 4>(&scene, &settings, &|| {}).expect("render").0
     };
     let a = render_with(1.0, None, 1);
     let b = render_with(0.0, Some(&map), 2);
@@ -562,7 +489,7 @@ fn a_small_sun_disc_lights_like_the_delta_sun_and_a_wide_one_softens_shadows() {
             ..scene(&v, &kd, grey(1.5, 0.5, 0.0), along_x(), 0.0)
         };
         let settings = settings(4, 4, 4096, 21, 1);
-        let (film, _) = render::<_, 4>(&scene, &settings, &|| {});
+        let (film, _) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
         let (m, sd) = luminance(&film);
         (m, sd)
     };

@@ -105,34 +105,37 @@ fn a_shipped_frame_renders_to_a_sensible_exr_and_png() {
 #[test]
 fn bad_shot_files_get_clear_errors() {
     let dir = tmp("bad");
+    // The good smoke shot with one edit.
+    let good = std::fs::read_to_string(smoke_shot(&dir, "")).expect("read");
+    let edit = |from: &str, to: &str| good.replace(from, to);
     let cases: Vec<(String, &str)> = vec![
         ("[volume]\nfile = \"x.vdb\"\n[medium\n".into(), "shot.toml"),
         (
-            std::fs::read_to_string(smoke_shot(&dir, ""))
-                .expect("read")
-                .replace("albedo = 0.95", "albedo = 1.5"),
+            edit("albedo = 0.95", "albedo = 1.5"),
             // A bad value names its line (the shot's 6th) and key.
             "line 6, column 1: medium.albedo",
         ),
+        (edit("g = 0.4", "g = 0.4\ncolour = 3"), "colour"),
         (
-            std::fs::read_to_string(smoke_shot(&dir, ""))
-                .expect("read")
-                .replace("g = 0.4", "g = 0.4\ncolour = 3"),
-            "colour",
+            edit("sigma_t = 60.0", "sigma_t = [30.0, 60.0, 90.0]"),
+            "use regular tracking",
         ),
         (
-            std::fs::read_to_string(smoke_shot(&dir, ""))
-                .expect("read")
-                .replace("fluid_data_0020.vdb", "fluid_data_9999.vdb"),
+            edit(
+                "sigma_t = 60.0",
+                "sigma_t = { nm = [700, 400], value = [1, 2] }",
+            ),
+            "increasing wavelengths",
+        ),
+        (
+            edit("fluid_data_0020.vdb", "fluid_data_9999.vdb"),
             "fluid_data_9999.vdb",
         ),
         (
-            std::fs::read_to_string(smoke_shot(&dir, ""))
-                .expect("read")
-                .replace(
-                    "look_at = [1.48, 1.48, 1.35]",
-                    "look_at = [1.48, -3.2, 1.6]",
-                ),
+            edit(
+                "look_at = [1.48, 1.48, 1.35]",
+                "look_at = [1.48, -3.2, 1.6]",
+            ),
             "camera",
         ),
     ];

@@ -8,6 +8,9 @@
 //! [medium]
 //! sigma_t = 60.0      # extinction per world unit (m⁻¹) per density unit
 //! albedo = 0.9        # single-scattering albedo
+//! # Either may be an RGB triple ([0.9, 0.6, 0.4], upsampled to a smooth spectrum) or a
+//! # table { nm = [400, 700], value = [0.2, 0.9] }; or give sigma_a and sigma_s instead.
+//! # A sigma_t that varies with wavelength needs tracking = "regular".
 //! g = 0.3             # Henyey–Greenstein mean cosine
 //! flame_density = 0.0 # weight of the flame channel in the density
 //!
@@ -55,6 +58,7 @@
 
 use std::path::{Path, PathBuf};
 
+use integrator::render::Coefficient;
 use serde::Deserialize;
 
 /// A shot file's contents.
@@ -134,13 +138,90 @@ fn default_structure() -> String {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MediumSection {
-    pub sigma_t: f32,
-    #[serde(default = "default_albedo")]
-    pub albedo: f32,
+    /// Extinction per world unit per density unit; with `albedo`. Or give `sigma_a` and
+    /// `sigma_s` instead.
+    pub sigma_t: Option<SpectrumValue>,
+    /// Single-scattering albedo (default 0.9).
+    pub albedo: Option<SpectrumValue>,
+    /// Absorption per world unit per density unit (with `sigma_s`, instead of `sigma_t`).
+    pub sigma_a: Option<SpectrumValue>,
+    /// Scattering per world unit per density unit.
+    pub sigma_s: Option<SpectrumValue>,
     #[serde(default)]
     pub g: f32,
     #[serde(default)]
     pub flame_density: f32,
+}
+
+/// A quantity over wavelength: a number, an RGB triple (linear Rec.709, upsampled to a smooth
+/// spectrum), or a table `{ nm = [...], value = [...] }`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum SpectrumValue {
+    Scalar(f32),
+    Rgb([f32; 3]),
+    Table(SpectrumTable),
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpectrumTable {
+    pub nm: Vec<f32>,
+    pub value: Vec<f32>,
+}
+
+impl SpectrumValue {
+    /// Every number it holds (for range checks).
+    fn values(&self) -> Vec<f32> {
+        match self {
+            SpectrumValue::Scalar(v) => vec![*v],
+            SpectrumValue::Rgb(c) => c.to_vec(),
+            SpectrumValue::Table(t) => t.value.clone(),
+        }
+    }
+
+    /// As a coefficient: `bounded` ones (albedo) are reflectance-like.
+    fn coefficient(&self, bounded: bool) -> Option<Coefficient> {
+        Some(match self {
+            SpectrumValue::Scalar(v) => Coefficient::Constant(*v),
+            SpectrumValue::Rgb(c) if bounded => Coefficient::reflectance(*c),
+            SpectrumValue::Rgb(c) => Coefficient::cross_section(*c),
+            SpectrumValue::Table(t) => Coefficient::table(&t.nm, &t.value)?,
+        })
+    }
+}
+
+impl MediumSection {
+    /// The medium's extinction and albedo over wavelength. From `sigma_a` and `sigma_s`:
+    /// constants stay constants, otherwise both are tabulated every 5 nm.
+    pub fn coefficients(&self) -> Option<(Coefficient, Coefficient)> {
+        match (&self.sigma_a, &self.sigma_s) {
+            (Some(a), Some(s)) => {
+                let (a, s) = (a.coefficient(false)?, s.coefficient(false)?);
+                if a.is_constant() && s.is_constant() {
+                    let (a, s) = (a.at(550.0), s.at(550.0));
+                    let t = a + s;
+                    return Some((t.into(), (if t > 0.0 { s / t } else { 0.0 }).into()));
+                }
+                let nm: Vec<f32> = (0..=94).map(|i| 360.0 + 5.0 * i as f32).collect();
+                let t: Vec<f32> = nm.iter().map(|&l| a.at(l) + s.at(l)).collect();
+                let alb: Vec<f32> = nm
+                    .iter()
+                    .zip(&t)
+                    .map(|(&l, &t)| if t > 0.0 { s.at(l) / t } else { 0.0 })
+                    .collect();
+                Some((Coefficient::table(&nm, &t)?, Coefficient::table(&nm, &alb)?))
+            }
+            _ => Some((
+                self.sigma_t.as_ref()?.coefficient(false)?,
+                self.albedo
+                    .as_ref()
+                    .map_or(Some(Coefficient::Constant(default_albedo())), |a| {
+                        a.coefficient(true)
+                    })?,
+            )),
+        }
+    }
 }
 
 fn default_albedo() -> f32 {
@@ -373,11 +454,37 @@ impl Shot {
             Err(ShotError::Invalid(name.clone(), format!("{at}{what}")))
         };
         let m = &shot.medium;
-        if !(m.sigma_t.is_finite() && m.sigma_t >= 0.0) {
-            return bad("medium.sigma_t must be a finite number ≥ 0");
+        let finite = |v: &Option<SpectrumValue>| {
+            v.as_ref()
+                .is_none_or(|v| v.values().iter().all(|x| x.is_finite() && *x >= 0.0))
+        };
+        match (&m.sigma_t, &m.sigma_a, &m.sigma_s) {
+            (Some(_), None, None) => {}
+            (None, Some(_), Some(_)) if m.albedo.is_none() => {}
+            _ => {
+                return bad("medium needs sigma_t (with an optional albedo) or sigma_a and sigma_s")
+            }
         }
-        if !(0.0..=1.0).contains(&m.albedo) {
+        for (key, v) in [
+            ("medium.sigma_t", &m.sigma_t),
+            ("medium.sigma_a", &m.sigma_a),
+            ("medium.sigma_s", &m.sigma_s),
+        ] {
+            if !finite(v) {
+                return bad(&format!("{key} must be finite and ≥ 0"));
+            }
+        }
+        if !m
+            .albedo
+            .as_ref()
+            .is_none_or(|v| v.values().iter().all(|x| (0.0..=1.0).contains(x)))
+        {
             return bad("medium.albedo must lie in [0, 1]");
+        }
+        if m.coefficients().is_none() {
+            return bad(
+                "medium: a spectrum table needs as many values as increasing wavelengths (nm)",
+            );
         }
         if !(m.g > -1.0 && m.g < 1.0) {
             return bad("medium.g must lie in (−1, 1)");

@@ -185,8 +185,11 @@ impl Channel {
     /// `floor(h) … floor(h)+1` (trilinear).
     #[inline]
     pub fn sample_walk(&self, h: Vec3, lookup: Lookup, c: usize) -> f32 {
-        let base = h.floor();
-        let v = base.as_ivec3();
+        // floor(h) by truncation and a correction below zero: `f32::floor` is a libm call
+        // on baseline x86-64 (no SSE4.1), and this is the hottest line of a render.
+        let t = h.as_ivec3();
+        let v = t - IVec3::select(h.cmplt(t.as_vec3()), IVec3::ONE, IVec3::ZERO);
+        let base = v.as_vec3();
         match lookup {
             Lookup::Nearest => self.voxel_component(v, c),
             Lookup::Trilinear => {

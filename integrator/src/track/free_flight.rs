@@ -13,6 +13,10 @@ pub struct Flight {
     pub t: Option<f32>,
     pub lookups: u32,
     pub null_collisions: u32,
+    /// Regular tracking: `∫ field dt` (density units × t) from the start to the collision,
+    /// or over the whole range when the ray left; what every other wavelength's
+    /// transmittance along the flight follows from. 0 from null-collision trackers.
+    pub depth: f32,
 }
 
 /// Tentative collisions along a ray: a Poisson process of rate `μ̄` piecewise constant
@@ -71,6 +75,7 @@ pub fn delta_tracking<W: MajorantWalk>(
         t: None,
         lookups: 0,
         null_collisions: 0,
+        depth: 0.0,
     };
     let mut tc = TentativeCollisions::new(walk.walk(ray, t_min, t_max, ext.mix), |iv| {
         ext.sigma * iv.majorant
@@ -102,16 +107,20 @@ pub fn regular_tracking(
         t: None,
         lookups: 0,
         null_collisions: 0,
+        depth: 0.0,
     };
-    let mut tau = -(1.0 - rng.next_f32()).ln() / ext.sigma.max(f32::MIN_POSITIVE);
+    let drawn = -(1.0 - rng.next_f32()).ln() / ext.sigma.max(f32::MIN_POSITIVE);
+    let mut tau = drawn;
     for seg in grid.walk(ext.volume, ray, t_min, t_max, ext.mix) {
         f.lookups += 1;
         let d = seg.optical_depth();
         if d >= tau {
             f.t = seg.invert(tau).map(|t| t.clamp(seg.t0, seg.t1));
+            f.depth = drawn;
             return f;
         }
         tau -= d;
+        f.depth += d;
     }
     f
 }

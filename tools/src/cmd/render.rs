@@ -248,6 +248,9 @@ pub fn render_film_with(
         None => None,
     };
     let m = &shot.medium;
+    let (sigma_t, albedo) = m
+        .coefficients()
+        .ok_or_else(|| format!("{}: medium: bad coefficients", shot_path.display()))?;
     let env_map = match &shot.environment.map {
         Some(p) => Some(integrator::envmap::EnvMap::load(
             p,
@@ -268,8 +271,8 @@ pub fn render_film_with(
         voxels: voxels.as_ref(),
         tracking,
         medium: Medium {
-            sigma_t: m.sigma_t,
-            albedo: m.albedo,
+            sigma_t,
+            albedo,
             phase: HenyeyGreenstein { g: m.g },
             mix: Mix {
                 weights: [1.0, m.flame_density],
@@ -319,6 +322,9 @@ pub fn render_film_with(
         filter,
         shutter: (c.shutter[0], c.shutter[1]),
     };
+    scene
+        .check()
+        .map_err(|e| format!("{}: {e}", shot_path.display()))?;
     let t = Instant::now();
     let (film, stats) = if let Some(limit) = shot.render.time_limit {
         // One sample per pixel per pass, so the budget is met closely.
@@ -331,7 +337,7 @@ pub fn render_film_with(
             1 => render_for::<_, 1>(&scene, &settings, limit, &progress),
             8 => render_for::<_, 8>(&scene, &settings, limit, &progress),
             _ => render_for::<_, 4>(&scene, &settings, limit, &progress),
-        };
+        }?;
         bar.finish_and_clear();
         (film, stats)
     } else {
@@ -341,7 +347,7 @@ pub fn render_film_with(
             1 => render::<_, 1>(&scene, &settings, &progress),
             8 => render::<_, 8>(&scene, &settings, &progress),
             _ => render::<_, 4>(&scene, &settings, &progress),
-        };
+        }?;
         bar.finish_and_clear();
         r
     };

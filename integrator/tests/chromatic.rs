@@ -1,0 +1,149 @@
+//! Chromatic extinction under regular tracking with hero-wavelength MIS: per-wavelength
+//! analytic transmittance through a slab, agreement with single-wavelength renders, and the
+//! rejection of null-collision trackers.
+
+mod common;
+
+use common::{along_x, cube, grey, mean_xyz, scene, settings, walks};
+use glam::DVec3;
+use integrator::camera::Camera;
+use integrator::render::{render, Coefficient, Medium, Scene, SceneError, Tracking};
+use integrator::spectrum::{cmf, d65};
+
+/// Extinction per density unit rising from 0.5 at 400 nm to 3 at 700 nm: red is absorbed
+/// most, so light through the slab turns blue.
+fn chromatic() -> Coefficient {
+    Coefficient::table(&[400.0, 700.0], &[0.5, 3.0]).expect("table")
+}
+
+#[test]
+fn light_through_a_chromatic_absorbing_slab_matches_each_wavelengths_transmittance() {
+    // Purely absorbing cube of density 1, chord 1, under a constant D65 sky of luminance 1:
+    // L(λ) = D65(λ) · exp(−σ_t(λ)), so XYZ = ∫ L x̄ȳz̄ dλ / ∫ ȳ dλ.
+    let v = cube(1.0, 1.0);
+    let (kd, voxels) = walks(&v);
+    let sigma = chromatic();
+    let (mut truth, mut y_int) = ([0.0f64; 3], 0.0f64);
+    for i in 0..=4700 {
+        let nm = 360.0 + 0.1 * i as f32;
+        let l = f64::from(d65(nm, 1.0)) * (-f64::from(sigma.at(nm))).exp();
+        let c = cmf(nm);
+        for a in 0..3 {
+            truth[a] += l * f64::from(c[a]);
+        }
+        y_int += f64::from(c[1]);
+    }
+    let truth = truth.map(|t| t / y_int);
+    for n in [1, 4, 8] {
+        let scene = Scene {
+            tracking: Tracking::Regular,
+            voxels: Some(&voxels),
+            ..scene(
+                &v,
+                &kd,
+                Medium {
+                    sigma_t: sigma.clone(),
+                    ..grey(1.0, 0.0, 0.0)
+                },
+                along_x(),
+                1.0,
+            )
+        };
+        let s = settings(4, 4, 4096, 11, 0);
+        let film = match n {
+            1 => render::<_, 1>(&scene, &s, &|| {}),
+            4 => render::<_, 4>(&scene, &s, &|| {}),
+            _ => render::<_, 8>(&scene, &s, &|| {}),
+        }
+        .expect("render")
+        .0;
+        let (m, se) = mean_xyz(&film);
+        for c in 0..3 {
+            assert!(
+                (m[c] - truth[c]).abs() < 4.0 * se[c] + 2e-3 * truth[c],
+                "N {n}: XYZ[{c}] {} vs analytic {} (σ̂ {})",
+                m[c],
+                truth[c],
+                se[c]
+            );
+        }
+    }
+    // Blue: X (red-weighted) transmitted less than Z.
+    assert!(truth[0] < 0.8 * truth[2], "{truth:?}");
+}
+
+#[test]
+fn hero_mis_agrees_with_single_wavelength_paths_in_a_scattering_chromatic_medium() {
+    // Multiple scattering under a sun and sky: N = 4 and 8 (one flight per path, sampled for
+    // the hero, MIS over the wavelengths) against N = 1 (every wavelength its own flight).
+    let v = cube(1.0, 1.0);
+    let (kd, voxels) = walks(&v);
+    let camera = Camera::look_at(
+        DVec3::new(0.5, -1.5, 0.5),
+        DVec3::new(0.5, 0.5, 0.5),
+        DVec3::Z,
+        40.0,
+        8,
+        8,
+    )
+    .expect("camera");
+    let image = |n: usize, seed: u64| {
+        let scene = Scene {
+            tracking: Tracking::Regular,
+            voxels: Some(&voxels),
+            sun: integrator::light::Sun::new(DVec3::new(0.3, -0.5, 1.0), 5800.0, 2.0),
+            ..scene(
+                &v,
+                &kd,
+                Medium {
+                    sigma_t: Coefficient::table(&[400.0, 700.0], &[1.0, 6.0]).expect("table"),
+                    albedo: Coefficient::reflectance([0.9, 0.7, 0.5]),
+                    ..grey(1.0, 0.0, 0.3)
+                },
+                camera,
+                0.3,
+            )
+        };
+        let s = settings(8, 8, 1024, seed, 0);
+        match n {
+            1 => render::<_, 1>(&scene, &s, &|| {}),
+            4 => render::<_, 4>(&scene, &s, &|| {}),
+            _ => render::<_, 8>(&scene, &s, &|| {}),
+        }
+        .expect("render")
+        .0
+    };
+    let (m1, s1) = mean_xyz(&image(1, 1));
+    for n in [4, 8] {
+        let (m, s) = mean_xyz(&image(n, 2));
+        for c in 0..3 {
+            let tol = 4.0 * (s1[c] * s1[c] + s[c] * s[c]).sqrt() + 1e-3 * m1[c];
+            assert!(
+                (m[c] - m1[c]).abs() < tol,
+                "N {n}: XYZ[{c}] {} vs N 1 {} (tolerance {tol})",
+                m[c],
+                m1[c]
+            );
+        }
+    }
+}
+
+#[test]
+fn null_collision_trackers_reject_a_chromatic_extinction() {
+    let v = cube(1.0, 1.0);
+    let (kd, _) = walks(&v);
+    let medium = Medium {
+        sigma_t: chromatic(),
+        ..grey(1.0, 0.5, 0.0)
+    };
+    let s = scene(&v, &kd, medium.clone(), along_x(), 1.0);
+    let r = render::<_, 4>(&s, &settings(2, 2, 1, 1, 0), &|| {});
+    assert_eq!(r.err(), Some(SceneError::ChromaticNullCollisions));
+    // A chromatic albedo with grey extinction is fine for every tracker.
+    let albedo_only = Medium {
+        albedo: Coefficient::reflectance([0.9, 0.5, 0.2]),
+        ..grey(1.0, 0.5, 0.0)
+    };
+    let s = scene(&v, &kd, albedo_only, along_x(), 1.0);
+    assert!(render::<_, 4>(&s, &settings(2, 2, 1, 1, 0), &|| {}).is_ok());
+}

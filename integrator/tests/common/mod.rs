@@ -1,0 +1,134 @@
+//! Scenes and helpers shared by the integrator's statistical tests.
+#![allow(dead_code)]
+
+use glam::DVec3;
+use integrator::camera::Camera;
+use integrator::light::Environment;
+use integrator::render::{Medium, Scene, Settings, Tracking};
+use volume_core::bounds::CellBounds;
+use volume_core::walk::{KdParams, KdTree, VoxelGrid};
+use volume_core::{
+    ChannelBuilder, ChannelKind, IndexTransform, Lookup, Mix, NonFinitePolicy, TileInput, Volume,
+    VoxelCenter,
+};
+
+/// A 64³-voxel cube of density `value` (voxel size 1/64: the unit cube), made of active
+/// tiles, plus one voxel of density `hot` far from the centre line so that the global
+/// majorant is `hot` (about 2σ_t: ratio tracking is really tested).
+pub fn cube(value: f32, hot: f32) -> Volume {
+    let mut b = ChannelBuilder::new(
+        ChannelKind::Density,
+        IndexTransform::uniform(1.0 / 64.0),
+        NonFinitePolicy::Reject,
+    );
+    for x in 0..8 {
+        for y in 0..8 {
+            for z in 0..8 {
+                let v = if (x, y, z) == (0, 0, 0) { hot } else { value };
+                b.add_tile(&TileInput {
+                    origin: [x * 8, y * 8, z * 8],
+                    dim: 8,
+                    value: [v, 0.0, 0.0],
+                })
+                .expect("tile");
+            }
+        }
+    }
+    Volume::new(
+        vec![b.finish().expect("build").0],
+        Lookup::Nearest,
+        VoxelCenter::Cell,
+    )
+    .expect("volume")
+}
+
+/// A grey medium of density-channel extinction `sigma_t`, `albedo` and HG `g`, no emission.
+pub fn grey(sigma_t: f32, albedo: f32, g: f32) -> Medium {
+    Medium::grey(sigma_t, albedo, g, Mix::DENSITY)
+}
+
+/// A scene of `v` walked by `kd`: delta tracking with ratio-tracked shadow rays, a constant
+/// sky of luminance `sky`, no sun, lights or map.
+pub fn scene<'a>(
+    v: &'a Volume,
+    kd: &'a KdTree,
+    medium: Medium,
+    camera: Camera,
+    sky: f32,
+) -> Scene<'a, KdTree> {
+    Scene {
+        volume: v,
+        walk: kd,
+        voxels: None,
+        tracking: Tracking::DeltaRatio,
+        medium,
+        camera,
+        environment: Environment { intensity: sky },
+        sun: None,
+        lights: Vec::new(),
+        env_map: None,
+    }
+}
+
+/// Far away with a tiny field of view: every ray crosses the unit cube along x through
+/// y = z = ½.
+pub fn along_x() -> Camera {
+    Camera::look_at(
+        DVec3::new(-1000.0, 0.5, 0.5),
+        DVec3::new(0.5, 0.5, 0.5),
+        DVec3::Z,
+        0.001,
+        4,
+        4,
+    )
+    .expect("camera")
+}
+
+/// Render settings with Russian roulette from bounce 3 and a box filter.
+pub fn settings(width: u32, height: u32, spp: u32, seed: u64, max_depth: u32) -> Settings {
+    Settings {
+        width,
+        height,
+        spp,
+        seed,
+        max_depth,
+        rr_depth: 3,
+        filter: integrator::render::Filter::Box,
+        shutter: (0.0, 0.0),
+    }
+}
+
+/// The mean of the pixels' luminance and the spread (σ) of the pixel means.
+pub fn luminance(film: &integrator::film::Film) -> (f64, f64) {
+    let y: Vec<f64> = (0..film.xyz.len())
+        .map(|i| film.xyz[i][1] / f64::from(film.samples[i]))
+        .collect();
+    let n = y.len() as f64;
+    let mean = y.iter().sum::<f64>() / n;
+    (
+        mean,
+        (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt(),
+    )
+}
+
+/// `v`'s kd-tree (default parameters) and voxel walk.
+pub fn walks(v: &Volume) -> (KdTree, VoxelGrid) {
+    let cells = CellBounds::new(v);
+    (
+        KdTree::build(&cells, KdParams::default()),
+        VoxelGrid::build(&cells),
+    )
+}
+
+/// The mean XYZ of a film's pixels and the standard error of that mean, per component.
+pub fn mean_xyz(film: &integrator::film::Film) -> ([f64; 3], [f64; 3]) {
+    let n = film.xyz.len() as f64;
+    let px: Vec<[f64; 3]> = (0..film.xyz.len())
+        .map(|i| film.xyz[i].map(|c| c / f64::from(film.samples[i])))
+        .collect();
+    let mean: [f64; 3] = std::array::from_fn(|c| px.iter().map(|p| p[c]).sum::<f64>() / n);
+    let se = std::array::from_fn(|c| {
+        (px.iter().map(|p| (p[c] - mean[c]).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+    });
+    (mean, se)
+}
