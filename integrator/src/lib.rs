@@ -8,6 +8,7 @@
 
 pub mod camera;
 pub mod envmap;
+pub mod equiangular;
 pub mod film;
 pub mod light;
 pub mod medium;

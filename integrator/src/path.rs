@@ -14,6 +14,7 @@ use glam::DVec3;
 use volume_core::walk::MajorantWalk;
 use volume_core::{Mix, WorldRay};
 
+use crate::equiangular::EquiAngular;
 use crate::medium::Emission;
 use crate::render::{Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
@@ -83,6 +84,18 @@ struct Coefficients<'a, const N: usize> {
 }
 
 impl<const N: usize> Coefficients<'_, N> {
+    /// `mean_k r_k p_k(t)`: the wavelengths' free-flight densities of a collision at density
+    /// `rho` after density integral `depth`, `p_k = σ_k ρ exp(−σ_k · depth)`, weighted by the
+    /// path's PDF ratios `r` (the hero's flight sampled it; the balance heuristic over
+    /// wavelengths counts every wavelength's).
+    fn flight_pdf(&self, ratio: &Spectrum<N>, rho: f32, depth: f32) -> f32 {
+        let mut sum = 0.0;
+        for (r, s) in ratio.iter().zip(self.sigma_t) {
+            sum += r * s * rho * (-s * depth).exp();
+        }
+        sum / N as f32
+    }
+
     /// `exp(−(σ_j − σ_h) · depth)`: wavelength `j`'s transmittance over the hero's along a
     /// stretch of density integral `depth`.
     fn relative_transmittance(&self, depth: f32) -> Spectrum<N> {
@@ -167,12 +180,64 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     // The density of the direction the path now follows, when the phase function drew it.
     let mut phase_pdf: Option<f32> = None;
     let mut depth = 0u32;
+    // Equi-angular sampling towards the point and sphere lights, MIS-combined with the
+    // distance sampling of regular tracking (which has the PDF).
+    let equiangular = match (s.equiangular, s.tracking, s.voxels) {
+        (true, Tracking::Regular, Some(g)) if s.medium.emission.is_none() => Some(g),
+        _ => None,
+    };
+    let wi_of = |d: DVec3| d.as_vec3();
     while let Some(wr) = s.volume.walk_ray(&WorldRay { origin, dir }) {
         // The throughput that multiplies a light: β_j / mean r.
         let throughput = |beta: &Spectrum<N>, ratio: &Spectrum<N>| {
             let mean = ratio.iter().sum::<f32>() / N as f32;
             beta.map(|b| if mean > 0.0 { b / mean } else { 0.0 })
         };
+        // The segment's equi-angular samplers, one per light, and the path's PDF ratios
+        // before it (both MIS weights need them).
+        let prefix_ratio = ratio;
+        let mean_prefix = prefix_ratio.iter().sum::<f32>() / N as f32;
+        let range = equiangular.and_then(|g| g.clip(&wr, 0.0, f32::INFINITY));
+        let samplers: Vec<Option<EquiAngular>> = match range {
+            Some((a, b)) => s
+                .lights
+                .iter()
+                .map(|li| EquiAngular::new(origin, dir, f64::from(a), f64::from(b), li.position))
+                .collect(),
+            None => Vec::new(),
+        };
+        if let Some(g) = equiangular {
+            for ((light, spectrum), ea) in s.lights.iter().zip(&light_spectra).zip(&samplers) {
+                let Some(ea) = ea else { continue };
+                let (u, u1, u2) = (rng.next_f32(), rng.next_f32(), rng.next_f32());
+                let te = ea.sample(u);
+                let h = wr.at(te as f32);
+                st.lookups += 1;
+                let rho = s.volume.extinction_walk(h, c.ext.mix);
+                if rho <= 0.0 {
+                    continue;
+                }
+                let pe = ea.pdf(te) as f32;
+                let de = optical_depth(g, s.volume, &wr, 0.0, te as f32, c.ext.mix) as f32;
+                let xe = origin + te * dir;
+                let Some(ls) = light.sample(xe, u1, u2) else {
+                    continue;
+                };
+                let tr = shadow_transmittance(s, &c, xe, ls.dir, ls.distance as f32, rng, st);
+                let f = s.medium.phase.eval(wi_of(dir), ls.dir.as_vec3()) * ls.weight;
+                // f_j / (mean_k r_k p_k + mean r · p_ea): the balance heuristic over
+                // equi-angular and every wavelength's distance sampling.
+                let denom = c.flight_pdf(&prefix_ratio, rho, de) + mean_prefix * pe;
+                if denom.is_nan() || denom <= 0.0 {
+                    continue;
+                }
+                let k: Spectrum<N> = std::array::from_fn(|j| {
+                    let sig = c.sigma_t[j];
+                    beta[j] * c.albedo[j] * sig * rho * (-sig * de).exp() * f * tr[j] / denom
+                });
+                add(&mut l, &k, spectrum);
+            }
+        }
         let (hit, flight_depth) = if let Some(em) = &s.medium.emission {
             let gather = Gather {
                 beta: throughput(&beta, &ratio),
@@ -236,10 +301,24 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             let f = s.medium.phase.eval(wi, d.as_vec3());
             add(&mut l, &std::array::from_fn(|j| thr[j] * f * tr[j]), irr);
         }
-        for (light, spectrum) in s.lights.iter().zip(&light_spectra) {
+        // With equi-angular sampling, this vertex's share of the balance heuristic.
+        let rho_here = if samplers.iter().any(Option::is_some) {
+            st.lookups += 1;
+            s.volume.extinction_walk(wr.at(t), c.ext.mix)
+        } else {
+            0.0
+        };
+        for ((light, spectrum), i) in s.lights.iter().zip(&light_spectra).zip(0..) {
             if let Some(ls) = light.sample(p, rng.next_f32(), rng.next_f32()) {
                 let tr = shadow_transmittance(s, &c, p, ls.dir, ls.distance as f32, rng, st);
-                let f = s.medium.phase.eval(wi, ls.dir.as_vec3()) * ls.weight;
+                let mut f = s.medium.phase.eval(wi, ls.dir.as_vec3()) * ls.weight;
+                if let Some(Some(ea)) = samplers.get(i) {
+                    let a = c.flight_pdf(&prefix_ratio, rho_here, flight_depth);
+                    let b = mean_prefix * ea.pdf(f64::from(t)) as f32;
+                    if a + b > 0.0 {
+                        f *= a / (a + b);
+                    }
+                }
                 add(
                     &mut l,
                     &std::array::from_fn(|j| thr[j] * f * tr[j]),

@@ -42,6 +42,9 @@ pub struct Scene<'a, W> {
     pub sun: Option<Sun>,
     /// Point and spherical lights.
     pub lights: Vec<PointLight>,
+    /// Equi-angular sampling towards the point and sphere lights (Kulla & Fajardo 2012),
+    /// MIS-combined with distance sampling: needs regular tracking, which has the PDF.
+    pub equiangular: bool,
     /// A lat-long environment map, added to `environment`: sampled by next-event
     /// estimation and by the phase function, combined by the balance heuristic.
     pub env_map: Option<&'a EnvMap>,
@@ -63,6 +66,11 @@ pub enum SceneError {
     ChromaticEmission,
     #[error("regular tracking needs the voxel walk (Scene::voxels)")]
     NoVoxelWalk,
+    #[error(
+        "equi-angular sampling is MIS-combined with distance sampling, whose PDF only regular \
+         tracking has: use tracking = regular (and no emission)"
+    )]
+    EquiAngularNeedsRegular,
 }
 
 impl<W> Scene<'_, W> {
@@ -70,6 +78,11 @@ impl<W> Scene<'_, W> {
     pub fn check(&self) -> Result<(), SceneError> {
         if self.tracking == Tracking::Regular && self.voxels.is_none() {
             return Err(SceneError::NoVoxelWalk);
+        }
+        if self.equiangular
+            && (self.tracking != Tracking::Regular || self.medium.emission.is_some())
+        {
+            return Err(SceneError::EquiAngularNeedsRegular);
         }
         if self.medium.chromatic() {
             if self.medium.emission.is_some() {

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{along_x, cube, grey, luminance, scene, settings};
+use common::{along_x, cube, grey, luminance, scene, settings, walks};
 use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::render::{render, Coefficient, Medium, Scene, Settings, Tracking};
@@ -376,40 +376,84 @@ fn emission_through_an_absorbing_cube_matches_the_analytic_radiance() {
 #[test]
 fn single_scattering_from_a_point_or_sphere_light_matches_quadrature() {
     // Unit cube of density 1, σ_t 1.5, albedo 0.5, isotropic phase, single scattering only,
-    // no sky. Camera rays run along x through y = z = 0.5; the light sits at (0.5, 0.5, 1.5).
-    // At x = (t, ½, ½): r² = (t − ½)² + 1, and the shadow ray spends r/2 inside the cube, so
-    // L = ∫₀¹ e^{−μt} · albedo·μ · (1/4π) · I/r² · e^{−μ r/2} dt.
+    // no sky. Camera rays run along x through y = z = 0.5; the light sits at (0.5, 0.5, z).
+    // At x = (t, ½, ½): r² = (t − ½)² + (z − ½)², and the shadow ray spends
+    // r · min(1, ½ / (z − ½)) inside the cube, so
+    // L = ∫₀¹ e^{−μt} · albedo·μ · (1/4π) · I/r² · e^{−μ·inside} dt.
+    // Outside (z = 1.5) and inside (z = 0.6, where 1/r² peaks sharply): delta tracking with
+    // NEE, regular tracking with NEE, and regular tracking with equi-angular sampling
+    // MIS-combined; inside, equi-angular sampling must cut the noise.
     let v = cube(1.0, 1.0);
-    let cells = CellBounds::new(&v);
-    let kd = KdTree::build(&cells, KdParams::default());
+    let (kd, voxels) = walks(&v);
     let (mu, albedo, intensity) = (1.5f64, 0.5f64, 2.0f32);
-    let n = 4000;
-    let truth: f64 = (0..n)
-        .map(|k| {
-            let t = (k as f64 + 0.5) / n as f64;
-            let r2 = (t - 0.5).powi(2) + 1.0;
-            (-mu * t).exp() * albedo * mu / (4.0 * std::f64::consts::PI) * f64::from(intensity) / r2
-                * (-mu * r2.sqrt() / 2.0).exp()
-                / n as f64
-        })
-        .sum();
-    for radius in [0.0f64, 0.05] {
-        let scene = Scene {
-            lights: vec![integrator::light::PointLight::new(
-                DVec3::new(0.5, 0.5, 1.5),
-                radius,
-                3000.0,
-                intensity,
-            )],
-            ..scene(&v, &kd, grey(mu as f32, albedo as f32, 0.0), along_x(), 0.0)
-        };
-        let settings = settings(4, 4, 8192, 12, 1);
-        let (film, _) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
-        let (mean, sd) = luminance(&film);
-        assert!(
-            (mean - truth).abs() < 4.0 * sd / 4.0 + 3e-3 * truth,
-            "radius {radius}: Y {mean} vs quadrature {truth} (pixel σ {sd})"
-        );
+    let truth = |z: f64| {
+        let n = 200_000;
+        (0..n)
+            .map(|k| {
+                let t = (k as f64 + 0.5) / n as f64;
+                let h = z - 0.5;
+                let r2 = (t - 0.5).powi(2) + h * h;
+                let inside = r2.sqrt() * (0.5 / h).min(1.0);
+                (-mu * t).exp() * albedo * mu / (4.0 * std::f64::consts::PI) * f64::from(intensity)
+                    / r2
+                    * (-mu * inside).exp()
+                    / n as f64
+            })
+            .sum::<f64>()
+    };
+    // Like `along_x`, with a footprint so narrow (10⁻⁵) that even the light 0.1 from the ray
+    // looks the same from every pixel: the pixels' spread is then the estimator's noise.
+    let camera = Camera::look_at(
+        DVec3::new(-1000.0, 0.5, 0.5),
+        DVec3::new(0.5, 0.5, 0.5),
+        DVec3::Z,
+        1e-6,
+        4,
+        4,
+    )
+    .expect("camera");
+    for z in [1.5f64, 0.6] {
+        let truth = truth(z);
+        let mut spread = Vec::new();
+        for (tracking, equiangular) in [
+            (Tracking::DeltaRatio, false),
+            (Tracking::Regular, false),
+            (Tracking::Regular, true),
+        ] {
+            // The truth is a point light's; a sphere is near enough to one only far away.
+            let radii: &[f64] = if z > 1.0 { &[0.0, 0.05] } else { &[0.0] };
+            for &radius in radii {
+                let scene = Scene {
+                    lights: vec![integrator::light::PointLight::new(
+                        DVec3::new(0.5, 0.5, z),
+                        radius,
+                        3000.0,
+                        intensity,
+                    )],
+                    tracking,
+                    voxels: Some(&voxels),
+                    equiangular,
+                    ..scene(&v, &kd, grey(mu as f32, albedo as f32, 0.0), camera, 0.0)
+                };
+                let settings = settings(4, 4, 8192, 12, 1);
+                let (film, _) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
+                let (mean, sd) = luminance(&film);
+                assert!(
+                    (mean - truth).abs() < 4.0 * sd / 4.0 + 3e-3 * truth,
+                    "light at z {z}, radius {radius}, {tracking:?}, equi-angular {equiangular}: \
+                     Y {mean} vs quadrature {truth} (pixel σ {sd})"
+                );
+                if radius == 0.0 {
+                    spread.push(sd);
+                }
+            }
+        }
+        if z < 1.0 {
+            assert!(
+                spread[2] < 0.5 * spread[1],
+                "equi-angular sampling should cut the noise of a light inside: σ {spread:?}"
+            );
+        }
     }
 }
 

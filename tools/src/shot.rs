@@ -31,6 +31,8 @@
 //! wavelengths = 4     # hero wavelengths per path: 1, 4 or 8
 //! tracking = "delta"  # delta (+ ratio) over the structure, or regular (+ exact)
 //! # time_limit = 30.0 # seconds: progressive passes of `spp` instead of one pass
+//! light_sampling = "nee" # or "equiangular" (with regular tracking): point and sphere
+//!                        # lights also sampled along each segment, MIS-combined
 //!
 //! [environment]
 //! intensity = 0.3     # luminance of a constant D65 sky
@@ -284,6 +286,15 @@ pub struct RenderSection {
     pub tracking: String,
     /// Render progressively (passes of `spp`) for about this many seconds instead.
     pub time_limit: Option<f64>,
+    /// Point and sphere lights by next-event estimation at collisions (`nee`), or also by
+    /// equi-angular sampling along each segment, MIS-combined (`equiangular`; regular
+    /// tracking only).
+    #[serde(default = "default_light_sampling")]
+    pub light_sampling: String,
+}
+
+fn default_light_sampling() -> String {
+    "nee".into()
 }
 
 fn default_tracking() -> String {
@@ -309,6 +320,7 @@ impl Default for RenderSection {
             wavelengths: default_wavelengths(),
             tracking: default_tracking(),
             time_limit: None,
+            light_sampling: default_light_sampling(),
         }
     }
 }
@@ -568,6 +580,9 @@ impl Shot {
         }
         if !["delta", "regular"].contains(&shot.render.tracking.as_str()) {
             return bad("render.tracking must be delta or regular");
+        }
+        if !["nee", "equiangular"].contains(&shot.render.light_sampling.as_str()) {
+            return bad("render.light_sampling must be nee or equiangular");
         }
         if !["global", "supervoxel", "kdtree"].contains(&shot.volume.structure.as_str()) {
             return bad("volume.structure must be global, supervoxel or kdtree");

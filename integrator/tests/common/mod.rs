@@ -66,6 +66,7 @@ pub fn scene<'a>(
         environment: Environment { intensity: sky },
         sun: None,
         lights: Vec::new(),
+        equiangular: false,
         env_map: None,
     }
 }

@@ -292,6 +292,7 @@ pub fn render_film_with(
         },
         sun,
         env_map: env_map.as_ref(),
+        equiangular: shot.render.light_sampling == "equiangular",
         lights: shot
             .light
             .iter()

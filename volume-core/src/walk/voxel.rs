@@ -111,6 +111,13 @@ impl VoxelGrid {
         }
     }
 
+    /// The part of `[t_min, t_max]` where `ray` crosses the box the walk covers (every
+    /// cell that may hold a non-zero field lies inside it).
+    pub fn clip(&self, ray: &WalkRay, t_min: f32, t_max: f32) -> Option<(f32, f32)> {
+        let e = self.blocks.extent();
+        crate::space::clip_box(e.min.as_vec3(), e.max.as_vec3(), ray, t_min, t_max)
+    }
+
     /// The cells of `ray` in `[t_min, t_max]` where the mixed field of `volume` may be
     /// non-zero, front to back.
     pub fn walk<'a>(
