@@ -39,24 +39,9 @@ pub enum EnvMapError {
 impl EnvMap {
     /// Reads an RGB(A) OpenEXR lat-long map and scales it by `scale`.
     pub fn load(path: &Path, scale: f32) -> Result<EnvMap, EnvMapError> {
-        use exr::prelude::*;
         let name = path.display().to_string();
-        let img = read_first_rgba_layer_from_file(
-            path,
-            |res, _| {
-                (
-                    res.width(),
-                    res.height(),
-                    vec![[0.0f32; 3]; res.width() * res.height()],
-                )
-            },
-            |px: &mut (usize, usize, Vec<[f32; 3]>), p, (r, g, b, _a): (f32, f32, f32, f32)| {
-                let w = px.0;
-                px.2[p.y() * w + p.x()] = [r, g, b];
-            },
-        )
-        .map_err(|e| EnvMapError::Read(name.clone(), e.to_string()))?;
-        let (w, h, rgb) = img.layer_data.channel_data.pixels;
+        let (w, h, rgb) =
+            crate::film::read_rgb(path).map_err(|e| EnvMapError::Read(name.clone(), e))?;
         if rgb.iter().flatten().any(|v| !v.is_finite() || *v < 0.0) {
             return Err(EnvMapError::Values(name));
         }

@@ -165,6 +165,28 @@ impl Film {
     }
 }
 
+/// The RGB pixels of an OpenEXR file's first RGB(A) layer (rows from the top): its width,
+/// height and pixels, or the reader's message.
+pub fn read_rgb(path: &Path) -> Result<(usize, usize, Vec<[f32; 3]>), String> {
+    use exr::prelude::*;
+    let img = read_first_rgba_layer_from_file(
+        path,
+        |res, _| {
+            (
+                res.width(),
+                res.height(),
+                vec![[0.0f32; 3]; res.width() * res.height()],
+            )
+        },
+        |px: &mut (usize, usize, Vec<[f32; 3]>), p, (r, g, b, _a): (f32, f32, f32, f32)| {
+            let w = px.0;
+            px.2[p.y() * w + p.x()] = [r, g, b];
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(img.layer_data.channel_data.pixels)
+}
+
 /// The sRGB transfer function (IEC 61966-2-1) of a linear value.
 pub fn srgb_transfer(x: f32) -> f32 {
     if x <= 0.003_130_8 {

@@ -181,6 +181,17 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     })
 }
 
+/// User + system CPU seconds of this process so far, all threads (getrusage).
+pub fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage writes only into the struct it is given.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return 0.0;
+    }
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    tv(u.ru_utime) + tv(u.ru_stime)
+}
+
 /// A progress bar of `len` steps, or a hidden one.
 fn bar_or_hidden(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
     if show {
@@ -195,6 +206,8 @@ pub struct Rendered {
     pub film: integrator::film::Film,
     pub stats: Stats,
     pub secs: f64,
+    /// CPU seconds of the render, all threads.
+    pub cpu_secs: f64,
     pub load: f64,
     pub structure: &'static str,
 }
@@ -327,6 +340,7 @@ pub fn render_film_with(
         .check()
         .map_err(|e| format!("{}: {e}", shot_path.display()))?;
     let t = Instant::now();
+    let cpu0 = cpu_seconds();
     let (film, stats) = if let Some(limit) = shot.render.time_limit {
         // One sample per pixel per pass, so the budget is met closely.
         let settings = Settings { spp: 1, ..settings };
@@ -353,10 +367,12 @@ pub fn render_film_with(
         r
     };
     let secs = t.elapsed().as_secs_f64();
+    let cpu_secs = cpu_seconds() - cpu0;
     Ok(Rendered {
         film,
         stats,
         secs,
+        cpu_secs,
         load,
         structure: structure.kind(),
     })
@@ -372,6 +388,7 @@ fn render_shot(
         mut film,
         stats,
         secs,
+        cpu_secs,
         load,
         structure,
     } = render_film(&a.shot, shot, true)?;
@@ -401,6 +418,7 @@ fn render_shot(
     if let Some(path) = stats_json {
         let json = serde_json::json!({
             "seconds": secs,
+            "cpu_seconds": cpu_secs,
             "load_seconds": load,
             "paths": stats.paths,
             "paths_per_second": paths / secs,

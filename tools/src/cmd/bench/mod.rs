@@ -2,6 +2,7 @@
 //! the same run (BENCHMARKS.md records them with the command that reproduces them).
 
 mod lookups;
+mod mitsuba;
 mod read;
 mod render;
 mod structures;
@@ -73,6 +74,30 @@ pub enum Bench {
         #[arg(long, default_value_t = 96)]
         width: u32,
     },
+    /// plume against Mitsuba 3 (scalar_rgb, volpath) on the same non-emissive shot:
+    /// RMSE·√(CPU seconds) against a high-sample plume reference, and whether the images
+    /// agree within their error bars. Needs `pip install mitsuba`.
+    Mitsuba {
+        /// The shot file (grey medium on density, sun + constant sky).
+        shot: PathBuf,
+        /// Where the exported grid, scene and Mitsuba's images go.
+        #[arg(long, default_value = "out/mitsuba")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 320)]
+        width: u32,
+        /// plume's samples per pixel.
+        #[arg(long, default_value_t = 16)]
+        spp: u32,
+        #[arg(long, default_value_t = 1024)]
+        reference_spp: u32,
+        /// Mitsuba's samples per pixel.
+        #[arg(long, default_value_t = 16)]
+        mitsuba_spp: u32,
+        #[arg(long, default_value = "python3")]
+        python: String,
+        #[arg(long, default_value = "scripts/mitsuba_render.py")]
+        script: PathBuf,
+    },
     /// Majorant overhead, intervals per ray and build time of every majorant structure,
     /// side by side, over uniformly random lines through each frame.
     Structures(StructuresArgs),
@@ -112,6 +137,25 @@ pub fn run(b: &Bench) -> Result<ExitCode, CmdError> {
             reference_spp,
             width,
         } => render::render_efficiency(shot, *spp, *reference_spp, *width),
+        Bench::Mitsuba {
+            shot,
+            out,
+            width,
+            spp,
+            reference_spp,
+            mitsuba_spp,
+            python,
+            script,
+        } => mitsuba::mitsuba(&mitsuba::MitsubaArgs {
+            shot,
+            out,
+            width: *width,
+            spp: *spp,
+            reference_spp: *reference_spp,
+            mitsuba_spp: *mitsuba_spp,
+            python,
+            script,
+        }),
         Bench::Resolution { shot, spp, width } => render::resolution(shot, *spp, *width),
         Bench::Transmittance {
             file,

@@ -6,7 +6,10 @@ use std::process::ExitCode;
 use super::super::CmdError;
 
 /// The shot at `path`, its image `width` pixels wide with the shot's aspect kept.
-fn load_resized(path: &std::path::Path, width: u32) -> Result<plume::shot::Shot, CmdError> {
+pub(super) fn load_resized(
+    path: &std::path::Path,
+    width: u32,
+) -> Result<plume::shot::Shot, CmdError> {
     let mut shot = plume::shot::Shot::load(path)?;
     let (w0, h0) = (shot.camera.width, shot.camera.height);
     shot.camera.width = width.max(1);
