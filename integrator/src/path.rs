@@ -20,8 +20,7 @@ use crate::render::{Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
 use crate::spectrum::{Spectrum, Wavelengths};
 use crate::track::{
-    delta_tracking, optical_depth, ratio_tracking, regular_tracking, Extinction,
-    TentativeCollisions,
+    delta_tracking, optical_depth, regular_tracking, Extinction, TentativeCollisions,
 };
 
 /// Where gathered emission goes: the path's throughput, wavelengths and radiance.
@@ -104,9 +103,9 @@ impl<const N: usize> Coefficients<'_, N> {
     }
 }
 
-/// Transmittance at every wavelength from `p` along unit `dir` up to `t_max`: ratio
-/// tracking (with roulette) over the structure for grey extinction, or exact over the voxel
-/// walk under regular tracking.
+/// Transmittance at every wavelength from `p` along unit `dir` up to `t_max`: the scene's
+/// estimator over the structure for grey extinction (ratio tracking by default), or exact
+/// over the voxel walk under regular tracking.
 fn shadow_transmittance<W: MajorantWalk, const N: usize>(
     s: &Scene<'_, W>,
     c: &Coefficients<'_, N>,
@@ -125,7 +124,9 @@ fn shadow_transmittance<W: MajorantWalk, const N: usize>(
             c.sigma_t.map(|sig| (-f64::from(sig) * d).exp() as f32)
         }
         _ => {
-            let e = ratio_tracking(s.walk, &c.ext, &sr, 0.0, t_max, rng);
+            let e = s
+                .transmittance
+                .estimate(s.walk, &c.ext, &sr, 0.0, t_max, rng);
             st.lookups += u64::from(e.lookups);
             [e.value; N]
         }

@@ -16,6 +16,7 @@ use crate::light::{Environment, PointLight, Sun};
 use crate::path::trace;
 use crate::rng::Pcg32;
 use crate::spectrum::{Wavelengths, XyzWeights};
+use crate::track::Transmittance;
 
 pub use crate::medium::{Coefficient, Emission, Medium};
 
@@ -36,6 +37,8 @@ pub struct Scene<'a, W> {
     /// The voxel walk, for [`Tracking::Regular`].
     pub voxels: Option<&'a VoxelGrid>,
     pub tracking: Tracking,
+    /// The shadow rays' transmittance estimator under [`Tracking::DeltaRatio`].
+    pub transmittance: Transmittance,
     pub medium: Medium,
     pub camera: Camera,
     pub environment: Environment,

@@ -10,7 +10,7 @@ use integrator::render::{render, Coefficient, Medium, Scene, Settings, Tracking}
 use integrator::rng::Pcg32;
 use integrator::track::{
     delta_tracking, exact_transmittance, ratio_tracking, regular_tracking, residual_ratio_tracking,
-    Control, Extinction,
+    track_length, Control, Extinction,
 };
 use volume_core::bounds::CellBounds;
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
@@ -49,7 +49,12 @@ fn slab_transmittance_matches_exp_for_every_estimator_and_structure() {
     ];
     let n = 40_000;
     for s in &structures {
-        for est in ["ratio", "residual (minorant)", "residual (mean)", "delta"] {
+        for est in [
+            "ratio",
+            "residual (minorant)",
+            "residual (mean)",
+            "track length",
+        ] {
             let mut rng = Pcg32::new(9, 2);
             let (mut sum, mut sum2) = (0.0f64, 0.0f64);
             for _ in 0..n {
@@ -81,11 +86,7 @@ fn slab_transmittance_matches_exp_for_every_estimator_and_structure() {
                         )
                         .value,
                     ),
-                    _ => f64::from(u8::from(
-                        delta_tracking(s, &ext, &wr, 0.0, f32::INFINITY, &mut rng)
-                            .t
-                            .is_none(),
-                    )),
+                    _ => f64::from(track_length(s, &ext, &wr, 0.0, f32::INFINITY, &mut rng).value),
                 };
                 sum += x;
                 sum2 += x * x;

@@ -239,9 +239,9 @@ fn render_body(dir: &std::path::Path, body: &str) -> Vec<[f64; 3]> {
 }
 
 #[test]
-fn delta_ratio_and_regular_tracking_images_agree_on_a_shipped_frame() {
-    // Means over 4 × 4 blocks of 12 × 12 pixels; six seeds per tracker give each block's
-    // variance, and a block may differ by 4 σ̂ plus 0.5%.
+fn every_tracker_and_transmittance_estimator_agree_on_a_shipped_frame() {
+    // Means over 4 × 4 blocks of 12 × 12 pixels; six seeds per estimator give each block's
+    // variance, and a block may differ from delta + ratio tracking by 4 σ̂ plus 0.5%.
     let dir = tmp("trackers");
     let block_means = |px: &[[f64; 3]]| -> Vec<f64> {
         let mut out = vec![0.0; 16];
@@ -252,12 +252,12 @@ fn delta_ratio_and_regular_tracking_images_agree_on_a_shipped_frame() {
         out
     };
     // Per tracker and block: the mean over 6 seeds and the variance of that mean.
-    let stats = |tracking: &str| -> Vec<(f64, f64)> {
+    let stats = |render: &str| -> Vec<(f64, f64)> {
         let runs: Vec<Vec<f64>> = (1..=6)
             .map(|seed| {
                 block_means(&render_rgb(
                     &dir,
-                    &format!("spp = 16\nseed = {seed}\ntracking = \"{tracking}\""),
+                    &format!("spp = 16\nseed = {seed}\n{render}"),
                 ))
             })
             .collect();
@@ -270,13 +270,21 @@ fn delta_ratio_and_regular_tracking_images_agree_on_a_shipped_frame() {
             })
             .collect()
     };
-    let (d, r) = (stats("delta"), stats("regular"));
-    for k in 0..16 {
-        let ((md, vd), (mr, vr)) = (d[k], r[k]);
-        assert!(
-            (md - mr).abs() < 4.0 * (vd + vr).sqrt() + 0.005 * md.max(mr),
-            "block {k}: delta {md} vs regular {mr}"
-        );
+    let d = stats("tracking = \"delta\"");
+    for other in [
+        "tracking = \"regular\"",
+        "transmittance = \"residual_minorant\"",
+        "transmittance = \"residual_mean\"",
+        "transmittance = \"track_length\"",
+    ] {
+        let r = stats(other);
+        for k in 0..16 {
+            let ((md, vd), (mr, vr)) = (d[k], r[k]);
+            assert!(
+                (md - mr).abs() < 4.0 * (vd + vr).sqrt() + 0.005 * md.max(mr),
+                "block {k}: delta + ratio {md} vs {other}: {mr}"
+            );
+        }
     }
 }
 

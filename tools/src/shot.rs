@@ -31,6 +31,8 @@
 //! wavelengths = 4     # hero wavelengths per path: 1, 4 or 8
 //! tracking = "delta"  # delta (+ ratio) over the structure, or regular (+ exact)
 //! # time_limit = 30.0 # seconds: progressive passes of `spp` instead of one pass
+//! transmittance = "ratio" # shadow rays under delta tracking: ratio, residual_minorant,
+//!                         # residual_mean or track_length
 //! light_sampling = "nee" # or "equiangular" (with regular tracking): point and sphere
 //!                        # lights also sampled along each segment, MIS-combined
 //!
@@ -286,11 +288,19 @@ pub struct RenderSection {
     pub tracking: String,
     /// Render progressively (passes of `spp`) for about this many seconds instead.
     pub time_limit: Option<f64>,
+    /// Shadow rays' transmittance under delta tracking: `ratio`, `residual_minorant`,
+    /// `residual_mean` (residual ratio tracking with that control) or `track_length`.
+    #[serde(default = "default_transmittance")]
+    pub transmittance: String,
     /// Point and sphere lights by next-event estimation at collisions (`nee`), or also by
     /// equi-angular sampling along each segment, MIS-combined (`equiangular`; regular
     /// tracking only).
     #[serde(default = "default_light_sampling")]
     pub light_sampling: String,
+}
+
+fn default_transmittance() -> String {
+    "ratio".into()
 }
 
 fn default_light_sampling() -> String {
@@ -321,6 +331,7 @@ impl Default for RenderSection {
             tracking: default_tracking(),
             time_limit: None,
             light_sampling: default_light_sampling(),
+            transmittance: default_transmittance(),
         }
     }
 }
@@ -580,6 +591,18 @@ impl Shot {
         }
         if !["delta", "regular"].contains(&shot.render.tracking.as_str()) {
             return bad("render.tracking must be delta or regular");
+        }
+        if ![
+            "ratio",
+            "residual_minorant",
+            "residual_mean",
+            "track_length",
+        ]
+        .contains(&shot.render.transmittance.as_str())
+        {
+            return bad(
+                "render.transmittance must be ratio, residual_minorant, residual_mean or track_length",
+            );
         }
         if !["nee", "equiangular"].contains(&shot.render.light_sampling.as_str()) {
             return bad("render.light_sampling must be nee or equiangular");

@@ -10,6 +10,6 @@ mod transmittance;
 
 pub use free_flight::{delta_tracking, regular_tracking, Flight, TentativeCollisions};
 pub use transmittance::{
-    exact_transmittance, optical_depth, ratio_tracking, residual_ratio_tracking, Control, Estimate,
-    Extinction,
+    exact_transmittance, optical_depth, ratio_tracking, residual_ratio_tracking, track_length,
+    Control, Estimate, Extinction, Transmittance,
 };

@@ -120,6 +120,53 @@ pub fn residual_ratio_tracking<W: MajorantWalk>(
     e
 }
 
+/// Track-length transmittance (the course's "track-length estimator"): 1 when a delta-tracked
+/// free flight passes `t_max`, else 0. Unbiased and cheap per ray (it stops at the first
+/// real collision) but binary, so its variance is `T (1 − T)`.
+pub fn track_length<W: MajorantWalk>(
+    walk: &W,
+    ext: &Extinction<'_>,
+    ray: &WalkRay,
+    t_min: f32,
+    t_max: f32,
+    rng: &mut Pcg32,
+) -> Estimate {
+    let f = super::delta_tracking(walk, ext, ray, t_min, t_max, rng);
+    Estimate {
+        value: if f.t.is_none() { 1.0 } else { 0.0 },
+        lookups: f.lookups,
+        intervals: 0,
+    }
+}
+
+/// A transmittance estimator over a majorant walk, as a scene chooses it for shadow rays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Transmittance {
+    /// Ratio tracking, or residual ratio tracking with a control other than zero.
+    ResidualRatio(Control),
+    TrackLength,
+}
+
+impl Transmittance {
+    /// One estimate along `ray` over `[t_min, t_max]`.
+    pub fn estimate<W: MajorantWalk>(
+        self,
+        walk: &W,
+        ext: &Extinction<'_>,
+        ray: &WalkRay,
+        t_min: f32,
+        t_max: f32,
+        rng: &mut Pcg32,
+    ) -> Estimate {
+        match self {
+            Transmittance::ResidualRatio(c) => {
+                residual_ratio_tracking(walk, ext, c, ray, t_min, t_max, rng)
+            }
+            Transmittance::TrackLength => track_length(walk, ext, ray, t_min, t_max, rng),
+        }
+    }
+}
+
 /// Below this estimate, ratio tracking plays Russian roulette.
 const ROULETTE_BELOW: f32 = 0.05;
 

@@ -61,6 +61,9 @@ pub fn scene<'a>(
         walk: kd,
         voxels: None,
         tracking: Tracking::DeltaRatio,
+        transmittance: integrator::track::Transmittance::ResidualRatio(
+            integrator::track::Control::Zero,
+        ),
         medium,
         camera,
         environment: Environment { intensity: sky },

@@ -11,6 +11,7 @@ use integrator::phase::HenyeyGreenstein;
 use integrator::render::{
     render, render_for, Emission, Filter, Medium, Scene, Settings, Stats, Tracking,
 };
+use integrator::track::{Control, Transmittance};
 use volume_core::bounds::CellBounds;
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
 use volume_core::{Asset, Mix, Volume};
@@ -283,6 +284,12 @@ pub fn render_film_with(
         walk: &structure,
         voxels: voxels.as_ref(),
         tracking,
+        transmittance: match shot.render.transmittance.as_str() {
+            "residual_minorant" => Transmittance::ResidualRatio(Control::Minorant),
+            "residual_mean" => Transmittance::ResidualRatio(Control::Mean),
+            "track_length" => Transmittance::TrackLength,
+            _ => Transmittance::ResidualRatio(Control::Zero),
+        },
         medium: Medium {
             sigma_t,
             albedo,
