@@ -9,19 +9,98 @@
 //! course's slide 6; Wilkie et al. 2014, eq. 9; pbrt-v4's rescaled path PDFs): each
 //! wavelength `j` carries its throughput over the hero's PDF, `β_j = f_j / p_h`, and the ratio
 //! `r_j = p_j / p_h`; a light's contribution is `β_j · L_j / mean_k r_k = f_j L_j / mean_k p_k`.
+//!
+//! Several volume instances: null-collision trackers run through their merged walks
+//! ([`crate::track::MergedRay`]); a real collision belongs to instance `k` with probability
+//! `μ_k / Σ μ`, whose albedo and phase function then apply (a mixture of media).
 
 use glam::DVec3;
-use volume_core::walk::MajorantWalk;
+use volume_core::walk::{Interval, MajorantWalk};
 use volume_core::{Mix, WorldRay};
 
 use crate::equiangular::EquiAngular;
-use crate::medium::Emission;
-use crate::render::{Scene, Settings, Stats, Tracking};
+use crate::render::{Instance, Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
 use crate::spectrum::{Spectrum, Wavelengths};
+use crate::track::ray_medium::{Merge, Scaled};
 use crate::track::{
-    delta_tracking, optical_depth, regular_tracking, Extinction, TentativeCollisions,
+    delta_tracking_in, optical_depth, regular_tracking, Extinction, MergedRay, RayMedium,
+    SingleRay, TentativeCollisions,
 };
+
+/// The scene's volumes along one world ray: one walk, or several merged.
+enum Rays<'a, W> {
+    One(SingleRay<'a, W>),
+    Many(MergedRay<'a, W>),
+}
+
+/// [`Rays`]' intervals.
+enum RaysIter<A, B> {
+    One(A),
+    Many(B),
+}
+
+impl<A: Iterator<Item = Interval>, B: Iterator<Item = Interval>> Iterator for RaysIter<A, B> {
+    type Item = Interval;
+    #[inline]
+    fn next(&mut self) -> Option<Interval> {
+        match self {
+            RaysIter::One(a) => a.next(),
+            RaysIter::Many(b) => b.next(),
+        }
+    }
+}
+
+impl<W: MajorantWalk> RayMedium for Rays<'_, W> {
+    type Intervals<'b>
+        = RaysIter<Scaled<W::Walk<'b>>, Merge<Scaled<W::Walk<'b>>>>
+    where
+        Self: 'b;
+    #[inline]
+    fn intervals(&self, t_min: f32, t_max: f32) -> Self::Intervals<'_> {
+        match self {
+            Rays::One(r) => RaysIter::One(r.intervals(t_min, t_max)),
+            Rays::Many(m) => RaysIter::Many(m.intervals(t_min, t_max)),
+        }
+    }
+    #[inline]
+    fn mu(&self, t: f32) -> f32 {
+        match self {
+            Rays::One(r) => r.mu(t),
+            Rays::Many(m) => m.mu(t),
+        }
+    }
+}
+
+impl<'a, W> Rays<'a, W> {
+    /// The instances' walks of `ray`, each with the extinction `ext(k, instance)`.
+    fn new(
+        instances: &[Instance<'a, W>],
+        ray: &WorldRay,
+        ext: impl Fn(usize, &Instance<'a, W>) -> Extinction<'a>,
+    ) -> Option<Rays<'a, W>> {
+        let mut parts = instances.iter().enumerate().filter_map(|(k, i)| {
+            Some(SingleRay {
+                walk: i.walk,
+                ext: ext(k, i),
+                ray: i.volume.walk_ray(ray)?,
+            })
+        });
+        if instances.len() == 1 {
+            return parts.next().map(Rays::One);
+        }
+        let parts: Vec<_> = parts.collect();
+        (parts.len() == instances.len()).then_some(Rays::Many(MergedRay { parts }))
+    }
+
+    /// Each instance's walk of the ray.
+    fn parts(&self) -> &[SingleRay<'a, W>] {
+        match self {
+            Rays::One(r) => std::slice::from_ref(r),
+            Rays::Many(m) => &m.parts,
+        }
+    }
+}
 
 /// Where gathered emission goes: the path's throughput, wavelengths and radiance.
 struct Gather<'a, const N: usize> {
@@ -31,40 +110,37 @@ struct Gather<'a, const N: usize> {
 }
 
 /// Delta tracking that also gathers emission: tentative collisions at rate
-/// `μ̄ = majorant(sigma·mix + sampling_rate·flame)` (≥ the real extinction), each adding
-/// `beta · ε(x) / μ̄` to `l` before the real-or-null choice. The sum over the tentative
-/// collisions a path reaches is an unbiased estimate of `∫ T ε dt` up to its collision:
-/// a tentative collision at `t` occurs at rate μ̄ and is reached with probability `T(t)`.
+/// `μ̄ = majorant(sigma·mix + sampling_rate·flame)` summed over the instances (≥ the real
+/// extinction), each adding `beta · ε(x) / μ̄` to `l` before the real-or-null choice. The sum
+/// over the tentative collisions a path reaches is an unbiased estimate of `∫ T ε dt` up to
+/// its collision: a tentative collision at `t` occurs at rate μ̄ and is reached with
+/// probability `T(t)`.
 fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     s: &Scene<'_, W>,
-    ext: &Extinction<'_>,
-    em: &Emission,
-    ray: &volume_core::WalkRay,
+    sampling: &Rays<'_, W>,
+    real: &Rays<'_, W>,
     path: Gather<'_, N>,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> Option<f32> {
     let Gather { beta, w, l } = path;
-    let flame = s.volume.channel(volume_core::ChannelKind::Flame);
-    let sampling = Mix {
-        weights: [
-            ext.sigma * ext.mix.weights[0],
-            ext.sigma * ext.mix.weights[1] + em.sampling_rate,
-        ],
-    };
-    let mut tc = TentativeCollisions::new(s.walk.walk(ray, 0.0, f32::INFINITY, sampling), |iv| {
-        iv.majorant
-    });
+    let mut tc = TentativeCollisions::new(sampling.intervals(0.0, f32::INFINITY), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
-        let h = ray.at(t);
-        st.lookups += 1;
-        if let Some(fc) = flame {
-            let e = em.radiance(fc.sample_walk(h, s.volume.lookup(), 0), w);
+        for (inst, part) in s.instances.iter().zip(real.parts()) {
+            let (Some(em), Some(fc)) = (
+                &inst.medium.emission,
+                inst.volume.channel(volume_core::ChannelKind::Flame),
+            ) else {
+                continue;
+            };
+            st.lookups += 1;
+            let e = em.radiance(fc.sample_walk(part.ray.at(t), inst.volume.lookup(), 0), w);
             for ((a, v), b) in l.iter_mut().zip(e).zip(beta) {
                 *a += b * v / mu_bar;
             }
         }
-        if rng.next_f32() * mu_bar < ext.at(h) {
+        st.lookups += 1;
+        if rng.next_f32() * mu_bar < real.mu(t) {
             return Some(t);
         }
         st.null_collisions += 1;
@@ -72,17 +148,22 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     None
 }
 
-/// The wavelengths' cross sections along a path, and the hero's extinction that flights
-/// and ratio tracking sample with.
-struct Coefficients<'a, const N: usize> {
-    ext: Extinction<'a>,
+/// One instance's cross sections at a path's wavelengths.
+struct Coefficients<const N: usize> {
     /// σ_t per world unit per density unit, at each wavelength; the hero's is `sigma_t[0]`.
     sigma_t: Spectrum<N>,
     albedo: Spectrum<N>,
     chromatic: bool,
 }
 
-impl<const N: usize> Coefficients<'_, N> {
+impl<const N: usize> Coefficients<N> {
+    /// `exp(−(σ_j − σ_h) · depth)`: wavelength `j`'s transmittance over the hero's along a
+    /// stretch of density integral `depth`.
+    fn relative_transmittance(&self, depth: f32) -> Spectrum<N> {
+        let h = self.sigma_t[0];
+        self.sigma_t.map(|s| (-(s - h) * depth).exp())
+    }
+
     /// `mean_k r_k p_k(t)`: the wavelengths' free-flight densities of a collision at density
     /// `rho` after density integral `depth`, `p_k = σ_k ρ exp(−σ_k · depth)`, weighted by the
     /// path's PDF ratios `r` (the hero's flight sampled it; the balance heuristic over
@@ -94,42 +175,86 @@ impl<const N: usize> Coefficients<'_, N> {
         }
         sum / N as f32
     }
-
-    /// `exp(−(σ_j − σ_h) · depth)`: wavelength `j`'s transmittance over the hero's along a
-    /// stretch of density integral `depth`.
-    fn relative_transmittance(&self, depth: f32) -> Spectrum<N> {
-        let h = self.sigma_t[0];
-        self.sigma_t.map(|s| (-(s - h) * depth).exp())
-    }
 }
 
-/// Transmittance at every wavelength from `p` along unit `dir` up to `t_max`: the scene's
-/// estimator over the structure for grey extinction (ratio tracking by default), or exact
-/// over the voxel walk under regular tracking.
-fn shadow_transmittance<W: MajorantWalk, const N: usize>(
-    s: &Scene<'_, W>,
-    c: &Coefficients<'_, N>,
-    p: DVec3,
-    dir: DVec3,
-    t_max: f32,
-    rng: &mut Pcg32,
-    st: &mut Stats,
-) -> Spectrum<N> {
-    let Some(sr) = s.volume.walk_ray(&WorldRay { origin: p, dir }) else {
-        return [1.0; N];
-    };
-    match (s.tracking, s.voxels) {
-        (Tracking::Regular, Some(g)) => {
-            let d = optical_depth(g, s.volume, &sr, 0.0, t_max, c.ext.mix);
-            c.sigma_t.map(|sig| (-f64::from(sig) * d).exp() as f32)
+/// The scene as one path sees it: every instance's coefficients at its wavelengths.
+struct PathMedia<'s, 'a, W, const N: usize> {
+    s: &'s Scene<'a, W>,
+    coeff: Vec<Coefficients<N>>,
+}
+
+impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
+    /// Instance `k`'s extinction at the hero wavelength, which flights sample with.
+    fn ext(&self, k: usize) -> Extinction<'a> {
+        let i = &self.s.instances[k];
+        Extinction {
+            volume: i.volume,
+            mix: i.medium.mix,
+            sigma: self.coeff[k].sigma_t[0],
         }
-        _ => {
-            let e = s
-                .transmittance
-                .estimate(s.walk, &c.ext, &sr, 0.0, t_max, rng);
-            st.lookups += u64::from(e.lookups);
-            [e.value; N]
+    }
+
+    /// The instances' extinction along `ray`.
+    fn rays(&self, ray: &WorldRay) -> Option<Rays<'a, W>> {
+        Rays::new(&self.s.instances, ray, |k, _| self.ext(k))
+    }
+
+    /// What emission sampling tracks along `ray`: each instance's extinction plus its
+    /// emission-sampling rate on the flame channel.
+    fn sampling_rays(&self, ray: &WorldRay) -> Option<Rays<'a, W>> {
+        Rays::new(&self.s.instances, ray, |k, i| {
+            let e = self.ext(k);
+            let rate = i
+                .medium
+                .emission
+                .as_ref()
+                .map_or(0.0, |em| em.sampling_rate);
+            Extinction {
+                sigma: 1.0,
+                mix: Mix {
+                    weights: [
+                        e.sigma * e.mix.weights[0],
+                        e.sigma * e.mix.weights[1] + rate,
+                    ],
+                },
+                ..e
+            }
+        })
+    }
+
+    /// Transmittance at every wavelength from `p` along unit `dir` up to `t_max`: the
+    /// scene's estimator through the instances' merged walks for grey extinction (ratio
+    /// tracking by default), or exact over the voxel walk under regular tracking.
+    fn shadow(
+        &self,
+        p: DVec3,
+        dir: DVec3,
+        t_max: f32,
+        rng: &mut Pcg32,
+        st: &mut Stats,
+    ) -> Spectrum<N> {
+        let ray = WorldRay { origin: p, dir };
+        if let (Tracking::Regular, Some(g)) = (self.s.tracking, self.s.instances[0].voxels) {
+            let i = &self.s.instances[0];
+            let Some(sr) = i.volume.walk_ray(&ray) else {
+                return [1.0; N];
+            };
+            let d = optical_depth(g, i.volume, &sr, 0.0, t_max, i.medium.mix);
+            return self.coeff[0]
+                .sigma_t
+                .map(|sig| (-f64::from(sig) * d).exp() as f32);
         }
+        let Some(r) = self.rays(&ray) else {
+            return [1.0; N];
+        };
+        // One volume's walk monomorphised on its own: no dispatch per interval.
+        let est = self.s.transmittance;
+        let e = match &r {
+            Rays::One(one) => est.estimate(one, 0.0, t_max, rng),
+            Rays::Many(many) => est.estimate(many, 0.0, t_max, rng),
+        };
+        st.lookups += u64::from(e.lookups);
+        [e.value; N]
     }
 }
 
@@ -153,19 +278,25 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> (Spectrum<N>, Spectrum<N>, bool) {
-    let sigma_t = s.medium.sigma_t.eval(w);
-    let c = Coefficients {
-        // Flights are sampled with the hero's extinction.
-        ext: Extinction {
-            volume: s.volume,
-            mix: s.medium.mix,
-            sigma: sigma_t[0],
-        },
-        sigma_t,
-        albedo: s.medium.albedo.eval(w),
-        chromatic: s.medium.chromatic(),
+    let media = PathMedia {
+        s,
+        coeff: s
+            .instances
+            .iter()
+            .map(|i| Coefficients {
+                sigma_t: i.medium.sigma_t.eval(w),
+                albedo: i.medium.albedo.eval(w),
+                chromatic: i.medium.chromatic(),
+            })
+            .collect(),
     };
-    let ext = c.ext;
+    let emits = s.instances.iter().any(|i| i.medium.emission.is_some());
+    // Regular tracking, chromatic media and equi-angular sampling serve one instance
+    // (Scene::check): its voxel walk.
+    let voxels = match s.tracking {
+        Tracking::Regular => s.instances[0].voxels,
+        Tracking::DeltaRatio => None,
+    };
     let mut l = [0.0f32; N];
     // The emitted part of the radiance, kept apart for the emission AOV.
     let mut le = [0.0f32; N];
@@ -183,21 +314,24 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     let mut depth = 0u32;
     // Equi-angular sampling towards the point and sphere lights, MIS-combined with the
     // distance sampling of regular tracking (which has the PDF).
-    let equiangular = match (s.equiangular, s.tracking, s.voxels) {
-        (true, Tracking::Regular, Some(g)) if s.medium.emission.is_none() => Some(g),
-        _ => None,
+    let equiangular = voxels.filter(|_| s.equiangular && !emits);
+    // The throughput that multiplies a light: β_j / mean r.
+    let throughput = |beta: &Spectrum<N>, ratio: &Spectrum<N>| {
+        let mean = ratio.iter().sum::<f32>() / N as f32;
+        beta.map(|b| if mean > 0.0 { b / mean } else { 0.0 })
     };
-    let wi_of = |d: DVec3| d.as_vec3();
-    while let Some(wr) = s.volume.walk_ray(&WorldRay { origin, dir }) {
-        // The throughput that multiplies a light: β_j / mean r.
-        let throughput = |beta: &Spectrum<N>, ratio: &Spectrum<N>| {
-            let mean = ratio.iter().sum::<f32>() / N as f32;
-            beta.map(|b| if mean > 0.0 { b / mean } else { 0.0 })
+    loop {
+        let world = WorldRay { origin, dir };
+        let Some(rays) = media.rays(&world) else {
+            break;
         };
         // The segment's equi-angular samplers, one per light, and the path's PDF ratios
         // before it (both MIS weights need them).
         let prefix_ratio = ratio;
         let mean_prefix = prefix_ratio.iter().sum::<f32>() / N as f32;
+        let first = &s.instances[0];
+        let wr = rays.parts()[0].ray;
+        let c0 = &media.coeff[0];
         let range = equiangular.and_then(|g| g.clip(&wr, 0.0, f32::INFINITY));
         let samplers: Vec<Option<EquiAngular>> = match range {
             Some((a, b)) => s
@@ -214,60 +348,62 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 let te = ea.sample(u);
                 let h = wr.at(te as f32);
                 st.lookups += 1;
-                let rho = s.volume.extinction_walk(h, c.ext.mix);
+                let rho = first.volume.extinction_walk(h, first.medium.mix);
                 if rho <= 0.0 {
                     continue;
                 }
                 let pe = ea.pdf(te) as f32;
-                let de = optical_depth(g, s.volume, &wr, 0.0, te as f32, c.ext.mix) as f32;
+                let de =
+                    optical_depth(g, first.volume, &wr, 0.0, te as f32, first.medium.mix) as f32;
                 let xe = origin + te * dir;
                 let Some(ls) = light.sample(xe, u1, u2) else {
                     continue;
                 };
-                let tr = shadow_transmittance(s, &c, xe, ls.dir, ls.distance as f32, rng, st);
-                let f = s.medium.phase.eval(wi_of(dir), ls.dir.as_vec3()) * ls.weight;
+                let tr = media.shadow(xe, ls.dir, ls.distance as f32, rng, st);
+                let f = first.medium.phase.eval(dir.as_vec3(), ls.dir.as_vec3()) * ls.weight;
                 // f_j / (mean_k r_k p_k + mean r · p_ea): the balance heuristic over
                 // equi-angular and every wavelength's distance sampling.
-                let denom = c.flight_pdf(&prefix_ratio, rho, de) + mean_prefix * pe;
+                let denom = c0.flight_pdf(&prefix_ratio, rho, de) + mean_prefix * pe;
                 if denom.is_nan() || denom <= 0.0 {
                     continue;
                 }
                 let k: Spectrum<N> = std::array::from_fn(|j| {
-                    let sig = c.sigma_t[j];
-                    beta[j] * c.albedo[j] * sig * rho * (-sig * de).exp() * f * tr[j] / denom
+                    let sig = c0.sigma_t[j];
+                    beta[j] * c0.albedo[j] * sig * rho * (-sig * de).exp() * f * tr[j] / denom
                 });
                 add(&mut l, &k, spectrum);
             }
         }
-        let (hit, flight_depth) = if let Some(em) = &s.medium.emission {
+        let (hit, flight_depth) = if emits {
             let gather = Gather {
                 beta: throughput(&beta, &ratio),
                 w,
                 l: &mut le,
             };
-            (
-                delta_tracking_emissive(s, &ext, em, &wr, gather, rng, st),
-                0.0,
-            )
+            let sampling = media.sampling_rays(&world);
+            let t = sampling.and_then(|sr| delta_tracking_emissive(s, &sr, &rays, gather, rng, st));
+            (t, 0.0)
         } else {
-            let f = match (s.tracking, s.voxels) {
-                (Tracking::Regular, Some(g)) => {
-                    regular_tracking(g, &ext, &wr, 0.0, f32::INFINITY, rng)
-                }
-                _ => delta_tracking(s.walk, &ext, &wr, 0.0, f32::INFINITY, rng),
+            let f = match voxels {
+                Some(g) => regular_tracking(g, &media.ext(0), &wr, 0.0, f32::INFINITY, rng),
+                None => match &rays {
+                    Rays::One(one) => delta_tracking_in(one, 0.0, f32::INFINITY, rng),
+                    Rays::Many(many) => delta_tracking_in(many, 0.0, f32::INFINITY, rng),
+                },
             };
             st.lookups += u64::from(f.lookups);
             st.null_collisions += u64::from(f.null_collisions);
             (f.t, f.depth)
         };
-        // Chromatic extinction: every wavelength's free-flight PDF and throughput relative
-        // to the hero's (regular tracking: the flight's density integral gives them all).
-        // At a collision p_j ∝ σ_j T_j, f_j ∝ albedo_j σ_j T_j; on escape both are T_j.
-        if c.chromatic {
-            let rel = c.relative_transmittance(flight_depth);
+        // Chromatic extinction (one instance, regular tracking): every wavelength's
+        // free-flight PDF and throughput relative to the hero's (the flight's density
+        // integral gives them all). At a collision p_j ∝ σ_j T_j, f_j ∝ albedo_j σ_j T_j; on
+        // escape both are T_j.
+        if c0.chromatic {
+            let rel = c0.relative_transmittance(flight_depth);
             for j in 0..N {
                 let k = if hit.is_some() {
-                    rel[j] * c.sigma_t[j] / c.sigma_t[0]
+                    rel[j] * c0.sigma_t[j] / c0.sigma_t[0]
                 } else {
                     rel[j]
                 };
@@ -290,31 +426,46 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             }
             break;
         };
+        // Which instance the collision belongs to: in proportion to its extinction there.
+        let k = match &rays {
+            Rays::One(_) => 0,
+            Rays::Many(m) => {
+                let mus: Vec<f32> = m.parts.iter().map(|p| p.mu(t)).collect();
+                let mut u = rng.next_f32() * mus.iter().sum::<f32>();
+                mus.iter()
+                    .position(|&mu| {
+                        u -= mu;
+                        u < 0.0
+                    })
+                    .unwrap_or(mus.len() - 1)
+            }
+        };
+        let phase = s.instances[k].medium.phase;
         let p = origin + f64::from(t) * dir;
-        for (b, a) in beta.iter_mut().zip(c.albedo) {
+        for (b, a) in beta.iter_mut().zip(media.coeff[k].albedo) {
             *b *= a;
         }
         let thr = throughput(&beta, &ratio);
         let wi = dir.as_vec3();
         if let (Some(sun), Some(irr)) = (&s.sun, &sun_irradiance) {
             let d = sun.sample(rng.next_f32(), rng.next_f32());
-            let tr = shadow_transmittance(s, &c, p, d, f32::INFINITY, rng, st);
-            let f = s.medium.phase.eval(wi, d.as_vec3());
+            let tr = media.shadow(p, d, f32::INFINITY, rng, st);
+            let f = phase.eval(wi, d.as_vec3());
             add(&mut l, &std::array::from_fn(|j| thr[j] * f * tr[j]), irr);
         }
         // With equi-angular sampling, this vertex's share of the balance heuristic.
         let rho_here = if samplers.iter().any(Option::is_some) {
             st.lookups += 1;
-            s.volume.extinction_walk(wr.at(t), c.ext.mix)
+            first.volume.extinction_walk(wr.at(t), first.medium.mix)
         } else {
             0.0
         };
         for ((light, spectrum), i) in s.lights.iter().zip(&light_spectra).zip(0..) {
             if let Some(ls) = light.sample(p, rng.next_f32(), rng.next_f32()) {
-                let tr = shadow_transmittance(s, &c, p, ls.dir, ls.distance as f32, rng, st);
-                let mut f = s.medium.phase.eval(wi, ls.dir.as_vec3()) * ls.weight;
+                let tr = media.shadow(p, ls.dir, ls.distance as f32, rng, st);
+                let mut f = phase.eval(wi, ls.dir.as_vec3()) * ls.weight;
                 if let Some(Some(ea)) = samplers.get(i) {
-                    let a = c.flight_pdf(&prefix_ratio, rho_here, flight_depth);
+                    let a = c0.flight_pdf(&prefix_ratio, rho_here, flight_depth);
                     let b = mean_prefix * ea.pdf(f64::from(t)) as f32;
                     if a + b > 0.0 {
                         f *= a / (a + b);
@@ -335,8 +486,8 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 rng.next_f32(),
             ]);
             if pdf_l > 0.0 {
-                let tr = shadow_transmittance(s, &c, p, dir_l, f32::INFINITY, rng, st);
-                let f = s.medium.phase.eval(wi, dir_l.as_vec3());
+                let tr = media.shadow(p, dir_l, f32::INFINITY, rng, st);
+                let f = phase.eval(wi, dir_l.as_vec3());
                 let wt = pdf_l as f32 / (pdf_l as f32 + f);
                 let k = f * wt / pdf_l as f32;
                 add(
@@ -359,8 +510,8 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 *b /= q;
             }
         }
-        let wo = s.medium.phase.sample(wi, rng.next_f32(), rng.next_f32());
-        phase_pdf = Some(s.medium.phase.eval(wi, wo));
+        let wo = phase.sample(wi, rng.next_f32(), rng.next_f32());
+        phase_pdf = Some(phase.eval(wi, wo));
         origin = p;
         dir = DVec3::new(f64::from(wo.x), f64::from(wo.y), f64::from(wo.z));
     }

@@ -30,16 +30,24 @@ pub enum Tracking {
     Regular,
 }
 
-/// What is rendered.
-pub struct Scene<'a, W> {
+/// One volume in the scene: its field (placed in the world by its channels' transforms),
+/// its majorant walk, its voxel walk (for regular tracking) and its medium. Instances may
+/// overlap: their walks merge front to back with summed majorants.
+pub struct Instance<'a, W> {
     pub volume: &'a Volume,
     pub walk: &'a W,
     /// The voxel walk, for [`Tracking::Regular`].
     pub voxels: Option<&'a VoxelGrid>,
+    pub medium: Medium,
+}
+
+/// What is rendered.
+pub struct Scene<'a, W> {
+    /// The volumes (at least one).
+    pub instances: Vec<Instance<'a, W>>,
     pub tracking: Tracking,
     /// The shadow rays' transmittance estimator under [`Tracking::DeltaRatio`].
     pub transmittance: Transmittance,
-    pub medium: Medium,
     pub camera: Camera,
     pub environment: Environment,
     pub sun: Option<Sun>,
@@ -56,6 +64,8 @@ pub struct Scene<'a, W> {
 /// A scene the renderer cannot render as asked.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum SceneError {
+    #[error("the scene has no volume")]
+    NoVolume,
     #[error(
         "the extinction varies with wavelength (chromatic medium): delta tracking samples one \
          flight whose PDF at the other wavelengths is unknown; use regular tracking (hero \
@@ -67,8 +77,13 @@ pub enum SceneError {
          delta tracking, which cannot serve a chromatic medium; use a grey sigma_t"
     )]
     ChromaticEmission,
-    #[error("regular tracking needs the voxel walk (Scene::voxels)")]
+    #[error("regular tracking needs the voxel walk (Instance::voxels)")]
     NoVoxelWalk,
+    #[error(
+        "regular tracking (and so chromatic media and equi-angular sampling) renders one \
+         volume instance; several overlapping instances need delta tracking"
+    )]
+    RegularManyInstances,
     #[error(
         "equi-angular sampling is MIS-combined with distance sampling, whose PDF only regular \
          tracking has: use tracking = regular (and no emission)"
@@ -79,20 +94,27 @@ pub enum SceneError {
 impl<W> Scene<'_, W> {
     /// Whether the renderer can render this scene unbiased as asked.
     pub fn check(&self) -> Result<(), SceneError> {
-        if self.tracking == Tracking::Regular && self.voxels.is_none() {
-            return Err(SceneError::NoVoxelWalk);
+        let first = self.instances.first().ok_or(SceneError::NoVolume)?;
+        let emits = self.instances.iter().any(|i| i.medium.emission.is_some());
+        if self.tracking == Tracking::Regular {
+            if self.instances.len() > 1 {
+                return Err(SceneError::RegularManyInstances);
+            }
+            if first.voxels.is_none() {
+                return Err(SceneError::NoVoxelWalk);
+            }
         }
-        if self.equiangular
-            && (self.tracking != Tracking::Regular || self.medium.emission.is_some())
-        {
+        if self.equiangular && (self.tracking != Tracking::Regular || emits) {
             return Err(SceneError::EquiAngularNeedsRegular);
         }
-        if self.medium.chromatic() {
-            if self.medium.emission.is_some() {
-                return Err(SceneError::ChromaticEmission);
-            }
-            if self.tracking != Tracking::Regular {
-                return Err(SceneError::ChromaticNullCollisions);
+        for i in &self.instances {
+            if i.medium.chromatic() {
+                if i.medium.emission.is_some() {
+                    return Err(SceneError::ChromaticEmission);
+                }
+                if self.tracking != Tracking::Regular {
+                    return Err(SceneError::ChromaticNullCollisions);
+                }
             }
         }
         Ok(())

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{along_x, cube, grey, luminance, scene, settings, walks};
+use common::{along_x, cube, grey, luminance, scene, settings, walks, with_voxels};
 use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::render::{render, Coefficient, Medium, Scene, Settings, Tracking};
@@ -177,28 +177,30 @@ fn furnace(
     let cells = CellBounds::new(&v);
     let kd = KdTree::build(&cells, KdParams::default());
     let voxels = VoxelGrid::build(&cells);
-    let scene = Scene {
-        tracking,
-        voxels: Some(&voxels),
-        ..scene(
-            &v,
-            &kd,
-            Medium {
-                sigma_t,
-                ..grey(4.0, 1.0, g)
-            },
-            Camera::look_at(
-                DVec3::new(0.5, -1.5, 0.5),
-                DVec3::new(0.5, 0.5, 0.5),
-                DVec3::Z,
-                40.0,
-                16,
-                16,
+    let scene = with_voxels(
+        Scene {
+            tracking,
+            ..scene(
+                &v,
+                &kd,
+                Medium {
+                    sigma_t,
+                    ..grey(4.0, 1.0, g)
+                },
+                Camera::look_at(
+                    DVec3::new(0.5, -1.5, 0.5),
+                    DVec3::new(0.5, 0.5, 0.5),
+                    DVec3::Z,
+                    40.0,
+                    16,
+                    16,
+                )
+                .expect("camera"),
+                1.0,
             )
-            .expect("camera"),
-            1.0,
-        )
-    };
+        },
+        &voxels,
+    );
     let settings = settings(16, 16, 64, 1, 0);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -424,18 +426,20 @@ fn single_scattering_from_a_point_or_sphere_light_matches_quadrature() {
             // The truth is a point light's; a sphere is near enough to one only far away.
             let radii: &[f64] = if z > 1.0 { &[0.0, 0.05] } else { &[0.0] };
             for &radius in radii {
-                let scene = Scene {
-                    lights: vec![integrator::light::PointLight::new(
-                        DVec3::new(0.5, 0.5, z),
-                        radius,
-                        3000.0,
-                        intensity,
-                    )],
-                    tracking,
-                    voxels: Some(&voxels),
-                    equiangular,
-                    ..scene(&v, &kd, grey(mu as f32, albedo as f32, 0.0), camera, 0.0)
-                };
+                let scene = with_voxels(
+                    Scene {
+                        lights: vec![integrator::light::PointLight::new(
+                            DVec3::new(0.5, 0.5, z),
+                            radius,
+                            3000.0,
+                            intensity,
+                        )],
+                        tracking,
+                        equiangular,
+                        ..scene(&v, &kd, grey(mu as f32, albedo as f32, 0.0), camera, 0.0)
+                    },
+                    &voxels,
+                );
                 let settings = settings(4, 4, 8192, 12, 1);
                 let (film, _) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
                 let (mean, sd) = luminance(&film);

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{along_x, cube, grey, mean_xyz, scene, settings, walks};
+use common::{along_x, cube, grey, mean_xyz, scene, settings, walks, with_voxels};
 use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::render::{render, Coefficient, Medium, Scene, SceneError, Tracking};
@@ -35,20 +35,22 @@ fn light_through_a_chromatic_absorbing_slab_matches_each_wavelengths_transmittan
     }
     let truth = truth.map(|t| t / y_int);
     for n in [1, 4, 8] {
-        let scene = Scene {
-            tracking: Tracking::Regular,
-            voxels: Some(&voxels),
-            ..scene(
-                &v,
-                &kd,
-                Medium {
-                    sigma_t: sigma.clone(),
-                    ..grey(1.0, 0.0, 0.0)
-                },
-                along_x(),
-                1.0,
-            )
-        };
+        let scene = with_voxels(
+            Scene {
+                tracking: Tracking::Regular,
+                ..scene(
+                    &v,
+                    &kd,
+                    Medium {
+                        sigma_t: sigma.clone(),
+                        ..grey(1.0, 0.0, 0.0)
+                    },
+                    along_x(),
+                    1.0,
+                )
+            },
+            &voxels,
+        );
         let s = settings(4, 4, 4096, 11, 0);
         let film = match n {
             1 => render::<_, 1>(&scene, &s, &|| {}),
@@ -88,22 +90,24 @@ fn hero_mis_agrees_with_single_wavelength_paths_in_a_scattering_chromatic_medium
     )
     .expect("camera");
     let image = |n: usize, seed: u64| {
-        let scene = Scene {
-            tracking: Tracking::Regular,
-            voxels: Some(&voxels),
-            sun: integrator::light::Sun::new(DVec3::new(0.3, -0.5, 1.0), 5800.0, 2.0),
-            ..scene(
-                &v,
-                &kd,
-                Medium {
-                    sigma_t: Coefficient::table(&[400.0, 700.0], &[1.0, 6.0]).expect("table"),
-                    albedo: Coefficient::reflectance([0.9, 0.7, 0.5]),
-                    ..grey(1.0, 0.0, 0.3)
-                },
-                camera,
-                0.3,
-            )
-        };
+        let scene = with_voxels(
+            Scene {
+                tracking: Tracking::Regular,
+                sun: integrator::light::Sun::new(DVec3::new(0.3, -0.5, 1.0), 5800.0, 2.0),
+                ..scene(
+                    &v,
+                    &kd,
+                    Medium {
+                        sigma_t: Coefficient::table(&[400.0, 700.0], &[1.0, 6.0]).expect("table"),
+                        albedo: Coefficient::reflectance([0.9, 0.7, 0.5]),
+                        ..grey(1.0, 0.0, 0.3)
+                    },
+                    camera,
+                    0.3,
+                )
+            },
+            &voxels,
+        );
         let s = settings(8, 8, 1024, seed, 0);
         match n {
             1 => render::<_, 1>(&scene, &s, &|| {}),

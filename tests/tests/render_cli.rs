@@ -128,6 +128,21 @@ fn bad_shot_files_get_clear_errors() {
             "increasing wavelengths",
         ),
         (
+            edit("[medium]", "voxel_center = \"middle\"\n[medium]"),
+            "volume.voxel_center must be cell or index",
+        ),
+        (
+            edit(
+                "[medium]",
+                "[[instance]]\nfile = \"a.vdb\"\ng = 2.0\n[medium]",
+            ),
+            "instance 1: g must lie in",
+        ),
+        (
+            edit("[medium]", "grids = { smoke = \"density\" }\n[medium]"),
+            "unknown channel 'smoke'",
+        ),
+        (
             edit("fluid_data_0020.vdb", "fluid_data_9999.vdb"),
             "fluid_data_9999.vdb",
         ),
@@ -213,15 +228,6 @@ fn one_four_and_eight_wavelengths_agree_on_a_shipped_frame() {
 }
 
 /// Renders the test smoke shot with `render` lines replaced, returning RGB per pixel.
-fn render_rgb(dir: &std::path::Path, render: &str) -> Vec<[f64; 3]> {
-    let s = smoke_shot(dir, "");
-    let body = std::fs::read_to_string(&s)
-        .expect("read")
-        .replace("[render]\nspp = 8", &format!("[render]\n{render}"));
-    render_body(dir, &body)
-}
-
-/// Renders the shot text `body` in `dir`, returning RGB per pixel of its 48 × 48 image.
 fn render_body(dir: &std::path::Path, body: &str) -> Vec<[f64; 3]> {
     let s = shot(dir, body);
     let r = plume(&["render", s.to_str().expect("utf-8")]);
@@ -238,11 +244,9 @@ fn render_body(dir: &std::path::Path, body: &str) -> Vec<[f64; 3]> {
     img.layer_data.channel_data.pixels
 }
 
-#[test]
-fn every_tracker_and_transmittance_estimator_agree_on_a_shipped_frame() {
-    // Means over 4 × 4 blocks of 12 × 12 pixels; six seeds per estimator give each block's
-    // variance, and a block may differ from delta + ratio tracking by 4 σ̂ plus 0.5%.
-    let dir = tmp("trackers");
+/// Means over 4 × 4 blocks of 12 × 12 pixels of the 48 × 48 smoke shot, over six seeds:
+/// each block's mean and the variance of that mean. `body(seed)` is the shot file.
+fn block_stats(dir: &std::path::Path, body: impl Fn(u64) -> String) -> Vec<(f64, f64)> {
     let block_means = |px: &[[f64; 3]]| -> Vec<f64> {
         let mut out = vec![0.0; 16];
         for (i, p) in px.iter().enumerate() {
@@ -251,41 +255,91 @@ fn every_tracker_and_transmittance_estimator_agree_on_a_shipped_frame() {
         }
         out
     };
-    // Per tracker and block: the mean over 6 seeds and the variance of that mean.
-    let stats = |render: &str| -> Vec<(f64, f64)> {
-        let runs: Vec<Vec<f64>> = (1..=6)
-            .map(|seed| {
-                block_means(&render_rgb(
-                    &dir,
-                    &format!("spp = 16\nseed = {seed}\n{render}"),
-                ))
-            })
-            .collect();
-        (0..16)
-            .map(|k| {
-                let xs: Vec<f64> = runs.iter().map(|r| r[k]).collect();
-                let m = xs.iter().sum::<f64>() / 6.0;
-                let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 5.0 / 6.0;
-                (m, v)
-            })
-            .collect()
-    };
-    let d = stats("tracking = \"delta\"");
+    let runs: Vec<Vec<f64>> = (1..=6)
+        .map(|seed| block_means(&render_body(dir, &body(seed))))
+        .collect();
+    (0..16)
+        .map(|k| {
+            let xs: Vec<f64> = runs.iter().map(|r| r[k]).collect();
+            let m = xs.iter().sum::<f64>() / 6.0;
+            let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 5.0 / 6.0;
+            (m, v)
+        })
+        .collect()
+}
+
+/// Each block of `a` and `b` within 4 σ̂ plus 0.5%.
+fn assert_blocks_agree(a: &[(f64, f64)], b: &[(f64, f64)], what: &str) {
+    for (k, ((ma, va), (mb, vb))) in a.iter().zip(b).enumerate() {
+        assert!(
+            (ma - mb).abs() < 4.0 * (va + vb).sqrt() + 0.005 * ma.max(*mb),
+            "block {k}: {ma} vs {what}: {mb}"
+        );
+    }
+}
+
+/// The smoke shot at 16 spp with `render` lines in its `[render]` table.
+fn smoke_body(dir: &std::path::Path, render: &str) -> String {
+    std::fs::read_to_string(smoke_shot(dir, ""))
+        .expect("read")
+        .replace(
+            "[render]\nspp = 8",
+            &format!("[render]\nspp = 16\n{render}"),
+        )
+}
+
+#[test]
+fn every_tracker_and_transmittance_estimator_agree_on_a_shipped_frame() {
+    // Against delta + ratio tracking, six seeds each.
+    let dir = tmp("trackers");
+    let d = block_stats(&dir, |seed| smoke_body(&dir, &format!("seed = {seed}")));
     for other in [
         "tracking = \"regular\"",
         "transmittance = \"residual_minorant\"",
         "transmittance = \"residual_mean\"",
         "transmittance = \"track_length\"",
     ] {
-        let r = stats(other);
-        for k in 0..16 {
-            let ((md, vd), (mr, vr)) = (d[k], r[k]);
-            assert!(
-                (md - mr).abs() < 4.0 * (vd + vr).sqrt() + 0.005 * md.max(mr),
-                "block {k}: delta + ratio {md} vs {other}: {mr}"
-            );
-        }
+        let r = block_stats(&dir, |seed| {
+            smoke_body(&dir, &format!("seed = {seed}\n{other}"))
+        });
+        assert_blocks_agree(&d, &r, other);
     }
+}
+
+#[test]
+fn two_coincident_instances_at_half_density_render_like_one() {
+    // The same frame twice at density_scale 0.5 (walks merged, majorants summed, collisions
+    // shared between them) against the frame once.
+    let dir = tmp("instances");
+    let one = block_stats(&dir, |seed| smoke_body(&dir, &format!("seed = {seed}")));
+    let vdb = data().join("smoke/fluid_data_0020.vdb");
+    let two = block_stats(&dir, |seed| {
+        smoke_body(&dir, &format!("seed = {seed}")).replace(
+            "[medium]",
+            &format!(
+                "density_scale = 0.5\n[[instance]]\nfile = \"{}\"\ndensity_scale = 0.5\nscale = 1.0\n[medium]",
+                vdb.display()
+            ),
+        )
+    });
+    assert_blocks_agree(&one, &two, "two half-density instances");
+    // Moved out of the camera's view, the second instance leaves a dimmer, different image.
+    let moved = block_stats(&dir, |seed| {
+        smoke_body(&dir, &format!("seed = {seed}")).replace(
+            "[medium]",
+            &format!(
+                "density_scale = 0.5\n[[instance]]\nfile = \"{}\"\ndensity_scale = 0.5\ntranslate = [0.0, 0.0, 30.0]\n[medium]",
+                vdb.display()
+            ),
+        )
+    });
+    let centre = 5; // a block on the plume
+    assert!(
+        moved[centre].0 < one[centre].0 - 4.0 * (one[centre].1 + moved[centre].1).sqrt(),
+        "moving one half away should thin the plume: {:?} vs {:?}",
+        moved[centre],
+        one[centre]
+    );
 }
 
 #[test]

@@ -4,6 +4,13 @@
 //! [volume]
 //! file = "../smoke/fluid_data_0020.vdb"   # a .vdb frame or a .plume asset, relative to this file
 //! structure = "kdtree"                    # global | supervoxel | kdtree
+//! # grids = { density = "density_noise" } # VDB grid per channel (Mantaflow's names by default)
+//! # voxel_center = "cell"                 # or "index" (OpenVDB's: values at integer points)
+//! # scale = 1.0  rotate = [0, 0, 0]  translate = [0, 0, 0]   # placement (degrees; xyz)
+//! # density_scale = 1.0  albedo = 0.9  g = 0.3               # over [medium], this volume only
+//!
+//! # [[instance]]      # optional, repeatable: more volumes, with the keys of [volume]; they
+//! # file = "…"        # may overlap (their walks merge with summed majorants; delta tracking)
 //!
 //! [medium]
 //! sigma_t = 60.0      # extinction per world unit (m⁻¹) per density unit
@@ -70,6 +77,9 @@ use serde::Deserialize;
 #[serde(deny_unknown_fields)]
 pub struct Shot {
     pub volume: VolumeSection,
+    /// Further volumes: `[[instance]]` tables, with the keys of `[volume]`.
+    #[serde(default, rename = "instance")]
+    pub instances: Vec<VolumeSection>,
     pub medium: MediumSection,
     pub camera: CameraSection,
     #[serde(default)]
@@ -127,12 +137,81 @@ fn default_sampling_rate() -> f32 {
     20.0
 }
 
+/// A volume instance: `[volume]`, and any further `[[instance]]` tables, which may overlap.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VolumeSection {
     pub file: PathBuf,
     #[serde(default = "default_structure")]
     pub structure: String,
+    /// VDB grid names per channel (`density = "smoke"`), over Mantaflow's names.
+    #[serde(default)]
+    pub grids: std::collections::BTreeMap<String, String>,
+    /// Where voxel values sit: `cell` (i + ½, Mantaflow's and Cycles') or `index` (OpenVDB's).
+    #[serde(default = "default_voxel_center")]
+    pub voxel_center: String,
+    /// Placement in the world: scale, then rotate (degrees about x, then y, then z), then
+    /// translate.
+    #[serde(default)]
+    pub translate: [f64; 3],
+    #[serde(default = "default_scale")]
+    pub scale: ScaleValue,
+    #[serde(default)]
+    pub rotate: [f64; 3],
+    /// Multiplies this instance's density (and flame) extinction.
+    #[serde(default = "default_density_scale")]
+    pub density_scale: f32,
+    /// This instance's albedo and g, over the shot's `[medium]`.
+    pub albedo: Option<SpectrumValue>,
+    pub g: Option<f32>,
+}
+
+/// A uniform or per-axis scale.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum ScaleValue {
+    Uniform(f64),
+    Axes([f64; 3]),
+}
+
+impl ScaleValue {
+    pub fn axes(self) -> [f64; 3] {
+        match self {
+            ScaleValue::Uniform(s) => [s; 3],
+            ScaleValue::Axes(a) => a,
+        }
+    }
+}
+
+fn default_scale() -> ScaleValue {
+    ScaleValue::Uniform(1.0)
+}
+
+fn default_density_scale() -> f32 {
+    1.0
+}
+
+fn default_voxel_center() -> String {
+    "cell".into()
+}
+
+impl VolumeSection {
+    /// The instance's placement `world' = linear · world + translation`.
+    pub fn placement(&self) -> (glam::DMat3, glam::DVec3) {
+        let [rx, ry, rz] = self.rotate.map(f64::to_radians);
+        let r = glam::DMat3::from_rotation_z(rz)
+            * glam::DMat3::from_rotation_y(ry)
+            * glam::DMat3::from_rotation_x(rx);
+        (
+            r * glam::DMat3::from_diagonal(glam::DVec3::from(self.scale.axes())),
+            glam::DVec3::from(self.translate),
+        )
+    }
+
+    /// Whether the placement is the identity.
+    pub fn placed(&self) -> bool {
+        self.translate != [0.0; 3] || self.rotate != [0.0; 3] || self.scale.axes() != [1.0; 3]
+    }
 }
 
 fn default_structure() -> String {
@@ -185,7 +264,7 @@ impl SpectrumValue {
     }
 
     /// As a coefficient: `bounded` ones (albedo) are reflectance-like.
-    fn coefficient(&self, bounded: bool) -> Option<Coefficient> {
+    pub fn coefficient(&self, bounded: bool) -> Option<Coefficient> {
         Some(match self {
             SpectrumValue::Scalar(v) => Coefficient::Constant(*v),
             SpectrumValue::Rgb(c) if bounded => Coefficient::reflectance(*c),
@@ -466,6 +545,9 @@ impl Shot {
             }
         };
         shot.volume.file = resolve(&shot.volume.file);
+        for i in &mut shot.instances {
+            i.file = resolve(&i.file);
+        }
         shot.output.exr = resolve(&shot.output.exr);
         shot.output.png = shot.output.png.as_deref().map(resolve);
         shot.environment.map = shot.environment.map.as_deref().map(resolve);
@@ -606,6 +688,55 @@ impl Shot {
         }
         if !["nee", "equiangular"].contains(&shot.render.light_sampling.as_str()) {
             return bad("render.light_sampling must be nee or equiangular");
+        }
+        for (n, v) in std::iter::once(&shot.volume)
+            .chain(&shot.instances)
+            .enumerate()
+        {
+            let key = |k: &str| {
+                if n == 0 {
+                    format!("volume.{k}")
+                } else {
+                    format!("instance {n}: {k}")
+                }
+            };
+            if !["cell", "index"].contains(&v.voxel_center.as_str()) {
+                return bad(&format!("{} must be cell or index", key("voxel_center")));
+            }
+            if let Some(k) = v
+                .grids
+                .keys()
+                .find(|k| volume_core::ChannelKind::from_name(k).is_none())
+            {
+                return bad(&format!(
+                    "{} names an unknown channel '{k}' (density, temperature, flame, velocity)",
+                    key("grids")
+                ));
+            }
+            let (linear, t) = v.placement();
+            if !(linear.is_finite() && t.is_finite() && linear.determinant().abs() > 1e-12) {
+                return bad(&format!(
+                    "{} must be finite and non-zero (with rotate and translate)",
+                    key("scale")
+                ));
+            }
+            if !(v.density_scale.is_finite() && v.density_scale >= 0.0) {
+                return bad(&format!("{} must be ≥ 0", key("density_scale")));
+            }
+            if v.g.is_some_and(|g| !(g > -1.0 && g < 1.0)) {
+                return bad(&format!("{} must lie in (−1, 1)", key("g")));
+            }
+            if v.albedo.as_ref().is_some_and(|a| {
+                a.values().iter().any(|x| !(0.0..=1.0).contains(x)) || a.coefficient(true).is_none()
+            }) {
+                return bad(&format!("{} must lie in [0, 1]", key("albedo")));
+            }
+            if !["global", "supervoxel", "kdtree"].contains(&v.structure.as_str()) {
+                return bad(&format!(
+                    "{} must be global, supervoxel or kdtree",
+                    key("structure")
+                ));
+            }
         }
         if !["global", "supervoxel", "kdtree"].contains(&shot.volume.structure.as_str()) {
             return bad("volume.structure must be global, supervoxel or kdtree");

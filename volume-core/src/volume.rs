@@ -70,6 +70,35 @@ impl Volume {
         })
     }
 
+    /// The same volume placed by `linear` and `translation` (`world' = linear · world +
+    /// translation`): every channel's index-to-world transform is composed with it, so the
+    /// bricks, their bounds and every structure built on them are unchanged (instances).
+    pub fn transformed(
+        &self,
+        linear: glam::DMat3,
+        translation: DVec3,
+    ) -> Result<Volume, crate::space::SpaceError> {
+        let channels = self
+            .channels
+            .iter()
+            .map(|c| {
+                let t = &c.transform;
+                Ok(Channel {
+                    transform: crate::space::IndexTransform::new(
+                        linear * t.linear(),
+                        linear * t.translation() + translation,
+                    )?,
+                    ..c.clone()
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Volume {
+            channels,
+            lookup: self.lookup,
+            center: self.center,
+        })
+    }
+
     /// The channel of `kind`, if present.
     pub fn channel(&self, kind: ChannelKind) -> Option<&Channel> {
         self.channels.iter().find(|c| c.kind == kind)
@@ -129,5 +158,52 @@ impl Volume {
     /// Active voxels over all channels.
     pub fn active_voxels(&self) -> u64 {
         self.channels.iter().map(Channel::active_voxels).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::builder::{ChannelBuilder, NonFinitePolicy, TileInput};
+    use crate::space::IndexTransform;
+    use glam::DMat3;
+
+    #[test]
+    fn a_transformed_volume_holds_the_same_field_at_the_moved_points() {
+        let mut b = ChannelBuilder::new(
+            ChannelKind::Density,
+            IndexTransform::uniform(0.1),
+            NonFinitePolicy::Reject,
+        );
+        for (i, v) in [0.5f32, 1.0].into_iter().enumerate() {
+            b.add_tile(&TileInput {
+                origin: [8 * i as i32, 0, 0],
+                dim: 8,
+                value: [v, 0.0, 0.0],
+            })
+            .expect("tile");
+        }
+        let v = Volume::new(
+            vec![b.finish().expect("build").0],
+            Lookup::Trilinear,
+            VoxelCenter::Cell,
+        )
+        .expect("volume");
+        let linear = DMat3::from_rotation_z(0.7) * DMat3::from_diagonal(DVec3::new(2.0, 1.0, 0.5));
+        let shift = DVec3::new(3.0, -1.0, 0.25);
+        let moved = v.transformed(linear, shift).expect("transform");
+        let d0 = v.channel(ChannelKind::Density).expect("density");
+        let d1 = moved.channel(ChannelKind::Density).expect("density");
+        for p in [
+            DVec3::new(0.3, 0.4, 0.4),
+            DVec3::new(0.8, 0.4, 0.4),
+            DVec3::new(1.2, 0.1, 0.7),
+            DVec3::new(-0.5, 0.4, 0.4),
+        ] {
+            let a = d0.sample_world(p, Lookup::Trilinear, VoxelCenter::Cell, 0);
+            let b = d1.sample_world(linear * p + shift, Lookup::Trilinear, VoxelCenter::Cell, 0);
+            assert!((a - b).abs() < 1e-5, "{p}: {a} vs {b}");
+        }
+        assert!(v.transformed(DMat3::ZERO, shift).is_err());
     }
 }

@@ -3,6 +3,7 @@
 use volume_core::space::WalkRay;
 use volume_core::walk::{Interval, MajorantWalk, VoxelGrid};
 
+use super::ray_medium::{RayMedium, SingleRay};
 use super::Extinction;
 use crate::rng::Pcg32;
 
@@ -71,18 +72,26 @@ pub fn delta_tracking<W: MajorantWalk>(
     t_max: f32,
     rng: &mut Pcg32,
 ) -> Flight {
+    let m = SingleRay {
+        walk,
+        ext: *ext,
+        ray: *ray,
+    };
+    delta_tracking_in(&m, t_min, t_max, rng)
+}
+
+/// [`delta_tracking`] through any [`RayMedium`] (one volume, or several merged).
+pub fn delta_tracking_in<M: RayMedium>(m: &M, t_min: f32, t_max: f32, rng: &mut Pcg32) -> Flight {
     let mut f = Flight {
         t: None,
         lookups: 0,
         null_collisions: 0,
         depth: 0.0,
     };
-    let mut tc = TentativeCollisions::new(walk.walk(ray, t_min, t_max, ext.mix), |iv| {
-        ext.sigma * iv.majorant
-    });
+    let mut tc = TentativeCollisions::new(m.intervals(t_min, t_max), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
         f.lookups += 1;
-        if rng.next_f32() * mu_bar < ext.at(ray.at(t)) {
+        if rng.next_f32() * mu_bar < m.mu(t) {
             f.t = Some(t);
             return f;
         }

@@ -6,10 +6,15 @@
 //! ray's direction), so `μ(t) = sigma · field(t)`.
 
 mod free_flight;
+pub mod ray_medium;
 mod transmittance;
 
-pub use free_flight::{delta_tracking, regular_tracking, Flight, TentativeCollisions};
+pub use free_flight::{
+    delta_tracking, delta_tracking_in, regular_tracking, Flight, TentativeCollisions,
+};
+pub use ray_medium::{MergedRay, RayMedium, SingleRay};
 pub use transmittance::{
-    exact_transmittance, optical_depth, ratio_tracking, residual_ratio_tracking, track_length,
-    Control, Estimate, Extinction, Transmittance,
+    exact_transmittance, optical_depth, ratio_tracking, residual_ratio_tracking,
+    residual_ratio_tracking_in, track_length, track_length_in, Control, Estimate, Extinction,
+    Transmittance,
 };

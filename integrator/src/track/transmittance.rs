@@ -4,6 +4,7 @@ use volume_core::space::WalkRay;
 use volume_core::walk::{MajorantWalk, VoxelGrid};
 use volume_core::{Mix, Volume};
 
+use super::ray_medium::{RayMedium, SingleRay};
 use crate::rng::Pcg32;
 
 /// The extinction a tracker sees: `μ = sigma · Σ mix_c · channel_c`, per unit of `t`.
@@ -77,23 +78,38 @@ pub fn residual_ratio_tracking<W: MajorantWalk>(
     t_max: f32,
     rng: &mut Pcg32,
 ) -> Estimate {
+    let m = SingleRay {
+        walk,
+        ext: *ext,
+        ray: *ray,
+    };
+    residual_ratio_tracking_in(&m, control, t_min, t_max, rng)
+}
+
+/// [`residual_ratio_tracking`] through any [`RayMedium`] (one volume, or several merged).
+pub fn residual_ratio_tracking_in<M: RayMedium>(
+    m: &M,
+    control: Control,
+    t_min: f32,
+    t_max: f32,
+    rng: &mut Pcg32,
+) -> Estimate {
     let mut e = Estimate {
         value: 1.0,
         lookups: 0,
         intervals: 0,
     };
-    for iv in walk.walk(ray, t_min, t_max, ext.mix) {
+    for iv in m.intervals(t_min, t_max) {
         e.intervals += 1;
-        let c = match control {
+        let mu_c = match control {
             Control::Zero => 0.0,
             Control::Minorant => iv.minorant,
             Control::Mean => iv.mean,
         };
-        let mu_c = ext.sigma * c;
         if mu_c != 0.0 {
             e.value *= (-mu_c * (iv.t1 - iv.t0)).exp();
         }
-        let mu_r = ext.sigma * (iv.majorant - c);
+        let mu_r = iv.majorant - mu_c;
         if mu_r <= 0.0 {
             continue; // homogeneous interval: the control is exact
         }
@@ -104,7 +120,7 @@ pub fn residual_ratio_tracking<W: MajorantWalk>(
                 break;
             }
             e.lookups += 1;
-            e.value *= 1.0 - (ext.at(ray.at(t)) - mu_c) / mu_r;
+            e.value *= 1.0 - (m.mu(t) - mu_c) / mu_r;
             if e.value.abs() < ROULETTE_BELOW {
                 // Russian roulette on a small estimate: stop with probability ½, else double
                 // it. Unbiased, and a shadow ray through a dense cloud costs O(1), not
@@ -131,7 +147,17 @@ pub fn track_length<W: MajorantWalk>(
     t_max: f32,
     rng: &mut Pcg32,
 ) -> Estimate {
-    let f = super::delta_tracking(walk, ext, ray, t_min, t_max, rng);
+    let m = SingleRay {
+        walk,
+        ext: *ext,
+        ray: *ray,
+    };
+    track_length_in(&m, t_min, t_max, rng)
+}
+
+/// [`track_length`] through any [`RayMedium`].
+pub fn track_length_in<M: RayMedium>(m: &M, t_min: f32, t_max: f32, rng: &mut Pcg32) -> Estimate {
+    let f = super::free_flight::delta_tracking_in(m, t_min, t_max, rng);
     Estimate {
         value: if f.t.is_none() { 1.0 } else { 0.0 },
         lookups: f.lookups,
@@ -148,21 +174,17 @@ pub enum Transmittance {
 }
 
 impl Transmittance {
-    /// One estimate along `ray` over `[t_min, t_max]`.
-    pub fn estimate<W: MajorantWalk>(
+    /// One estimate through `m` over `[t_min, t_max]`.
+    pub fn estimate<M: RayMedium>(
         self,
-        walk: &W,
-        ext: &Extinction<'_>,
-        ray: &WalkRay,
+        m: &M,
         t_min: f32,
         t_max: f32,
         rng: &mut Pcg32,
     ) -> Estimate {
         match self {
-            Transmittance::ResidualRatio(c) => {
-                residual_ratio_tracking(walk, ext, c, ray, t_min, t_max, rng)
-            }
-            Transmittance::TrackLength => track_length(walk, ext, ray, t_min, t_max, rng),
+            Transmittance::ResidualRatio(c) => residual_ratio_tracking_in(m, c, t_min, t_max, rng),
+            Transmittance::TrackLength => track_length_in(m, t_min, t_max, rng),
         }
     }
 }

@@ -4,7 +4,7 @@
 use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::light::Environment;
-use integrator::render::{Medium, Scene, Settings, Tracking};
+use integrator::render::{Instance, Medium, Scene, Settings, Tracking};
 use volume_core::bounds::CellBounds;
 use volume_core::walk::{KdParams, KdTree, VoxelGrid};
 use volume_core::{
@@ -57,14 +57,16 @@ pub fn scene<'a>(
     sky: f32,
 ) -> Scene<'a, KdTree> {
     Scene {
-        volume: v,
-        walk: kd,
-        voxels: None,
+        instances: vec![Instance {
+            volume: v,
+            walk: kd,
+            voxels: None,
+            medium,
+        }],
         tracking: Tracking::DeltaRatio,
         transmittance: integrator::track::Transmittance::ResidualRatio(
             integrator::track::Control::Zero,
         ),
-        medium,
         camera,
         environment: Environment { intensity: sky },
         sun: None,
@@ -135,4 +137,10 @@ pub fn mean_xyz(film: &integrator::film::Film) -> ([f64; 3], [f64; 3]) {
         (px.iter().map(|p| (p[c] - mean[c]).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
     });
     (mean, se)
+}
+
+/// `s` with its (first) volume's voxel walk, for regular tracking.
+pub fn with_voxels<'a>(mut s: Scene<'a, KdTree>, voxels: &'a VoxelGrid) -> Scene<'a, KdTree> {
+    s.instances[0].voxels = Some(voxels);
+    s
 }

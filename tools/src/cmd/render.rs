@@ -9,16 +9,16 @@ use integrator::camera::Camera;
 use integrator::light::{Environment, PointLight, Sun};
 use integrator::phase::HenyeyGreenstein;
 use integrator::render::{
-    render, render_for, Emission, Filter, Medium, Scene, Settings, Stats, Tracking,
+    render, render_for, Emission, Filter, Instance, Medium, Scene, Settings, Stats, Tracking,
 };
 use integrator::track::{Control, Transmittance};
 use volume_core::bounds::CellBounds;
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
-use volume_core::{Asset, Mix, Volume};
+use volume_core::{Asset, ChannelKind, Mix, Volume, VoxelCenter};
 
 use super::CmdError;
 use plume::frame::{load_frame, FrameSettings};
-use plume::shot::Shot;
+use plume::shot::{Shot, VolumeSection};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -56,22 +56,48 @@ pub struct Args {
     pub frames: Option<String>,
 }
 
-/// The volume and the structure to walk it with: an asset's own, or built now.
-fn volume_of(shot: &Shot) -> Result<(Volume, Structure), CmdError> {
-    let path = &shot.volume.file;
-    let kind = shot.volume.structure.as_str();
+/// A volume instance's field and the structure to walk it with: an asset's own, or built
+/// now; placed by the instance's transform.
+fn volume_of(v: &VolumeSection) -> Result<(Volume, Structure), CmdError> {
+    let path = &v.file;
+    let kind = v.structure.as_str();
     let (volume, prebuilt) = if path.extension().is_some_and(|e| e == "plume") {
         let a = Asset::read(path)?;
         let s = a.structures.into_iter().find(|s| s.kind() == kind);
         (a.volume, s)
     } else {
-        (load_frame(path, &FrameSettings::default())?.0, None)
+        let mut settings = FrameSettings {
+            center: if v.voxel_center == "index" {
+                VoxelCenter::Index
+            } else {
+                VoxelCenter::Cell
+            },
+            ..FrameSettings::default()
+        };
+        for (channel, grid) in &v.grids {
+            if let Some(k) = ChannelKind::from_name(channel) {
+                settings.map.set(k, grid);
+            }
+        }
+        (load_frame(path, &settings)?.0, None)
     };
+    let volume = place(volume, v, path)?;
     let structure = match prebuilt {
         Some(s) => s,
         None => build_structure(&volume, kind),
     };
     Ok((volume, structure))
+}
+
+/// `volume` placed by the instance's scale, rotation and translation.
+fn place(volume: Volume, v: &VolumeSection, path: &std::path::Path) -> Result<Volume, CmdError> {
+    if !v.placed() {
+        return Ok(volume);
+    }
+    let (linear, t) = v.placement();
+    Ok(volume
+        .transformed(linear, t)
+        .map_err(|e| format!("{}: placement: {e}", path.display()))?)
 }
 
 /// The majorant structure `kind` of `volume`, built now with default settings.
@@ -161,6 +187,10 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
             )
         };
         f.volume.file = fill(&vol);
+        for i in &mut f.instances {
+            // Instances follow the sequence where their file names a frame pattern.
+            i.file = fill(&i.file.display().to_string());
+        }
         f.output.exr = fill(&exr);
         f.output.png = png.as_deref().map(fill);
         let stats = stats_json.as_deref().map(fill);
@@ -230,13 +260,17 @@ pub fn render_film_with(
     volume: Option<Volume>,
 ) -> Result<Rendered, CmdError> {
     let t_load = Instant::now();
-    let (volume, structure) = match volume {
+    let mut loaded = vec![match volume {
         Some(v) => {
+            let v = place(v, &shot.volume, &shot.volume.file)?;
             let s = build_structure(&v, &shot.volume.structure);
             (v, s)
         }
-        None => volume_of(shot)?,
-    };
+        None => volume_of(&shot.volume)?,
+    }];
+    for i in &shot.instances {
+        loaded.push(volume_of(i)?);
+    }
     let load = t_load.elapsed().as_secs_f64();
     let c = &shot.camera;
     let camera = Camera::look_at(
@@ -277,34 +311,61 @@ pub fn render_film_with(
     } else {
         Tracking::DeltaRatio
     };
-    let voxels =
-        (tracking == Tracking::Regular).then(|| VoxelGrid::build(&CellBounds::new(&volume)));
+    let voxels: Vec<Option<VoxelGrid>> = loaded
+        .iter()
+        .map(|(v, _)| {
+            (tracking == Tracking::Regular).then(|| VoxelGrid::build(&CellBounds::new(v)))
+        })
+        .collect();
+    let base = Medium {
+        sigma_t,
+        albedo,
+        phase: HenyeyGreenstein { g: m.g },
+        mix: Mix {
+            weights: [1.0, m.flame_density],
+        },
+        emission: shot.emission.as_ref().map(|e| {
+            Emission::new(
+                e.intensity,
+                e.temperature_min,
+                e.temperature_max,
+                e.sampling_rate,
+            )
+        }),
+    };
+    let sections = std::iter::once(&shot.volume).chain(&shot.instances);
+    let instances = loaded
+        .iter()
+        .zip(&voxels)
+        .zip(sections)
+        .map(|(((volume, structure), voxels), sec)| Instance {
+            volume,
+            walk: structure,
+            voxels: voxels.as_ref(),
+            medium: Medium {
+                albedo: sec
+                    .albedo
+                    .as_ref()
+                    .and_then(|a| a.coefficient(true))
+                    .unwrap_or_else(|| base.albedo.clone()),
+                phase: HenyeyGreenstein {
+                    g: sec.g.unwrap_or(m.g),
+                },
+                mix: Mix {
+                    weights: base.mix.weights.map(|w| w * sec.density_scale),
+                },
+                ..base.clone()
+            },
+        })
+        .collect();
     let scene = Scene {
-        volume: &volume,
-        walk: &structure,
-        voxels: voxels.as_ref(),
+        instances,
         tracking,
         transmittance: match shot.render.transmittance.as_str() {
             "residual_minorant" => Transmittance::ResidualRatio(Control::Minorant),
             "residual_mean" => Transmittance::ResidualRatio(Control::Mean),
             "track_length" => Transmittance::TrackLength,
             _ => Transmittance::ResidualRatio(Control::Zero),
-        },
-        medium: Medium {
-            sigma_t,
-            albedo,
-            phase: HenyeyGreenstein { g: m.g },
-            mix: Mix {
-                weights: [1.0, m.flame_density],
-            },
-            emission: shot.emission.as_ref().map(|e| {
-                Emission::new(
-                    e.intensity,
-                    e.temperature_min,
-                    e.temperature_max,
-                    e.sampling_rate,
-                )
-            }),
         },
         camera,
         environment: Environment {
@@ -381,7 +442,7 @@ pub fn render_film_with(
         secs,
         cpu_secs,
         load,
-        structure: structure.kind(),
+        structure: loaded[0].1.kind(),
     })
 }
 

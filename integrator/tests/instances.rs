@@ -1,0 +1,146 @@
+//! Several volume instances: overlapping instances render like one volume holding the sum of
+//! their densities, and a collision picks the instance in proportion to its extinction (a
+//! mixture of media).
+
+mod common;
+
+use common::{grey, mean_xyz, scene, settings};
+use glam::DVec3;
+use integrator::camera::Camera;
+use integrator::render::{render, Instance, Scene};
+use volume_core::bounds::CellBounds;
+use volume_core::walk::{KdParams, KdTree};
+use volume_core::{
+    ChannelBuilder, ChannelKind, IndexTransform, Lookup, NonFinitePolicy, TileInput, Volume,
+    VoxelCenter,
+};
+
+/// A slab of 8³-voxel tiles of voxel size 1/64, tiles `x0 ..< x1` along x (8 per unit) and
+/// `0 ..< 8` along y and z, with density `value(tile x)`.
+fn slab(x0: i32, x1: i32, value: impl Fn(i32) -> f32) -> Volume {
+    let mut b = ChannelBuilder::new(
+        ChannelKind::Density,
+        IndexTransform::uniform(1.0 / 64.0),
+        NonFinitePolicy::Reject,
+    );
+    for x in x0..x1 {
+        for y in 0..8 {
+            for z in 0..8 {
+                b.add_tile(&TileInput {
+                    origin: [x * 8, y * 8, z * 8],
+                    dim: 8,
+                    value: [value(x), 0.0, 0.0],
+                })
+                .expect("tile");
+            }
+        }
+    }
+    Volume::new(
+        vec![b.finish().expect("build").0],
+        Lookup::Nearest,
+        VoxelCenter::Cell,
+    )
+    .expect("volume")
+}
+
+/// Two instances, `x` and `y`, of σ_t 3 and g 0.3 with albedos `ax` and `ay`, sky 0.2.
+fn two<'a>(
+    x: &'a Volume,
+    kx: &'a KdTree,
+    y: &'a Volume,
+    ky: &'a KdTree,
+    (ax, ay): (f32, f32),
+    camera: Camera,
+) -> Scene<'a, KdTree> {
+    let mut s = scene(x, kx, grey(3.0, ax, 0.3), camera, 0.2);
+    s.instances.push(Instance {
+        volume: y,
+        walk: ky,
+        voxels: None,
+        medium: grey(3.0, ay, 0.3),
+    });
+    s
+}
+
+fn kd(v: &Volume) -> KdTree {
+    KdTree::build(&CellBounds::new(v), KdParams::default())
+}
+
+#[test]
+fn overlapping_instances_render_like_their_summed_density() {
+    // A: x ∈ [0, 1) density 1, albedo 0.9; B: x ∈ [0.5, 1.5) density 1, albedo 0.5. Their
+    // sum: 1 / 2 / 1 over [0, ½), [½, 1), [1, 1.5), and where they overlap a collision is
+    // A's or B's with equal odds, so the albedo there is 0.7.
+    let a = slab(0, 8, |_| 1.0);
+    let b = slab(4, 12, |_| 1.0);
+    let sum = slab(0, 12, |x| if (4..8).contains(&x) { 2.0 } else { 1.0 });
+    // The summed volume's albedo varies in space, which one grey medium cannot say; so
+    // compare with albedo 0.7 everywhere against instances of albedo 0.9 and 0.5 only where
+    // the mixture makes them equal: both instances span the same region, [0.5, 1).
+    let a2 = slab(4, 8, |_| 1.0);
+    let b2 = slab(4, 8, |_| 1.0);
+    let sum2 = slab(4, 8, |_| 2.0);
+    let (ka, kb, ks, ka2, kb2, ks2) = (kd(&a), kd(&b), kd(&sum), kd(&a2), kd(&b2), kd(&sum2));
+    let camera = Camera::look_at(
+        DVec3::new(0.75, -2.0, 0.5),
+        DVec3::new(0.75, 0.5, 0.5),
+        DVec3::Z,
+        40.0,
+        8,
+        8,
+    )
+    .expect("camera");
+    let sun = integrator::light::Sun::new(DVec3::new(0.5, -0.4, 1.0), 5800.0, 2.0);
+    let image = |s: Scene<'_, KdTree>, seed: u64| {
+        let s = Scene { sun, ..s };
+        render::<_, 4>(&s, &settings(8, 8, 512, seed, 0), &|| {})
+            .expect("render")
+            .0
+    };
+    for (what, merged, single) in [
+        (
+            "partly overlapping, same albedo",
+            two(&a, &ka, &b, &kb, (0.8, 0.8), camera),
+            scene(&sum, &ks, grey(3.0, 0.8, 0.3), camera, 0.2),
+        ),
+        (
+            "coincident, albedo 0.9 and 0.5",
+            two(&a2, &ka2, &b2, &kb2, (0.9, 0.5), camera),
+            scene(&sum2, &ks2, grey(3.0, 0.7, 0.3), camera, 0.2),
+        ),
+    ] {
+        let (m, sm) = mean_xyz(&image(merged, 1));
+        let (r, sr) = mean_xyz(&image(single, 2));
+        for c in 0..3 {
+            let tol = 4.0 * (sm[c] * sm[c] + sr[c] * sr[c]).sqrt() + 1e-3 * r[c];
+            assert!(
+                (m[c] - r[c]).abs() < tol,
+                "{what}: XYZ[{c}] {} (instances) vs {} (one volume), tolerance {tol}",
+                m[c],
+                r[c]
+            );
+        }
+        assert!(r[1] > 0.01, "{what}: the image is dark ({r:?})");
+    }
+}
+
+#[test]
+fn regular_tracking_takes_one_instance() {
+    let a = slab(0, 8, |_| 1.0);
+    let ka = kd(&a);
+    let grid = volume_core::walk::VoxelGrid::build(&CellBounds::new(&a));
+    let camera = common::along_x();
+    let mut s = common::with_voxels(scene(&a, &ka, grey(1.0, 0.5, 0.0), camera, 1.0), &grid);
+    s.tracking = integrator::render::Tracking::Regular;
+    s.instances.push(Instance {
+        volume: &a,
+        walk: &ka,
+        voxels: Some(&grid),
+        medium: grey(1.0, 0.5, 0.0),
+    });
+    let r = render::<_, 4>(&s, &settings(2, 2, 1, 1, 0), &|| {});
+    assert_eq!(
+        r.err(),
+        Some(integrator::render::SceneError::RegularManyInstances)
+    );
+}
