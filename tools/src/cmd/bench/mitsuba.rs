@@ -16,7 +16,8 @@ use integrator::spectrum::{cmf, d65, xyz_to_linear_srgb};
 use volume_core::{ChannelKind, Volume};
 
 use super::super::CmdError;
-use crate::cmd::render::{render_film_with, Rendered};
+use super::{film_rgb, rmse};
+use crate::cmd::render::render_film_with;
 
 /// What the benchmark is asked to do.
 pub struct MitsubaArgs<'a> {
@@ -97,19 +98,6 @@ fn read_exr_rgb(path: &Path) -> Result<Vec<[f32; 3]>, CmdError> {
     Ok(integrator::film::read_rgb(path)
         .map_err(|e| format!("{}: {e}", path.display()))?
         .2)
-}
-
-fn rmse(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
-    let se: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(p, q)| (0..3).map(|k| f64::from(p[k] - q[k]).powi(2)).sum::<f64>())
-        .sum();
-    (se / (3 * a.len()) as f64).sqrt()
-}
-
-fn film_rgb(r: &Rendered) -> Vec<[f32; 3]> {
-    (0..r.film.xyz.len()).map(|i| r.film.rgb(i)).collect()
 }
 
 /// Mitsuba's cost report.

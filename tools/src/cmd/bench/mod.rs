@@ -64,6 +64,20 @@ pub enum Bench {
         #[arg(long, default_value_t = 96)]
         width: u32,
     },
+    /// Hero wavelengths N = 1, 4 and 8 at equal samples: time (against N = 1), RMSE and
+    /// colour RMSE against a high-sample reference, in one run.
+    Wavelengths {
+        shot: PathBuf,
+        #[arg(long, default_value_t = 16)]
+        spp: u32,
+        #[arg(long, default_value_t = 512)]
+        reference_spp: u32,
+        #[arg(long, default_value_t = 160)]
+        width: u32,
+        /// Repetitions of each timing; the fastest is kept.
+        #[arg(long, default_value_t = 3)]
+        repeat: u32,
+    },
     /// How rendering cost grows with resolution: the shot's volume resampled to ½×, 1×, 2×
     /// and 4×, rendered with delta tracking (kd-tree) and regular tracking (slides 41–44).
     Resolution {
@@ -126,6 +140,34 @@ pub struct StructuresArgs {
     kd_cost_collision: Vec<f32>,
 }
 
+/// RMSE between two linear RGB images, over all pixels and channels.
+fn rmse(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    let se: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| (0..3).map(|k| f64::from(p[k] - q[k]).powi(2)).sum::<f64>())
+        .sum();
+    (se / (3 * a.len()) as f64).sqrt()
+}
+
+/// RMSE of the colour alone: of `R − G` and `B − G` (grey noise cancels).
+fn colour_rmse(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    let se: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| {
+            f64::from((p[0] - p[1]) - (q[0] - q[1])).powi(2)
+                + f64::from((p[2] - p[1]) - (q[2] - q[1])).powi(2)
+        })
+        .sum();
+    (se / (2 * a.len()) as f64).sqrt()
+}
+
+/// A render's pixels in linear sRGB.
+fn film_rgb(r: &crate::cmd::render::Rendered) -> Vec<[f32; 3]> {
+    (0..r.film.xyz.len()).map(|i| r.film.rgb(i)).collect()
+}
+
 pub fn run(b: &Bench) -> Result<ExitCode, CmdError> {
     match b {
         Bench::Read { file, repeat } => read::read(file, (*repeat).max(1)),
@@ -156,6 +198,13 @@ pub fn run(b: &Bench) -> Result<ExitCode, CmdError> {
             python,
             script,
         }),
+        Bench::Wavelengths {
+            shot,
+            spp,
+            reference_spp,
+            width,
+            repeat,
+        } => render::wavelengths(shot, *spp, *reference_spp, *width, (*repeat).max(1)),
         Bench::Resolution { shot, spp, width } => render::resolution(shot, *spp, *width),
         Bench::Transmittance {
             file,

@@ -144,3 +144,58 @@ pub(super) fn resolution(
     }
     Ok(ExitCode::SUCCESS)
 }
+
+pub(super) fn wavelengths(
+    path: &std::path::Path,
+    spp: u32,
+    reference_spp: u32,
+    width: u32,
+    repeat: u32,
+) -> Result<ExitCode, CmdError> {
+    use crate::cmd::render::render_film;
+    let shot = load_resized(path, width)?;
+    let with = |n: u32, spp: u32, seed: u64| {
+        let mut s = shot.clone();
+        s.render.wavelengths = n;
+        s.render.spp = spp;
+        s.render.seed = seed;
+        s
+    };
+    let reference = render_film(path, &with(8, reference_spp, 1000), false)?;
+    let ref_rgb = super::film_rgb(&reference);
+    println!(
+        "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (N = 8); {} threads, fastest of {repeat}",
+        path.display(),
+        shot.camera.width,
+        shot.camera.height,
+        rayon::current_num_threads()
+    );
+    println!(
+        "  {:<3} {:>9} {:>10} {:>10} {:>12} {:>13}",
+        "N", "CPU s", "vs N = 1", "RMSE", "colour RMSE", "RMSE·√CPU s"
+    );
+    let mut base = None;
+    for n in [1u32, 4, 8] {
+        let mut best: Option<crate::cmd::render::Rendered> = None;
+        for _ in 0..repeat {
+            let r = render_film(path, &with(n, spp, 1), false)?;
+            if best.as_ref().is_none_or(|b| r.cpu_secs < b.cpu_secs) {
+                best = Some(r);
+            }
+        }
+        let r = best.ok_or("no render")?;
+        let img = super::film_rgb(&r);
+        let b = *base.get_or_insert(r.cpu_secs);
+        let e = super::rmse(&img, &ref_rgb);
+        println!(
+            "  {:<3} {:>9.2} {:>9.3}x {:>10.5} {:>12.5} {:>13.5}",
+            n,
+            r.cpu_secs,
+            r.cpu_secs / b,
+            e,
+            super::colour_rmse(&img, &ref_rgb),
+            e * r.cpu_secs.sqrt()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
