@@ -7,6 +7,7 @@
 //! depends on `volume-core` only.
 
 pub mod camera;
+pub mod emitters;
 pub mod envmap;
 pub mod equiangular;
 pub mod film;

@@ -136,44 +136,136 @@ impl Medium {
     }
 }
 
-/// Blackbody emission driven by the flame channel, in Blender's form (Cycles' Principled
-/// Volume does not weigh blackbody emission by absorption): emitted radiance per unit length
-/// `ε(x, λ) = flame(x) · intensity · B(λ, T(x)) / Y(B(T_max))`, with
-/// `T = t_min + flame · (t_max − t_min)`: Planck's law normalised so that the hottest flame
-/// emits luminance `intensity` per unit length.
+/// What weighs the blackbody in the emission `ε(x, λ) = w(x) · intensity · B(λ, T(x))`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EmissionWeight {
+    /// The flame channel: Blender's form (Cycles' Principled Volume does not weigh
+    /// blackbody emission by absorption). The Mantaflow preset.
+    Flame,
+    /// The absorption coefficient `σ_a(x, λ) = (1 − albedo(λ)) σ_t(λ) density(x)`:
+    /// pbrt-v4's physically based form, emission in proportion to absorption.
+    Absorption,
+}
+
+/// Where the temperature `T(x)` comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Temperature {
+    /// Flame mapped linearly to `t_min … t_max` kelvin; no emission where flame is at or
+    /// below `cutoff` (Blender: T = 1000 K · (1.5 + 1.5 · flame) where flame > 0.01).
+    FromFlame { t_min: f32, t_max: f32, cutoff: f32 },
+    /// The temperature channel: `T = (value − offset) · scale` kelvin, no emission at or
+    /// below `cutoff` kelvin (pbrt-v4's temperature offset, scale and cutoff). Mantaflow's
+    /// heat is unitless (0–3 in the shipped caches), so a scale near 1000 makes it kelvin.
+    Channel {
+        offset: f32,
+        scale: f32,
+        cutoff: f32,
+    },
+}
+
+/// Blackbody emission: emitted radiance per unit length
+/// `ε(x, λ) = w(x) · intensity · B(λ, T(x)) / Y(B(T_ref))` — Planck's law normalised so
+/// that a blackbody at the reference temperature `T_ref` has luminance 1 (under the flame
+/// weight, the hottest flame emits luminance `intensity` per unit length) — or, without a
+/// reference, Planck's law in W·sr⁻¹·m⁻²·nm⁻¹ times `intensity`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Emission {
+    pub weight: EmissionWeight,
+    pub temperature: Temperature,
     pub intensity: f32,
-    pub t_min: f32,
-    pub t_max: f32,
     /// Extra tentative-collision rate per flame unit (per world unit), so that flames in
     /// thin or empty smoke are sampled: any rate at or above the real extinction keeps delta
     /// tracking unbiased, the excess being null collisions.
     pub sampling_rate: f32,
+    /// `1 / Y(B(T_ref))`, or 1 without normalisation.
     norm: f32,
 }
 
 impl Emission {
-    /// Emission with flame mapped to `t_min … t_max` kelvin.
+    /// Blender's form: flame-weighted, flame mapped to `t_min … t_max` kelvin, normalised at
+    /// `t_max`.
     pub fn new(intensity: f32, t_min: f32, t_max: f32, sampling_rate: f32) -> Emission {
-        let peak = crate::spectrum::Blackbody::new(t_max.max(1.0), 1.0);
-        // Blackbody::new(T, 1) scales Planck to Y = 1; `norm` is that scale at T_max.
-        let norm = peak.at(555.0) / crate::spectrum::planck(555.0, t_max.max(1.0));
-        Emission {
+        Emission::with(
+            EmissionWeight::Flame,
+            Temperature::FromFlame {
+                t_min,
+                t_max,
+                cutoff: 0.0,
+            },
             intensity,
-            t_min,
-            t_max,
+            Some(t_max),
+            sampling_rate,
+        )
+    }
+
+    /// Any form; `normalize_at` is `T_ref` (kelvin), `None` for absolute Planck.
+    pub fn with(
+        weight: EmissionWeight,
+        temperature: Temperature,
+        intensity: f32,
+        normalize_at: Option<f32>,
+        sampling_rate: f32,
+    ) -> Emission {
+        let norm = normalize_at.map_or(1.0, |t| {
+            // Blackbody::new(T, 1) scales Planck to Y = 1: its factor is 1 / Y(B(T)).
+            let t = t.max(1.0);
+            crate::spectrum::Blackbody::new(t, 1.0).at(555.0) / crate::spectrum::planck(555.0, t)
+        });
+        Emission {
+            weight,
+            temperature,
+            intensity,
             sampling_rate,
             norm,
         }
     }
 
-    /// `ε(x, λ)` for flame value `flame`.
-    pub(crate) fn radiance<const N: usize>(&self, flame: f32, w: &Wavelengths<N>) -> Spectrum<N> {
-        if flame <= 0.0 {
-            return [0.0; N];
+    /// The temperature (kelvin) for flame value `flame` and temperature-channel value
+    /// `heat`, or `None` where nothing emits.
+    #[inline]
+    pub fn kelvin(&self, flame: f32, heat: f32) -> Option<f32> {
+        match self.temperature {
+            Temperature::FromFlame {
+                t_min,
+                t_max,
+                cutoff,
+            } => (flame > cutoff).then(|| t_min + flame.min(1.0) * (t_max - t_min)),
+            Temperature::Channel {
+                offset,
+                scale,
+                cutoff,
+            } => {
+                let t = (heat - offset) * scale;
+                (t > cutoff).then_some(t)
+            }
         }
-        let t = self.t_min + flame.min(1.0) * (self.t_max - self.t_min);
-        w.nm.map(|l| flame * self.intensity * self.norm * crate::spectrum::planck(l, t))
+    }
+
+    /// `ε(x, λ)` from the values at `x`: `flame`, the temperature channel's `heat`, and
+    /// `sigma_a` (the absorption coefficient per wavelength there, for that weight).
+    pub(crate) fn radiance<const N: usize>(
+        &self,
+        flame: f32,
+        heat: f32,
+        sigma_a: &Spectrum<N>,
+        w: &Wavelengths<N>,
+    ) -> Spectrum<N> {
+        let Some(t) = self.kelvin(flame, heat) else {
+            return [0.0; N];
+        };
+        let k = self.intensity * self.norm;
+        match self.weight {
+            EmissionWeight::Flame => {
+                w.nm.map(|l| flame.max(0.0) * k * crate::spectrum::planck(l, t))
+            }
+            EmissionWeight::Absorption => std::array::from_fn(|j| {
+                sigma_a[j].max(0.0) * k * crate::spectrum::planck(w.nm[j], t)
+            }),
+        }
+    }
+
+    /// Whether `ε` needs the temperature channel.
+    pub fn needs_temperature(&self) -> bool {
+        matches!(self.temperature, Temperature::Channel { .. })
     }
 }

@@ -16,9 +16,10 @@
 
 use glam::DVec3;
 use volume_core::walk::{Interval, MajorantWalk};
-use volume_core::{Mix, WorldRay};
+use volume_core::{ChannelKind, Mix, WorldRay};
 
 use crate::equiangular::EquiAngular;
+use crate::medium::{Emission, EmissionWeight};
 use crate::render::{Instance, Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
 use crate::spectrum::{Spectrum, Wavelengths};
@@ -115,8 +116,11 @@ struct Gather<'a, const N: usize> {
 /// over the tentative collisions a path reaches is an unbiased estimate of `∫ T ε dt` up to
 /// its collision: a tentative collision at `t` occurs at rate μ̄ and is reached with
 /// probability `T(t)`.
+#[allow(clippy::too_many_arguments)]
 fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     s: &Scene<'_, W>,
+    coeff: &[Coefficients<N>],
+    world: &WorldRay,
     sampling: &Rays<'_, W>,
     real: &Rays<'_, W>,
     path: Gather<'_, N>,
@@ -126,15 +130,11 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     let Gather { beta, w, l } = path;
     let mut tc = TentativeCollisions::new(sampling.intervals(0.0, f32::INFINITY), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
-        for (inst, part) in s.instances.iter().zip(real.parts()) {
-            let (Some(em), Some(fc)) = (
-                &inst.medium.emission,
-                inst.volume.channel(volume_core::ChannelKind::Flame),
-            ) else {
+        for ((inst, part), c) in s.instances.iter().zip(real.parts()).zip(coeff) {
+            let Some(em) = &inst.medium.emission else {
                 continue;
             };
-            st.lookups += 1;
-            let e = em.radiance(fc.sample_walk(part.ray.at(t), inst.volume.lookup(), 0), w);
+            let e = emission_at(inst, em, c, &part.ray, world, t, w, st);
             for ((a, v), b) in l.iter_mut().zip(e).zip(beta) {
                 *a += b * v / mu_bar;
             }
@@ -146,6 +146,46 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
         st.null_collisions += 1;
     }
     None
+}
+
+/// Instance `inst`'s emission `ε` at `t` along its walk ray `ray` (world ray `world`).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn emission_at<W, const N: usize>(
+    inst: &Instance<'_, W>,
+    em: &Emission,
+    c: &Coefficients<N>,
+    ray: &volume_core::WalkRay,
+    world: &WorldRay,
+    t: f32,
+    w: &Wavelengths<N>,
+    st: &mut Stats,
+) -> Spectrum<N> {
+    let v = inst.volume;
+    let h = ray.at(t);
+    let flame = v
+        .channel(ChannelKind::Flame)
+        .map_or(0.0, |fc| fc.sample_walk(h, v.lookup(), 0));
+    st.lookups += 1;
+    // The temperature grid may have its own resolution: look it up at the world point.
+    let heat = if em.needs_temperature() {
+        st.lookups += 1;
+        v.channel(ChannelKind::Temperature).map_or(0.0, |tc| {
+            let p = world.origin + f64::from(t) * world.dir;
+            tc.sample_world(p, v.lookup(), v.center(), 0)
+        })
+    } else {
+        0.0
+    };
+    let sigma_a = match em.weight {
+        EmissionWeight::Flame => [0.0; N],
+        EmissionWeight::Absorption => {
+            st.lookups += 1;
+            let rho = v.extinction_walk(h, inst.medium.mix);
+            std::array::from_fn(|j| (1.0 - c.albedo[j]) * c.sigma_t[j] * rho)
+        }
+    };
+    em.radiance(flame, heat, &sigma_a, w)
 }
 
 /// One instance's cross sections at a path's wavelengths.
@@ -381,7 +421,9 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 l: &mut le,
             };
             let sampling = media.sampling_rays(&world);
-            let t = sampling.and_then(|sr| delta_tracking_emissive(s, &sr, &rays, gather, rng, st));
+            let t = sampling.and_then(|sr| {
+                delta_tracking_emissive(s, &media.coeff, &world, &sr, &rays, gather, rng, st)
+            });
             (t, 0.0)
         } else {
             let f = match voxels {

@@ -18,7 +18,7 @@ use crate::rng::Pcg32;
 use crate::spectrum::{Wavelengths, XyzWeights};
 use crate::track::Transmittance;
 
-pub use crate::medium::{Coefficient, Emission, Medium};
+pub use crate::medium::{Coefficient, Emission, EmissionWeight, Medium, Temperature};
 
 /// Which estimators a path uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

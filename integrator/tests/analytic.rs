@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{along_x, cube, grey, luminance, scene, settings, walks, with_voxels};
+use common::{along_x, cube, filled, grey, luminance, scene, settings, walks, with_voxels};
 use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::render::{render, Coefficient, Medium, Scene, Settings, Tracking};
@@ -14,10 +14,7 @@ use integrator::track::{
 };
 use volume_core::bounds::CellBounds;
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
-use volume_core::{
-    ChannelBuilder, ChannelKind, IndexTransform, Lookup, Mix, NonFinitePolicy, TileInput, Volume,
-    VoxelCenter, WorldRay,
-};
+use volume_core::{ChannelKind, Lookup, Mix, Volume, VoxelCenter, WorldRay};
 
 #[test]
 fn slab_transmittance_matches_exp_for_every_estimator_and_structure() {
@@ -315,33 +312,16 @@ fn extreme_densities_and_grazing_rays_stay_finite() {
 
 #[test]
 fn emission_through_an_absorbing_cube_matches_the_analytic_radiance() {
-    // Density 1 and flame 0.5 in the unit cube, albedo 0 (absorption only), one flame
-    // temperature: along a chord of length 1, L = (ε/μ)(1 − e^{−μ}) + L_env e^{−μ}, with
-    // luminance Y(ε) = flame · intensity.
-    let channel = |kind: ChannelKind, value: f32| {
-        let mut b = ChannelBuilder::new(
-            kind,
-            IndexTransform::uniform(1.0 / 64.0),
-            NonFinitePolicy::Reject,
-        );
-        for x in 0..8 {
-            for y in 0..8 {
-                for z in 0..8 {
-                    b.add_tile(&TileInput {
-                        origin: [x * 8, y * 8, z * 8],
-                        dim: 8,
-                        value: [value, 0.0, 0.0],
-                    })
-                    .expect("tile");
-                }
-            }
-        }
-        b.finish().expect("build").0
-    };
+    // Density 1, flame 0.5 and heat 2 in the unit cube, albedo 0 (absorption only), one
+    // temperature. Blender's form: along a chord of length 1,
+    // L = (ε/μ)(1 − e^{−μ}) + L_env e^{−μ} with luminance Y(ε) = flame · intensity.
+    // The physical form (ε = σ_a · intensity · B(T)/Y(B(T_ref)), T = 1000 K · heat = T_ref):
+    // L = intensity · (1 − e^{−μ}) + L_env e^{−μ}.
     let v = Volume::new(
         vec![
-            channel(ChannelKind::Density, 1.0),
-            channel(ChannelKind::Flame, 0.5),
+            filled(ChannelKind::Density, 1.0),
+            filled(ChannelKind::Flame, 0.5),
+            filled(ChannelKind::Temperature, 2.0),
         ],
         Lookup::Nearest,
         VoxelCenter::Cell,
@@ -350,14 +330,37 @@ fn emission_through_an_absorbing_cube_matches_the_analytic_radiance() {
     let cells = CellBounds::new(&v);
     let kd = KdTree::build(&cells, KdParams::default());
     let (sigma_t, intensity, env) = (2.0f32, 3.0f32, 0.2f32);
-    for rate in [5.0f32, 50.0] {
+    let mu = f64::from(sigma_t);
+    let physical = integrator::render::Emission::with(
+        integrator::render::EmissionWeight::Absorption,
+        integrator::render::Temperature::Channel {
+            offset: 0.0,
+            scale: 1000.0,
+            cutoff: 500.0,
+        },
+        intensity,
+        Some(2000.0),
+        5.0,
+    );
+    let cases = [
+        (
+            "flame, rate 5",
+            integrator::render::Emission::new(intensity, 2000.0, 2000.0, 5.0),
+            0.5 * f64::from(intensity) / mu,
+        ),
+        (
+            "flame, rate 50",
+            integrator::render::Emission::new(intensity, 2000.0, 2000.0, 50.0),
+            0.5 * f64::from(intensity) / mu,
+        ),
+        ("physical", physical, f64::from(intensity)),
+    ];
+    for (what, emission, scale) in cases {
         let scene = scene(
             &v,
             &kd,
             Medium {
-                emission: Some(integrator::render::Emission::new(
-                    intensity, 2000.0, 2000.0, rate,
-                )),
+                emission: Some(emission),
                 ..grey(sigma_t, 0.0, 0.0)
             },
             along_x(),
@@ -366,12 +369,10 @@ fn emission_through_an_absorbing_cube_matches_the_analytic_radiance() {
         let settings = settings(4, 4, 4096, 8, 0);
         let (film, _) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
         let (mean, sd) = luminance(&film);
-        let mu = f64::from(sigma_t);
-        let truth =
-            0.5 * f64::from(intensity) / mu * (1.0 - (-mu).exp()) + f64::from(env) * (-mu).exp();
+        let truth = scale * (1.0 - (-mu).exp()) + f64::from(env) * (-mu).exp();
         assert!(
             (mean - truth).abs() < 4.0 * sd / 4.0 + 2e-3 * truth,
-            "rate {rate}: Y {mean} vs {truth} (pixel σ {sd})"
+            "{what}: Y {mean} vs {truth} (pixel σ {sd})"
         );
     }
 }

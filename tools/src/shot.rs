@@ -20,6 +20,7 @@
 //! # A sigma_t that varies with wavelength needs tracking = "regular".
 //! g = 0.3             # Henyey–Greenstein mean cosine
 //! flame_density = 0.0 # weight of the flame channel in the density
+//! smoke_density = 1.0 # weight of the density (smoke) channel
 //!
 //! [camera]
 //! eye = [1.5, -5.0, 2.5]
@@ -111,27 +112,60 @@ fn default_light_temperature() -> f32 {
     3000.0
 }
 
-/// Fire: blackbody emission from the flame channel (Blender's form).
+/// Fire: blackbody emission. `model = "mantaflow"` (the default) is Blender's form:
+/// flame-weighted, the temperature mapped from flame (Blender: 1500–3000 K where flame >
+/// 0.01). `model = "physical"` is pbrt-v4's: weighted by the absorption coefficient, the
+/// temperature from the temperature grid, `(value − temperature_offset) · temperature_scale`
+/// kelvin, nothing at or below `temperature_cutoff`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EmissionSection {
-    /// Luminance emitted per unit length by the hottest flame.
+    #[serde(default = "default_emission_model")]
+    pub model: String,
+    /// Luminance emitted per unit length by a blackbody at the normalisation temperature
+    /// (mantaflow: the hottest flame) under unit weight.
     pub intensity: f32,
-    /// Kelvin at flame 0 and flame 1.
+    /// Kelvin at flame 0 and flame 1 (mantaflow).
     #[serde(default = "default_t_min")]
     pub temperature_min: f32,
     #[serde(default = "default_t_max")]
     pub temperature_max: f32,
+    /// No emission at or below this flame value (mantaflow).
+    #[serde(default = "default_flame_cutoff")]
+    pub flame_cutoff: f32,
+    /// The temperature grid's mapping to kelvin (physical).
+    #[serde(default)]
+    pub temperature_offset: f32,
+    #[serde(default = "default_temperature_scale")]
+    pub temperature_scale: f32,
+    #[serde(default)]
+    pub temperature_cutoff: f32,
+    /// Normalise Planck's law so that a blackbody at this many kelvin has luminance 1
+    /// (physical; mantaflow normalises at temperature_max). 0: absolute Planck radiance.
+    #[serde(default = "default_normalize_at")]
+    pub normalize_at: f32,
     /// Extra tentative collisions per world unit per flame unit.
     #[serde(default = "default_sampling_rate")]
     pub sampling_rate: f32,
 }
 
-fn default_t_min() -> f32 {
+fn default_emission_model() -> String {
+    "mantaflow".into()
+}
+fn default_flame_cutoff() -> f32 {
+    0.01
+}
+fn default_temperature_scale() -> f32 {
     1000.0
 }
+fn default_normalize_at() -> f32 {
+    1500.0
+}
+fn default_t_min() -> f32 {
+    1500.0
+}
 fn default_t_max() -> f32 {
-    2800.0
+    3000.0
 }
 fn default_sampling_rate() -> f32 {
     20.0
@@ -234,6 +268,14 @@ pub struct MediumSection {
     pub g: f32,
     #[serde(default)]
     pub flame_density: f32,
+    /// Weight of the density (smoke) channel in the density (default 1): with
+    /// `flame_density`, separate multipliers for smoke and flame.
+    #[serde(default = "default_smoke_density")]
+    pub smoke_density: f32,
+}
+
+fn default_smoke_density() -> f32 {
+    1.0
 }
 
 /// A quantity over wavelength: a number, an RGB triple (linear Rec.709, upsampled to a smooth
@@ -597,6 +639,9 @@ impl Shot {
         if !(m.flame_density.is_finite() && m.flame_density >= 0.0) {
             return bad("medium.flame_density must be ≥ 0");
         }
+        if !(m.smoke_density.is_finite() && m.smoke_density >= 0.0) {
+            return bad("medium.smoke_density must be ≥ 0");
+        }
         let c = &shot.camera;
         if c.width == 0 || c.height == 0 || c.width > 16384 || c.height > 16384 {
             return bad("camera.width and camera.height must be 1 … 16384");
@@ -664,6 +709,19 @@ impl Shot {
                 && e.sampling_rate > 0.0)
             {
                 return bad("emission: intensity ≥ 0, 0 < temperature_min ≤ temperature_max, sampling_rate > 0");
+            }
+            if !["mantaflow", "physical"].contains(&e.model.as_str()) {
+                return bad("emission.model must be mantaflow or physical");
+            }
+            let finite = [
+                e.flame_cutoff,
+                e.temperature_offset,
+                e.temperature_scale,
+                e.temperature_cutoff,
+                e.normalize_at,
+            ];
+            if !(finite.iter().all(|v| v.is_finite()) && e.normalize_at >= 0.0) {
+                return bad("emission: flame_cutoff, temperature_offset, temperature_scale, temperature_cutoff and normalize_at (≥ 0) must be finite");
             }
             if shot.render.tracking != "delta" {
                 return bad(

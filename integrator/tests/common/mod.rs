@@ -144,3 +144,25 @@ pub fn with_voxels<'a>(mut s: Scene<'a, KdTree>, voxels: &'a VoxelGrid) -> Scene
     s.instances[0].voxels = Some(voxels);
     s
 }
+
+/// A channel of `kind` holding `value` over the unit cube (64³ voxels of 1/64, as tiles).
+pub fn filled(kind: ChannelKind, value: f32) -> volume_core::Channel {
+    let mut b = ChannelBuilder::new(
+        kind,
+        IndexTransform::uniform(1.0 / 64.0),
+        NonFinitePolicy::Reject,
+    );
+    for x in 0..8 {
+        for y in 0..8 {
+            for z in 0..8 {
+                b.add_tile(&TileInput {
+                    origin: [x * 8, y * 8, z * 8],
+                    dim: 8,
+                    value: [value, 0.0, 0.0],
+                })
+                .expect("tile");
+            }
+        }
+    }
+    b.finish().expect("build").0
+}

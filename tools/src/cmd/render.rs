@@ -9,7 +9,8 @@ use integrator::camera::Camera;
 use integrator::light::{Environment, PointLight, Sun};
 use integrator::phase::HenyeyGreenstein;
 use integrator::render::{
-    render, render_for, Emission, Filter, Instance, Medium, Scene, Settings, Stats, Tracking,
+    render, render_for, Emission, EmissionWeight, Filter, Instance, Medium, Scene, Settings, Stats,
+    Temperature, Tracking,
 };
 use integrator::track::{Control, Transmittance};
 use volume_core::bounds::CellBounds;
@@ -212,6 +213,35 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     })
 }
 
+/// The shot's emission model.
+fn emission_of(e: &plume::shot::EmissionSection) -> Emission {
+    if e.model == "physical" {
+        Emission::with(
+            EmissionWeight::Absorption,
+            Temperature::Channel {
+                offset: e.temperature_offset,
+                scale: e.temperature_scale,
+                cutoff: e.temperature_cutoff,
+            },
+            e.intensity,
+            (e.normalize_at > 0.0).then_some(e.normalize_at),
+            e.sampling_rate,
+        )
+    } else {
+        Emission::with(
+            EmissionWeight::Flame,
+            Temperature::FromFlame {
+                t_min: e.temperature_min,
+                t_max: e.temperature_max,
+                cutoff: e.flame_cutoff,
+            },
+            e.intensity,
+            Some(e.temperature_max),
+            e.sampling_rate,
+        )
+    }
+}
+
 /// User + system CPU seconds of this process so far, all threads (getrusage).
 pub fn cpu_seconds() -> f64 {
     // SAFETY: getrusage writes only into the struct it is given.
@@ -322,16 +352,9 @@ pub fn render_film_with(
         albedo,
         phase: HenyeyGreenstein { g: m.g },
         mix: Mix {
-            weights: [1.0, m.flame_density],
+            weights: [m.smoke_density, m.flame_density],
         },
-        emission: shot.emission.as_ref().map(|e| {
-            Emission::new(
-                e.intensity,
-                e.temperature_min,
-                e.temperature_max,
-                e.sampling_rate,
-            )
-        }),
+        emission: shot.emission.as_ref().map(emission_of),
     };
     let sections = std::iter::once(&shot.volume).chain(&shot.instances);
     let instances = loaded

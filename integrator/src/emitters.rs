@@ -1,0 +1,231 @@
+//! Points in an emissive volume drawn in proportion to emitted power, for next-event
+//! estimation of emission (the fire issue's estimator c; Simon et al. 2017 §4 sample the
+//! emission the same way before FNEE uses the point's direction).
+//!
+//! Power is tabulated over blocks of 8³ walk-space cells: every active voxel adds its
+//! emitted luminance to the blocks of the cells whose field it touches (one cell under
+//! nearest lookups, the 8 around it under trilinear), so every point where `ε > 0` lies in
+//! a block of positive probability and the estimator stays unbiased. A block is drawn from
+//! the CDF of its power, a point uniformly inside it.
+
+use glam::{DVec3, IVec3, Vec3};
+use volume_core::{ChannelKind, Lookup, Volume};
+
+use crate::medium::{Emission, EmissionWeight, Medium};
+use crate::spectrum::{cmf, planck};
+
+/// Block edge, in cells.
+const BLOCK: i32 = 8;
+
+/// A power-proportional distribution over one volume's emissive blocks.
+#[derive(Debug, Clone)]
+pub struct EmissionSampler {
+    /// Each block's first walk-space cell.
+    blocks: Vec<IVec3>,
+    /// Cumulative probabilities, `cdf[i]` = P(block ≤ i); the last is 1.
+    cdf: Vec<f64>,
+    /// World volume of one walk-space cell.
+    cell_volume: f64,
+}
+
+/// The luminance `Y(B(T))` of Planck's law at `kelvin` (CIE ȳ, 5 nm steps).
+fn planck_luminance(kelvin: f32) -> f32 {
+    (0..=94)
+        .map(|i| {
+            let nm = 360.0 + 5.0 * i as f32;
+            planck(nm, kelvin) * cmf(nm)[1] * 5.0
+        })
+        .sum()
+}
+
+impl EmissionSampler {
+    /// The distribution of `volume`'s emission under `medium` (whose `emission` it uses),
+    /// or `None` when nothing emits.
+    pub fn build(volume: &Volume, medium: &Medium) -> Option<EmissionSampler> {
+        let em: &Emission = medium.emission.as_ref()?;
+        let source = match em.weight {
+            EmissionWeight::Flame => volume.channel(ChannelKind::Flame)?,
+            EmissionWeight::Absorption => volume.reference()?,
+        };
+        let temperature = volume.channel(ChannelKind::Temperature);
+        // Y(B(T)) on a 64-entry table over the temperatures this volume can reach.
+        let lum_of = |t: f32| planck_luminance(t);
+        let grey_absorption = 1.0 - medium.albedo.at(555.0);
+        let sigma = medium.sigma_t.at(555.0);
+        let shift = volume_core::space::walk_shift(volume.lookup(), volume.center());
+        let mut power: std::collections::HashMap<IVec3, f64> = std::collections::HashMap::new();
+        for (v, vals) in source.active_voxels_iter() {
+            let value = vals[0];
+            if value <= 0.0 {
+                continue;
+            }
+            let heat = match temperature {
+                Some(tc) if em.needs_temperature() => {
+                    let p = source
+                        .transform()
+                        .index_to_world(v.as_dvec3() + DVec3::splat(volume.center().offset()));
+                    tc.sample_world(p, Lookup::Nearest, volume.center(), 0)
+                }
+                _ => 0.0,
+            };
+            let flame = if em.weight == EmissionWeight::Flame {
+                value
+            } else {
+                volume
+                    .channel(ChannelKind::Flame)
+                    .map_or(0.0, |f| f.voxel(v))
+            };
+            let Some(t) = em.kelvin(flame, heat) else {
+                continue;
+            };
+            let weight = match em.weight {
+                EmissionWeight::Flame => value,
+                EmissionWeight::Absorption => {
+                    grey_absorption.max(1e-3) * sigma * value * medium.mix.weights[0]
+                }
+            };
+            let p = f64::from(weight * lum_of(t));
+            if !(p > 0.0 && p.is_finite()) {
+                continue;
+            }
+            // The cells whose field this voxel touches: walk = index + shift; under
+            // trilinear lookups voxel v is a corner of cells v − 1 … v.
+            let cell = (v.as_dvec3() + DVec3::splat(shift)).floor().as_ivec3();
+            let reach = if volume.lookup() == Lookup::Trilinear {
+                1
+            } else {
+                0
+            };
+            let n = ((reach + 1) * (reach + 1) * (reach + 1)) as f64;
+            for dx in 0..=reach {
+                for dy in 0..=reach {
+                    for dz in 0..=reach {
+                        let c = cell - IVec3::new(dx, dy, dz);
+                        let b = c.div_euclid(IVec3::splat(BLOCK)) * BLOCK;
+                        *power.entry(b).or_insert(0.0) += p / n;
+                    }
+                }
+            }
+        }
+        if power.is_empty() {
+            return None;
+        }
+        let mut blocks: Vec<(IVec3, f64)> = power.into_iter().collect();
+        blocks.sort_by_key(|(b, _)| (b.x, b.y, b.z));
+        let total: f64 = blocks.iter().map(|(_, p)| p).sum();
+        let mut acc = 0.0;
+        let cdf = blocks
+            .iter()
+            .map(|(_, p)| {
+                acc += p / total;
+                acc
+            })
+            .collect::<Vec<f64>>();
+        let mut cdf = cdf;
+        if let Some(last) = cdf.last_mut() {
+            *last = 1.0;
+        }
+        Some(EmissionSampler {
+            blocks: blocks.into_iter().map(|(b, _)| b).collect(),
+            cdf,
+            cell_volume: source.transform().linear().determinant().abs(),
+        })
+    }
+
+    /// Blocks with emission.
+    pub fn blocks(&self) -> usize {
+        self.blocks.len()
+    }
+
+    /// Probability of block `i`.
+    pub fn block_probability(&self, i: usize) -> f64 {
+        self.cdf[i] - if i == 0 { 0.0 } else { self.cdf[i - 1] }
+    }
+
+    /// Block `i`'s first walk-space cell.
+    pub fn block_origin(&self, i: usize) -> IVec3 {
+        self.blocks[i]
+    }
+
+    /// A walk-space point and its density per unit world volume.
+    pub fn sample(&self, u: f32, v: [f32; 3]) -> (Vec3, f32) {
+        let i = self
+            .cdf
+            .partition_point(|&c| c <= f64::from(u))
+            .min(self.cdf.len() - 1);
+        let h = self.blocks[i].as_vec3() + Vec3::from(v) * BLOCK as f32;
+        let block_volume = self.cell_volume * f64::from(BLOCK * BLOCK * BLOCK);
+        (h, (self.block_probability(i) / block_volume) as f32)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::medium::Emission;
+    use volume_core::{ChannelBuilder, IndexTransform, LeafInput, NonFinitePolicy, VoxelCenter};
+
+    #[test]
+    fn blocks_are_drawn_in_proportion_to_emitted_power() {
+        // Flame 0.2 … 1.0 over four leaves; χ² of 40 000 draws against the tabulated
+        // probabilities, which follow flame · Y(B(T(flame))).
+        let mut b = ChannelBuilder::new(
+            ChannelKind::Flame,
+            IndexTransform::uniform(0.1),
+            NonFinitePolicy::Reject,
+        );
+        for (i, f) in [0.2f32, 0.5, 0.8, 1.0].into_iter().enumerate() {
+            let mut values = [0.0f32; 512];
+            values[0] = f;
+            let mut mask = [0u64; 8];
+            mask[0] = 1;
+            b.add_leaf(&LeafInput {
+                origin: [16 * i as i32, 0, 0],
+                values: &values,
+                mask: &mask,
+            })
+            .expect("leaf");
+        }
+        let v = Volume::new(
+            vec![b.finish().expect("build").0],
+            Lookup::Nearest,
+            VoxelCenter::Cell,
+        )
+        .expect("volume");
+        let medium = Medium {
+            emission: Some(Emission::new(1.0, 1000.0, 3000.0, 10.0)),
+            ..Medium::grey(1.0, 0.5, 0.0, volume_core::Mix::DENSITY)
+        };
+        let s = EmissionSampler::build(&v, &medium).expect("sampler");
+        assert_eq!(s.blocks(), 4);
+        let power: Vec<f64> = [0.2f32, 0.5, 0.8, 1.0]
+            .iter()
+            .map(|&f| f64::from(f * planck_luminance(1000.0 + f * 2000.0)))
+            .collect();
+        let total: f64 = power.iter().sum();
+        for (i, p) in power.iter().enumerate() {
+            assert!((s.block_probability(i) - p / total).abs() < 1e-9);
+        }
+        let n = 40_000;
+        let mut counts = [0u32; 4];
+        let mut rng = crate::rng::Pcg32::new(3, 4);
+        for _ in 0..n {
+            let (h, pdf) = s.sample(
+                rng.next_f32(),
+                [rng.next_f32(), rng.next_f32(), rng.next_f32()],
+            );
+            let i = (h.x / 16.0) as usize;
+            counts[i] += 1;
+            let want = s.block_probability(i) / (512.0 * 0.001);
+            assert!((f64::from(pdf) - want).abs() < 1e-3 * want);
+        }
+        let chi2: f64 = (0..4)
+            .map(|i| {
+                let e = s.block_probability(i) * n as f64;
+                (f64::from(counts[i]) - e).powi(2) / e
+            })
+            .sum();
+        // 3 degrees of freedom: P(χ² > 16.3) = 0.001.
+        assert!(chi2 < 16.3, "χ² {chi2}, counts {counts:?}");
+    }
+}
