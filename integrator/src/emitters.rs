@@ -26,6 +26,11 @@ pub struct EmissionSampler {
     cdf: Vec<f64>,
     /// World volume of one walk-space cell.
     cell_volume: f64,
+    /// Dense density per unit world volume over the blocks' box, for `pdf_at`.
+    grid: Vec<f32>,
+    /// The box's first block (in blocks) and its size in blocks.
+    grid_origin: IVec3,
+    grid_dims: IVec3,
 }
 
 /// The luminance `Y(B(T))` of Planck's law at `kelvin` (CIE ȳ, 5 nm steps).
@@ -125,11 +130,61 @@ impl EmissionSampler {
         if let Some(last) = cdf.last_mut() {
             *last = 1.0;
         }
+        let cell_volume = source.transform().linear().determinant().abs();
+        let block_volume = cell_volume * f64::from(BLOCK * BLOCK * BLOCK);
+        let lo = blocks
+            .iter()
+            .fold(IVec3::MAX, |m, (b, _)| m.min(*b / BLOCK));
+        let hi = blocks
+            .iter()
+            .fold(IVec3::MIN, |m, (b, _)| m.max(*b / BLOCK));
+        let dims = hi - lo + IVec3::ONE;
+        let mut grid = vec![0.0f32; (dims.x * dims.y * dims.z) as usize];
+        for (b, p) in &blocks {
+            let c = *b / BLOCK - lo;
+            grid[((c.x * dims.y + c.y) * dims.z + c.z) as usize] =
+                (p / total / block_volume) as f32;
+        }
         Some(EmissionSampler {
             blocks: blocks.into_iter().map(|(b, _)| b).collect(),
             cdf,
-            cell_volume: source.transform().linear().determinant().abs(),
+            cell_volume,
+            grid,
+            grid_origin: lo,
+            grid_dims: dims,
         })
+    }
+
+    /// The sampling density (per unit world volume) at walk-space point `h`.
+    pub fn pdf_at(&self, h: Vec3) -> f32 {
+        let c = (h / BLOCK as f32).floor().as_ivec3() - self.grid_origin;
+        if c.cmplt(IVec3::ZERO).any() || c.cmpge(self.grid_dims).any() {
+            return 0.0;
+        }
+        self.grid[((c.x * self.grid_dims.y + c.y) * self.grid_dims.z + c.z) as usize]
+    }
+
+    /// The density of the direction of `ray` (unit world direction from its origin) that
+    /// sampling a point and looking at it gives, per steradian: `∫ pdf(x + s ω) s² ds`
+    /// over the blocks the ray crosses (exact: the density is constant per block).
+    pub fn direction_pdf(&self, ray: &volume_core::WalkRay) -> f32 {
+        let dda = volume_core::walk::GridDda::new(
+            self.grid_origin * BLOCK,
+            BLOCK,
+            self.grid_dims,
+            ray,
+            0.0,
+            f32::INFINITY,
+        );
+        let mut sum = 0.0f64;
+        for (c, t0, t1) in dda {
+            let p = self.grid[((c.x * self.grid_dims.y + c.y) * self.grid_dims.z + c.z) as usize];
+            if p > 0.0 {
+                let (a, b) = (f64::from(t0.max(0.0)), f64::from(t1.max(0.0)));
+                sum += f64::from(p) * (b * b * b - a * a * a) / 3.0;
+            }
+        }
+        sum as f32
     }
 
     /// Blocks with emission.
@@ -227,5 +282,32 @@ mod tests {
             .sum();
         // 3 degrees of freedom: P(χ² > 16.3) = 0.001.
         assert!(chi2 < 16.3, "χ² {chi2}, counts {counts:?}");
+        // pdf_at matches the sampled density, and the direction density integrates to 1
+        // over the sphere (midpoint rule in cos θ and φ) from a point outside the blocks.
+        let (h, pdf) = s.sample(0.5, [0.3, 0.6, 0.2]);
+        assert!((s.pdf_at(h) - pdf).abs() < 1e-6 * pdf);
+        let o = Vec3::new(-20.0, 3.0, 5.0);
+        let (nc, np) = (400, 2000);
+        let mut total = 0.0f64;
+        for i in 0..nc {
+            let cz = -1.0 + 2.0 * (i as f64 + 0.5) / nc as f64;
+            let sz = (1.0 - cz * cz).sqrt();
+            for j in 0..np {
+                let phi = std::f64::consts::TAU * (j as f64 + 0.5) / np as f64;
+                // World directions: walk space is index space × 10 (voxel 0.1), so a unit
+                // world direction is 10 walk units long.
+                // The pole along z, so the blocks (along +x) lie near the equator, where the
+                // grid resolves them.
+                let d = Vec3::new((sz * phi.cos()) as f32, (sz * phi.sin()) as f32, cz as f32);
+                let r = volume_core::WalkRay {
+                    origin: o,
+                    dir: d * 10.0,
+                };
+                total += f64::from(s.direction_pdf(&r))
+                    * (2.0 / nc as f64)
+                    * (std::f64::consts::TAU / np as f64);
+            }
+        }
+        assert!((total - 1.0).abs() < 0.02, "∫ direction pdf = {total}");
     }
 }

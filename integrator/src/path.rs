@@ -20,13 +20,13 @@ use volume_core::{ChannelKind, Mix, WorldRay};
 
 use crate::equiangular::EquiAngular;
 use crate::medium::{Emission, EmissionWeight};
-use crate::render::{Instance, Scene, Settings, Stats, Tracking};
+use crate::render::{EmissionEstimator, Instance, Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
 use crate::spectrum::{Spectrum, Wavelengths};
 use crate::track::ray_medium::{Merge, Scaled};
 use crate::track::{
-    delta_tracking_in, optical_depth, regular_tracking, Extinction, MergedRay, RayMedium,
-    SingleRay, TentativeCollisions,
+    delta_tracking_in, optical_depth, regular_tracking, regular_tracking_pieces, Extinction,
+    MergedRay, RayMedium, SingleRay, TentativeCollisions,
 };
 
 /// The scene's volumes along one world ray: one walk, or several merged.
@@ -188,6 +188,208 @@ fn emission_at<W, const N: usize>(
     em.radiance(flame, heat, &sigma_a, w)
 }
 
+/// The MIS weight of line emission along one flight: 1 on camera rays and without a
+/// next-event estimator; against NEE, per point, `p_phase / (p_phase + p_V(y) s² / T(s))`
+/// (both in volume measure: the line reaches `y` at distance `s` with probability `T(s)`
+/// from a direction of density `p_phase`); against FNEE, per direction,
+/// `p_phase / (p_phase + p_dir)`.
+enum LineWeight {
+    One,
+    PerPoint { phase_pdf: f32 },
+    PerDirection(f32),
+}
+
+impl LineWeight {
+    fn new<W: MajorantWalk, const N: usize>(
+        s: &Scene<'_, W>,
+        media: &PathMedia<'_, '_, W, N>,
+        depth: u32,
+        phase_pdf: Option<f32>,
+        world: &WorldRay,
+    ) -> LineWeight {
+        let Some(pp) = phase_pdf.filter(|_| depth > 0) else {
+            return LineWeight::One;
+        };
+        match s.emission {
+            EmissionEstimator::LineNee => LineWeight::PerPoint { phase_pdf: pp },
+            EmissionEstimator::LineFnee => {
+                let pd = media.direction_pdf(world);
+                LineWeight::PerDirection(pp / (pp + pd))
+            }
+            _ => LineWeight::One,
+        }
+    }
+}
+
+/// A regular-tracking flight of the first instance along `wr` that adds the line
+/// integral of emission up to its collision to `le` (one uniform point per cell crossed:
+/// `E[∫₀^t ε ds] = ∫ T ε ds`, the track-length line estimator), weighted by `weight`.
+#[allow(clippy::too_many_arguments)]
+fn line_flight<W: MajorantWalk, const N: usize>(
+    s: &Scene<'_, W>,
+    media: &PathMedia<'_, '_, W, N>,
+    g: &volume_core::walk::VoxelGrid,
+    world: &WorldRay,
+    wr: &volume_core::WalkRay,
+    weight: &LineWeight,
+    thr: &Spectrum<N>,
+    w: &Wavelengths<N>,
+    le: &mut Spectrum<N>,
+    rng: &mut Pcg32,
+    st: &mut Stats,
+) -> crate::track::Flight {
+    let inst = &s.instances[0];
+    let Some(em) = &inst.medium.emission else {
+        return regular_tracking(g, &media.ext(0), wr, 0.0, f32::INFINITY, rng);
+    };
+    let ext = media.ext(0);
+    // Flames may burn where the extinction is 0: the walk visits the flame's cells too.
+    let cover = Mix {
+        weights: [
+            0.0,
+            if em.weight == EmissionWeight::Flame {
+                1.0
+            } else {
+                0.0
+            },
+        ],
+    };
+    let mut pieces: Vec<(f32, f32)> = Vec::new();
+    let f = regular_tracking_pieces(
+        g,
+        &ext,
+        wr,
+        0.0,
+        f32::INFINITY,
+        cover,
+        rng,
+        |_, t0, t1, _| {
+            if t1 > t0 {
+                pieces.push((t0, t1));
+            }
+        },
+    );
+    st.lookups += u64::from(f.lookups);
+    let sampler = inst.emitter;
+    let mut depth_at = 0.0f32;
+    let mut last_t = 0.0f32;
+    for (t0, t1) in pieces {
+        let t = t0 + (t1 - t0) * rng.next_f32();
+        let e = emission_at(inst, em, &media.coeff[0], wr, world, t, w, st);
+        if e.iter().all(|&v| v == 0.0) {
+            continue;
+        }
+        let wt = match weight {
+            LineWeight::One => 1.0,
+            LineWeight::PerDirection(x) => *x,
+            LineWeight::PerPoint { phase_pdf } => {
+                // T(t) by the voxel walk from the last point (cheap: few cells).
+                depth_at +=
+                    crate::track::optical_depth(g, inst.volume, wr, last_t, t, ext.mix) as f32;
+                last_t = t;
+                let tr = (-ext.sigma * depth_at).exp();
+                let pv = sampler.map_or(0.0, |e| e.pdf_at(wr.at(t)));
+                if tr > 0.0 {
+                    phase_pdf / (phase_pdf + pv * t * t / tr)
+                } else {
+                    0.0
+                }
+            }
+        };
+        let k = (t1 - t0) * wt;
+        for ((a, b), v) in le.iter_mut().zip(thr).zip(e) {
+            *a += b * k * v;
+        }
+    }
+    f
+}
+
+/// Next-event estimation of emission from vertex `p` (incoming direction `wi`): a point
+/// drawn from each emissive instance's emitter in proportion to emitted power. `Nee`: the
+/// point connected (no MIS). `LineNee`: the same, balance-weighted against the line's
+/// density of reaching it. `LineFnee`: the point's direction only; emission line-integrated
+/// along it up to a distance-sampled collision, balance-weighted against phase sampling of
+/// that direction.
+#[allow(clippy::too_many_arguments)]
+fn emission_nee<W: MajorantWalk, const N: usize>(
+    s: &Scene<'_, W>,
+    media: &PathMedia<'_, '_, W, N>,
+    voxels: Option<&volume_core::walk::VoxelGrid>,
+    p: DVec3,
+    wi: glam::Vec3,
+    phase: crate::phase::HenyeyGreenstein,
+    thr: &Spectrum<N>,
+    w: &Wavelengths<N>,
+    le: &mut Spectrum<N>,
+    rng: &mut Pcg32,
+    st: &mut Stats,
+) {
+    for (k, inst) in s.instances.iter().enumerate() {
+        let (Some(em), Some(sampler)) = (&inst.medium.emission, inst.emitter) else {
+            continue;
+        };
+        let (u, v) = (
+            rng.next_f32(),
+            [rng.next_f32(), rng.next_f32(), rng.next_f32()],
+        );
+        let (h, pv) = sampler.sample(u, v);
+        let Some(y) = inst.volume.walk_to_world(h) else {
+            continue;
+        };
+        let d = y - p;
+        let r = d.length();
+        if r.is_nan() || r <= 1e-9 || pv <= 0.0 {
+            continue;
+        }
+        let dir = d / r;
+        let world = WorldRay { origin: p, dir };
+        let f = phase.eval(wi, dir.as_vec3());
+        let Some(wr) = inst.volume.walk_ray(&world) else {
+            continue;
+        };
+        match (s.emission, voxels) {
+            (EmissionEstimator::LineFnee, Some(g)) => {
+                let pd = sampler.direction_pdf(&wr);
+                if pd <= 0.0 {
+                    continue;
+                }
+                let wt = pd / (pd + f);
+                let thr_k = thr.map(|b| b * f * wt / pd);
+                line_flight(
+                    s,
+                    media,
+                    g,
+                    &world,
+                    &wr,
+                    &LineWeight::One,
+                    &thr_k,
+                    w,
+                    le,
+                    rng,
+                    st,
+                );
+            }
+            _ => {
+                let r32 = r as f32;
+                let e = emission_at(inst, em, &media.coeff[k], &wr, &world, r32, w, st);
+                if e.iter().all(|&x| x == 0.0) {
+                    continue;
+                }
+                let tr = media.shadow(p, dir, r32, rng, st);
+                let mut wt = 1.0;
+                if s.emission == EmissionEstimator::LineNee {
+                    let p_line = f * tr[0] / (r32 * r32);
+                    wt = pv / (pv + p_line);
+                }
+                let kf = f * wt / (pv * r32 * r32);
+                for j in 0..N {
+                    le[j] += thr[j] * kf * tr[j] * e[j];
+                }
+            }
+        }
+    }
+}
+
 /// One instance's cross sections at a path's wavelengths.
 struct Coefficients<const N: usize> {
     /// σ_t per world unit per density unit, at each wavelength; the hero's is `sigma_t[0]`.
@@ -231,6 +433,15 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
             volume: i.volume,
             mix: i.medium.mix,
             sigma: self.coeff[k].sigma_t[0],
+        }
+    }
+
+    /// FNEE's direction density of `world`'s direction from its origin (first instance).
+    fn direction_pdf(&self, world: &WorldRay) -> f32 {
+        let i = &self.s.instances[0];
+        match (i.emitter, i.volume.walk_ray(world)) {
+            (Some(e), Some(wr)) => e.direction_pdf(&wr),
+            _ => 0.0,
         }
     }
 
@@ -414,7 +625,14 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 add(&mut l, &k, spectrum);
             }
         }
-        let (hit, flight_depth) = if emits {
+        let gathers = emits
+            && match s.emission {
+                EmissionEstimator::Collision => true,
+                EmissionEstimator::Nee => depth == 0,
+                _ => false,
+            };
+        let line = emits && voxels.is_some();
+        let (hit, flight_depth) = if gathers {
             let gather = Gather {
                 beta: throughput(&beta, &ratio),
                 w,
@@ -425,6 +643,14 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 delta_tracking_emissive(s, &media.coeff, &world, &sr, &rays, gather, rng, st)
             });
             (t, 0.0)
+        } else if let (true, Some(g)) = (line, voxels) {
+            // Line emission along the flight, MIS-weighted against the vertex's (F)NEE.
+            let thr = throughput(&beta, &ratio);
+            let weight = LineWeight::new(s, &media, depth, phase_pdf, &world);
+            let f = line_flight(
+                s, &media, g, &world, &wr, &weight, &thr, w, &mut le, rng, st,
+            );
+            (f.t, f.depth)
         } else {
             let f = match voxels {
                 Some(g) => regular_tracking(g, &media.ext(0), &wr, 0.0, f32::INFINITY, rng),
@@ -538,6 +764,14 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                     &map.radiance(dir_l, w),
                 );
             }
+        }
+        if emits
+            && matches!(
+                s.emission,
+                EmissionEstimator::Nee | EmissionEstimator::LineNee | EmissionEstimator::LineFnee
+            )
+        {
+            emission_nee(s, &media, voxels, p, wi, phase, &thr, w, &mut le, rng, st);
         }
         depth += 1;
         if settings.max_depth > 0 && depth >= settings.max_depth {

@@ -10,6 +10,7 @@ use volume_core::walk::{MajorantWalk, VoxelGrid};
 use volume_core::Volume;
 
 use crate::camera::Camera;
+use crate::emitters::EmissionSampler;
 use crate::envmap::EnvMap;
 use crate::film::Film;
 use crate::light::{Environment, PointLight, Sun};
@@ -39,6 +40,30 @@ pub struct Instance<'a, W> {
     /// The voxel walk, for [`Tracking::Regular`].
     pub voxels: Option<&'a VoxelGrid>,
     pub medium: Medium,
+    /// Where its emission is, for the next-event estimators of emission.
+    pub emitter: Option<&'a EmissionSampler>,
+}
+
+/// How emission reaches the camera (the fire issue's estimators).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EmissionEstimator {
+    /// Delta tracking: emission gathered at every tentative collision (with the emission
+    /// sampling rate), on every segment.
+    Collision,
+    /// Delta tracking: gathered at tentative collisions on camera rays; from every
+    /// scattering vertex, a point sampled in proportion to emitted power and connected
+    /// (next-event estimation; no MIS, delta tracking has no PDF).
+    Nee,
+    /// Regular tracking: emission integrated along each free flight up to its collision
+    /// (the track-length line estimator, one stratified point per cell).
+    Line,
+    /// [`EmissionEstimator::Line`] and next-event estimation, combined by the balance
+    /// heuristic (regular tracking gives the PDF of reaching the point).
+    LineNee,
+    /// [`EmissionEstimator::Line`] and forward next-event estimation [SHZD17]: the sampled
+    /// point gives a direction, along which emission is line-integrated up to a
+    /// distance-sampled collision; MIS with the phase-sampled line over directions.
+    LineFnee,
 }
 
 /// What is rendered.
@@ -48,6 +73,8 @@ pub struct Scene<'a, W> {
     pub tracking: Tracking,
     /// The shadow rays' transmittance estimator under [`Tracking::DeltaRatio`].
     pub transmittance: Transmittance,
+    /// How emission is estimated (when an instance emits).
+    pub emission: EmissionEstimator,
     pub camera: Camera,
     pub environment: Environment,
     pub sun: Option<Sun>,
@@ -89,6 +116,18 @@ pub enum SceneError {
          tracking has: use tracking = regular (and no emission)"
     )]
     EquiAngularNeedsRegular,
+    #[error(
+        "the collision and nee emission estimators gather emission by delta tracking: use \
+         tracking = delta, or a line estimator (line, line_nee, line_fnee) with regular tracking"
+    )]
+    EmissionNeedsDelta,
+    #[error(
+        "the line emission estimators integrate along regular tracking's flights: use \
+         tracking = regular (one volume instance)"
+    )]
+    LineEmissionNeedsRegular,
+    #[error("next-event estimation of emission needs each emissive instance's emitter")]
+    NoEmitter,
 }
 
 impl<W> Scene<'_, W> {
@@ -102,6 +141,25 @@ impl<W> Scene<'_, W> {
             }
             if first.voxels.is_none() {
                 return Err(SceneError::NoVoxelWalk);
+            }
+        }
+        if emits {
+            use EmissionEstimator::*;
+            let regular = self.tracking == Tracking::Regular;
+            match self.emission {
+                Collision | Nee if regular => return Err(SceneError::EmissionNeedsDelta),
+                Line | LineNee | LineFnee if !regular => {
+                    return Err(SceneError::LineEmissionNeedsRegular)
+                }
+                _ => {}
+            }
+            if !matches!(self.emission, Collision | Line)
+                && self
+                    .instances
+                    .iter()
+                    .any(|i| i.medium.emission.is_some() && i.emitter.is_none())
+            {
+                return Err(SceneError::NoEmitter);
             }
         }
         if self.equiangular && (self.tracking != Tracking::Regular || emits) {

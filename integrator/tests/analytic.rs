@@ -355,25 +355,34 @@ fn emission_through_an_absorbing_cube_matches_the_analytic_radiance() {
         ),
         ("physical", physical, f64::from(intensity)),
     ];
+    // Every estimator: the collision and NEE ones under delta tracking, the line ones
+    // under regular tracking (the emitter is there for the NEE variants; with albedo 0 no
+    // path scatters, so this checks each one's camera-ray emission).
+    use integrator::render::EmissionEstimator as E;
+    let grid = VoxelGrid::build(&cells);
     for (what, emission, scale) in cases {
-        let scene = scene(
-            &v,
-            &kd,
-            Medium {
+        for est in [E::Collision, E::Nee, E::Line, E::LineNee, E::LineFnee] {
+            let medium = Medium {
                 emission: Some(emission),
                 ..grey(sigma_t, 0.0, 0.0)
-            },
-            along_x(),
-            env,
-        );
-        let settings = settings(4, 4, 4096, 8, 0);
-        let (film, _) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
-        let (mean, sd) = luminance(&film);
-        let truth = scale * (1.0 - (-mu).exp()) + f64::from(env) * (-mu).exp();
-        assert!(
-            (mean - truth).abs() < 4.0 * sd / 4.0 + 2e-3 * truth,
-            "{what}: Y {mean} vs {truth} (pixel σ {sd})"
-        );
+            };
+            let emitter = integrator::emitters::EmissionSampler::build(&v, &medium);
+            let mut scene = scene(&v, &kd, medium, along_x(), env);
+            scene.emission = est;
+            scene.instances[0].emitter = emitter.as_ref();
+            if matches!(est, E::Line | E::LineNee | E::LineFnee) {
+                scene = with_voxels(scene, &grid);
+                scene.tracking = integrator::render::Tracking::Regular;
+            }
+            let settings = settings(4, 4, 4096, 8, 0);
+            let (film, _) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
+            let (mean, sd) = luminance(&film);
+            let truth = scale * (1.0 - (-mu).exp()) + f64::from(env) * (-mu).exp();
+            assert!(
+                (mean - truth).abs() < 4.0 * sd / 4.0 + 2e-3 * truth,
+                "{what}, {est:?}: Y {mean} vs {truth} (pixel σ {sd})"
+            );
+        }
     }
 }
 
@@ -594,4 +603,67 @@ fn a_small_sun_disc_lights_like_the_delta_sun_and_a_wide_one_softens_shadows() {
         (m2 - wide).abs() < 4.0 * s2 / 4.0 + 3e-3 * wide && wide < 0.97 * truth,
         "60° sun {m2} vs {wide} (delta sun {truth})"
     );
+}
+
+#[test]
+fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
+    // Flame 0.5 and heat 2 in a unit cube of density 1, albedo 0.8, σ_t 2, g 0.3, no other
+    // light: emission lights the medium that scatters it. The five estimators against the
+    // collision estimator, image means within 4σ̂ of both.
+    use integrator::render::EmissionEstimator as E;
+    let v = Volume::new(
+        vec![
+            filled(ChannelKind::Density, 1.0),
+            filled(ChannelKind::Flame, 0.5),
+        ],
+        Lookup::Trilinear,
+        VoxelCenter::Cell,
+    )
+    .expect("volume");
+    let (kd, grid) = walks(&v);
+    let medium = Medium {
+        emission: Some(integrator::render::Emission::new(2.0, 1500.0, 3000.0, 5.0)),
+        ..grey(2.0, 0.8, 0.3)
+    };
+    let emitter = integrator::emitters::EmissionSampler::build(&v, &medium).expect("emitter");
+    let camera = Camera::look_at(
+        DVec3::new(0.5, -1.2, 0.5),
+        DVec3::new(0.5, 0.5, 0.5),
+        DVec3::Z,
+        50.0,
+        8,
+        8,
+    )
+    .expect("camera");
+    let image = |est: E| {
+        let mut s = scene(&v, &kd, medium.clone(), camera, 0.0);
+        s.emission = est;
+        s.instances[0].emitter = Some(&emitter);
+        if matches!(est, E::Line | E::LineNee | E::LineFnee) {
+            s = with_voxels(s, &grid);
+            s.tracking = integrator::render::Tracking::Regular;
+        }
+        let (film, _) = render::<_, 4>(&s, &settings(8, 8, 1024, 5, 0), &|| {}).expect("render");
+        (0..64)
+            .map(|i| film.xyz[i][1] / f64::from(film.samples[i]))
+            .collect::<Vec<f64>>()
+    };
+    // Per-pixel differences carry only the two estimators' noise (the pixels' signal
+    // cancels): their mean must be 0 within 4 standard errors plus 0.3%.
+    let reference = image(E::Collision);
+    let m0 = reference.iter().sum::<f64>() / 64.0;
+    assert!(m0 > 0.01, "the cube should glow: {m0}");
+    for est in [E::Nee, E::Line, E::LineNee, E::LineFnee] {
+        let d: Vec<f64> = image(est)
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| a - b)
+            .collect();
+        let md = d.iter().sum::<f64>() / 64.0;
+        let se = (d.iter().map(|x| (x - md).powi(2)).sum::<f64>() / 63.0 / 64.0).sqrt();
+        assert!(
+            md.abs() < 4.0 * se + 3e-3 * m0,
+            "{est:?}: mean difference {md} from the collision estimator's {m0} (σ̂ {se})"
+        );
+    }
 }

@@ -58,6 +58,7 @@ fn two<'a>(
         walk: ky,
         voxels: None,
         medium: grey(3.0, ay, 0.3),
+        emitter: None,
     });
     s
 }
@@ -137,6 +138,7 @@ fn regular_tracking_takes_one_instance() {
         walk: &ka,
         voxels: Some(&grid),
         medium: grey(1.0, 0.5, 0.0),
+        emitter: None,
     });
     let r = render::<_, 4>(&s, &settings(2, 2, 1, 1, 0), &|| {});
     assert_eq!(

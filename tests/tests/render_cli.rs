@@ -128,6 +128,13 @@ fn bad_shot_files_get_clear_errors() {
             "increasing wavelengths",
         ),
         (
+            edit(
+                "[sun]",
+                "[emission]\nintensity = 1.0\nestimator = \"line_fnee\"\n[sun]",
+            ),
+            "set render.tracking = \"regular\"",
+        ),
+        (
             edit("[medium]", "voxel_center = \"middle\"\n[medium]"),
             "volume.voxel_center must be cell or index",
         ),
@@ -564,5 +571,43 @@ fn render_options_override_the_shot_and_report_figures() {
             String::from_utf8_lossy(&r.stderr).contains(bad[0]),
             "{bad:?}"
         );
+    }
+}
+
+#[test]
+fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
+    // The fire frame lit by its own flames (and a dim sky): collision, nee, line, line_nee
+    // and line_fnee, six seeds each, per 12 × 12 block.
+    let dir = tmp("emission");
+    let fire = data().join("fire/fluid_data_0024.vdb");
+    let smoke = data().join("smoke/fluid_data_0020.vdb");
+    let body = |seed: u64, tracking: &str, estimator: &str| {
+        smoke_body(&dir, &format!("seed = {seed}\ntracking = \"{tracking}\""))
+            .replace(&smoke.display().to_string(), &fire.display().to_string())
+            .replace("sigma_t = 60.0", "sigma_t = 150.0")
+            .replace("albedo = 0.95", "albedo = 0.5")
+            .replace(
+                "look_at = [1.48, 1.48, 1.35]",
+                "look_at = [1.48, 1.48, 1.7]",
+            )
+            .replace(
+                "[sun]\ndirection = [-0.6, -0.5, 0.8]\nintensity = 2.5",
+                &format!("[emission]\nintensity = 8.0\nestimator = \"{estimator}\""),
+            )
+    };
+    let reference = block_stats(&dir, |seed| body(seed, "delta", "collision"));
+    assert!(
+        reference[5].0 > 0.02,
+        "the fire should glow: {:?}",
+        reference[5]
+    );
+    for (tracking, estimator) in [
+        ("delta", "nee"),
+        ("regular", "line"),
+        ("regular", "line_nee"),
+        ("regular", "line_fnee"),
+    ] {
+        let r = block_stats(&dir, |seed| body(seed, tracking, estimator));
+        assert_blocks_agree(&reference, &r, estimator);
     }
 }

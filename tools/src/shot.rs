@@ -147,6 +147,14 @@ pub struct EmissionSection {
     /// Extra tentative collisions per world unit per flame unit.
     #[serde(default = "default_sampling_rate")]
     pub sampling_rate: f32,
+    /// How emission is estimated: `collision` or `nee` (delta tracking), `line`, `line_nee`
+    /// or `line_fnee` (regular tracking).
+    #[serde(default = "default_emission_estimator")]
+    pub estimator: String,
+}
+
+fn default_emission_estimator() -> String {
+    "collision".into()
 }
 
 fn default_emission_model() -> String {
@@ -723,10 +731,20 @@ impl Shot {
             if !(finite.iter().all(|v| v.is_finite()) && e.normalize_at >= 0.0) {
                 return bad("emission: flame_cutoff, temperature_offset, temperature_scale, temperature_cutoff and normalize_at (≥ 0) must be finite");
             }
-            if shot.render.tracking != "delta" {
+            let line = e.estimator.starts_with("line");
+            if !["collision", "nee", "line", "line_nee", "line_fnee"]
+                .contains(&e.estimator.as_str())
+            {
                 return bad(
-                    "emission is gathered by delta tracking: set render.tracking = \"delta\"",
+                    "emission.estimator must be collision, nee, line, line_nee or line_fnee",
                 );
+            }
+            if line != (shot.render.tracking == "regular") {
+                return bad(if line {
+                    "emission.estimator line, line_nee and line_fnee integrate along regular tracking's flights: set render.tracking = \"regular\""
+                } else {
+                    "emission.estimator collision and nee gather emission by delta tracking: set render.tracking = \"delta\" (or use line, line_nee, line_fnee)"
+                });
             }
         }
         if !["delta", "regular"].contains(&shot.render.tracking.as_str()) {

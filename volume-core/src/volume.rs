@@ -141,6 +141,13 @@ impl Volume {
         })
     }
 
+    /// The world point of walk-space point `h` (the inverse of [`Volume::walk_ray`]'s map).
+    pub fn walk_to_world(&self, h: Vec3) -> Option<DVec3> {
+        let r = self.reference()?;
+        let shift = DVec3::splat(walk_shift(self.lookup, self.center));
+        Some(r.transform().index_to_world(h.as_dvec3() - shift))
+    }
+
     /// The mixed extinction field (density units) at walk-space point `h`.
     #[inline]
     pub fn extinction_walk(&self, h: Vec3, mix: Mix) -> f32 {

@@ -112,6 +112,25 @@ pub fn regular_tracking(
     t_max: f32,
     rng: &mut Pcg32,
 ) -> Flight {
+    let none = volume_core::Mix { weights: [0.0; 2] };
+    regular_tracking_pieces(grid, ext, ray, t_min, t_max, none, rng, |_, _, _, _| {})
+}
+
+/// [`regular_tracking`] that also reports what the flight crosses, for line integrals along
+/// it: `on_piece(segment, t0, t1, depth)` for each cell's part before the collision (or the
+/// whole ray when it escapes), with `depth` the density integral from the start to `t0`.
+/// Cells where the field of `cover` is non-zero are visited too (flames in empty smoke).
+#[allow(clippy::too_many_arguments)]
+pub fn regular_tracking_pieces(
+    grid: &VoxelGrid,
+    ext: &Extinction<'_>,
+    ray: &WalkRay,
+    t_min: f32,
+    t_max: f32,
+    cover: volume_core::Mix,
+    rng: &mut Pcg32,
+    mut on_piece: impl FnMut(&volume_core::walk::CellSegment, f32, f32, f32),
+) -> Flight {
     let mut f = Flight {
         t: None,
         lookups: 0,
@@ -120,14 +139,19 @@ pub fn regular_tracking(
     };
     let drawn = -(1.0 - rng.next_f32()).ln() / ext.sigma.max(f32::MIN_POSITIVE);
     let mut tau = drawn;
-    for seg in grid.walk(ext.volume, ray, t_min, t_max, ext.mix) {
+    for seg in grid.walk_covering(ext.volume, ray, t_min, t_max, ext.mix, cover) {
         f.lookups += 1;
         let d = seg.optical_depth();
         if d >= tau {
-            f.t = seg.invert(tau).map(|t| t.clamp(seg.t0, seg.t1));
+            let t = seg.invert(tau).map(|t| t.clamp(seg.t0, seg.t1));
+            if let Some(t) = t {
+                on_piece(&seg, seg.t0, t, f.depth);
+            }
+            f.t = t;
             f.depth = drawn;
             return f;
         }
+        on_piece(&seg, seg.t0, seg.t1, f.depth);
         tau -= d;
         f.depth += d;
     }

@@ -10,7 +10,8 @@ pub mod ray_medium;
 mod transmittance;
 
 pub use free_flight::{
-    delta_tracking, delta_tracking_in, regular_tracking, Flight, TentativeCollisions,
+    delta_tracking, delta_tracking_in, regular_tracking, regular_tracking_pieces, Flight,
+    TentativeCollisions,
 };
 pub use ray_medium::{MergedRay, RayMedium, SingleRay};
 pub use transmittance::{

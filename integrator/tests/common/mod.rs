@@ -62,6 +62,7 @@ pub fn scene<'a>(
             walk: kd,
             voxels: None,
             medium,
+            emitter: None,
         }],
         tracking: Tracking::DeltaRatio,
         transmittance: integrator::track::Transmittance::ResidualRatio(
@@ -72,6 +73,7 @@ pub fn scene<'a>(
         sun: None,
         lights: Vec::new(),
         equiangular: false,
+        emission: integrator::render::EmissionEstimator::Collision,
         env_map: None,
     }
 }

@@ -6,11 +6,12 @@ use std::time::Instant;
 
 use glam::DVec3;
 use integrator::camera::Camera;
+use integrator::emitters::EmissionSampler;
 use integrator::light::{Environment, PointLight, Sun};
 use integrator::phase::HenyeyGreenstein;
 use integrator::render::{
-    render, render_for, Emission, EmissionWeight, Filter, Instance, Medium, Scene, Settings, Stats,
-    Temperature, Tracking,
+    render, render_for, Emission, EmissionEstimator, EmissionWeight, Filter, Instance, Medium,
+    Scene, Settings, Stats, Temperature, Tracking,
 };
 use integrator::track::{Control, Transmittance};
 use volume_core::bounds::CellBounds;
@@ -356,34 +357,67 @@ pub fn render_film_with(
         },
         emission: shot.emission.as_ref().map(emission_of),
     };
-    let sections = std::iter::once(&shot.volume).chain(&shot.instances);
+    let sections: Vec<&VolumeSection> = std::iter::once(&shot.volume)
+        .chain(&shot.instances)
+        .collect();
+    let media: Vec<Medium> = sections
+        .iter()
+        .map(|sec| Medium {
+            albedo: sec
+                .albedo
+                .as_ref()
+                .and_then(|a| a.coefficient(true))
+                .unwrap_or_else(|| base.albedo.clone()),
+            phase: HenyeyGreenstein {
+                g: sec.g.unwrap_or(m.g),
+            },
+            mix: Mix {
+                weights: base.mix.weights.map(|w| w * sec.density_scale),
+            },
+            ..base.clone()
+        })
+        .collect();
+    let estimator = match shot.emission.as_ref().map(|e| e.estimator.as_str()) {
+        Some("nee") => EmissionEstimator::Nee,
+        Some("line") => EmissionEstimator::Line,
+        Some("line_nee") => EmissionEstimator::LineNee,
+        Some("line_fnee") => EmissionEstimator::LineFnee,
+        _ => EmissionEstimator::Collision,
+    };
+    // Where each instance emits, for the next-event estimators.
+    let emitters: Vec<Option<EmissionSampler>> = loaded
+        .iter()
+        .zip(&media)
+        .map(|((v, _), med)| {
+            if matches!(
+                estimator,
+                EmissionEstimator::Collision | EmissionEstimator::Line
+            ) {
+                None
+            } else {
+                EmissionSampler::build(v, med)
+            }
+        })
+        .collect();
     let instances = loaded
         .iter()
         .zip(&voxels)
-        .zip(sections)
-        .map(|(((volume, structure), voxels), sec)| Instance {
-            volume,
-            walk: structure,
-            voxels: voxels.as_ref(),
-            medium: Medium {
-                albedo: sec
-                    .albedo
-                    .as_ref()
-                    .and_then(|a| a.coefficient(true))
-                    .unwrap_or_else(|| base.albedo.clone()),
-                phase: HenyeyGreenstein {
-                    g: sec.g.unwrap_or(m.g),
-                },
-                mix: Mix {
-                    weights: base.mix.weights.map(|w| w * sec.density_scale),
-                },
-                ..base.clone()
+        .zip(media)
+        .zip(&emitters)
+        .map(
+            |((((volume, structure), voxels), medium), emitter)| Instance {
+                volume,
+                walk: structure,
+                voxels: voxels.as_ref(),
+                medium,
+                emitter: emitter.as_ref(),
             },
-        })
+        )
         .collect();
     let scene = Scene {
         instances,
         tracking,
+        emission: estimator,
         transmittance: match shot.render.transmittance.as_str() {
             "residual_minorant" => Transmittance::ResidualRatio(Control::Minorant),
             "residual_mean" => Transmittance::ResidualRatio(Control::Mean),

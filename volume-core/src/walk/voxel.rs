@@ -128,11 +128,36 @@ impl VoxelGrid {
         t_max: f32,
         mix: Mix,
     ) -> VoxelWalk<'a> {
+        self.walk_covering(volume, ray, t_min, t_max, mix, Mix { weights: [0.0; 2] })
+    }
+
+    /// [`VoxelGrid::walk`], also yielding the cells where the field of mix `cover` is
+    /// non-zero (with the polynomial of `mix`, which may be 0 there): emission integrated along
+    /// a flight must visit flames in empty smoke.
+    pub fn walk_covering<'a>(
+        &'a self,
+        volume: &'a Volume,
+        ray: &WalkRay,
+        t_min: f32,
+        t_max: f32,
+        mix: Mix,
+        cover: Mix,
+    ) -> VoxelWalk<'a> {
+        let covers = cover.weights != [0.0; 2];
+        let both = Mix {
+            weights: [
+                mix.weights[0].abs() + cover.weights[0].abs(),
+                mix.weights[1].abs() + cover.weights[1].abs(),
+            ],
+        };
         VoxelWalk {
             volume,
             mix,
+            cover: covers.then_some(both),
             ray: *ray,
-            blocks: self.blocks.walk(ray, t_min, t_max, mix),
+            blocks: self
+                .blocks
+                .walk(ray, t_min, t_max, if covers { both } else { mix }),
             block_origin: IVec3::ZERO,
             cells: None,
         }
@@ -143,6 +168,8 @@ impl VoxelGrid {
 pub struct VoxelWalk<'a> {
     volume: &'a Volume,
     mix: Mix,
+    /// Also visit cells where this mix's field is non-zero.
+    cover: Option<Mix>,
     ray: WalkRay,
     blocks: SuperVoxelWalk<'a>,
     /// The current block's first cell; `cells` walks the block's cells relative to it.
@@ -153,13 +180,13 @@ pub struct VoxelWalk<'a> {
 impl VoxelWalk<'_> {
     /// The mixed value of voxel `v`.
     #[inline]
-    fn voxel(&self, v: IVec3) -> f32 {
+    fn voxel(&self, mix: Mix, v: IVec3) -> f32 {
         let mut sum = 0.0;
         for (c, w) in self
             .volume
             .extinction_channels()
             .into_iter()
-            .zip(self.mix.weights)
+            .zip(mix.weights)
         {
             if let (Some(c), true) = (c, w != 0.0) {
                 sum += w * c.voxel(v);
@@ -169,10 +196,15 @@ impl VoxelWalk<'_> {
     }
 
     fn segment(&self, cell: IVec3, t0: f32, t1: f32) -> CellSegment {
+        self.segment_of(self.mix, cell, t0, t1)
+    }
+
+    /// The segment of the field of `mix` in `cell` over `[t0, t1]`.
+    fn segment_of(&self, mix: Mix, cell: IVec3, t0: f32, t1: f32) -> CellSegment {
         let poly = match self.volume.lookup() {
-            Lookup::Nearest => [self.voxel(cell), 0.0, 0.0, 0.0],
+            Lookup::Nearest => [self.voxel(mix, cell), 0.0, 0.0, 0.0],
             Lookup::Trilinear => {
-                let c = |dx, dy, dz| self.voxel(cell + IVec3::new(dx, dy, dz));
+                let c = |dx, dy, dz| self.voxel(mix, cell + IVec3::new(dx, dy, dz));
                 let (c000, c100, c010, c001) = (c(0, 0, 0), c(1, 0, 0), c(0, 1, 0), c(0, 0, 1));
                 let (c110, c101, c011, c111) = (c(1, 1, 0), c(1, 0, 1), c(0, 1, 1), c(1, 1, 1));
                 let k0 = c000;
@@ -223,6 +255,11 @@ impl Iterator for VoxelWalk<'_> {
                 let seg = self.segment(self.block_origin + c, t0, t1);
                 if seg.poly != [0.0; 4] {
                     return Some(seg);
+                }
+                if let Some(cover) = self.cover {
+                    if self.segment_of(cover, self.block_origin + c, t0, t1).poly != [0.0; 4] {
+                        return Some(seg);
+                    }
                 }
             }
             let (origin, t0, t1, _) = self.blocks.next_block()?;
