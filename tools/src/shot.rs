@@ -61,6 +61,17 @@
 //! radius = 0.1
 //! temperature = 3000.0
 //!
+//! [emission]        # optional: fire
+//! model = "mantaflow" # Blender's form (flame-weighted, T from flame) or "physical"
+//!                     # (pbrt-v4's: σ_a-weighted, T from the temperature grid)
+//! intensity = 8.0     # luminance per metre of a blackbody at the normalisation temperature
+//! temperature_min = 1500.0  temperature_max = 3000.0  flame_cutoff = 0.01   # mantaflow
+//! # temperature_offset = 0.0  temperature_scale = 1000.0  temperature_cutoff = 0.0
+//! # normalize_at = 1500.0    # physical: kelvin of unit luminance (0: absolute Planck)
+//! sampling_rate = 20.0 # collision/nee: extra tentative collisions per metre per flame unit
+//! estimator = "collision" # collision | nee (delta tracking); line | line_nee | line_fnee
+//!                         # (regular tracking)
+//!
 //! [output]
 //! exr = "smoke.exr"   # relative to this file
 //! png = "smoke.png"

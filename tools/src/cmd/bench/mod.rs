@@ -78,6 +78,20 @@ pub enum Bench {
         #[arg(long, default_value_t = 3)]
         repeat: u32,
     },
+    /// Emission estimators at equal time on an emissive shot: collision, point + NEE
+    /// (delta tracking), line, line + NEE and line + FNEE (regular tracking), each rendered
+    /// progressively for the same seconds; RMSE against a high-sample reference and firefly
+    /// statistics (99.9th percentile and maximum pixel luminance over the mean).
+    Emission {
+        shot: PathBuf,
+        /// Seconds per estimator.
+        #[arg(long, default_value_t = 4.0)]
+        seconds: f64,
+        #[arg(long, default_value_t = 1024)]
+        reference_spp: u32,
+        #[arg(long, default_value_t = 160)]
+        width: u32,
+    },
     /// How rendering cost grows with resolution: the shot's volume resampled to ½×, 1×, 2×
     /// and 4×, rendered with delta tracking (kd-tree) and regular tracking (slides 41–44).
     Resolution {
@@ -205,6 +219,12 @@ pub fn run(b: &Bench) -> Result<ExitCode, CmdError> {
             width,
             repeat,
         } => render::wavelengths(shot, *spp, *reference_spp, *width, (*repeat).max(1)),
+        Bench::Emission {
+            shot,
+            seconds,
+            reference_spp,
+            width,
+        } => render::emission(shot, *seconds, *reference_spp, *width),
         Bench::Resolution { shot, spp, width } => render::resolution(shot, *spp, *width),
         Bench::Transmittance {
             file,

@@ -199,3 +199,77 @@ pub(super) fn wavelengths(
     }
     Ok(ExitCode::SUCCESS)
 }
+
+pub(super) fn emission(
+    path: &std::path::Path,
+    seconds: f64,
+    reference_spp: u32,
+    width: u32,
+) -> Result<ExitCode, CmdError> {
+    use crate::cmd::render::render_film;
+    let shot = load_resized(path, width)?;
+    let Some(em) = &shot.emission else {
+        return Err(format!("{}: the shot has no [emission]", path.display()).into());
+    };
+    let with = |tracking: &str, estimator: &str, time: Option<f64>, spp: u32, seed: u64| {
+        let mut s = shot.clone();
+        s.render.tracking = tracking.into();
+        if let Some(e) = &mut s.emission {
+            e.estimator = estimator.into();
+        }
+        s.render.time_limit = time;
+        s.render.spp = spp;
+        s.render.seed = seed;
+        s
+    };
+    let _ = em;
+    let reference = render_film(
+        path,
+        &with("regular", "line_fnee", None, reference_spp, 1000),
+        false,
+    )?;
+    let ref_rgb = super::film_rgb(&reference);
+    println!(
+        "{}: {}x{}, {seconds} s each against a {reference_spp}-spp line + FNEE reference ({:.1} s); {} threads",
+        path.display(),
+        shot.camera.width,
+        shot.camera.height,
+        reference.secs,
+        rayon::current_num_threads()
+    );
+    println!(
+        "  {:<20} {:>8} {:>6} {:>10} {:>12} {:>10} {:>10}",
+        "estimator", "seconds", "spp", "RMSE", "MSE vs NEE", "p99.9/mean", "max/mean"
+    );
+    let lum = |p: &[f32; 3]| f64::from(0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]);
+    let mut base = None;
+    for (name, tracking, estimator) in [
+        ("point + NEE", "delta", "nee"),
+        ("collision", "delta", "collision"),
+        ("line", "regular", "line"),
+        ("line + NEE", "regular", "line_nee"),
+        ("line + FNEE", "regular", "line_fnee"),
+    ] {
+        let r = render_film(path, &with(tracking, estimator, Some(seconds), 1, 1), false)?;
+        let img = super::film_rgb(&r);
+        let e = super::rmse(&img, &ref_rgb);
+        let b = *base.get_or_insert(e * e);
+        let mut l: Vec<f64> = img.iter().map(lum).collect();
+        let mean = l.iter().sum::<f64>() / l.len() as f64;
+        l.sort_by(f64::total_cmp);
+        let p999 = l[((l.len() as f64 * 0.999) as usize).min(l.len() - 1)];
+        let max = l[l.len() - 1];
+        println!(
+            "  {:<20} {:>8.2} {:>6} {:>10.5} {:>11.2}x {:>10.2} {:>10.2}",
+            name,
+            r.secs,
+            r.film.samples.first().copied().unwrap_or(0),
+            e,
+            b / (e * e),
+            p999 / mean,
+            max / mean
+        );
+    }
+    println!("  (MSE vs NEE: point + NEE's MSE over the row's, at equal time; higher is better)");
+    Ok(ExitCode::SUCCESS)
+}
