@@ -3,14 +3,15 @@
 
 mod common;
 
-use common::{along_x, cube, filled, grey, luminance, scene, settings, walks, with_voxels};
+use common::{
+    along_x, cube, filled, grey, luminance, mean_and_error, scene, settings, walks, with_voxels,
+};
 use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::render::{render, Coefficient, Medium, Scene, Settings, Tracking};
 use integrator::rng::Pcg32;
 use integrator::track::{
-    delta_tracking, exact_transmittance, ratio_tracking, regular_tracking, residual_ratio_tracking,
-    track_length, Control, Extinction,
+    delta_tracking, exact_transmittance, regular_tracking, Control, Extinction, Transmittance,
 };
 use volume_core::bounds::CellBounds;
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
@@ -44,55 +45,25 @@ fn slab_transmittance_matches_exp_for_every_estimator_and_structure() {
         Structure::SuperVoxel(SuperVoxelGrid::build(&cells, 8)),
         Structure::KdTree(KdTree::build(&cells, KdParams::default())),
     ];
-    let n = 40_000;
     for s in &structures {
         for est in [
-            "ratio",
-            "residual (minorant)",
-            "residual (mean)",
-            "track length",
+            Transmittance::ResidualRatio(Control::Zero),
+            Transmittance::ResidualRatio(Control::Minorant),
+            Transmittance::ResidualRatio(Control::Mean),
+            Transmittance::TrackLength,
         ] {
             let mut rng = Pcg32::new(9, 2);
-            let (mut sum, mut sum2) = (0.0f64, 0.0f64);
-            for _ in 0..n {
-                let x = match est {
-                    "ratio" => {
-                        f64::from(ratio_tracking(s, &ext, &wr, 0.0, f32::INFINITY, &mut rng).value)
-                    }
-                    "residual (minorant)" => f64::from(
-                        residual_ratio_tracking(
-                            s,
-                            &ext,
-                            Control::Minorant,
-                            &wr,
-                            0.0,
-                            f32::INFINITY,
-                            &mut rng,
-                        )
-                        .value,
-                    ),
-                    "residual (mean)" => f64::from(
-                        residual_ratio_tracking(
-                            s,
-                            &ext,
-                            Control::Mean,
-                            &wr,
-                            0.0,
-                            f32::INFINITY,
-                            &mut rng,
-                        )
-                        .value,
-                    ),
-                    _ => f64::from(track_length(s, &ext, &wr, 0.0, f32::INFINITY, &mut rng).value),
-                };
-                sum += x;
-                sum2 += x * x;
-            }
-            let mean = sum / n as f64;
-            let se = ((sum2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt();
+            let m = integrator::track::SingleRay {
+                walk: s,
+                ext,
+                ray: wr,
+            };
+            let (mean, se) = mean_and_error(40_000, || {
+                f64::from(est.estimate(&m, 0.0, f32::INFINITY, &mut rng).value)
+            });
             assert!(
                 (mean - truth).abs() < 4.0 * se + 2e-4,
-                "{} {est}: {mean} vs {truth} (σ̂ {se})",
+                "{} {est:?}: {mean} vs {truth} (σ̂ {se})",
                 s.kind()
             );
         }
@@ -169,12 +140,16 @@ fn furnace(
     threads: usize,
     tracking: Tracking,
     sigma_t: Coefficient,
+    shadow: Option<Transmittance>,
 ) -> integrator::film::Film {
     let v = cube(1.0, 1.0);
     let cells = CellBounds::new(&v);
     let kd = KdTree::build(&cells, KdParams::default());
     let voxels = VoxelGrid::build(&cells);
-    let scene = with_voxels(
+    // With a shadow-ray estimator, the sky is a constant map sampled by next-event
+    // estimation (MIS with phase sampling), so the estimator carries the light.
+    let map = integrator::envmap::EnvMap::from_rgb(16, 8, &vec![[1.0f32; 3]; 128], 1.0);
+    let mut scene = with_voxels(
         Scene {
             tracking,
             ..scene(
@@ -198,6 +173,11 @@ fn furnace(
         },
         &voxels,
     );
+    if let Some(t) = shadow {
+        scene.transmittance = t;
+        scene.environment.intensity = 0.0;
+        scene.env_map = Some(&map);
+    }
     let settings = settings(16, 16, 64, 1, 0);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -212,17 +192,50 @@ fn white_furnace_returns_the_environment() {
     // varies fourfold over wavelength (hero-wavelength MIS: any error in its weights shows
     // as a coloured or dimmed furnace).
     let chromatic = Coefficient::table(&[400.0, 700.0], &[8.0, 2.0]).expect("table");
+    // And under a constant map reached by next-event estimation: every shadow-ray estimator.
+    let grey4 = Coefficient::Constant(4.0);
     let cases = [
-        (Tracking::DeltaRatio, Coefficient::Constant(4.0)),
-        (Tracking::Regular, Coefficient::Constant(4.0)),
-        (Tracking::Regular, chromatic),
+        (Tracking::DeltaRatio, grey4.clone(), None),
+        (Tracking::Regular, grey4.clone(), None),
+        (Tracking::Regular, chromatic.clone(), None),
+        (
+            Tracking::DeltaRatio,
+            grey4.clone(),
+            Some(Transmittance::ResidualRatio(Control::Zero)),
+        ),
+        (
+            Tracking::DeltaRatio,
+            grey4.clone(),
+            Some(Transmittance::ResidualRatio(Control::Minorant)),
+        ),
+        (
+            Tracking::DeltaRatio,
+            grey4.clone(),
+            Some(Transmittance::ResidualRatio(Control::Mean)),
+        ),
+        (
+            Tracking::DeltaRatio,
+            grey4.clone(),
+            Some(Transmittance::TrackLength),
+        ),
+        (
+            Tracking::Regular,
+            grey4.clone(),
+            Some(Transmittance::TrackLength),
+        ),
+        (
+            Tracking::Regular,
+            chromatic,
+            Some(Transmittance::TrackLength),
+        ),
     ];
-    for (tracking, sigma_t) in cases {
+    for (tracking, sigma_t, shadow) in cases {
         for g in [0.0f32, 0.7] {
-            let what = format!("{tracking:?}, σ_t {sigma_t:?}, g {g}");
-            let film = furnace(g, 2, tracking, sigma_t.clone());
+            let what = format!("{tracking:?}, σ_t {sigma_t:?}, shadow rays {shadow:?}, g {g}");
+            let film = furnace(g, 2, tracking, sigma_t.clone(), shadow);
             // Every pixel's mean luminance is 1 (sRGB white at Y = 1): check the image mean
-            // and each pixel against the spread of pixel means.
+            // and each pixel against the spread of pixel means (6σ: the chromatic paths'
+            // per-wavelength weights, bounded by N, skew the pixel distribution).
             let lum: Vec<f64> = (0..film.xyz.len())
                 .map(|i| film.xyz[i][1] / f64::from(film.samples[i]))
                 .collect();
@@ -234,7 +247,10 @@ fn white_furnace_returns_the_environment() {
                 "{what}: mean Y {mean} (pixel σ {sd})"
             );
             for (i, y) in lum.iter().enumerate() {
-                assert!((y - 1.0).abs() < 5.0 * sd + 1e-3, "{what}: pixel {i} Y {y}");
+                assert!(
+                    (y - 1.0).abs() < 6.0 * sd + 1e-3,
+                    "{what}: pixel {i} Y {y} (mean {mean}, σ {sd})"
+                );
             }
             // White: the image's mean colour.
             let n = film.xyz.len();
@@ -254,8 +270,20 @@ fn white_furnace_returns_the_environment() {
 
 #[test]
 fn images_do_not_depend_on_the_thread_count() {
-    let a = furnace(0.3, 1, Tracking::DeltaRatio, Coefficient::Constant(4.0));
-    let b = furnace(0.3, 2, Tracking::DeltaRatio, Coefficient::Constant(4.0));
+    let a = furnace(
+        0.3,
+        1,
+        Tracking::DeltaRatio,
+        Coefficient::Constant(4.0),
+        None,
+    );
+    let b = furnace(
+        0.3,
+        2,
+        Tracking::DeltaRatio,
+        Coefficient::Constant(4.0),
+        None,
+    );
     assert_eq!(a.xyz, b.xyz);
     assert_eq!(a.transmittance, b.transmittance);
 }
@@ -665,5 +693,103 @@ fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
             md.abs() < 4.0 * se + 3e-3 * m0,
             "{est:?}: mean difference {md} from the collision estimator's {m0} (σ̂ {se})"
         );
+    }
+}
+
+#[test]
+fn sphere_transmittance_matches_its_chords_for_every_estimator() {
+    // A sphere of radius 0.4 and density 1 voxelised on 64³ voxels of 1/64 (nearest
+    // lookups), σ 3, with one hot voxel outside it so the global majorant is 2σ. Along rays at
+    // several offsets from the centre: every estimator against the voxel walk's exact
+    // transmittance within 4σ̂; that against exp(−σ · chord) within the staircase's error.
+    let mut b = volume_core::ChannelBuilder::new(
+        ChannelKind::Density,
+        volume_core::IndexTransform::uniform(1.0 / 64.0),
+        volume_core::NonFinitePolicy::Reject,
+    );
+    for lx in 0..8 {
+        for ly in 0..8 {
+            for lz in 0..8 {
+                let mut values = [0.0f32; 512];
+                let mut mask = [0u64; 8];
+                for n in 0..512 {
+                    let (x, y, z) = (lx * 8 + n / 64, ly * 8 + (n / 8) % 8, lz * 8 + n % 8);
+                    let c = DVec3::new(x as f64 + 0.5, y as f64 + 0.5, z as f64 + 0.5) / 64.0;
+                    let v = if (x, y, z) == (0, 0, 0) {
+                        2.0
+                    } else if (c - DVec3::splat(0.5)).length() < 0.4 {
+                        1.0
+                    } else {
+                        continue;
+                    };
+                    values[n as usize] = v;
+                    mask[(n / 64) as usize] |= 1 << (n % 64);
+                }
+                if mask != [0; 8] {
+                    b.add_leaf(&volume_core::LeafInput {
+                        origin: [lx * 8, ly * 8, lz * 8],
+                        values: &values,
+                        mask: &mask,
+                    })
+                    .expect("leaf");
+                }
+            }
+        }
+    }
+    let v = Volume::new(
+        vec![b.finish().expect("build").0],
+        Lookup::Nearest,
+        VoxelCenter::Cell,
+    )
+    .expect("volume");
+    let cells = CellBounds::new(&v);
+    let grid = VoxelGrid::build(&cells);
+    let structures = [
+        Structure::Global(GlobalBound::build(&cells)),
+        Structure::KdTree(KdTree::build(&cells, KdParams::default())),
+    ];
+    let sigma = 3.0f32;
+    let ext = Extinction {
+        volume: &v,
+        mix: Mix::DENSITY,
+        sigma,
+    };
+    for offset in [0.0f64, 0.2, 0.35] {
+        let ray = WorldRay {
+            origin: DVec3::new(-1.0, 0.5 + offset, 0.5 + 0.013),
+            dir: DVec3::X,
+        };
+        let wr = v.walk_ray(&ray).expect("ray");
+        let exact = f64::from(exact_transmittance(&grid, &ext, &wr, 0.0, f32::INFINITY));
+        let r2: f64 = offset * offset + 0.013 * 0.013;
+        let chord = 2.0 * (0.16 - r2).sqrt();
+        let analytic = (-f64::from(sigma) * chord).exp();
+        assert!(
+            (exact - analytic).abs() < 0.1 * analytic + 0.01,
+            "offset {offset}: voxel walk {exact} vs exp(−σ·chord) {analytic}"
+        );
+        for s in &structures {
+            let mut rng = Pcg32::new(4, 7);
+            for est in [
+                Transmittance::ResidualRatio(Control::Zero),
+                Transmittance::ResidualRatio(Control::Minorant),
+                Transmittance::ResidualRatio(Control::Mean),
+                Transmittance::TrackLength,
+            ] {
+                let m = integrator::track::SingleRay {
+                    walk: s,
+                    ext,
+                    ray: wr,
+                };
+                let (mean, se) = mean_and_error(20_000, || {
+                    f64::from(est.estimate(&m, 0.0, f32::INFINITY, &mut rng).value)
+                });
+                assert!(
+                    (mean - exact).abs() < 4.0 * se + 2e-4,
+                    "offset {offset}, {}, {est:?}: {mean} vs exact {exact} (σ̂ {se})",
+                    s.kind()
+                );
+            }
+        }
     }
 }

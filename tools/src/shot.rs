@@ -5,7 +5,8 @@
 //! file = "../smoke/fluid_data_0020.vdb"   # a .vdb frame or a .plume asset, relative to this file
 //! structure = "kdtree"                    # global | supervoxel | kdtree
 //! # grids = { density = "density_noise" } # VDB grid per channel (Mantaflow's names by default)
-//! # voxel_center = "cell"                 # or "index" (OpenVDB's: values at integer points)
+//! voxel_center = "cell"                   # default "index" (OpenVDB's: values at integer
+//!                                         # points); "cell" (i + ½) matches Blender/Mantaflow
 //! # scale = 1.0  rotate = [0, 0, 0]  translate = [0, 0, 0]   # placement (degrees; xyz)
 //! # density_scale = 1.0  albedo = 0.9  g = 0.3               # over [medium], this volume only
 //!
@@ -200,7 +201,9 @@ pub struct VolumeSection {
     /// VDB grid names per channel (`density = "smoke"`), over Mantaflow's names.
     #[serde(default)]
     pub grids: std::collections::BTreeMap<String, String>,
-    /// Where voxel values sit: `cell` (i + ½, Mantaflow's and Cycles') or `index` (OpenVDB's).
+    /// Where voxel values sit: `index` (OpenVDB's, the default: voxel i at index point i) or
+    /// `cell` (i + ½, where Mantaflow and Blender's Cycles put them; only under it do a
+    /// frame's base and noise-upres grids line up).
     #[serde(default = "default_voxel_center")]
     pub voxel_center: String,
     /// Placement in the world: scale, then rotate (degrees about x, then y, then z), then
@@ -245,7 +248,7 @@ fn default_density_scale() -> f32 {
 }
 
 fn default_voxel_center() -> String {
-    "cell".into()
+    "index".into()
 }
 
 impl VolumeSection {
@@ -542,24 +545,44 @@ fn default_colorspace() -> String {
 /// and column, or `None` when the file leaves it at its default (or uses inline tables).
 fn locate(text: &str, key: &str) -> Option<(usize, usize)> {
     let (table, leaf) = key.rsplit_once('.').unwrap_or(("", key));
-    let mut current = String::new();
+    locate_in(text, table, 1, leaf)
+}
+
+/// Where `leaf` is set in the `nth` (1-based) table named `table` (`[table]` or an array
+/// `[[table]]` entry); for a leaf left at its default, the table's header.
+fn locate_in(text: &str, table: &str, nth: usize, leaf: &str) -> Option<(usize, usize)> {
+    let mut current: Option<String> = None;
+    let mut seen = 0;
+    let mut header = None;
     for (i, line) in text.lines().enumerate() {
         let body = line.split('#').next().unwrap_or("").trim();
+        let col = line.len() - line.trim_start().len() + 1;
         if let Some(h) = body.strip_prefix('[') {
-            current = h
+            let name = h
                 .trim_matches(|c| c == '[' || c == ']' || c == ' ')
                 .to_string();
+            if name == table {
+                seen += 1;
+                if seen == nth {
+                    header = Some((i + 1, col));
+                }
+            }
+            current = Some(name);
             continue;
         }
-        if current == table {
+        let inside = match &current {
+            None => table.is_empty(),
+            Some(c) => c == table && seen == nth,
+        };
+        if inside {
             if let Some((k, _)) = body.split_once('=') {
                 if k.trim() == leaf {
-                    return Some((i + 1, line.len() - line.trim_start().len() + 1));
+                    return Some((i + 1, col));
                 }
             }
         }
     }
-    None
+    header
 }
 
 /// A shot file that cannot be used.
@@ -615,7 +638,19 @@ impl Shot {
         let bad = |what: &str| {
             // Point at the offending key: the message starts with its dotted name.
             let key = what.split_whitespace().next().unwrap_or("");
-            let at = locate(&text, key)
+            // "instance N: key …" and "light N: key …" name an array table's entry.
+            let mut words = what.split_whitespace();
+            let array = match (words.next(), words.next(), words.next()) {
+                (Some(t @ ("instance" | "light")), Some(n), Some(k)) => n
+                    .trim_end_matches(':')
+                    .parse::<usize>()
+                    .ok()
+                    .map(|n| (t, n, k.trim_end_matches(':'))),
+                _ => None,
+            };
+            let at = array
+                .and_then(|(t, n, k)| locate_in(&text, t, n, k))
+                .or_else(|| locate(&text, key))
                 .map_or(String::new(), |(l, c)| format!("line {l}, column {c}: "));
             Err(ShotError::Invalid(name.clone(), format!("{at}{what}")))
         };
@@ -709,7 +744,7 @@ impl Shot {
                 return bad("sun.angular_radius must lie in [0, 90] degrees");
             }
         }
-        for l in &shot.light {
+        for (n, l) in shot.light.iter().enumerate() {
             if !(l.intensity.is_finite()
                 && l.intensity >= 0.0
                 && l.radius.is_finite()
@@ -717,7 +752,10 @@ impl Shot {
                 && l.temperature > 0.0
                 && l.position.iter().all(|x| x.is_finite()))
             {
-                return bad("light: finite position, intensity ≥ 0, radius ≥ 0, temperature > 0");
+                return bad(&format!(
+                    "light {}: intensity: each light needs a finite position, intensity ≥ 0, radius ≥ 0, temperature > 0",
+                    n + 1
+                ));
             }
         }
         if let Some(e) = &shot.emission {

@@ -168,3 +168,18 @@ pub fn filled(kind: ChannelKind, value: f32) -> volume_core::Channel {
     }
     b.finish().expect("build").0
 }
+
+/// The mean of `n` draws of `f` and its standard error.
+pub fn mean_and_error(n: usize, mut f: impl FnMut() -> f64) -> (f64, f64) {
+    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+    for _ in 0..n {
+        let x = f();
+        sum += x;
+        sum2 += x * x;
+    }
+    let mean = sum / n as f64;
+    (
+        mean,
+        ((sum2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt(),
+    )
+}

@@ -68,20 +68,7 @@ fn volume_of(v: &VolumeSection) -> Result<(Volume, Structure), CmdError> {
         let s = a.structures.into_iter().find(|s| s.kind() == kind);
         (a.volume, s)
     } else {
-        let mut settings = FrameSettings {
-            center: if v.voxel_center == "index" {
-                VoxelCenter::Index
-            } else {
-                VoxelCenter::Cell
-            },
-            ..FrameSettings::default()
-        };
-        for (channel, grid) in &v.grids {
-            if let Some(k) = ChannelKind::from_name(channel) {
-                settings.map.set(k, grid);
-            }
-        }
-        (load_frame(path, &settings)?.0, None)
+        (load_frame(path, &frame_settings(v))?.0, None)
     };
     let volume = place(volume, v, path)?;
     let structure = match prebuilt {
@@ -89,6 +76,24 @@ fn volume_of(v: &VolumeSection) -> Result<(Volume, Structure), CmdError> {
         None => build_structure(&volume, kind),
     };
     Ok((volume, structure))
+}
+
+/// How a shot's volume section reads a frame: its voxel centre and grid names.
+pub fn frame_settings(v: &VolumeSection) -> FrameSettings {
+    let mut settings = FrameSettings {
+        center: if v.voxel_center == "cell" {
+            VoxelCenter::Cell
+        } else {
+            VoxelCenter::Index
+        },
+        ..FrameSettings::default()
+    };
+    for (channel, grid) in &v.grids {
+        if let Some(k) = ChannelKind::from_name(channel) {
+            settings.map.set(k, grid);
+        }
+    }
+    settings
 }
 
 /// `volume` placed by the instance's scale, rotation and translation.

@@ -179,8 +179,10 @@ pub(super) fn mitsuba(a: &MitsubaArgs<'_>) -> Result<ExitCode, CmdError> {
         .map(|(t, a)| (t.at(550.0), a.at(550.0)))
         .ok_or("bad medium coefficients")?;
     std::fs::create_dir_all(a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
-    let (volume, _) =
-        plume::frame::load_frame(&shot.volume.file, &plume::frame::FrameSettings::default())?;
+    let (volume, _) = plume::frame::load_frame(
+        &shot.volume.file,
+        &crate::cmd::render::frame_settings(&shot.volume),
+    )?;
     let grid = a.out.join("density.vol");
     let grid_to_world = write_vol(&volume, &grid)?;
     let sun_light =

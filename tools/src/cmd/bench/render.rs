@@ -95,8 +95,10 @@ pub(super) fn resolution(
     use volume_core::{ChannelKind, Volume};
     let mut shot = load_resized(path, width)?;
     shot.render.spp = spp;
-    let (base, _) =
-        plume::frame::load_frame(&shot.volume.file, &plume::frame::FrameSettings::default())?;
+    let (base, _) = plume::frame::load_frame(
+        &shot.volume.file,
+        &crate::cmd::render::frame_settings(&shot.volume),
+    )?;
     println!(
         "{}: {}x{}, {spp} spp; extinction channels resampled, 1 = the cache's own grid",
         path.display(),
