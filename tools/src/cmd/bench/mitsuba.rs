@@ -325,6 +325,17 @@ pub(super) fn mitsuba(a: &MitsubaArgs<'_>) -> Result<ExitCode, CmdError> {
             diff_sum += d;
             var_sum += v;
             let z = (d / n as f64) / (v.sqrt() / n as f64).max(1e-30);
+            if z.abs() > 3.0 {
+                println!(
+                    "    block at pixel ({bx}, {by}): Mitsuba − reference {:+.5} (z {z:+.2}, reference mean {:.4})",
+                    d / n as f64,
+                    (by..(by + 16).min(h))
+                        .flat_map(|y| (bx..(bx + 16).min(w)).map(move |x| y * w + x))
+                        .map(|i| lum(ref_rgb[i]))
+                        .sum::<f64>()
+                        / n as f64
+                );
+            }
             worst = worst.max(z.abs());
             over3 += usize::from(z.abs() > 3.0);
             blocks += 1;
