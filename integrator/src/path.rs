@@ -25,8 +25,9 @@ use crate::rng::Pcg32;
 use crate::spectrum::{Spectrum, Wavelengths};
 use crate::track::ray_medium::{Merge, Scaled};
 use crate::track::{
-    delta_tracking_in, optical_depth, regular_tracking, regular_tracking_pieces, Extinction,
-    MergedRay, RayMedium, SingleRay, TentativeCollisions,
+    delta_tracking_in, optical_depth, regular_tracking, regular_tracking_pieces,
+    spectral_ratio_tracking, spectral_tracking, Extinction, MergedRay, RayMedium, SingleRay,
+    SpectralEvent, TentativeCollisions,
 };
 
 /// The scene's volumes along one world ray: one walk, or several merged.
@@ -436,6 +437,25 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         }
     }
 
+    /// The largest extinction of the first instance over the path's wavelengths: spectral
+    /// tracking's common majorant scale.
+    fn sigma_max(&self) -> f32 {
+        self.coeff[0].sigma_t.iter().fold(0.0f32, |m, &v| m.max(v))
+    }
+
+    /// The first instance's walk of `wr` scaled by [`PathMedia::sigma_max`].
+    fn max_ray(&self, wr: volume_core::WalkRay) -> SingleRay<'a, W> {
+        let i = &self.s.instances[0];
+        SingleRay {
+            walk: i.walk,
+            ext: Extinction {
+                sigma: self.sigma_max(),
+                ..self.ext(0)
+            },
+            ray: wr,
+        }
+    }
+
     /// FNEE's direction density of `world`'s direction from its origin (first instance).
     fn direction_pdf(&self, world: &WorldRay) -> f32 {
         let i = &self.s.instances[0];
@@ -495,6 +515,22 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
                 .sigma_t
                 .map(|sig| (-f64::from(sig) * d).exp() as f32);
         }
+        if self.coeff[0].chromatic {
+            // Spectral tracking's shadow rays: every wavelength's ratio tracking through one
+            // set of tentative collisions of the common majorant.
+            let Some(wr) = self.s.instances[0].volume.walk_ray(&ray) else {
+                return [1.0; N];
+            };
+            let (tr, lookups) = spectral_ratio_tracking(
+                &self.max_ray(wr),
+                self.sigma_max(),
+                &self.coeff[0].sigma_t,
+                t_max,
+                rng,
+            );
+            st.lookups += u64::from(lookups);
+            return tr;
+        }
         let Some(r) = self.rays(&ray) else {
             return [1.0; N];
         };
@@ -517,8 +553,8 @@ fn add<const N: usize>(l: &mut Spectrum<N>, k: &Spectrum<N>, e: &Spectrum<N>) {
     }
 }
 
-/// One path's radiance at `N` wavelengths, its emitted part, and whether its first flight
-/// escaped.
+/// One path's radiance at `N` wavelengths, its emitted part, and its camera ray's
+/// transmittance estimate (the first flight's escape, weighted).
 pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     s: &Scene<'_, W>,
     settings: &Settings,
@@ -528,7 +564,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     w: &Wavelengths<N>,
     rng: &mut Pcg32,
     st: &mut Stats,
-) -> (Spectrum<N>, Spectrum<N>, bool) {
+) -> (Spectrum<N>, Spectrum<N>, f32) {
     let media = PathMedia {
         s,
         coeff: s
@@ -559,13 +595,17 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     let mut beta = [1.0f32; N];
     let mut ratio = [1.0f32; N];
     let (mut origin, mut dir) = (ray.origin, ray.dir);
-    let mut escaped_first = false;
+    // The camera ray's transmittance estimate: its flight's weight when it escapes (1 for
+    // unweighted flights; spectral tracking's mean weight over the wavelengths).
+    let mut escaped_first = 0.0f32;
     // The density of the direction the path now follows, when the phase function drew it.
     let mut phase_pdf: Option<f32> = None;
     let mut depth = 0u32;
     // Equi-angular sampling towards the point and sphere lights, MIS-combined with the
     // distance sampling of regular tracking (which has the PDF).
     let equiangular = voxels.filter(|_| s.equiangular && !emits);
+    // A chromatic medium under delta tracking: spectral tracking (one instance).
+    let spectral = (media.coeff[0].chromatic && voxels.is_none()).then_some(s.spectral);
     // The throughput that multiplies a light: β_j / mean r.
     let throughput = |beta: &Spectrum<N>, ratio: &Spectrum<N>| {
         let mean = ratio.iter().sum::<f32>() / N as f32;
@@ -651,6 +691,25 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 s, &media, g, &world, &wr, &weight, &thr, w, &mut le, rng, st,
             );
             (f.t, f.depth)
+        } else if let Some(choice) = spectral {
+            // Chromatic medium, delta tracking: one spectral-tracking flight for all
+            // wavelengths; its weights (the scattering albedo included) go into β.
+            let (event, lookups, nulls) = spectral_tracking(
+                &media.max_ray(wr),
+                media.sigma_max(),
+                &c0.sigma_t,
+                &c0.albedo,
+                choice,
+                &mut beta,
+                rng,
+            );
+            st.lookups += u64::from(lookups);
+            st.null_collisions += u64::from(nulls);
+            match event {
+                SpectralEvent::Absorb => break,
+                SpectralEvent::Scatter(t) => (Some(t), 0.0),
+                SpectralEvent::Escape => (None, 0.0),
+            }
         } else {
             let f = match voxels {
                 Some(g) => regular_tracking(g, &media.ext(0), &wr, 0.0, f32::INFINITY, rng),
@@ -667,7 +726,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         // free-flight PDF and throughput relative to the hero's (the flight's density
         // integral gives them all). At a collision p_j ∝ σ_j T_j, f_j ∝ albedo_j σ_j T_j; on
         // escape both are T_j.
-        if c0.chromatic {
+        if c0.chromatic && spectral.is_none() {
             let rel = c0.relative_transmittance(flight_depth);
             for j in 0..N {
                 let k = if hit.is_some() {
@@ -680,8 +739,10 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             }
         }
         let Some(t) = hit else {
-            escaped_first |= depth == 0;
             let thr = throughput(&beta, &ratio);
+            if depth == 0 {
+                escaped_first = thr.iter().sum::<f32>() / N as f32;
+            }
             add(&mut l, &thr, &env);
             if let Some(map) = s.env_map {
                 // Balance heuristic against next-event estimation of the map; camera rays
@@ -710,8 +771,10 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         };
         let phase = s.instances[k].medium.phase;
         let p = origin + f64::from(t) * dir;
-        for (b, a) in beta.iter_mut().zip(media.coeff[k].albedo) {
-            *b *= a;
+        if spectral.is_none() {
+            for (b, a) in beta.iter_mut().zip(media.coeff[k].albedo) {
+                *b *= a;
+            }
         }
         let thr = throughput(&beta, &ratio);
         let wi = dir.as_vec3();

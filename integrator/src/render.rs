@@ -17,7 +17,7 @@ use crate::light::{Environment, PointLight, Sun};
 use crate::path::trace;
 use crate::rng::Pcg32;
 use crate::spectrum::{Wavelengths, XyzWeights};
-use crate::track::Transmittance;
+use crate::track::{EventProbabilities, Transmittance};
 
 pub use crate::medium::{Coefficient, Emission, EmissionWeight, Medium, Temperature};
 
@@ -75,6 +75,8 @@ pub struct Scene<'a, W> {
     pub transmittance: Transmittance,
     /// How emission is estimated (when an instance emits).
     pub emission: EmissionEstimator,
+    /// Spectral tracking's event probabilities, for a chromatic medium under delta tracking.
+    pub spectral: EventProbabilities,
     pub camera: Camera,
     pub environment: Environment,
     pub sun: Option<Sun>,
@@ -94,11 +96,10 @@ pub enum SceneError {
     #[error("the scene has no volume")]
     NoVolume,
     #[error(
-        "the extinction varies with wavelength (chromatic medium): delta tracking samples one \
-         flight whose PDF at the other wavelengths is unknown; use regular tracking (hero \
-         wavelengths combined by MIS) or a grey sigma_t"
+        "the extinction varies with wavelength (chromatic medium): spectral tracking and \
+         hero-wavelength MIS with regular tracking render one volume instance"
     )]
-    ChromaticNullCollisions,
+    ChromaticManyInstances,
     #[error(
         "the extinction varies with wavelength and the medium emits: emission is gathered by \
          delta tracking, which cannot serve a chromatic medium; use a grey sigma_t"
@@ -170,8 +171,8 @@ impl<W> Scene<'_, W> {
                 if i.medium.emission.is_some() {
                     return Err(SceneError::ChromaticEmission);
                 }
-                if self.tracking != Tracking::Regular {
-                    return Err(SceneError::ChromaticNullCollisions);
+                if self.instances.len() > 1 {
+                    return Err(SceneError::ChromaticManyInstances);
                 }
             }
         }
@@ -343,7 +344,7 @@ fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                     } else {
                         st.non_finite += 1;
                     }
-                    tr[x as usize] += f64::from(u8::from(escaped));
+                    tr[x as usize] += f64::from(escaped);
                 }
             }
             progress();

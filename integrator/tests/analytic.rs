@@ -225,8 +225,15 @@ fn white_furnace_returns_the_environment() {
         ),
         (
             Tracking::Regular,
-            chromatic,
+            chromatic.clone(),
             Some(Transmittance::TrackLength),
+        ),
+        // Delta tracking with a chromatic medium: spectral tracking, and its shadow rays.
+        (Tracking::DeltaRatio, chromatic.clone(), None),
+        (
+            Tracking::DeltaRatio,
+            chromatic,
+            Some(Transmittance::ResidualRatio(Control::Zero)),
         ),
     ];
     for (tracking, sigma_t, shadow) in cases {

@@ -7,8 +7,24 @@ mod common;
 use common::{along_x, cube, grey, mean_xyz, scene, settings, walks, with_voxels};
 use glam::DVec3;
 use integrator::camera::Camera;
-use integrator::render::{render, Coefficient, Medium, Scene, SceneError, Tracking};
+use integrator::render::{render, Coefficient, Medium, Scene, Tracking};
 use integrator::spectrum::{cmf, d65};
+
+/// XYZ of a D65 sky of luminance 1 seen through a purely absorbing unit chord of density 1
+/// and extinction `sigma(λ)`: `∫ D65 e^{−σ} x̄ȳz̄ dλ / ∫ ȳ dλ`.
+fn slab_truth(sigma: &Coefficient) -> [f64; 3] {
+    let (mut truth, mut y_int) = ([0.0f64; 3], 0.0f64);
+    for i in 0..=4700 {
+        let nm = 360.0 + 0.1 * i as f32;
+        let l = f64::from(d65(nm, 1.0)) * (-f64::from(sigma.at(nm))).exp();
+        let c = cmf(nm);
+        for a in 0..3 {
+            truth[a] += l * f64::from(c[a]);
+        }
+        y_int += f64::from(c[1]);
+    }
+    truth.map(|t| t / y_int)
+}
 
 /// Extinction per density unit rising from 0.5 at 400 nm to 3 at 700 nm: red is absorbed
 /// most, so light through the slab turns blue.
@@ -23,17 +39,7 @@ fn light_through_a_chromatic_absorbing_slab_matches_each_wavelengths_transmittan
     let v = cube(1.0, 1.0);
     let (kd, voxels) = walks(&v);
     let sigma = chromatic();
-    let (mut truth, mut y_int) = ([0.0f64; 3], 0.0f64);
-    for i in 0..=4700 {
-        let nm = 360.0 + 0.1 * i as f32;
-        let l = f64::from(d65(nm, 1.0)) * (-f64::from(sigma.at(nm))).exp();
-        let c = cmf(nm);
-        for a in 0..3 {
-            truth[a] += l * f64::from(c[a]);
-        }
-        y_int += f64::from(c[1]);
-    }
-    let truth = truth.map(|t| t / y_int);
+    let truth = slab_truth(&sigma);
     for n in [1, 4, 8] {
         let scene = with_voxels(
             Scene {
@@ -133,21 +139,84 @@ fn hero_mis_agrees_with_single_wavelength_paths_in_a_scattering_chromatic_medium
 }
 
 #[test]
-fn null_collision_trackers_reject_a_chromatic_extinction() {
+fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
+    // Delta tracking with spectral tracking (both event-probability choices): the
+    // absorbing slab's per-wavelength truth, and the scattering cube under a sun against
+    // regular tracking with hero-wavelength MIS.
+    use integrator::track::EventProbabilities as P;
     let v = cube(1.0, 1.0);
-    let (kd, _) = walks(&v);
+    let (kd, voxels) = walks(&v);
+    let sigma = chromatic();
+    let truth = slab_truth(&sigma);
+    for choice in [P::Max, P::History] {
+        let mut s = scene(
+            &v,
+            &kd,
+            Medium {
+                sigma_t: sigma.clone(),
+                ..grey(1.0, 0.0, 0.0)
+            },
+            along_x(),
+            1.0,
+        );
+        s.spectral = choice;
+        let film = render::<_, 4>(&s, &settings(4, 4, 4096, 11, 0), &|| {})
+            .expect("render")
+            .0;
+        let (m, se) = mean_xyz(&film);
+        for c in 0..3 {
+            assert!(
+                (m[c] - truth[c]).abs() < 4.0 * se[c] + 2e-3 * truth[c],
+                "{choice:?}: XYZ[{c}] {} vs analytic {} (σ̂ {})",
+                m[c],
+                truth[c],
+                se[c]
+            );
+        }
+    }
+    let camera = Camera::look_at(
+        DVec3::new(0.5, -1.5, 0.5),
+        DVec3::new(0.5, 0.5, 0.5),
+        DVec3::Z,
+        40.0,
+        8,
+        8,
+    )
+    .expect("camera");
     let medium = Medium {
-        sigma_t: chromatic(),
-        ..grey(1.0, 0.5, 0.0)
+        sigma_t: Coefficient::table(&[400.0, 700.0], &[1.0, 6.0]).expect("table"),
+        albedo: Coefficient::reflectance([0.9, 0.7, 0.5]),
+        ..grey(1.0, 0.0, 0.3)
     };
-    let s = scene(&v, &kd, medium.clone(), along_x(), 1.0);
-    let r = render::<_, 4>(&s, &settings(2, 2, 1, 1, 0), &|| {});
-    assert_eq!(r.err(), Some(SceneError::ChromaticNullCollisions));
-    // A chromatic albedo with grey extinction is fine for every tracker.
-    let albedo_only = Medium {
-        albedo: Coefficient::reflectance([0.9, 0.5, 0.2]),
-        ..grey(1.0, 0.5, 0.0)
+    let sun = integrator::light::Sun::new(DVec3::new(0.3, -0.5, 1.0), 5800.0, 2.0);
+    let image = |s: Scene<'_, volume_core::walk::KdTree>, seed| {
+        let s = Scene { sun, ..s };
+        render::<_, 4>(&s, &settings(8, 8, 1024, seed, 0), &|| {})
+            .expect("render")
+            .0
     };
-    let s = scene(&v, &kd, albedo_only, along_x(), 1.0);
-    assert!(render::<_, 4>(&s, &settings(2, 2, 1, 1, 0), &|| {}).is_ok());
+    let (mr, sr) = mean_xyz(&image(
+        with_voxels(
+            Scene {
+                tracking: Tracking::Regular,
+                ..scene(&v, &kd, medium.clone(), camera, 0.3)
+            },
+            &voxels,
+        ),
+        1,
+    ));
+    for choice in [P::Max, P::History] {
+        let mut s = scene(&v, &kd, medium.clone(), camera, 0.3);
+        s.spectral = choice;
+        let (m, se) = mean_xyz(&image(s, 2));
+        for c in 0..3 {
+            let tol = 4.0 * (sr[c] * sr[c] + se[c] * se[c]).sqrt() + 1e-3 * mr[c];
+            assert!(
+                (m[c] - mr[c]).abs() < tol,
+                "{choice:?}: XYZ[{c}] {} vs hero MIS {} (tolerance {tol})",
+                m[c],
+                mr[c]
+            );
+        }
+    }
 }

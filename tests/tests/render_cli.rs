@@ -117,8 +117,9 @@ fn bad_shot_files_get_clear_errors() {
         ),
         (edit("g = 0.4", "g = 0.4\ncolour = 3"), "colour"),
         (
-            edit("sigma_t = 60.0", "sigma_t = [30.0, 60.0, 90.0]"),
-            "use regular tracking",
+            edit("sigma_t = 60.0", "sigma_t = [30.0, 60.0, 90.0]")
+                .replace("[sun]", "[emission]\nintensity = 1.0\n[sun]"),
+            "the extinction varies with wavelength and the medium emits",
         ),
         (
             edit(
@@ -613,5 +614,29 @@ fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
     ] {
         let r = block_stats(&dir, |seed| body(seed, tracking, estimator));
         assert_blocks_agree(&reference, &r, estimator);
+    }
+}
+
+#[test]
+fn spectral_tracking_hero_mis_and_single_wavelengths_agree_on_a_chromatic_frame() {
+    // The smoke frame with an extinction that rises from red to blue: spectral tracking
+    // (history-aware probabilities) under delta tracking, hero-wavelength MIS under regular
+    // tracking, and single-wavelength paths, six seeds each, per 12 × 12 block. (The max
+    // probabilities are unbiased too but converge far too slowly in this dense smoke: a
+    // wavelength the strongest absorber would kill survives only on rare, heavy paths;
+    // integrator/tests/chromatic.rs checks them on a moderate medium.)
+    let dir = tmp("chromatic");
+    let body = |seed: u64, render: &str| {
+        smoke_body(&dir, &format!("seed = {seed}\n{render}"))
+            .replace("sigma_t = 60.0", "sigma_t = [20.0, 50.0, 110.0]")
+            .replace("albedo = 0.95", "albedo = [0.95, 0.85, 0.7]")
+    };
+    let reference = block_stats(&dir, |seed| body(seed, "tracking = \"regular\""));
+    for other in [
+        "spectral = \"history\"",
+        "tracking = \"regular\"\nwavelengths = 1",
+    ] {
+        let r = block_stats(&dir, |seed| body(seed, other));
+        assert_blocks_agree(&reference, &r, other);
     }
 }

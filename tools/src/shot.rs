@@ -18,7 +18,8 @@
 //! albedo = 0.9        # single-scattering albedo
 //! # Either may be an RGB triple ([0.9, 0.6, 0.4], upsampled to a smooth spectrum) or a
 //! # table { nm = [400, 700], value = [0.2, 0.9] }; or give sigma_a and sigma_s instead.
-//! # A sigma_t that varies with wavelength needs tracking = "regular".
+//! # A sigma_t that varies with wavelength: delta tracking uses spectral tracking
+//! # (render.spectral), regular tracking hero-wavelength MIS.
 //! g = 0.3             # Henyey–Greenstein mean cosine
 //! flame_density = 0.0 # weight of the flame channel in the density
 //! smoke_density = 1.0 # weight of the density (smoke) channel
@@ -42,6 +43,8 @@
 //! # time_limit = 30.0 # seconds: progressive passes of `spp` instead of one pass
 //! transmittance = "ratio" # shadow rays under delta tracking: ratio, residual_minorant,
 //!                         # residual_mean or track_length
+//! spectral = "history"   # chromatic media under delta tracking: spectral tracking's event
+//!                        # probabilities, "history" or "max" [KHLN17]
 //! light_sampling = "nee" # or "equiangular" (with regular tracking): point and sphere
 //!                        # lights also sampled along each segment, MIS-combined
 //!
@@ -435,11 +438,19 @@ pub struct RenderSection {
     /// `residual_mean` (residual ratio tracking with that control) or `track_length`.
     #[serde(default = "default_transmittance")]
     pub transmittance: String,
+    /// Spectral tracking's event probabilities for a chromatic medium under delta tracking:
+    /// `history` (weighted by the path's throughput) or `max` [KHLN17].
+    #[serde(default = "default_spectral")]
+    pub spectral: String,
     /// Point and sphere lights by next-event estimation at collisions (`nee`), or also by
     /// equi-angular sampling along each segment, MIS-combined (`equiangular`; regular
     /// tracking only).
     #[serde(default = "default_light_sampling")]
     pub light_sampling: String,
+}
+
+fn default_spectral() -> String {
+    "history".into()
 }
 
 fn default_transmittance() -> String {
@@ -475,6 +486,7 @@ impl Default for RenderSection {
             time_limit: None,
             light_sampling: default_light_sampling(),
             transmittance: default_transmittance(),
+            spectral: default_spectral(),
         }
     }
 }
@@ -810,6 +822,9 @@ impl Shot {
             return bad(
                 "render.transmittance must be ratio, residual_minorant, residual_mean or track_length",
             );
+        }
+        if !["history", "max"].contains(&shot.render.spectral.as_str()) {
+            return bad("render.spectral must be history or max");
         }
         if !["nee", "equiangular"].contains(&shot.render.light_sampling.as_str()) {
             return bad("render.light_sampling must be nee or equiangular");

@@ -7,6 +7,7 @@
 
 mod free_flight;
 pub mod ray_medium;
+mod spectral;
 mod transmittance;
 
 pub use free_flight::{
@@ -14,6 +15,7 @@ pub use free_flight::{
     TentativeCollisions,
 };
 pub use ray_medium::{MergedRay, RayMedium, SingleRay};
+pub use spectral::{spectral_ratio_tracking, spectral_tracking, EventProbabilities, SpectralEvent};
 pub use transmittance::{
     exact_transmittance, optical_depth, ratio_tracking, residual_ratio_tracking,
     residual_ratio_tracking_in, track_length, track_length_in, Control, Estimate, Extinction,

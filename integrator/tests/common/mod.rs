@@ -74,6 +74,7 @@ pub fn scene<'a>(
         lights: Vec::new(),
         equiangular: false,
         emission: integrator::render::EmissionEstimator::Collision,
+        spectral: integrator::track::EventProbabilities::History,
         env_map: None,
     }
 }

@@ -13,7 +13,7 @@ use integrator::render::{
     render, render_for, Emission, EmissionEstimator, EmissionWeight, Filter, Instance, Medium,
     Scene, Settings, Stats, Temperature, Tracking,
 };
-use integrator::track::{Control, Transmittance};
+use integrator::track::{Control, EventProbabilities, Transmittance};
 use volume_core::bounds::CellBounds;
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
 use volume_core::{Asset, ChannelKind, Mix, Volume, VoxelCenter};
@@ -423,6 +423,11 @@ pub fn render_film_with(
         instances,
         tracking,
         emission: estimator,
+        spectral: if shot.render.spectral == "max" {
+            EventProbabilities::Max
+        } else {
+            EventProbabilities::History
+        },
         transmittance: match shot.render.transmittance.as_str() {
             "residual_minorant" => Transmittance::ResidualRatio(Control::Minorant),
             "residual_mean" => Transmittance::ResidualRatio(Control::Mean),

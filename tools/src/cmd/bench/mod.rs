@@ -92,6 +92,18 @@ pub enum Bench {
         #[arg(long, default_value_t = 160)]
         width: u32,
     },
+    /// Chromatic media at equal time: delta tracking with one wavelength a path, spectral
+    /// tracking (history and max probabilities, N = 4), hero-wavelength MIS with regular
+    /// tracking; RMSE against a high-sample reference (regular tracking, N = 8).
+    Chromatic {
+        shot: PathBuf,
+        #[arg(long, default_value_t = 4.0)]
+        seconds: f64,
+        #[arg(long, default_value_t = 512)]
+        reference_spp: u32,
+        #[arg(long, default_value_t = 160)]
+        width: u32,
+    },
     /// How rendering cost grows with resolution: the shot's volume resampled to ½×, 1×, 2×
     /// and 4×, rendered with delta tracking (kd-tree) and regular tracking (slides 41–44).
     Resolution {
@@ -225,6 +237,12 @@ pub fn run(b: &Bench) -> Result<ExitCode, CmdError> {
             reference_spp,
             width,
         } => render::emission(shot, *seconds, *reference_spp, *width),
+        Bench::Chromatic {
+            shot,
+            seconds,
+            reference_spp,
+            width,
+        } => render::chromatic(shot, *seconds, *reference_spp, *width),
         Bench::Resolution { shot, spp, width } => render::resolution(shot, *spp, *width),
         Bench::Transmittance {
             file,

@@ -202,37 +202,30 @@ pub(super) fn wavelengths(
     Ok(ExitCode::SUCCESS)
 }
 
-pub(super) fn emission(
+/// A named edit of a shot: one configuration of an equal-time comparison.
+type Config<'a> = (&'a str, &'a dyn Fn(&mut plume::shot::Shot));
+
+/// Renders `shot` progressively for `seconds` under each configuration (a name and an
+/// edit of the shot) and prints its RMSE against `reference` (rendered from `reference_of`)
+/// with firefly statistics, relative to the first configuration at equal time.
+fn equal_time(
     path: &std::path::Path,
+    shot: &plume::shot::Shot,
     seconds: f64,
     reference_spp: u32,
-    width: u32,
-) -> Result<ExitCode, CmdError> {
+    reference_of: &dyn Fn(&mut plume::shot::Shot),
+    configs: &[Config<'_>],
+) -> Result<(), CmdError> {
     use crate::cmd::render::render_film;
-    let shot = load_resized(path, width)?;
-    let Some(em) = &shot.emission else {
-        return Err(format!("{}: the shot has no [emission]", path.display()).into());
-    };
-    let with = |tracking: &str, estimator: &str, time: Option<f64>, spp: u32, seed: u64| {
-        let mut s = shot.clone();
-        s.render.tracking = tracking.into();
-        if let Some(e) = &mut s.emission {
-            e.estimator = estimator.into();
-        }
-        s.render.time_limit = time;
-        s.render.spp = spp;
-        s.render.seed = seed;
-        s
-    };
-    let _ = em;
-    let reference = render_film(
-        path,
-        &with("regular", "line_fnee", None, reference_spp, 1000),
-        false,
-    )?;
+    let mut r = shot.clone();
+    reference_of(&mut r);
+    r.render.spp = reference_spp;
+    r.render.seed = 1000;
+    r.render.time_limit = None;
+    let reference = render_film(path, &r, false)?;
     let ref_rgb = super::film_rgb(&reference);
     println!(
-        "{}: {}x{}, {seconds} s each against a {reference_spp}-spp line + FNEE reference ({:.1} s); {} threads",
+        "{}: {}x{}, {seconds} s each against a {reference_spp}-spp reference ({:.1} s); {} threads",
         path.display(),
         shot.camera.width,
         shot.camera.height,
@@ -240,19 +233,18 @@ pub(super) fn emission(
         rayon::current_num_threads()
     );
     println!(
-        "  {:<20} {:>8} {:>6} {:>10} {:>12} {:>10} {:>10}",
-        "estimator", "seconds", "spp", "RMSE", "MSE vs NEE", "p99.9/mean", "max/mean"
+        "  {:<28} {:>8} {:>6} {:>10} {:>12} {:>10} {:>10}",
+        "configuration", "seconds", "spp", "RMSE", "MSE gain", "p99.9/mean", "max/mean"
     );
     let lum = |p: &[f32; 3]| f64::from(0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]);
     let mut base = None;
-    for (name, tracking, estimator) in [
-        ("point + NEE", "delta", "nee"),
-        ("collision", "delta", "collision"),
-        ("line", "regular", "line"),
-        ("line + NEE", "regular", "line_nee"),
-        ("line + FNEE", "regular", "line_fnee"),
-    ] {
-        let r = render_film(path, &with(tracking, estimator, Some(seconds), 1, 1), false)?;
+    for (name, edit) in configs {
+        let mut s = shot.clone();
+        edit(&mut s);
+        s.render.time_limit = Some(seconds);
+        s.render.spp = 1;
+        s.render.seed = 1;
+        let r = render_film(path, &s, false)?;
         let img = super::film_rgb(&r);
         let e = super::rmse(&img, &ref_rgb);
         let b = *base.get_or_insert(e * e);
@@ -260,18 +252,95 @@ pub(super) fn emission(
         let mean = l.iter().sum::<f64>() / l.len() as f64;
         l.sort_by(f64::total_cmp);
         let p999 = l[((l.len() as f64 * 0.999) as usize).min(l.len() - 1)];
-        let max = l[l.len() - 1];
         println!(
-            "  {:<20} {:>8.2} {:>6} {:>10.5} {:>11.2}x {:>10.2} {:>10.2}",
+            "  {:<28} {:>8.2} {:>6} {:>10.5} {:>11.2}x {:>10.2} {:>10.2}",
             name,
             r.secs,
             r.film.samples.first().copied().unwrap_or(0),
             e,
             b / (e * e),
             p999 / mean,
-            max / mean
+            l[l.len() - 1] / mean
         );
     }
-    println!("  (MSE vs NEE: point + NEE's MSE over the row's, at equal time; higher is better)");
+    println!("  (MSE gain: the first row's MSE over the row's, at equal time; higher is better)");
+    Ok(())
+}
+
+pub(super) fn emission(
+    path: &std::path::Path,
+    seconds: f64,
+    reference_spp: u32,
+    width: u32,
+) -> Result<ExitCode, CmdError> {
+    let shot = load_resized(path, width)?;
+    if shot.emission.is_none() {
+        return Err(format!("{}: the shot has no [emission]", path.display()).into());
+    }
+    let with = |tracking: &'static str, estimator: &'static str| {
+        move |s: &mut plume::shot::Shot| {
+            s.render.tracking = tracking.into();
+            if let Some(e) = &mut s.emission {
+                e.estimator = estimator.into();
+            }
+        }
+    };
+    let (nee, col, line, line_nee, fnee) = (
+        with("delta", "nee"),
+        with("delta", "collision"),
+        with("regular", "line"),
+        with("regular", "line_nee"),
+        with("regular", "line_fnee"),
+    );
+    equal_time(
+        path,
+        &shot,
+        seconds,
+        reference_spp,
+        &fnee,
+        &[
+            ("point + NEE", &nee),
+            ("collision", &col),
+            ("line", &line),
+            ("line + NEE", &line_nee),
+            ("line + FNEE", &fnee),
+        ],
+    )?;
+    Ok(ExitCode::SUCCESS)
+}
+
+pub(super) fn chromatic(
+    path: &std::path::Path,
+    seconds: f64,
+    reference_spp: u32,
+    width: u32,
+) -> Result<ExitCode, CmdError> {
+    let shot = load_resized(path, width)?;
+    let with = |tracking: &'static str, spectral: &'static str, n: u32| {
+        move |s: &mut plume::shot::Shot| {
+            s.render.tracking = tracking.into();
+            s.render.spectral = spectral.into();
+            s.render.wavelengths = n;
+        }
+    };
+    let (single, history, max, hero) = (
+        with("delta", "history", 1),
+        with("delta", "history", 4),
+        with("delta", "max", 4),
+        with("regular", "history", 4),
+    );
+    equal_time(
+        path,
+        &shot,
+        seconds,
+        reference_spp,
+        &with("regular", "history", 8),
+        &[
+            ("delta, one wavelength a path", &single),
+            ("spectral tracking, history", &history),
+            ("spectral tracking, max", &max),
+            ("hero MIS, regular tracking", &hero),
+        ],
+    )?;
     Ok(ExitCode::SUCCESS)
 }

@@ -1,0 +1,134 @@
+//! Spectral tracking (Kutz, Habel, Li & Novák 2017, "Spectral and Decomposition Tracking
+//! for Rendering Heterogeneous Volumes", §4, Alg. 2): one free flight for all of a path's
+//! wavelengths in a chromatic medium. Tentative collisions follow a common majorant
+//! `μ̄ ≥ max_λ μ_t(x, λ)`; at each, the event — absorption, scattering or null — is chosen with
+//! probabilities `P_a, P_s, P_n` that need no PDF, and every wavelength's weight is multiplied
+//! by `μ_event(λ) / (μ̄ P_event)`, so each wavelength's estimate stays unbiased.
+
+use super::ray_medium::RayMedium;
+use crate::rng::Pcg32;
+use crate::spectrum::Spectrum;
+
+/// How the event probabilities are chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventProbabilities {
+    /// `P_e ∝ max_λ μ_e(λ)` (the paper's eq. 14).
+    Max,
+    /// `P_e ∝ mean_λ |w_λ| μ_e(λ)`, weighted by the path's throughput so far (eq. 15):
+    /// wavelengths the path has already lost count less.
+    History,
+}
+
+/// What a spectral-tracking flight ended in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SpectralEvent {
+    /// Scattered at `t`.
+    Scatter(f32),
+    /// Absorbed: the path ends.
+    Absorb,
+    /// Left the medium.
+    Escape,
+}
+
+/// One spectral-tracking flight through `m`, whose intervals and extinction are the
+/// common majorant's density field times `sigma_max` (so `m.mu(t) / sigma_max` is the
+/// density `ρ`). The medium's coefficients per wavelength are `sigma_t[λ] · ρ` and
+/// `albedo[λ]`. `weight` (the path's throughput, for [`EventProbabilities::History`]) is
+/// multiplied in place by the flight's per-wavelength weights. Returns the event and the
+/// lookups made.
+#[allow(clippy::too_many_arguments)]
+pub fn spectral_tracking<M: RayMedium, const N: usize>(
+    m: &M,
+    sigma_max: f32,
+    sigma_t: &Spectrum<N>,
+    albedo: &Spectrum<N>,
+    choice: EventProbabilities,
+    weight: &mut Spectrum<N>,
+    rng: &mut Pcg32,
+) -> (SpectralEvent, u32, u32) {
+    let mut lookups = 0;
+    let mut nulls = 0;
+    let mut tc = super::TentativeCollisions::new(m.intervals(0.0, f32::INFINITY), |iv| iv.majorant);
+    while let Some((t, mu_bar)) = tc.next(rng) {
+        lookups += 1;
+        let rho = m.mu(t) / sigma_max;
+        // μ_a, μ_s and μ_n per wavelength at x.
+        let mut ev = [[0.0f32; N]; 3];
+        for j in 0..N {
+            let mu_t = sigma_t[j] * rho;
+            ev[0][j] = mu_t * (1.0 - albedo[j]);
+            ev[1][j] = mu_t * albedo[j];
+            ev[2][j] = mu_bar - mu_t;
+        }
+        let score = |e: &[f32; N]| -> f32 {
+            match choice {
+                EventProbabilities::Max => e.iter().fold(0.0f32, |a, &v| a.max(v.abs())),
+                EventProbabilities::History => {
+                    e.iter()
+                        .zip(weight.iter())
+                        .map(|(v, w)| (v * w).abs())
+                        .sum::<f32>()
+                        / N as f32
+                }
+            }
+        };
+        let p = [score(&ev[0]), score(&ev[1]), score(&ev[2])];
+        let total = p[0] + p[1] + p[2];
+        if total <= 0.0 {
+            // Nothing left to carry (a zero throughput): stop.
+            return (SpectralEvent::Absorb, lookups, nulls);
+        }
+        let u = rng.next_f32() * total;
+        let e = if u < p[0] {
+            0
+        } else if u < p[0] + p[1] {
+            1
+        } else {
+            2
+        };
+        let pe = p[e] / total;
+        if e == 0 {
+            return (SpectralEvent::Absorb, lookups, nulls);
+        }
+        for j in 0..N {
+            weight[j] *= ev[e][j] / (mu_bar * pe);
+        }
+        if e == 1 {
+            return (SpectralEvent::Scatter(t), lookups, nulls);
+        }
+        nulls += 1;
+    }
+    (SpectralEvent::Escape, lookups, nulls)
+}
+
+/// Ratio tracking for every wavelength through one set of tentative collisions of the
+/// common majorant: `T_λ ≈ Π (1 − σ_t[λ] ρ(x) / μ̄)` (unbiased per wavelength; weights may
+/// go negative only if the majorant did not bound a wavelength's extinction).
+pub fn spectral_ratio_tracking<M: RayMedium, const N: usize>(
+    m: &M,
+    sigma_max: f32,
+    sigma_t: &Spectrum<N>,
+    t_max: f32,
+    rng: &mut Pcg32,
+) -> (Spectrum<N>, u32) {
+    let mut tr = [1.0f32; N];
+    let mut lookups = 0;
+    let mut tc = super::TentativeCollisions::new(m.intervals(0.0, t_max), |iv| iv.majorant);
+    while let Some((t, mu_bar)) = tc.next(rng) {
+        lookups += 1;
+        let rho = m.mu(t) / sigma_max;
+        for j in 0..N {
+            tr[j] *= 1.0 - sigma_t[j] * rho / mu_bar;
+        }
+        if tr.iter().all(|v| v.abs() < 0.05) {
+            // Russian roulette on small estimates, as ratio tracking does.
+            if rng.next_f32() < 0.5 {
+                return ([0.0; N], lookups);
+            }
+            for v in &mut tr {
+                *v *= 2.0;
+            }
+        }
+    }
+    (tr, lookups)
+}
