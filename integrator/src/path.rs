@@ -25,9 +25,9 @@ use crate::rng::Pcg32;
 use crate::spectrum::{Spectrum, Wavelengths};
 use crate::track::ray_medium::{Merge, Scaled};
 use crate::track::{
-    delta_tracking_in, optical_depth, regular_tracking, regular_tracking_pieces,
-    spectral_ratio_tracking, spectral_tracking, Extinction, MergedRay, RayMedium, SingleRay,
-    SpectralEvent, TentativeCollisions,
+    decomposition_tracking_in, delta_tracking_in, optical_depth, regular_tracking,
+    regular_tracking_pieces, spectral_ratio_tracking, spectral_tracking, Extinction, MergedRay,
+    RayMedium, SingleRay, SpectralEvent, TentativeCollisions,
 };
 
 /// The scene's volumes along one world ray: one walk, or several merged.
@@ -713,6 +713,10 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         } else {
             let f = match voxels {
                 Some(g) => regular_tracking(g, &media.ext(0), &wr, 0.0, f32::INFINITY, rng),
+                None if s.decomposition => match &rays {
+                    Rays::One(one) => decomposition_tracking_in(one, 0.0, f32::INFINITY, rng),
+                    Rays::Many(many) => decomposition_tracking_in(many, 0.0, f32::INFINITY, rng),
+                },
                 None => match &rays {
                     Rays::One(one) => delta_tracking_in(one, 0.0, f32::INFINITY, rng),
                     Rays::Many(many) => delta_tracking_in(many, 0.0, f32::INFINITY, rng),

@@ -88,21 +88,43 @@ fn delta_tracking_distances_follow_the_exponential_law() {
     let wr = v.walk_ray(&ray).expect("ray");
     let mut rng = Pcg32::new(4, 4);
     let mu = 1.5f64;
-    // Distances inside the cube (t from 1 to 2), conditioned on colliding in it.
-    let mut d: Vec<f64> = (0..20_000)
-        .filter_map(|_| delta_tracking(&kd, &ext, &wr, 0.0, f32::INFINITY, &mut rng).t)
-        .map(|t| f64::from(t) - 1.0)
-        .collect();
-    d.sort_by(f64::total_cmp);
-    let n = d.len() as f64;
+    // Distances inside the cube (t from 1 to 2), conditioned on colliding in it: delta
+    // tracking, and decomposition tracking (here the control carries almost all of μ).
+    let m = integrator::track::SingleRay {
+        walk: &kd,
+        ext,
+        ray: wr,
+    };
     let norm = 1.0 - (-mu).exp();
-    let ks = d.iter().enumerate().map(|(i, &x)| {
-        let f = (1.0 - (-mu * x).exp()) / norm;
-        (f - i as f64 / n).abs().max((f - (i + 1) as f64 / n).abs())
-    });
-    let ks = ks.fold(0.0f64, f64::max);
-    // Critical value at α = 0.001: 1.95 / sqrt(n).
-    assert!(ks < 1.95 / n.sqrt(), "KS statistic {ks} for {n} samples");
+    for (name, decompose) in [("delta", false), ("decomposition", true)] {
+        let mut d: Vec<f64> = (0..20_000)
+            .filter_map(|_| {
+                if decompose {
+                    integrator::track::decomposition_tracking_in(&m, 0.0, f32::INFINITY, &mut rng).t
+                } else {
+                    delta_tracking(&kd, &ext, &wr, 0.0, f32::INFINITY, &mut rng).t
+                }
+            })
+            .map(|t| f64::from(t) - 1.0)
+            .collect();
+        d.sort_by(f64::total_cmp);
+        let n = d.len() as f64;
+        let ks = d.iter().enumerate().map(|(i, &x)| {
+            let f = (1.0 - (-mu * x).exp()) / norm;
+            (f - i as f64 / n).abs().max((f - (i + 1) as f64 / n).abs())
+        });
+        let ks = ks.fold(0.0f64, f64::max);
+        // Critical value at α = 0.001: 1.95 / sqrt(n); and the collision fraction 1 − e^{−μ}.
+        assert!(
+            ks < 1.95 / n.sqrt(),
+            "{name}: KS statistic {ks} for {n} samples"
+        );
+        let p = norm;
+        assert!(
+            (n / 20_000.0 - p).abs() < 4.0 * (p * (1.0 - p) / 20_000.0).sqrt(),
+            "{name}: collided {n} of 20000, expected {p}"
+        );
+    }
 
     // Regular tracking by exact optical depth: the same law, and the same escape fraction.
     let grid = VoxelGrid::build(&cells);

@@ -306,6 +306,7 @@ fn every_tracker_and_transmittance_estimator_agree_on_a_shipped_frame() {
         "transmittance = \"residual_minorant\"",
         "transmittance = \"residual_mean\"",
         "transmittance = \"track_length\"",
+        "free_flight = \"decomposition\"",
     ] {
         let r = block_stats(&dir, |seed| {
             smoke_body(&dir, &format!("seed = {seed}\n{other}"))

@@ -1,11 +1,12 @@
-//! Ratio tracking and residual ratio tracking through every majorant structure agree with
-//! the exact transmittance of the voxel walk, on every shipped frame and both lookups:
+//! Ratio tracking, residual ratio tracking and decomposition tracking's escape probability,
+//! through every majorant structure, agree with the exact transmittance of the voxel walk,
+//! on every shipped frame and both lookups:
 //! `|mean − exact| < 4 σ̂` for the average over random lines (fixed seeds).
 
 use integrator::rng::Pcg32;
 use integrator::track::{
-    exact_transmittance, optical_depth, ratio_tracking, residual_ratio_tracking, Control,
-    Extinction,
+    decomposition_tracking_in, exact_transmittance, optical_depth, ratio_tracking,
+    residual_ratio_tracking, Control, Extinction, SingleRay,
 };
 use plume::frame::{load_frame, FrameSettings};
 use plume_tests::shipped_vdb_files;
@@ -49,9 +50,11 @@ fn trackers_agree_with_exact_transmittance_on_shipped_frames() {
             ];
             for s in &structures {
                 for (name, control) in [
-                    ("ratio", None),
-                    ("residual ratio (minorant)", Some(Control::Minorant)),
-                    ("residual ratio (mean)", Some(Control::Mean)),
+                    ("ratio", Some(None)),
+                    ("residual ratio (minorant)", Some(Some(Control::Minorant))),
+                    ("residual ratio (mean)", Some(Some(Control::Mean))),
+                    // Decomposition tracking's free flight escaping: its probability is T.
+                    ("decomposition tracking (escape)", None),
                 ] {
                     let (mut diff, mut var) = (0.0f64, 0.0f64);
                     let mut rng = Pcg32::new(0xfeed, 3);
@@ -59,14 +62,27 @@ fn trackers_agree_with_exact_transmittance_on_shipped_frames() {
                         let exact = exact_transmittance(&grid, &ext, r, *t0, *t1) as f64;
                         let (mut sum, mut sum2) = (0.0f64, 0.0f64);
                         for _ in 0..SAMPLES {
-                            let e = match control {
-                                Some(c) => {
-                                    residual_ratio_tracking(s, &ext, c, r, *t0, *t1, &mut rng)
+                            let value = match control {
+                                Some(Some(c)) => {
+                                    residual_ratio_tracking(s, &ext, c, r, *t0, *t1, &mut rng).value
                                 }
-                                None => ratio_tracking(s, &ext, r, *t0, *t1, &mut rng),
+                                Some(None) => ratio_tracking(s, &ext, r, *t0, *t1, &mut rng).value,
+                                None => {
+                                    let m = SingleRay {
+                                        walk: s,
+                                        ext,
+                                        ray: *r,
+                                    };
+                                    let f = decomposition_tracking_in(&m, *t0, *t1, &mut rng);
+                                    if f.t.is_none() {
+                                        1.0
+                                    } else {
+                                        0.0
+                                    }
+                                }
                             };
-                            sum += e.value as f64;
-                            sum2 += (e.value as f64).powi(2);
+                            sum += value as f64;
+                            sum2 += (value as f64).powi(2);
                         }
                         let mean = sum / SAMPLES as f64;
                         let v =

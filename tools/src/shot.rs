@@ -43,6 +43,8 @@
 //! # time_limit = 30.0 # seconds: progressive passes of `spp` instead of one pass
 //! transmittance = "ratio" # shadow rays under delta tracking: ratio, residual_minorant,
 //!                         # residual_mean or track_length
+//! free_flight = "delta"  # or "decomposition" (delta tracking with the minorant as an
+//!                        # analytic control [KHLN17])
 //! spectral = "history"   # chromatic media under delta tracking: spectral tracking's event
 //!                        # probabilities, "history" or "max" [KHLN17]
 //! light_sampling = "nee" # or "equiangular" (with regular tracking): point and sphere
@@ -438,6 +440,10 @@ pub struct RenderSection {
     /// `residual_mean` (residual ratio tracking with that control) or `track_length`.
     #[serde(default = "default_transmittance")]
     pub transmittance: String,
+    /// Free flights under `tracking = "delta"`: `delta` tracking, or `decomposition`
+    /// tracking [KHLN17] (the structure's minorant as an analytic control).
+    #[serde(default = "default_free_flight")]
+    pub free_flight: String,
     /// Spectral tracking's event probabilities for a chromatic medium under delta tracking:
     /// `history` (weighted by the path's throughput) or `max` [KHLN17].
     #[serde(default = "default_spectral")]
@@ -447,6 +453,10 @@ pub struct RenderSection {
     /// tracking only).
     #[serde(default = "default_light_sampling")]
     pub light_sampling: String,
+}
+
+fn default_free_flight() -> String {
+    "delta".into()
 }
 
 fn default_spectral() -> String {
@@ -487,6 +497,7 @@ impl Default for RenderSection {
             light_sampling: default_light_sampling(),
             transmittance: default_transmittance(),
             spectral: default_spectral(),
+            free_flight: default_free_flight(),
         }
     }
 }
@@ -822,6 +833,9 @@ impl Shot {
             return bad(
                 "render.transmittance must be ratio, residual_minorant, residual_mean or track_length",
             );
+        }
+        if !["delta", "decomposition"].contains(&shot.render.free_flight.as_str()) {
+            return bad("render.free_flight must be delta or decomposition");
         }
         if !["history", "max"].contains(&shot.render.spectral.as_str()) {
             return bad("render.spectral must be history or max");

@@ -20,6 +20,16 @@ pub struct Flight {
     pub depth: f32,
 }
 
+impl Flight {
+    /// A flight that has not collided and cost nothing yet.
+    pub const START: Flight = Flight {
+        t: None,
+        lookups: 0,
+        null_collisions: 0,
+        depth: 0.0,
+    };
+}
+
 /// Tentative collisions along a ray: a Poisson process of rate `μ̄` piecewise constant
 /// over a walk's intervals, `μ̄ = rate(interval)`, front to back. Shared by every
 /// null-collision free-flight sampler.
@@ -82,12 +92,7 @@ pub fn delta_tracking<W: MajorantWalk>(
 
 /// [`delta_tracking`] through any [`RayMedium`] (one volume, or several merged).
 pub fn delta_tracking_in<M: RayMedium>(m: &M, t_min: f32, t_max: f32, rng: &mut Pcg32) -> Flight {
-    let mut f = Flight {
-        t: None,
-        lookups: 0,
-        null_collisions: 0,
-        depth: 0.0,
-    };
+    let mut f = Flight::START;
     let mut tc = TentativeCollisions::new(m.intervals(t_min, t_max), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
         f.lookups += 1;
@@ -131,12 +136,7 @@ pub fn regular_tracking_pieces(
     rng: &mut Pcg32,
     mut on_piece: impl FnMut(&volume_core::walk::CellSegment, f32, f32, f32),
 ) -> Flight {
-    let mut f = Flight {
-        t: None,
-        lookups: 0,
-        null_collisions: 0,
-        depth: 0.0,
-    };
+    let mut f = Flight::START;
     let drawn = -(1.0 - rng.next_f32()).ln() / ext.sigma.max(f32::MIN_POSITIVE);
     let mut tau = drawn;
     for seg in grid.walk_covering(ext.volume, ray, t_min, t_max, ext.mix, cover) {
@@ -154,6 +154,52 @@ pub fn regular_tracking_pieces(
         on_piece(&seg, seg.t0, seg.t1, f.depth);
         tau -= d;
         f.depth += d;
+    }
+    f
+}
+
+/// Decomposition tracking (Kutz, Habel, Li & Novák 2017, §5, Alg. 3): the extinction split
+/// per interval into a homogeneous control `μ_c` (the interval's minorant) and a residual
+/// `μ − μ_c ≥ 0` bounded by `μ̄ − μ_c`. The control's collisions are drawn analytically and
+/// are real without a lookup; the residual is delta-tracked against its own majorant. The
+/// earlier of the two events wins; the flight's distribution is delta tracking's whenever
+/// the minorant bounds the field from below. Lookups fall by the share of optical depth the
+/// control carries.
+pub fn decomposition_tracking_in<M: RayMedium>(
+    m: &M,
+    t_min: f32,
+    t_max: f32,
+    rng: &mut Pcg32,
+) -> Flight {
+    let mut f = Flight::START;
+    let exp = |rate: f32, rng: &mut Pcg32| {
+        if rate > 0.0 {
+            -(1.0 - rng.next_f32()).ln() / rate
+        } else {
+            f32::INFINITY
+        }
+    };
+    for iv in m.intervals(t_min, t_max) {
+        let mu_c = iv.minorant.max(0.0).min(iv.majorant);
+        let mu_r = iv.majorant - mu_c;
+        let tc = iv.t0 + exp(mu_c, rng);
+        let mut t = iv.t0;
+        loop {
+            t += exp(mu_r, rng);
+            if tc < t.min(iv.t1) {
+                f.t = Some(tc);
+                return f;
+            }
+            if t >= iv.t1 {
+                break;
+            }
+            f.lookups += 1;
+            if rng.next_f32() * mu_r < m.mu(t) - mu_c {
+                f.t = Some(t);
+                return f;
+            }
+            f.null_collisions += 1;
+        }
     }
     f
 }

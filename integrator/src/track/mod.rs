@@ -11,8 +11,8 @@ mod spectral;
 mod transmittance;
 
 pub use free_flight::{
-    delta_tracking, delta_tracking_in, regular_tracking, regular_tracking_pieces, Flight,
-    TentativeCollisions,
+    decomposition_tracking_in, delta_tracking, delta_tracking_in, regular_tracking,
+    regular_tracking_pieces, Flight, TentativeCollisions,
 };
 pub use ray_medium::{MergedRay, RayMedium, SingleRay};
 pub use spectral::{spectral_ratio_tracking, spectral_tracking, EventProbabilities, SpectralEvent};

@@ -75,6 +75,7 @@ pub fn scene<'a>(
         equiangular: false,
         emission: integrator::render::EmissionEstimator::Collision,
         spectral: integrator::track::EventProbabilities::History,
+        decomposition: false,
         env_map: None,
     }
 }

@@ -423,6 +423,7 @@ pub fn render_film_with(
         instances,
         tracking,
         emission: estimator,
+        decomposition: shot.render.free_flight == "decomposition",
         spectral: if shot.render.spectral == "max" {
             EventProbabilities::Max
         } else {
