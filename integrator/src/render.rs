@@ -40,7 +40,9 @@ pub struct Instance<'a, W> {
     /// The voxel walk, for [`Tracking::Regular`].
     pub voxels: Option<&'a VoxelGrid>,
     pub medium: Medium,
-    /// Where its emission is, for the next-event estimators of emission.
+    /// Where its emission is, for the next-event estimators of emission (`None`: nothing
+    /// to sample, as `EmissionSampler::build` says when nothing emits; the next-event
+    /// estimators then add nothing for this instance).
     pub emitter: Option<&'a EmissionSampler>,
 }
 
@@ -130,8 +132,6 @@ pub enum SceneError {
          tracking = regular (one volume instance)"
     )]
     LineEmissionNeedsRegular,
-    #[error("next-event estimation of emission needs each emissive instance's emitter")]
-    NoEmitter,
 }
 
 impl<W> Scene<'_, W> {
@@ -156,14 +156,6 @@ impl<W> Scene<'_, W> {
                     return Err(SceneError::LineEmissionNeedsRegular)
                 }
                 _ => {}
-            }
-            if !matches!(self.emission, Collision | Line)
-                && self
-                    .instances
-                    .iter()
-                    .any(|i| i.medium.emission.is_some() && i.emitter.is_none())
-            {
-                return Err(SceneError::NoEmitter);
             }
         }
         if self.equiangular && (self.tracking != Tracking::Regular || emits) {
