@@ -26,8 +26,8 @@ use crate::spectrum::{Spectrum, Wavelengths};
 use crate::track::ray_medium::{Merge, Scaled};
 use crate::track::{
     decomposition_tracking_in, delta_tracking_in, optical_depth, regular_tracking,
-    regular_tracking_pieces, spectral_ratio_tracking, spectral_tracking, Extinction, MergedRay,
-    RayMedium, SingleRay, SpectralEvent, TentativeCollisions,
+    regular_tracking_pieces, spectral_decomposition_tracking, spectral_ratio_tracking, Extinction,
+    MergedRay, RayMedium, SingleRay, SpectralEvent, TentativeCollisions,
 };
 
 /// The scene's volumes along one world ray: one walk, or several merged.
@@ -694,12 +694,13 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         } else if let Some(choice) = spectral {
             // Chromatic medium, delta tracking: one spectral-tracking flight for all
             // wavelengths; its weights (the scattering albedo included) go into β.
-            let (event, lookups, nulls) = spectral_tracking(
+            let (event, lookups, nulls) = spectral_decomposition_tracking(
                 &media.max_ray(wr),
                 media.sigma_max(),
                 &c0.sigma_t,
                 &c0.albedo,
                 choice,
+                s.decomposition,
                 &mut beta,
                 rng,
             );

@@ -77,8 +77,9 @@ pub struct Scene<'a, W> {
     pub transmittance: Transmittance,
     /// How emission is estimated (when an instance emits).
     pub emission: EmissionEstimator,
-    /// Free flights by decomposition tracking [KHLN17] instead of delta tracking (grey media
-    /// without emission gathering, under [`Tracking::DeltaRatio`]).
+    /// Free flights by decomposition tracking [KHLN17] instead of delta tracking, under
+    /// [`Tracking::DeltaRatio`] without emission gathering; with a chromatic medium, combined
+    /// with spectral tracking.
     pub decomposition: bool,
     /// Spectral tracking's event probabilities, for a chromatic medium under delta tracking.
     pub spectral: EventProbabilities,

@@ -148,7 +148,14 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
     let (kd, voxels) = walks(&v);
     let sigma = chromatic();
     let truth = slab_truth(&sigma);
-    for choice in [P::Max, P::History] {
+    // Also combined with decomposition tracking: in this homogeneous cube the control
+    // carries nearly all of the extinction, so its lookup-free events are what is tested.
+    for (choice, decompose) in [
+        (P::Max, false),
+        (P::History, false),
+        (P::History, true),
+        (P::Max, true),
+    ] {
         let mut s = scene(
             &v,
             &kd,
@@ -160,6 +167,7 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
             1.0,
         );
         s.spectral = choice;
+        s.decomposition = decompose;
         let film = render::<_, 4>(&s, &settings(4, 4, 4096, 11, 0), &|| {})
             .expect("render")
             .0;
@@ -167,7 +175,7 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
         for c in 0..3 {
             assert!(
                 (m[c] - truth[c]).abs() < 4.0 * se[c] + 2e-3 * truth[c],
-                "{choice:?}: XYZ[{c}] {} vs analytic {} (σ̂ {})",
+                "{choice:?}, decomposition {decompose}: XYZ[{c}] {} vs analytic {} (σ̂ {})",
                 m[c],
                 truth[c],
                 se[c]
@@ -205,15 +213,16 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
         ),
         1,
     ));
-    for choice in [P::Max, P::History] {
+    for (choice, decompose) in [(P::Max, false), (P::History, false), (P::History, true)] {
         let mut s = scene(&v, &kd, medium.clone(), camera, 0.3);
         s.spectral = choice;
+        s.decomposition = decompose;
         let (m, se) = mean_xyz(&image(s, 2));
         for c in 0..3 {
             let tol = 4.0 * (sr[c] * sr[c] + se[c] * se[c]).sqrt() + 1e-3 * mr[c];
             assert!(
                 (m[c] - mr[c]).abs() < tol,
-                "{choice:?}: XYZ[{c}] {} vs hero MIS {} (tolerance {tol})",
+                "{choice:?}, decomposition {decompose}: XYZ[{c}] {} vs hero MIS {} (tolerance {tol})",
                 m[c],
                 mr[c]
             );

@@ -15,7 +15,10 @@ pub use free_flight::{
     regular_tracking_pieces, Flight, TentativeCollisions,
 };
 pub use ray_medium::{MergedRay, RayMedium, SingleRay};
-pub use spectral::{spectral_ratio_tracking, spectral_tracking, EventProbabilities, SpectralEvent};
+pub use spectral::{
+    spectral_decomposition_tracking, spectral_ratio_tracking, spectral_tracking,
+    EventProbabilities, SpectralEvent,
+};
 pub use transmittance::{
     exact_transmittance, optical_depth, ratio_tracking, residual_ratio_tracking,
     residual_ratio_tracking_in, track_length, track_length_in, Control, Estimate, Extinction,

@@ -46,57 +46,123 @@ pub fn spectral_tracking<M: RayMedium, const N: usize>(
     weight: &mut Spectrum<N>,
     rng: &mut Pcg32,
 ) -> (SpectralEvent, u32, u32) {
-    let mut lookups = 0;
-    let mut nulls = 0;
-    let mut tc = super::TentativeCollisions::new(m.intervals(0.0, f32::INFINITY), |iv| iv.majorant);
-    while let Some((t, mu_bar)) = tc.next(rng) {
-        lookups += 1;
-        let rho = m.mu(t) / sigma_max;
-        // μ_a, μ_s and μ_n per wavelength at x.
-        let mut ev = [[0.0f32; N]; 3];
-        for j in 0..N {
-            let mu_t = sigma_t[j] * rho;
-            ev[0][j] = mu_t * (1.0 - albedo[j]);
-            ev[1][j] = mu_t * albedo[j];
-            ev[2][j] = mu_bar - mu_t;
-        }
-        let score = |e: &[f32; N]| -> f32 {
-            match choice {
-                EventProbabilities::Max => e.iter().fold(0.0f32, |a, &v| a.max(v.abs())),
-                EventProbabilities::History => {
-                    e.iter()
-                        .zip(weight.iter())
-                        .map(|(v, w)| (v * w).abs())
-                        .sum::<f32>()
-                        / N as f32
-                }
+    spectral_decomposition_tracking(m, sigma_max, sigma_t, albedo, choice, false, weight, rng)
+}
+
+/// The event at a tentative collision of rate `mu_bar` where the wavelengths' extinction is
+/// `mu_t[λ]`: chosen by `choice`, the weights updated; `None` for a null event.
+fn spectral_event<const N: usize>(
+    mu_bar: f32,
+    mu_t: &Spectrum<N>,
+    albedo: &Spectrum<N>,
+    choice: EventProbabilities,
+    weight: &mut Spectrum<N>,
+    rng: &mut Pcg32,
+) -> Option<bool> {
+    // μ_a, μ_s and μ_n per wavelength.
+    let mut ev = [[0.0f32; N]; 3];
+    for j in 0..N {
+        ev[0][j] = mu_t[j] * (1.0 - albedo[j]);
+        ev[1][j] = mu_t[j] * albedo[j];
+        ev[2][j] = mu_bar - mu_t[j];
+    }
+    let score = |e: &[f32; N]| -> f32 {
+        match choice {
+            EventProbabilities::Max => e.iter().fold(0.0f32, |a, &v| a.max(v.abs())),
+            EventProbabilities::History => {
+                e.iter()
+                    .zip(weight.iter())
+                    .map(|(v, w)| (v * w).abs())
+                    .sum::<f32>()
+                    / N as f32
             }
-        };
-        let p = [score(&ev[0]), score(&ev[1]), score(&ev[2])];
-        let total = p[0] + p[1] + p[2];
-        if total <= 0.0 {
-            // Nothing left to carry (a zero throughput): stop.
-            return (SpectralEvent::Absorb, lookups, nulls);
         }
-        let u = rng.next_f32() * total;
-        let e = if u < p[0] {
-            0
-        } else if u < p[0] + p[1] {
-            1
+    };
+    let p = [score(&ev[0]), score(&ev[1]), score(&ev[2])];
+    let total = p[0] + p[1] + p[2];
+    if total <= 0.0 {
+        // Nothing left to carry (a zero throughput): end as absorbed.
+        return Some(false);
+    }
+    let u = rng.next_f32() * total;
+    let e = if u < p[0] {
+        0
+    } else if u < p[0] + p[1] {
+        1
+    } else {
+        2
+    };
+    if e == 0 {
+        return Some(false);
+    }
+    let pe = p[e] / total;
+    for j in 0..N {
+        weight[j] *= ev[e][j] / (mu_bar * pe);
+    }
+    (e == 1).then_some(true)
+}
+
+/// Spectral tracking, optionally combined with decomposition tracking [KHLN17] (`decompose`):
+/// each interval's minorant is a homogeneous control whose tentative collisions (rate
+/// `sigma_max · minorant`) need no lookup — its wavelengths' extinction is
+/// `sigma_t[λ] · minorant` — and the residual `ρ − minorant` is spectrally tracked against the
+/// rest of the majorant. Each tentative collision picks its event from its own component's
+/// coefficients; the two Poisson processes superpose to the whole medium.
+#[allow(clippy::too_many_arguments)]
+pub fn spectral_decomposition_tracking<M: RayMedium, const N: usize>(
+    m: &M,
+    sigma_max: f32,
+    sigma_t: &Spectrum<N>,
+    albedo: &Spectrum<N>,
+    choice: EventProbabilities,
+    decompose: bool,
+    weight: &mut Spectrum<N>,
+    rng: &mut Pcg32,
+) -> (SpectralEvent, u32, u32) {
+    let (mut lookups, mut nulls) = (0, 0);
+    let exp = |rate: f32, rng: &mut Pcg32| {
+        if rate > 0.0 {
+            -(1.0 - rng.next_f32()).ln() / rate
         } else {
-            2
+            f32::INFINITY
+        }
+    };
+    for iv in m.intervals(0.0, f32::INFINITY) {
+        // Density units: the interval's bounds over sigma_max.
+        let min = if decompose {
+            (iv.minorant / sigma_max)
+                .max(0.0)
+                .min(iv.majorant / sigma_max)
+        } else {
+            0.0
         };
-        let pe = p[e] / total;
-        if e == 0 {
-            return (SpectralEvent::Absorb, lookups, nulls);
+        let mu_c = sigma_max * min;
+        let mu_r = iv.majorant - mu_c;
+        let (mut tc, mut tr) = (iv.t0 + exp(mu_c, rng), iv.t0 + exp(mu_r, rng));
+        loop {
+            let control = tc < tr;
+            let t = tc.min(tr);
+            if t >= iv.t1 {
+                break;
+            }
+            let (rate, mu_t): (f32, Spectrum<N>) = if control {
+                (mu_c, sigma_t.map(|s| s * min))
+            } else {
+                lookups += 1;
+                let rho = m.mu(t) / sigma_max;
+                (mu_r, sigma_t.map(|s| s * (rho - min)))
+            };
+            match spectral_event(rate, &mu_t, albedo, choice, weight, rng) {
+                Some(true) => return (SpectralEvent::Scatter(t), lookups, nulls),
+                Some(false) => return (SpectralEvent::Absorb, lookups, nulls),
+                None => nulls += 1,
+            }
+            if control {
+                tc += exp(mu_c, rng);
+            } else {
+                tr += exp(mu_r, rng);
+            }
         }
-        for j in 0..N {
-            weight[j] *= ev[e][j] / (mu_bar * pe);
-        }
-        if e == 1 {
-            return (SpectralEvent::Scatter(t), lookups, nulls);
-        }
-        nulls += 1;
     }
     (SpectralEvent::Escape, lookups, nulls)
 }

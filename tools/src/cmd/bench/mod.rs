@@ -92,9 +92,11 @@ pub enum Bench {
         #[arg(long, default_value_t = 160)]
         width: u32,
     },
-    /// Chromatic media at equal time: delta tracking with one wavelength a path, spectral
-    /// tracking (history and max probabilities, N = 4), hero-wavelength MIS with regular
-    /// tracking; RMSE against a high-sample reference (regular tracking, N = 8).
+    /// Chromatic media at equal time: delta and decomposition tracking with one wavelength a
+    /// path, spectral tracking (history and max probabilities, N = 4; alone and with
+    /// decomposition), hero-wavelength MIS with regular tracking; RMSE against a high-sample
+    /// reference (regular tracking, N = 8). On a grey shot the spectral rows are delta
+    /// tracking with N = 4.
     Chromatic {
         shot: PathBuf,
         #[arg(long, default_value_t = 4.0)]

@@ -316,28 +316,33 @@ pub(super) fn chromatic(
     width: u32,
 ) -> Result<ExitCode, CmdError> {
     let shot = load_resized(path, width)?;
-    let with = |tracking: &'static str, spectral: &'static str, n: u32| {
+    let with = |tracking: &'static str, spectral: &'static str, n: u32, flight: &'static str| {
         move |s: &mut plume::shot::Shot| {
             s.render.tracking = tracking.into();
             s.render.spectral = spectral.into();
             s.render.wavelengths = n;
+            s.render.free_flight = flight.into();
         }
     };
-    let (single, history, max, hero) = (
-        with("delta", "history", 1),
-        with("delta", "history", 4),
-        with("delta", "max", 4),
-        with("regular", "history", 4),
+    let (single, single_dec, history, history_dec, max, hero) = (
+        with("delta", "history", 1, "delta"),
+        with("delta", "history", 1, "decomposition"),
+        with("delta", "history", 4, "delta"),
+        with("delta", "history", 4, "decomposition"),
+        with("delta", "max", 4, "delta"),
+        with("regular", "history", 4, "delta"),
     );
     equal_time(
         path,
         &shot,
         seconds,
         reference_spp,
-        &with("regular", "history", 8),
+        &with("regular", "history", 8, "delta"),
         &[
             ("delta, one wavelength a path", &single),
+            ("decomposition, one wavelength", &single_dec),
             ("spectral tracking, history", &history),
+            ("spectral + decomposition", &history_dec),
             ("spectral tracking, max", &max),
             ("hero MIS, regular tracking", &hero),
         ],
