@@ -5,6 +5,7 @@
 //! file = "../smoke/fluid_data_0020.vdb"   # a .vdb frame or a .plume asset, relative to this file
 //! structure = "kdtree"                    # global | supervoxel | kdtree
 //! # grids = { density = "density_noise" } # VDB grid per channel (Mantaflow's names by default)
+//! # lookup = "trilinear"                  # or "nearest"
 //! voxel_center = "cell"                   # default "index" (OpenVDB's: values at integer
 //!                                         # points); "cell" (i + ½) matches Blender/Mantaflow
 //! # scale = 1.0  rotate = [0, 0, 0]  translate = [0, 0, 0]   # placement (degrees; xyz)
@@ -211,6 +212,9 @@ pub struct VolumeSection {
     /// frame's base and noise-upres grids line up).
     #[serde(default = "default_voxel_center")]
     pub voxel_center: String,
+    /// The lookup trackers use on a `.vdb`: `trilinear` (the default) or `nearest`.
+    #[serde(default = "default_lookup")]
+    pub lookup: String,
     /// Placement in the world: scale, then rotate (degrees about x, then y, then z), then
     /// translate.
     #[serde(default)]
@@ -250,6 +254,10 @@ fn default_scale() -> ScaleValue {
 
 fn default_density_scale() -> f32 {
     1.0
+}
+
+fn default_lookup() -> String {
+    "trilinear".into()
 }
 
 fn default_voxel_center() -> String {
@@ -854,6 +862,9 @@ impl Shot {
                     format!("instance {n}: {k}")
                 }
             };
+            if !["trilinear", "nearest"].contains(&v.lookup.as_str()) {
+                return bad(&format!("{} must be trilinear or nearest", key("lookup")));
+            }
             if !["cell", "index"].contains(&v.voxel_center.as_str()) {
                 return bad(&format!("{} must be cell or index", key("voxel_center")));
             }

@@ -81,6 +81,11 @@ fn volume_of(v: &VolumeSection) -> Result<(Volume, Structure), CmdError> {
 /// How a shot's volume section reads a frame: its voxel centre and grid names.
 pub fn frame_settings(v: &VolumeSection) -> FrameSettings {
     let mut settings = FrameSettings {
+        lookup: if v.lookup == "nearest" {
+            volume_core::Lookup::Nearest
+        } else {
+            volume_core::Lookup::Trilinear
+        },
         center: if v.voxel_center == "cell" {
             VoxelCenter::Cell
         } else {
