@@ -17,6 +17,7 @@ pub mod builder;
 pub mod channel;
 pub mod metrics;
 pub mod space;
+pub mod temporal;
 pub mod volume;
 pub mod walk;
 
