@@ -255,7 +255,8 @@ fn line_flight<W: MajorantWalk, const N: usize>(
             },
         ],
     };
-    let mut pieces: Vec<(f32, f32)> = Vec::new();
+    // Each piece: its cell segment, end, and the density integral up to the segment.
+    let mut pieces: Vec<(volume_core::walk::CellSegment, f32, f32)> = Vec::new();
     let f = regular_tracking_pieces(
         g,
         &ext,
@@ -264,17 +265,16 @@ fn line_flight<W: MajorantWalk, const N: usize>(
         f32::INFINITY,
         cover,
         rng,
-        |_, t0, t1, _| {
+        |seg, t0, t1, d| {
             if t1 > t0 {
-                pieces.push((t0, t1));
+                pieces.push((*seg, t1, d));
             }
         },
     );
     st.lookups += u64::from(f.lookups);
     let sampler = inst.emitter;
-    let mut depth_at = 0.0f32;
-    let mut last_t = 0.0f32;
-    for (t0, t1) in pieces {
+    for (seg, t1, depth) in pieces {
+        let t0 = seg.t0;
         let t = t0 + (t1 - t0) * rng.next_f32();
         let e = emission_at(inst, em, &media.coeff[0], wr, world, t, w, st);
         if e.iter().all(|&v| v == 0.0) {
@@ -284,11 +284,8 @@ fn line_flight<W: MajorantWalk, const N: usize>(
             LineWeight::One => 1.0,
             LineWeight::PerDirection(x) => *x,
             LineWeight::PerPoint { phase_pdf } => {
-                // T(t) by the voxel walk from the last point (cheap: few cells).
-                depth_at +=
-                    crate::track::optical_depth(g, inst.volume, wr, last_t, t, ext.mix) as f32;
-                last_t = t;
-                let tr = (-ext.sigma * depth_at).exp();
+                // T(t) exactly: the depth to the segment plus its cubic's integral to t.
+                let tr = (-ext.sigma * (depth + seg.integral_to(t - t0))).exp();
                 let pv = sampler.map_or(0.0, |e| e.pdf_at(wr.at(t)));
                 if tr > 0.0 {
                     phase_pdf / (phase_pdf + pv * t * t / tr)
