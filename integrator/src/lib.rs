@@ -13,6 +13,7 @@ pub mod equiangular;
 pub mod film;
 pub mod light;
 pub mod medium;
+pub mod motion;
 mod path;
 pub mod phase;
 pub mod reflectance;

@@ -20,6 +20,7 @@ use volume_core::{ChannelKind, Mix, WorldRay};
 
 use crate::equiangular::EquiAngular;
 use crate::medium::{Emission, EmissionWeight};
+use crate::motion::EulerianRay;
 use crate::render::{EmissionEstimator, Instance, Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
 use crate::spectrum::{Spectrum, Wavelengths};
@@ -34,28 +35,41 @@ use crate::track::{
 enum Rays<'a, W> {
     One(SingleRay<'a, W>),
     Many(MergedRay<'a, W>),
+    /// One volume blurred by Eulerian motion at the path's time.
+    Moving(EulerianRay<'a>, SingleRay<'a, W>),
 }
 
 /// [`Rays`]' intervals.
-enum RaysIter<A, B> {
+enum RaysIter<A, B, C> {
     One(A),
     Many(B),
+    Moving(C),
 }
 
-impl<A: Iterator<Item = Interval>, B: Iterator<Item = Interval>> Iterator for RaysIter<A, B> {
+impl<A, B, C> Iterator for RaysIter<A, B, C>
+where
+    A: Iterator<Item = Interval>,
+    B: Iterator<Item = Interval>,
+    C: Iterator<Item = Interval>,
+{
     type Item = Interval;
     #[inline]
     fn next(&mut self) -> Option<Interval> {
         match self {
             RaysIter::One(a) => a.next(),
             RaysIter::Many(b) => b.next(),
+            RaysIter::Moving(c) => c.next(),
         }
     }
 }
 
 impl<W: MajorantWalk> RayMedium for Rays<'_, W> {
     type Intervals<'b>
-        = RaysIter<Scaled<W::Walk<'b>>, Merge<Scaled<W::Walk<'b>>>>
+        = RaysIter<
+        Scaled<W::Walk<'b>>,
+        Merge<Scaled<W::Walk<'b>>>,
+        Scaled<std::option::IntoIter<Interval>>,
+    >
     where
         Self: 'b;
     #[inline]
@@ -63,6 +77,7 @@ impl<W: MajorantWalk> RayMedium for Rays<'_, W> {
         match self {
             Rays::One(r) => RaysIter::One(r.intervals(t_min, t_max)),
             Rays::Many(m) => RaysIter::Many(m.intervals(t_min, t_max)),
+            Rays::Moving(e, _) => RaysIter::Moving(e.intervals(t_min, t_max)),
         }
     }
     #[inline]
@@ -70,6 +85,7 @@ impl<W: MajorantWalk> RayMedium for Rays<'_, W> {
         match self {
             Rays::One(r) => r.mu(t),
             Rays::Many(m) => m.mu(t),
+            Rays::Moving(e, _) => e.mu(t),
         }
     }
 }
@@ -79,6 +95,7 @@ impl<'a, W> Rays<'a, W> {
     fn new(
         instances: &[Instance<'a, W>],
         ray: &WorldRay,
+        time: f32,
         ext: impl Fn(usize, &Instance<'a, W>) -> Extinction<'a>,
     ) -> Option<Rays<'a, W>> {
         let mut parts = instances.iter().enumerate().filter_map(|(k, i)| {
@@ -89,7 +106,18 @@ impl<'a, W> Rays<'a, W> {
             })
         });
         if instances.len() == 1 {
-            return parts.next().map(Rays::One);
+            let one = parts.next()?;
+            if let Some(motion) = instances[0].motion {
+                let moving = EulerianRay {
+                    motion,
+                    ext: one.ext,
+                    world: *ray,
+                    ray: one.ray,
+                    dt: time,
+                };
+                return Some(Rays::Moving(moving, one));
+            }
+            return Some(Rays::One(one));
         }
         let parts: Vec<_> = parts.collect();
         (parts.len() == instances.len()).then_some(Rays::Many(MergedRay { parts }))
@@ -98,7 +126,7 @@ impl<'a, W> Rays<'a, W> {
     /// Each instance's walk of the ray.
     fn parts(&self) -> &[SingleRay<'a, W>] {
         match self {
-            Rays::One(r) => std::slice::from_ref(r),
+            Rays::One(r) | Rays::Moving(_, r) => std::slice::from_ref(r),
             Rays::Many(m) => &m.parts,
         }
     }
@@ -421,6 +449,8 @@ impl<const N: usize> Coefficients<N> {
 struct PathMedia<'s, 'a, W, const N: usize> {
     s: &'s Scene<'a, W>,
     coeff: Vec<Coefficients<N>>,
+    /// The path's time in the shutter (frames from the cached frame).
+    time: f32,
 }
 
 impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
@@ -464,13 +494,13 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
 
     /// The instances' extinction along `ray`.
     fn rays(&self, ray: &WorldRay) -> Option<Rays<'a, W>> {
-        Rays::new(&self.s.instances, ray, |k, _| self.ext(k))
+        Rays::new(&self.s.instances, ray, self.time, |k, _| self.ext(k))
     }
 
     /// What emission sampling tracks along `ray`: each instance's extinction plus its
     /// emission-sampling rate on the flame channel.
     fn sampling_rays(&self, ray: &WorldRay) -> Option<Rays<'a, W>> {
-        Rays::new(&self.s.instances, ray, |k, i| {
+        Rays::new(&self.s.instances, ray, self.time, |k, i| {
             let e = self.ext(k);
             let rate = i
                 .medium
@@ -536,6 +566,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         let e = match &r {
             Rays::One(one) => est.estimate(one, 0.0, t_max, rng),
             Rays::Many(many) => est.estimate(many, 0.0, t_max, rng),
+            Rays::Moving(moving, _) => est.estimate(moving, 0.0, t_max, rng),
         };
         st.lookups += u64::from(e.lookups);
         [e.value; N]
@@ -556,8 +587,8 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     s: &Scene<'_, W>,
     settings: &Settings,
     ray: WorldRay,
-    // The path's time in the shutter: static volumes do not depend on it.
-    _time: f32,
+    // The path's time in the shutter: static volumes do not depend on it; Eulerian blur does.
+    time: f32,
     w: &Wavelengths<N>,
     rng: &mut Pcg32,
     st: &mut Stats,
@@ -573,6 +604,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 chromatic: i.medium.chromatic(),
             })
             .collect(),
+        time,
     };
     let emits = s.instances.iter().any(|i| i.medium.emission.is_some());
     // Regular tracking, chromatic media and equi-angular sampling serve one instance
@@ -714,10 +746,12 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 None if s.decomposition => match &rays {
                     Rays::One(one) => decomposition_tracking_in(one, 0.0, f32::INFINITY, rng),
                     Rays::Many(many) => decomposition_tracking_in(many, 0.0, f32::INFINITY, rng),
+                    Rays::Moving(m, _) => decomposition_tracking_in(m, 0.0, f32::INFINITY, rng),
                 },
                 None => match &rays {
                     Rays::One(one) => delta_tracking_in(one, 0.0, f32::INFINITY, rng),
                     Rays::Many(many) => delta_tracking_in(many, 0.0, f32::INFINITY, rng),
+                    Rays::Moving(m, _) => delta_tracking_in(m, 0.0, f32::INFINITY, rng),
                 },
             };
             st.lookups += u64::from(f.lookups);
@@ -759,7 +793,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         };
         // Which instance the collision belongs to: in proportion to its extinction there.
         let k = match &rays {
-            Rays::One(_) => 0,
+            Rays::One(_) | Rays::Moving(..) => 0,
             Rays::Many(m) => {
                 let mus: Vec<f32> = m.parts.iter().map(|p| p.mu(t)).collect();
                 let mut u = rng.next_f32() * mus.iter().sum::<f32>();

@@ -14,6 +14,7 @@ use crate::emitters::EmissionSampler;
 use crate::envmap::EnvMap;
 use crate::film::Film;
 use crate::light::{Environment, PointLight, Sun};
+use crate::motion::EulerianMotion;
 use crate::path::trace;
 use crate::rng::Pcg32;
 use crate::spectrum::{Wavelengths, XyzWeights};
@@ -44,6 +45,9 @@ pub struct Instance<'a, W> {
     /// to sample, as `EmissionSampler::build` says when nothing emits; the next-event
     /// estimators then add nothing for this instance).
     pub emitter: Option<&'a EmissionSampler>,
+    /// Eulerian motion blur at each path's shutter time (delta tracking, one grey
+    /// non-emissive instance).
+    pub motion: Option<&'a EulerianMotion>,
 }
 
 /// How emission reaches the camera (the fire issue's estimators).
@@ -102,6 +106,11 @@ pub enum SceneError {
     #[error("the scene has no volume")]
     NoVolume,
     #[error(
+        "Eulerian motion blur renders one grey, non-emissive volume instance with delta \
+         tracking"
+    )]
+    MotionBlurUnsupported,
+    #[error(
         "the extinction varies with wavelength (chromatic medium): spectral tracking and \
          hero-wavelength MIS with regular tracking render one volume instance"
     )]
@@ -140,6 +149,14 @@ impl<W> Scene<'_, W> {
     pub fn check(&self) -> Result<(), SceneError> {
         let first = self.instances.first().ok_or(SceneError::NoVolume)?;
         let emits = self.instances.iter().any(|i| i.medium.emission.is_some());
+        if self.instances.iter().any(|i| i.motion.is_some())
+            && (self.instances.len() > 1
+                || emits
+                || self.tracking != Tracking::DeltaRatio
+                || first.medium.chromatic())
+        {
+            return Err(SceneError::MotionBlurUnsupported);
+        }
         if self.tracking == Tracking::Regular {
             if self.instances.len() > 1 {
                 return Err(SceneError::RegularManyInstances);

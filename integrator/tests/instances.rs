@@ -59,6 +59,7 @@ fn two<'a>(
         voxels: None,
         medium: grey(3.0, ay, 0.3),
         emitter: None,
+        motion: None,
     });
     s
 }
@@ -139,6 +140,7 @@ fn regular_tracking_takes_one_instance() {
         voxels: Some(&grid),
         medium: grey(1.0, 0.5, 0.0),
         emitter: None,
+        motion: None,
     });
     let r = render::<_, 4>(&s, &settings(2, 2, 1, 1, 0), &|| {});
     assert_eq!(

@@ -79,6 +79,10 @@
 //! estimator = "collision" # collision | nee (delta tracking); line | line_nee | line_fnee
 //!                         # (regular tracking)
 //!
+//! [motion_blur]     # optional: Eulerian blur over camera.shutter (delta tracking, one grey
+//! mode = "eulerian"  # non-emissive volume); velocity in voxels per simulation time unit
+//! time_per_frame = 0.1041667  # simulation time units per frame (Mantaflow at 24 fps)
+//!
 //! [output]
 //! exr = "smoke.exr"   # relative to this file
 //! png = "smoke.png"
@@ -110,7 +114,29 @@ pub struct Shot {
     #[serde(default)]
     pub light: Vec<LightSection>,
     pub emission: Option<EmissionSection>,
+    /// Eulerian motion blur over `camera.shutter`.
+    pub motion_blur: Option<MotionBlurSection>,
     pub output: OutputSection,
+}
+
+/// Eulerian motion blur [KK07]: each path looks the density up where the velocity grid says
+/// it was at the path's shutter time. Velocity is in voxels (of its grid) per simulation time
+/// unit; `time_per_frame` converts (Mantaflow's default, 0.1 · 25 / 24 at 24 fps).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionBlurSection {
+    #[serde(default = "default_motion_mode")]
+    pub mode: String,
+    #[serde(default = "default_time_per_frame")]
+    pub time_per_frame: f64,
+}
+
+fn default_motion_mode() -> String {
+    "eulerian".into()
+}
+
+fn default_time_per_frame() -> f64 {
+    0.1 * 25.0 / 24.0
 }
 
 /// A point (radius 0) or spherical light.
@@ -844,6 +870,14 @@ impl Shot {
         }
         if !["delta", "decomposition"].contains(&shot.render.free_flight.as_str()) {
             return bad("render.free_flight must be delta or decomposition");
+        }
+        if let Some(mb) = &shot.motion_blur {
+            if mb.mode != "eulerian" {
+                return bad("motion_blur.mode must be eulerian");
+            }
+            if !(mb.time_per_frame.is_finite() && mb.time_per_frame > 0.0) {
+                return bad("motion_blur.time_per_frame must be a positive number");
+            }
         }
         if !["history", "max"].contains(&shot.render.spectral.as_str()) {
             return bad("render.spectral must be history or max");

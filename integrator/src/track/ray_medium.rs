@@ -37,6 +37,13 @@ pub struct Scaled<I> {
     sigma: f32,
 }
 
+impl<I> Scaled<I> {
+    /// `inner`'s intervals with bounds times `sigma`.
+    pub fn new(inner: I, sigma: f32) -> Scaled<I> {
+        Scaled { inner, sigma }
+    }
+}
+
 impl<I: Iterator<Item = Interval>> Iterator for Scaled<I> {
     type Item = Interval;
     #[inline(always)]

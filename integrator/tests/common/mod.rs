@@ -63,6 +63,7 @@ pub fn scene<'a>(
             voxels: None,
             medium,
             emitter: None,
+            motion: None,
         }],
         tracking: Tracking::DeltaRatio,
         transmittance: integrator::track::Transmittance::ResidualRatio(

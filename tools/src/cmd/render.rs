@@ -409,6 +409,24 @@ pub fn render_film_with(
             }
         })
         .collect();
+    // Eulerian motion blur of the (one) volume over the camera's shutter.
+    let motion = match &shot.motion_blur {
+        Some(mb) => {
+            let v = &loaded[0].0;
+            let vel = v.channel(ChannelKind::Velocity).ok_or_else(|| {
+                format!(
+                    "{}: motion_blur needs a velocity grid in {}",
+                    shot_path.display(),
+                    shot.volume.file.display()
+                )
+            })?;
+            let size = vel.transform().voxel_size();
+            let scale = (size.x.min(size.y).min(size.z) * mb.time_per_frame) as f32;
+            let reach = c.shutter[0].abs().max(c.shutter[1].abs());
+            integrator::motion::EulerianMotion::new(v, reach, scale)
+        }
+        None => None,
+    };
     let instances = loaded
         .iter()
         .zip(&voxels)
@@ -421,9 +439,15 @@ pub fn render_film_with(
                 voxels: voxels.as_ref(),
                 medium,
                 emitter: emitter.as_ref(),
+                // Only the first volume is blurred (Scene::check refuses more).
+                motion: None,
             },
         )
-        .collect();
+        .collect::<Vec<_>>();
+    let mut instances = instances;
+    if let Some(first) = instances.first_mut() {
+        first.motion = motion.as_ref();
+    }
     let scene = Scene {
         instances,
         tracking,

@@ -34,6 +34,24 @@ impl GlobalBound {
     pub fn bounds(&self) -> Bounds {
         self.bounds
     }
+
+    /// The same bound over its box grown by `cells` on every side, with minorants 0: it
+    /// still bounds any field whose values come from within `cells` of a point (a field
+    /// advected by at most that far, as Eulerian motion blur looks it up).
+    pub fn dilated(&self, cells: i32) -> GlobalBound {
+        let mut bounds = self.bounds;
+        for b in &mut bounds {
+            b.min = 0.0;
+            b.mean = b.max;
+        }
+        GlobalBound {
+            extent: CellBox {
+                min: self.extent.min - glam::IVec3::splat(cells),
+                max: self.extent.max + glam::IVec3::splat(cells),
+            },
+            bounds,
+        }
+    }
 }
 
 impl MajorantWalk for GlobalBound {
