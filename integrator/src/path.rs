@@ -283,8 +283,8 @@ fn line_flight<W: MajorantWalk, const N: usize>(
             },
         ],
     };
-    // Each piece: its cell segment, end, and the density integral up to the segment.
-    let mut pieces: Vec<(volume_core::walk::CellSegment, f32, f32)> = Vec::new();
+    let sampler = inst.emitter;
+    // Each piece: one uniform point, while the flight is walked (no buffer).
     let f = regular_tracking_pieces(
         g,
         &ext,
@@ -293,40 +293,36 @@ fn line_flight<W: MajorantWalk, const N: usize>(
         f32::INFINITY,
         cover,
         rng,
-        |seg, t0, t1, d| {
-            if t1 > t0 {
-                pieces.push((*seg, t1, d));
+        |seg, t0, t1, depth, rng| {
+            if t1 <= t0 {
+                return;
+            }
+            let t = t0 + (t1 - t0) * rng.next_f32();
+            let e = emission_at(inst, em, &media.coeff[0], wr, world, t, w, st);
+            if e.iter().all(|&v| v == 0.0) {
+                return;
+            }
+            let wt = match weight {
+                LineWeight::One => 1.0,
+                LineWeight::PerDirection(x) => *x,
+                LineWeight::PerPoint { phase_pdf } => {
+                    // T(t) exactly: the depth to the segment plus its cubic's integral to t.
+                    let tr = (-ext.sigma * (depth + seg.integral_to(t - seg.t0))).exp();
+                    let pv = sampler.map_or(0.0, |e| e.pdf_at(wr.at(t)));
+                    if tr > 0.0 {
+                        phase_pdf / (phase_pdf + pv * t * t / tr)
+                    } else {
+                        0.0
+                    }
+                }
+            };
+            let k = (t1 - t0) * wt;
+            for ((a, b), v) in le.iter_mut().zip(thr).zip(e) {
+                *a += b * k * v;
             }
         },
     );
     st.lookups += u64::from(f.lookups);
-    let sampler = inst.emitter;
-    for (seg, t1, depth) in pieces {
-        let t0 = seg.t0;
-        let t = t0 + (t1 - t0) * rng.next_f32();
-        let e = emission_at(inst, em, &media.coeff[0], wr, world, t, w, st);
-        if e.iter().all(|&v| v == 0.0) {
-            continue;
-        }
-        let wt = match weight {
-            LineWeight::One => 1.0,
-            LineWeight::PerDirection(x) => *x,
-            LineWeight::PerPoint { phase_pdf } => {
-                // T(t) exactly: the depth to the segment plus its cubic's integral to t.
-                let tr = (-ext.sigma * (depth + seg.integral_to(t - t0))).exp();
-                let pv = sampler.map_or(0.0, |e| e.pdf_at(wr.at(t)));
-                if tr > 0.0 {
-                    phase_pdf / (phase_pdf + pv * t * t / tr)
-                } else {
-                    0.0
-                }
-            }
-        };
-        let k = (t1 - t0) * wt;
-        for ((a, b), v) in le.iter_mut().zip(thr).zip(e) {
-            *a += b * k * v;
-        }
-    }
     f
 }
 
@@ -795,14 +791,17 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         let k = match &rays {
             Rays::One(_) | Rays::Moving(..) => 0,
             Rays::Many(m) => {
-                let mus: Vec<f32> = m.parts.iter().map(|p| p.mu(t)).collect();
-                let mut u = rng.next_f32() * mus.iter().sum::<f32>();
-                mus.iter()
-                    .position(|&mu| {
-                        u -= mu;
-                        u < 0.0
-                    })
-                    .unwrap_or(mus.len() - 1)
+                // One pass, no storage: weighted reservoir sampling keeps instance k with
+                // probability μ_k / Σ μ.
+                let (mut chosen, mut total) = (0, 0.0f32);
+                for (k, p) in m.parts.iter().enumerate() {
+                    let mu = p.mu(t);
+                    total += mu;
+                    if mu > 0.0 && rng.next_f32() * total < mu {
+                        chosen = k;
+                    }
+                }
+                chosen
             }
         };
         let phase = s.instances[k].medium.phase;

@@ -53,11 +53,7 @@ fn slab_transmittance_matches_exp_for_every_estimator_and_structure() {
             Transmittance::TrackLength,
         ] {
             let mut rng = Pcg32::new(9, 2);
-            let m = integrator::track::SingleRay {
-                walk: s,
-                ext,
-                ray: wr,
-            };
+            let m = integrator::track::SingleRay::new(s, &ext, &wr);
             let (mean, se) = mean_and_error(40_000, || {
                 f64::from(est.estimate(&m, 0.0, f32::INFINITY, &mut rng).value)
             });
@@ -90,11 +86,7 @@ fn delta_tracking_distances_follow_the_exponential_law() {
     let mu = 1.5f64;
     // Distances inside the cube (t from 1 to 2), conditioned on colliding in it: delta
     // tracking, and decomposition tracking (here the control carries almost all of μ).
-    let m = integrator::track::SingleRay {
-        walk: &kd,
-        ext,
-        ray: wr,
-    };
+    let m = integrator::track::SingleRay::new(&kd, &ext, &wr);
     let norm = 1.0 - (-mu).exp();
     for (name, decompose) in [("delta", false), ("decomposition", true)] {
         let mut d: Vec<f64> = (0..20_000)
@@ -805,11 +797,7 @@ fn sphere_transmittance_matches_its_chords_for_every_estimator() {
                 Transmittance::ResidualRatio(Control::Mean),
                 Transmittance::TrackLength,
             ] {
-                let m = integrator::track::SingleRay {
-                    walk: s,
-                    ext,
-                    ray: wr,
-                };
+                let m = integrator::track::SingleRay::new(s, &ext, &wr);
                 let (mean, se) = mean_and_error(20_000, || {
                     f64::from(est.estimate(&m, 0.0, f32::INFINITY, &mut rng).value)
                 });

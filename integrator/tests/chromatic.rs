@@ -4,7 +4,10 @@
 
 mod common;
 
-use common::{along_x, cube, grey, mean_xyz, scene, settings, walks, with_voxels};
+use common::{
+    along_x, assert_xyz_agree, assert_xyz_near, cube, grey, mean_xyz, scene, settings, walks,
+    with_voxels,
+};
 use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::render::{render, Coefficient, Medium, Scene, Tracking};
@@ -65,16 +68,7 @@ fn light_through_a_chromatic_absorbing_slab_matches_each_wavelengths_transmittan
         }
         .expect("render")
         .0;
-        let (m, se) = mean_xyz(&film);
-        for c in 0..3 {
-            assert!(
-                (m[c] - truth[c]).abs() < 4.0 * se[c] + 2e-3 * truth[c],
-                "N {n}: XYZ[{c}] {} vs analytic {} (σ̂ {})",
-                m[c],
-                truth[c],
-                se[c]
-            );
-        }
+        assert_xyz_near(&mean_xyz(&film), &truth, &format!("N {n} vs analytic"));
     }
     // Blue: X (red-weighted) transmitted less than Z.
     assert!(truth[0] < 0.8 * truth[2], "{truth:?}");
@@ -123,18 +117,9 @@ fn hero_mis_agrees_with_single_wavelength_paths_in_a_scattering_chromatic_medium
         .expect("render")
         .0
     };
-    let (m1, s1) = mean_xyz(&image(1, 1));
+    let one = mean_xyz(&image(1, 1));
     for n in [4, 8] {
-        let (m, s) = mean_xyz(&image(n, 2));
-        for c in 0..3 {
-            let tol = 4.0 * (s1[c] * s1[c] + s[c] * s[c]).sqrt() + 1e-3 * m1[c];
-            assert!(
-                (m[c] - m1[c]).abs() < tol,
-                "N {n}: XYZ[{c}] {} vs N 1 {} (tolerance {tol})",
-                m[c],
-                m1[c]
-            );
-        }
+        assert_xyz_agree(&mean_xyz(&image(n, 2)), &one, &format!("N {n} vs N 1"));
     }
 }
 
@@ -171,16 +156,11 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
         let film = render::<_, 4>(&s, &settings(4, 4, 4096, 11, 0), &|| {})
             .expect("render")
             .0;
-        let (m, se) = mean_xyz(&film);
-        for c in 0..3 {
-            assert!(
-                (m[c] - truth[c]).abs() < 4.0 * se[c] + 2e-3 * truth[c],
-                "{choice:?}, decomposition {decompose}: XYZ[{c}] {} vs analytic {} (σ̂ {})",
-                m[c],
-                truth[c],
-                se[c]
-            );
-        }
+        assert_xyz_near(
+            &mean_xyz(&film),
+            &truth,
+            &format!("{choice:?}, decomposition {decompose} vs analytic"),
+        );
     }
     let camera = Camera::look_at(
         DVec3::new(0.5, -1.5, 0.5),
@@ -203,7 +183,7 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
             .expect("render")
             .0
     };
-    let (mr, sr) = mean_xyz(&image(
+    let hero = mean_xyz(&image(
         with_voxels(
             Scene {
                 tracking: Tracking::Regular,
@@ -217,15 +197,10 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
         let mut s = scene(&v, &kd, medium.clone(), camera, 0.3);
         s.spectral = choice;
         s.decomposition = decompose;
-        let (m, se) = mean_xyz(&image(s, 2));
-        for c in 0..3 {
-            let tol = 4.0 * (sr[c] * sr[c] + se[c] * se[c]).sqrt() + 1e-3 * mr[c];
-            assert!(
-                (m[c] - mr[c]).abs() < tol,
-                "{choice:?}, decomposition {decompose}: XYZ[{c}] {} vs hero MIS {} (tolerance {tol})",
-                m[c],
-                mr[c]
-            );
-        }
+        assert_xyz_agree(
+            &mean_xyz(&image(s, 2)),
+            &hero,
+            &format!("{choice:?}, decomposition {decompose} vs hero MIS"),
+        );
     }
 }

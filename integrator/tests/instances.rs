@@ -4,43 +4,21 @@
 
 mod common;
 
-use common::{grey, mean_xyz, scene, settings};
+use common::{assert_xyz_agree, grey, mean_xyz, scene, settings, tiles};
 use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::render::{render, Instance, Scene};
 use volume_core::bounds::CellBounds;
 use volume_core::walk::{KdParams, KdTree};
-use volume_core::{
-    ChannelBuilder, ChannelKind, IndexTransform, Lookup, NonFinitePolicy, TileInput, Volume,
-    VoxelCenter,
-};
+use volume_core::{ChannelKind, Lookup, Volume, VoxelCenter};
 
 /// A slab of 8³-voxel tiles of voxel size 1/64, tiles `x0 ..< x1` along x (8 per unit) and
 /// `0 ..< 8` along y and z, with density `value(tile x)`.
 fn slab(x0: i32, x1: i32, value: impl Fn(i32) -> f32) -> Volume {
-    let mut b = ChannelBuilder::new(
-        ChannelKind::Density,
-        IndexTransform::uniform(1.0 / 64.0),
-        NonFinitePolicy::Reject,
-    );
-    for x in x0..x1 {
-        for y in 0..8 {
-            for z in 0..8 {
-                b.add_tile(&TileInput {
-                    origin: [x * 8, y * 8, z * 8],
-                    dim: 8,
-                    value: [value(x), 0.0, 0.0],
-                })
-                .expect("tile");
-            }
-        }
-    }
-    Volume::new(
-        vec![b.finish().expect("build").0],
-        Lookup::Nearest,
-        VoxelCenter::Cell,
-    )
-    .expect("volume")
+    let density = tiles(ChannelKind::Density, x0..x1, 0..8, 0..8, |t| {
+        [value(t[0]), 0.0, 0.0]
+    });
+    Volume::new(vec![density], Lookup::Nearest, VoxelCenter::Cell).expect("volume")
 }
 
 /// Two instances, `x` and `y`, of σ_t 3 and g 0.3 with albedos `ax` and `ay`, sky 0.2.
@@ -111,18 +89,13 @@ fn overlapping_instances_render_like_their_summed_density() {
             scene(&sum2, &ks2, grey(3.0, 0.7, 0.3), camera, 0.2),
         ),
     ] {
-        let (m, sm) = mean_xyz(&image(merged, 1));
-        let (r, sr) = mean_xyz(&image(single, 2));
-        for c in 0..3 {
-            let tol = 4.0 * (sm[c] * sm[c] + sr[c] * sr[c]).sqrt() + 1e-3 * r[c];
-            assert!(
-                (m[c] - r[c]).abs() < tol,
-                "{what}: XYZ[{c}] {} (instances) vs {} (one volume), tolerance {tol}",
-                m[c],
-                r[c]
-            );
-        }
-        assert!(r[1] > 0.01, "{what}: the image is dark ({r:?})");
+        let one = mean_xyz(&image(single, 2));
+        assert_xyz_agree(
+            &mean_xyz(&image(merged, 1)),
+            &one,
+            &format!("{what}: instances vs one volume"),
+        );
+        assert!(one.0[1] > 0.01, "{what}: the image is dark ({:?})", one.0);
     }
 }
 

@@ -3,45 +3,14 @@
 
 mod common;
 
-use common::{grey, scene, settings};
+use common::{grey, scene, settings, tiles};
 use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::motion::EulerianMotion;
 use integrator::render::render;
 use volume_core::bounds::CellBounds;
 use volume_core::walk::{KdParams, KdTree};
-use volume_core::{
-    ChannelBuilder, ChannelKind, IndexTransform, Lookup, NonFinitePolicy, TileInput, Volume,
-    VoxelCenter,
-};
-
-/// Tiles of 8³ voxels of 1/64 over tile ranges `x`, `y`, `z` holding `value`.
-fn tiles(
-    kind: ChannelKind,
-    x: std::ops::Range<i32>,
-    y: std::ops::Range<i32>,
-    z: std::ops::Range<i32>,
-    value: [f32; 3],
-) -> volume_core::Channel {
-    let mut b = ChannelBuilder::new(
-        kind,
-        IndexTransform::uniform(1.0 / 64.0),
-        NonFinitePolicy::Reject,
-    );
-    for i in x {
-        for j in y.clone() {
-            for k in z.clone() {
-                b.add_tile(&TileInput {
-                    origin: [i * 8, j * 8, k * 8],
-                    dim: 8,
-                    value,
-                })
-                .expect("tile");
-            }
-        }
-    }
-    b.finish().expect("build").0
-}
+use volume_core::{ChannelKind, Lookup, Volume, VoxelCenter};
 
 #[test]
 fn a_cube_at_constant_velocity_averages_its_transmittance_over_the_shutter() {
@@ -51,14 +20,10 @@ fn a_cube_at_constant_velocity_averages_its_transmittance_over_the_shutter() {
     // y = 0.1 crosses it while s ≤ 0.1, 70% of the shutter: T = 0.7 e^{−1.5} + 0.3.
     let v = Volume::new(
         vec![
-            tiles(ChannelKind::Density, 0..8, 0..8, 0..8, [1.0, 0.0, 0.0]),
-            tiles(
-                ChannelKind::Velocity,
-                -2..10,
-                -4..12,
-                -2..10,
-                [0.0, 32.0, 0.0],
-            ),
+            tiles(ChannelKind::Density, 0..8, 0..8, 0..8, |_| [1.0, 0.0, 0.0]),
+            tiles(ChannelKind::Velocity, -2..10, -4..12, -2..10, |_| {
+                [0.0, 32.0, 0.0]
+            }),
         ],
         Lookup::Nearest,
         VoxelCenter::Cell,

@@ -68,11 +68,7 @@ fn trackers_agree_with_exact_transmittance_on_shipped_frames() {
                                 }
                                 Some(None) => ratio_tracking(s, &ext, r, *t0, *t1, &mut rng).value,
                                 None => {
-                                    let m = SingleRay {
-                                        walk: s,
-                                        ext,
-                                        ray: *r,
-                                    };
+                                    let m = SingleRay::new(s, &ext, r);
                                     let f = decomposition_tracking_in(&m, *t0, *t1, &mut rng);
                                     if f.t.is_none() {
                                         1.0

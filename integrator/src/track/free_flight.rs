@@ -82,12 +82,7 @@ pub fn delta_tracking<W: MajorantWalk>(
     t_max: f32,
     rng: &mut Pcg32,
 ) -> Flight {
-    let m = SingleRay {
-        walk,
-        ext: *ext,
-        ray: *ray,
-    };
-    delta_tracking_in(&m, t_min, t_max, rng)
+    delta_tracking_in(&SingleRay::new(walk, ext, ray), t_min, t_max, rng)
 }
 
 /// [`delta_tracking`] through any [`RayMedium`] (one volume, or several merged).
@@ -118,11 +113,11 @@ pub fn regular_tracking(
     rng: &mut Pcg32,
 ) -> Flight {
     let none = volume_core::Mix { weights: [0.0; 2] };
-    regular_tracking_pieces(grid, ext, ray, t_min, t_max, none, rng, |_, _, _, _| {})
+    regular_tracking_pieces(grid, ext, ray, t_min, t_max, none, rng, |_, _, _, _, _| {})
 }
 
 /// [`regular_tracking`] that also reports what the flight crosses, for line integrals along
-/// it: `on_piece(segment, t0, t1, depth)` for each cell's part before the collision (or the
+/// it: `on_piece(segment, t0, t1, depth, rng)` for each cell's part before the collision (or the
 /// whole ray when it escapes), with `depth` the density integral from the start to `t0`.
 /// Cells where the field of `cover` is non-zero are visited too (flames in empty smoke).
 #[allow(clippy::too_many_arguments)]
@@ -134,7 +129,7 @@ pub fn regular_tracking_pieces(
     t_max: f32,
     cover: volume_core::Mix,
     rng: &mut Pcg32,
-    mut on_piece: impl FnMut(&volume_core::walk::CellSegment, f32, f32, f32),
+    mut on_piece: impl FnMut(&volume_core::walk::CellSegment, f32, f32, f32, &mut Pcg32),
 ) -> Flight {
     let mut f = Flight::START;
     let drawn = -(1.0 - rng.next_f32()).ln() / ext.sigma.max(f32::MIN_POSITIVE);
@@ -145,13 +140,13 @@ pub fn regular_tracking_pieces(
         if d >= tau {
             let t = seg.invert(tau).map(|t| t.clamp(seg.t0, seg.t1));
             if let Some(t) = t {
-                on_piece(&seg, seg.t0, t, f.depth);
+                on_piece(&seg, seg.t0, t, f.depth, rng);
             }
             f.t = t;
             f.depth = drawn;
             return f;
         }
-        on_piece(&seg, seg.t0, seg.t1, f.depth);
+        on_piece(&seg, seg.t0, seg.t1, f.depth, rng);
         tau -= d;
         f.depth += d;
     }

@@ -21,6 +21,5 @@ pub use spectral::{
 };
 pub use transmittance::{
     exact_transmittance, optical_depth, ratio_tracking, residual_ratio_tracking,
-    residual_ratio_tracking_in, track_length, track_length_in, Control, Estimate, Extinction,
-    Transmittance,
+    residual_ratio_tracking_in, track_length_in, Control, Estimate, Extinction, Transmittance,
 };

@@ -31,6 +31,17 @@ pub struct SingleRay<'a, W> {
     pub ray: WalkRay,
 }
 
+impl<'a, W> SingleRay<'a, W> {
+    /// `walk`'s intervals of `ray` under `ext`.
+    pub fn new(walk: &'a W, ext: &Extinction<'a>, ray: &WalkRay) -> SingleRay<'a, W> {
+        SingleRay {
+            walk,
+            ext: *ext,
+            ray: *ray,
+        }
+    }
+}
+
 /// A walk's intervals with their bounds scaled by σ.
 pub struct Scaled<I> {
     inner: I,

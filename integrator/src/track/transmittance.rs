@@ -78,12 +78,7 @@ pub fn residual_ratio_tracking<W: MajorantWalk>(
     t_max: f32,
     rng: &mut Pcg32,
 ) -> Estimate {
-    let m = SingleRay {
-        walk,
-        ext: *ext,
-        ray: *ray,
-    };
-    residual_ratio_tracking_in(&m, control, t_min, t_max, rng)
+    residual_ratio_tracking_in(&SingleRay::new(walk, ext, ray), control, t_min, t_max, rng)
 }
 
 /// [`residual_ratio_tracking`] through any [`RayMedium`] (one volume, or several merged).
@@ -136,26 +131,10 @@ pub fn residual_ratio_tracking_in<M: RayMedium>(
     e
 }
 
-/// Track-length transmittance (the course's "track-length estimator"): 1 when a delta-tracked
-/// free flight passes `t_max`, else 0. Unbiased and cheap per ray (it stops at the first
-/// real collision) but binary, so its variance is `T (1 − T)`.
-pub fn track_length<W: MajorantWalk>(
-    walk: &W,
-    ext: &Extinction<'_>,
-    ray: &WalkRay,
-    t_min: f32,
-    t_max: f32,
-    rng: &mut Pcg32,
-) -> Estimate {
-    let m = SingleRay {
-        walk,
-        ext: *ext,
-        ray: *ray,
-    };
-    track_length_in(&m, t_min, t_max, rng)
-}
-
-/// [`track_length`] through any [`RayMedium`].
+/// Track-length transmittance (the course's "track-length estimator") through any
+/// [`RayMedium`]: 1 when a delta-tracked free flight passes `t_max`, else 0. Unbiased and
+/// cheap per ray (it stops at the first real collision) but binary, so its variance is
+/// `T (1 − T)`.
 pub fn track_length_in<M: RayMedium>(m: &M, t_min: f32, t_max: f32, rng: &mut Pcg32) -> Estimate {
     let f = super::free_flight::delta_tracking_in(m, t_min, t_max, rng);
     Estimate {

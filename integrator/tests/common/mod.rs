@@ -16,30 +16,39 @@ use volume_core::{
 /// tiles, plus one voxel of density `hot` far from the centre line so that the global
 /// majorant is `hot` (about 2σ_t: ratio tracking is really tested).
 pub fn cube(value: f32, hot: f32) -> Volume {
+    let density = tiles(ChannelKind::Density, 0..8, 0..8, 0..8, |t| {
+        [if t == [0, 0, 0] { hot } else { value }, 0.0, 0.0]
+    });
+    Volume::new(vec![density], Lookup::Nearest, VoxelCenter::Cell).expect("volume")
+}
+
+/// A channel of 8³-voxel tiles of voxel size 1/64 over tile ranges `x`, `y`, `z`, tile `t`
+/// holding `value(t)`.
+pub fn tiles(
+    kind: ChannelKind,
+    x: std::ops::Range<i32>,
+    y: std::ops::Range<i32>,
+    z: std::ops::Range<i32>,
+    value: impl Fn([i32; 3]) -> [f32; 3],
+) -> volume_core::Channel {
     let mut b = ChannelBuilder::new(
-        ChannelKind::Density,
+        kind,
         IndexTransform::uniform(1.0 / 64.0),
         NonFinitePolicy::Reject,
     );
-    for x in 0..8 {
-        for y in 0..8 {
-            for z in 0..8 {
-                let v = if (x, y, z) == (0, 0, 0) { hot } else { value };
+    for i in x {
+        for j in y.clone() {
+            for k in z.clone() {
                 b.add_tile(&TileInput {
-                    origin: [x * 8, y * 8, z * 8],
+                    origin: [i * 8, j * 8, k * 8],
                     dim: 8,
-                    value: [v, 0.0, 0.0],
+                    value: value([i, j, k]),
                 })
                 .expect("tile");
             }
         }
     }
-    Volume::new(
-        vec![b.finish().expect("build").0],
-        Lookup::Nearest,
-        VoxelCenter::Cell,
-    )
-    .expect("volume")
+    b.finish().expect("build").0
 }
 
 /// A grey medium of density-channel extinction `sigma_t`, `albedo` and HG `g`, no emission.
@@ -152,24 +161,7 @@ pub fn with_voxels<'a>(mut s: Scene<'a, KdTree>, voxels: &'a VoxelGrid) -> Scene
 
 /// A channel of `kind` holding `value` over the unit cube (64³ voxels of 1/64, as tiles).
 pub fn filled(kind: ChannelKind, value: f32) -> volume_core::Channel {
-    let mut b = ChannelBuilder::new(
-        kind,
-        IndexTransform::uniform(1.0 / 64.0),
-        NonFinitePolicy::Reject,
-    );
-    for x in 0..8 {
-        for y in 0..8 {
-            for z in 0..8 {
-                b.add_tile(&TileInput {
-                    origin: [x * 8, y * 8, z * 8],
-                    dim: 8,
-                    value: [value, 0.0, 0.0],
-                })
-                .expect("tile");
-            }
-        }
-    }
-    b.finish().expect("build").0
+    tiles(kind, 0..8, 0..8, 0..8, |_| [value, 0.0, 0.0])
 }
 
 /// The mean of `n` draws of `f` and its standard error.
@@ -185,4 +177,31 @@ pub fn mean_and_error(n: usize, mut f: impl FnMut() -> f64) -> (f64, f64) {
         mean,
         ((sum2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt(),
     )
+}
+
+/// Each XYZ component of `got` (mean, standard error) within 4σ̂ plus 0.2% of `truth`.
+pub fn assert_xyz_near(got: &([f64; 3], [f64; 3]), truth: &[f64; 3], what: &str) {
+    let (m, se) = got;
+    for c in 0..3 {
+        assert!(
+            (m[c] - truth[c]).abs() < 4.0 * se[c] + 2e-3 * truth[c],
+            "{what}: XYZ[{c}] {} vs {} (σ̂ {})",
+            m[c],
+            truth[c],
+            se[c]
+        );
+    }
+}
+
+/// Two estimates (mean, standard error) of XYZ agree within 4 combined σ̂ plus 0.1%.
+pub fn assert_xyz_agree(a: &([f64; 3], [f64; 3]), b: &([f64; 3], [f64; 3]), what: &str) {
+    for c in 0..3 {
+        let tol = 4.0 * (a.1[c] * a.1[c] + b.1[c] * b.1[c]).sqrt() + 1e-3 * b.0[c];
+        assert!(
+            (a.0[c] - b.0[c]).abs() < tol,
+            "{what}: XYZ[{c}] {} vs {} (tolerance {tol})",
+            a.0[c],
+            b.0[c]
+        );
+    }
 }
