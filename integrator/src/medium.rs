@@ -250,18 +250,24 @@ impl Emission {
         sigma_a: &Spectrum<N>,
         w: &Wavelengths<N>,
     ) -> Spectrum<N> {
-        let Some(t) = self.kelvin(flame, heat) else {
+        if self.kelvin(flame, heat).is_none() {
             return [0.0; N];
-        };
-        let k = self.intensity * self.norm;
-        match self.weight {
-            EmissionWeight::Flame => {
-                w.nm.map(|l| flame.max(0.0) * k * crate::spectrum::planck(l, t))
-            }
-            EmissionWeight::Absorption => std::array::from_fn(|j| {
-                sigma_a[j].max(0.0) * k * crate::spectrum::planck(w.nm[j], t)
-            }),
         }
+        std::array::from_fn(|j| self.radiance_at(flame, heat, sigma_a[j], w.nm[j]))
+    }
+
+    /// `ε(x, λ)` at one wavelength `nm` from the values at `x` (see [`Emission::radiance`];
+    /// `sigma_a` matters only under [`EmissionWeight::Absorption`]).
+    #[inline]
+    pub fn radiance_at(&self, flame: f32, heat: f32, sigma_a: f32, nm: f32) -> f32 {
+        let Some(t) = self.kelvin(flame, heat) else {
+            return 0.0;
+        };
+        let w = match self.weight {
+            EmissionWeight::Flame => flame.max(0.0),
+            EmissionWeight::Absorption => sigma_a.max(0.0),
+        };
+        w * (self.intensity * self.norm) * crate::spectrum::planck(nm, t)
     }
 
     /// Whether `ε` needs the temperature channel.

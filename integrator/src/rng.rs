@@ -2,6 +2,20 @@
 //! algorithms for random number generation"): 64-bit LCG state, XSH-RR output. Streams are
 //! selected by the increment, so each pixel or path gets an independent, reproducible one.
 
+/// A source of uniform random numbers in [0, 1): what the null-collision trackers draw from.
+/// [`Pcg32`] in the renderer; a host's own generator through the C ABI.
+pub trait Random {
+    /// Uniform in [0, 1).
+    fn next_f32(&mut self) -> f32;
+}
+
+impl Random for Pcg32 {
+    #[inline(always)]
+    fn next_f32(&mut self) -> f32 {
+        Pcg32::next_f32(self)
+    }
+}
+
 /// A PCG32 generator.
 #[derive(Debug, Clone)]
 pub struct Pcg32 {
@@ -22,6 +36,20 @@ impl Pcg32 {
         r.state = r.state.wrapping_add(seed);
         r.next_u32();
         r
+    }
+
+    /// The generator with raw state `state` and increment `inc` (as [`Pcg32::parts`] gives
+    /// them; the increment is forced odd), for state kept outside Rust.
+    pub fn from_parts(state: u64, inc: u64) -> Pcg32 {
+        Pcg32 {
+            state,
+            inc: inc | 1,
+        }
+    }
+
+    /// The raw `(state, increment)`.
+    pub fn parts(&self) -> (u64, u64) {
+        (self.state, self.inc)
     }
 
     /// 32 uniformly random bits.

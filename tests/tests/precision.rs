@@ -1,7 +1,7 @@
 //! f16 channels agree with f32 within half precision, on the smoke frames (stored in 32-bit
 //! floats, so the f32 channel is the cache's own values).
 
-use plume::frame::{load_frame, FrameSettings};
+use plume_cli::frame::{load_frame, FrameSettings};
 use volume_core::{ChannelKind, Precision};
 
 #[test]

@@ -8,7 +8,7 @@ use integrator::track::{
     decomposition_tracking_in, exact_transmittance, optical_depth, ratio_tracking,
     residual_ratio_tracking, Control, Extinction, SingleRay,
 };
-use plume::frame::{load_frame, FrameSettings};
+use plume_cli::frame::{load_frame, FrameSettings};
 use plume_tests::shipped_vdb_files;
 use volume_core::bounds::CellBounds;
 use volume_core::metrics::random_lines;

@@ -5,7 +5,7 @@ use volume_core::walk::{Interval, MajorantWalk, VoxelGrid};
 
 use super::ray_medium::{RayMedium, SingleRay};
 use super::Extinction;
-use crate::rng::Pcg32;
+use crate::rng::{Pcg32, Random};
 
 /// A sampled collision and what it cost.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,7 +52,7 @@ impl<I: Iterator<Item = Interval>, F: Fn(&Interval) -> f32> TentativeCollisions<
     /// The next tentative collision's `t` and the rate it was drawn at, or `None` past the
     /// last interval.
     #[inline]
-    pub fn next(&mut self, rng: &mut Pcg32) -> Option<(f32, f32)> {
+    pub fn next<R: Random + ?Sized>(&mut self, rng: &mut R) -> Option<(f32, f32)> {
         loop {
             if let Some((iv, mu_bar, t)) = &mut self.current {
                 *t -= (1.0 - rng.next_f32()).ln() / *mu_bar;
@@ -86,7 +86,12 @@ pub fn delta_tracking<W: MajorantWalk>(
 }
 
 /// [`delta_tracking`] through any [`RayMedium`] (one volume, or several merged).
-pub fn delta_tracking_in<M: RayMedium>(m: &M, t_min: f32, t_max: f32, rng: &mut Pcg32) -> Flight {
+pub fn delta_tracking_in<M: RayMedium, R: Random + ?Sized>(
+    m: &M,
+    t_min: f32,
+    t_max: f32,
+    rng: &mut R,
+) -> Flight {
     let mut f = Flight::START;
     let mut tc = TentativeCollisions::new(m.intervals(t_min, t_max), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
@@ -160,14 +165,14 @@ pub fn regular_tracking_pieces(
 /// earlier of the two events wins; the flight's distribution is delta tracking's whenever
 /// the minorant bounds the field from below. Lookups fall by the share of optical depth the
 /// control carries.
-pub fn decomposition_tracking_in<M: RayMedium>(
+pub fn decomposition_tracking_in<M: RayMedium, R: Random + ?Sized>(
     m: &M,
     t_min: f32,
     t_max: f32,
-    rng: &mut Pcg32,
+    rng: &mut R,
 ) -> Flight {
     let mut f = Flight::START;
-    let exp = |rate: f32, rng: &mut Pcg32| {
+    let exp = |rate: f32, rng: &mut R| {
         if rate > 0.0 {
             -(1.0 - rng.next_f32()).ln() / rate
         } else {

@@ -5,7 +5,7 @@ use volume_core::walk::{MajorantWalk, VoxelGrid};
 use volume_core::{Mix, Volume};
 
 use super::ray_medium::{RayMedium, SingleRay};
-use crate::rng::Pcg32;
+use crate::rng::{Pcg32, Random};
 
 /// The extinction a tracker sees: `μ = sigma · Σ mix_c · channel_c`, per unit of `t`.
 #[derive(Debug, Clone, Copy)]
@@ -82,12 +82,12 @@ pub fn residual_ratio_tracking<W: MajorantWalk>(
 }
 
 /// [`residual_ratio_tracking`] through any [`RayMedium`] (one volume, or several merged).
-pub fn residual_ratio_tracking_in<M: RayMedium>(
+pub fn residual_ratio_tracking_in<M: RayMedium, R: Random + ?Sized>(
     m: &M,
     control: Control,
     t_min: f32,
     t_max: f32,
-    rng: &mut Pcg32,
+    rng: &mut R,
 ) -> Estimate {
     let mut e = Estimate {
         value: 1.0,
@@ -135,7 +135,12 @@ pub fn residual_ratio_tracking_in<M: RayMedium>(
 /// [`RayMedium`]: 1 when a delta-tracked free flight passes `t_max`, else 0. Unbiased and
 /// cheap per ray (it stops at the first real collision) but binary, so its variance is
 /// `T (1 − T)`.
-pub fn track_length_in<M: RayMedium>(m: &M, t_min: f32, t_max: f32, rng: &mut Pcg32) -> Estimate {
+pub fn track_length_in<M: RayMedium, R: Random + ?Sized>(
+    m: &M,
+    t_min: f32,
+    t_max: f32,
+    rng: &mut R,
+) -> Estimate {
     let f = super::free_flight::delta_tracking_in(m, t_min, t_max, rng);
     Estimate {
         value: if f.t.is_none() { 1.0 } else { 0.0 },
@@ -154,12 +159,12 @@ pub enum Transmittance {
 
 impl Transmittance {
     /// One estimate through `m` over `[t_min, t_max]`.
-    pub fn estimate<M: RayMedium>(
+    pub fn estimate<M: RayMedium, R: Random + ?Sized>(
         self,
         m: &M,
         t_min: f32,
         t_max: f32,
-        rng: &mut Pcg32,
+        rng: &mut R,
     ) -> Estimate {
         match self {
             Transmittance::ResidualRatio(c) => residual_ratio_tracking_in(m, c, t_min, t_max, rng),

@@ -10,8 +10,8 @@ use volume_core::walk::{CameraFocus, GlobalBound, KdParams, KdTree, Structure, S
 use volume_core::{Asset, ChannelKind, Lookup, NonFinitePolicy, Precision, VoxelCenter};
 
 use super::CmdError;
-use plume::frame::{frame_files, load_frame, FrameSettings, GridMap};
-use plume::inputs;
+use plume_cli::frame::{frame_files, load_frame, FrameSettings, GridMap};
+use plume_cli::inputs;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -312,7 +312,7 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
         .iter()
         .map(|f| Ok((f.path.clone(), output_path(&a.output, f.number, several)?)))
         .collect::<Result<_, CmdError>>()?;
-    let bar = plume::progress::bar(jobs.len() as u64, "convert");
+    let bar = plume_cli::progress::bar(jobs.len() as u64, "convert");
     let t = Instant::now();
     let results: Vec<Result<Converted, String>> = jobs
         .par_iter()

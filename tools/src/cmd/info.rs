@@ -10,7 +10,7 @@ use serde::Serialize;
 use vdb_sys::{GridInfo, MetaValue, VdbError, VdbFile};
 
 use super::CmdError;
-use plume::inputs::{self, Sequence};
+use plume_cli::inputs::{self, Sequence};
 
 #[derive(clap::Args)]
 pub struct Args {

@@ -19,8 +19,8 @@ use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid
 use volume_core::{Asset, ChannelKind, Mix, Volume, VoxelCenter};
 
 use super::CmdError;
-use plume::frame::{load_frame, FrameSettings};
-use plume::shot::{Shot, VolumeSection};
+use plume_cli::frame::{load_frame, FrameSettings};
+use plume_cli::shot::{Shot, VolumeSection};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -164,7 +164,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     let Some(range) = &a.frames else {
         return render_shot(a, &shot, a.stats_json.as_deref());
     };
-    let frames = plume::inputs::parse_frames(range)?;
+    let frames = plume_cli::inputs::parse_frames(range)?;
     let pattern = |p: &std::path::Path, what: &str| -> Result<String, CmdError> {
         let s = p.display().to_string();
         if !s.contains('#') {
@@ -195,7 +195,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         let mut f = shot.clone();
         let fill = |p: &str| {
             std::path::PathBuf::from(
-                plume::inputs::fill_frame(p, n).unwrap_or_else(|| p.to_string()),
+                plume_cli::inputs::fill_frame(p, n).unwrap_or_else(|| p.to_string()),
             )
         };
         f.volume.file = fill(&vol);
@@ -225,7 +225,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
 }
 
 /// The shot's emission model.
-fn emission_of(e: &plume::shot::EmissionSection) -> Emission {
+fn emission_of(e: &plume_cli::shot::EmissionSection) -> Emission {
     if e.model == "physical" {
         Emission::with(
             EmissionWeight::Absorption,
@@ -267,7 +267,7 @@ pub fn cpu_seconds() -> f64 {
 /// A progress bar of `len` steps, or a hidden one.
 fn bar_or_hidden(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
     if show {
-        plume::progress::bar(len, what)
+        plume_cli::progress::bar(len, what)
     } else {
         indicatif::ProgressBar::hidden()
     }

@@ -15,12 +15,12 @@ pub(super) fn lookups(path: &std::path::Path, count: usize) -> Result<ExitCode, 
     );
     for precision in [Precision::F32, Precision::F16] {
         for lookup in [Lookup::Nearest, Lookup::Trilinear] {
-            let settings = plume::frame::FrameSettings {
+            let settings = plume_cli::frame::FrameSettings {
                 lookup,
                 precision,
                 ..Default::default()
             };
-            let (volume, _) = plume::frame::load_frame(path, &settings)?;
+            let (volume, _) = plume_cli::frame::load_frame(path, &settings)?;
             let b = CellBounds::new(&volume).tight_box(volume_core::Mix::SUM);
             let c = volume
                 .channel(ChannelKind::Density)

@@ -152,8 +152,8 @@ pub(super) fn mitsuba(a: &MitsubaArgs<'_>) -> Result<ExitCode, CmdError> {
     let grey = matches!(
         (&m.sigma_t, &m.albedo),
         (
-            Some(plume::shot::SpectrumValue::Scalar(_)),
-            None | Some(plume::shot::SpectrumValue::Scalar(_))
+            Some(plume_cli::shot::SpectrumValue::Scalar(_)),
+            None | Some(plume_cli::shot::SpectrumValue::Scalar(_))
         )
     );
     if !grey || m.sigma_a.is_some() || m.flame_density != 0.0 {
@@ -179,7 +179,7 @@ pub(super) fn mitsuba(a: &MitsubaArgs<'_>) -> Result<ExitCode, CmdError> {
         .map(|(t, a)| (t.at(550.0), a.at(550.0)))
         .ok_or("bad medium coefficients")?;
     std::fs::create_dir_all(a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
-    let (volume, _) = plume::frame::load_frame(
+    let (volume, _) = plume_cli::frame::load_frame(
         &shot.volume.file,
         &crate::cmd::render::frame_settings(&shot.volume),
     )?;

@@ -9,8 +9,8 @@ use super::super::CmdError;
 pub(super) fn load_resized(
     path: &std::path::Path,
     width: u32,
-) -> Result<plume::shot::Shot, CmdError> {
-    let mut shot = plume::shot::Shot::load(path)?;
+) -> Result<plume_cli::shot::Shot, CmdError> {
+    let mut shot = plume_cli::shot::Shot::load(path)?;
     let (w0, h0) = (shot.camera.width, shot.camera.height);
     shot.camera.width = width.max(1);
     shot.camera.height = ((u64::from(width) * u64::from(h0)) / u64::from(w0.max(1))).max(1) as u32;
@@ -95,7 +95,7 @@ pub(super) fn resolution(
     use volume_core::{ChannelKind, Volume};
     let mut shot = load_resized(path, width)?;
     shot.render.spp = spp;
-    let (base, _) = plume::frame::load_frame(
+    let (base, _) = plume_cli::frame::load_frame(
         &shot.volume.file,
         &crate::cmd::render::frame_settings(&shot.volume),
     )?;
@@ -203,17 +203,17 @@ pub(super) fn wavelengths(
 }
 
 /// A named edit of a shot: one configuration of an equal-time comparison.
-type Config<'a> = (&'a str, &'a dyn Fn(&mut plume::shot::Shot));
+type Config<'a> = (&'a str, &'a dyn Fn(&mut plume_cli::shot::Shot));
 
 /// Renders `shot` progressively for `seconds` under each configuration (a name and an
 /// edit of the shot) and prints its RMSE against `reference` (rendered from `reference_of`)
 /// with firefly statistics, relative to the first configuration at equal time.
 fn equal_time(
     path: &std::path::Path,
-    shot: &plume::shot::Shot,
+    shot: &plume_cli::shot::Shot,
     seconds: f64,
     reference_spp: u32,
-    reference_of: &dyn Fn(&mut plume::shot::Shot),
+    reference_of: &dyn Fn(&mut plume_cli::shot::Shot),
     configs: &[Config<'_>],
 ) -> Result<(), CmdError> {
     use crate::cmd::render::render_film;
@@ -278,7 +278,7 @@ pub(super) fn emission(
         return Err(format!("{}: the shot has no [emission]", path.display()).into());
     }
     let with = |tracking: &'static str, estimator: &'static str| {
-        move |s: &mut plume::shot::Shot| {
+        move |s: &mut plume_cli::shot::Shot| {
             s.render.tracking = tracking.into();
             if let Some(e) = &mut s.emission {
                 e.estimator = estimator.into();
@@ -317,7 +317,7 @@ pub(super) fn chromatic(
 ) -> Result<ExitCode, CmdError> {
     let shot = load_resized(path, width)?;
     let with = |tracking: &'static str, spectral: &'static str, n: u32, flight: &'static str| {
-        move |s: &mut plume::shot::Shot| {
+        move |s: &mut plume_cli::shot::Shot| {
             s.render.tracking = tracking.into();
             s.render.spectral = spectral.into();
             s.render.wavelengths = n;

@@ -18,14 +18,14 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
         "trilinear" => Lookup::Trilinear,
         other => return Err(format!("--lookup {other}: expected nearest or trilinear").into()),
     };
-    let settings = plume::frame::FrameSettings {
+    let settings = plume_cli::frame::FrameSettings {
         lookup,
         ..Default::default()
     };
     let mix = Mix::SUM;
     for path in &a.files {
         let t = Instant::now();
-        let (volume, _) = plume::frame::load_frame(path, &settings)?;
+        let (volume, _) = plume_cli::frame::load_frame(path, &settings)?;
         let load = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let cells = CellBounds::new(&volume);

@@ -21,7 +21,8 @@ pub(super) fn transmittance(
     use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
     use volume_core::Mix;
 
-    let (volume, _) = plume::frame::load_frame(path, &plume::frame::FrameSettings::default())?;
+    let (volume, _) =
+        plume_cli::frame::load_frame(path, &plume_cli::frame::FrameSettings::default())?;
     let mix = Mix::SUM;
     let cells = CellBounds::new(&volume);
     let grid = VoxelGrid::build(&cells);
