@@ -20,7 +20,7 @@ use volume_core::{ChannelKind, Mix, WorldRay};
 
 use crate::equiangular::EquiAngular;
 use crate::medium::{Emission, EmissionWeight};
-use crate::motion::EulerianRay;
+use crate::motion::MovingRay;
 use crate::render::{EmissionEstimator, Instance, Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
 use crate::spectrum::{Spectrum, Wavelengths};
@@ -35,8 +35,8 @@ use crate::track::{
 enum Rays<'a, W> {
     One(SingleRay<'a, W>),
     Many(MergedRay<'a, W>),
-    /// One volume blurred by Eulerian motion at the path's time.
-    Moving(EulerianRay<'a>, SingleRay<'a, W>),
+    /// One volume in motion, at the path's time.
+    Moving(MovingRay<'a, W>, SingleRay<'a, W>),
 }
 
 /// [`Rays`]' intervals.
@@ -68,7 +68,10 @@ impl<W: MajorantWalk> RayMedium for Rays<'_, W> {
         = RaysIter<
         Scaled<W::Walk<'b>>,
         Merge<Scaled<W::Walk<'b>>>,
-        Scaled<std::option::IntoIter<Interval>>,
+        crate::motion::MovingIntervals<
+            Scaled<std::option::IntoIter<Interval>>,
+            Scaled<W::Walk<'b>>,
+        >,
     >
     where
         Self: 'b;
@@ -108,11 +111,10 @@ impl<'a, W> Rays<'a, W> {
         if instances.len() == 1 {
             let one = parts.next()?;
             if let Some(motion) = instances[0].motion {
-                let moving = EulerianRay {
+                let moving = MovingRay {
                     motion,
-                    ext: one.ext,
+                    single: SingleRay::new(one.walk, &one.ext, &one.ray),
                     world: *ray,
-                    ray: one.ray,
                     dt: time,
                 };
                 return Some(Rays::Moving(moving, one));

@@ -14,7 +14,7 @@ use crate::emitters::EmissionSampler;
 use crate::envmap::EnvMap;
 use crate::film::Film;
 use crate::light::{Environment, PointLight, Sun};
-use crate::motion::EulerianMotion;
+use crate::motion::Motion;
 use crate::path::trace;
 use crate::rng::Pcg32;
 use crate::spectrum::{Wavelengths, XyzWeights};
@@ -45,9 +45,9 @@ pub struct Instance<'a, W> {
     /// to sample, as `EmissionSampler::build` says when nothing emits; the next-event
     /// estimators then add nothing for this instance).
     pub emitter: Option<&'a EmissionSampler>,
-    /// Eulerian motion blur at each path's shutter time (delta tracking, one grey
-    /// non-emissive instance).
-    pub motion: Option<&'a EulerianMotion>,
+    /// Motion blur at each path's shutter time (delta tracking, one grey non-emissive
+    /// instance): Eulerian, or time-resolved density.
+    pub motion: Option<Motion<'a>>,
 }
 
 /// How emission reaches the camera (the fire issue's estimators).
@@ -106,8 +106,8 @@ pub enum SceneError {
     #[error("the scene has no volume")]
     NoVolume,
     #[error(
-        "Eulerian motion blur renders one grey, non-emissive volume instance with delta \
-         tracking"
+        "motion blur (eulerian or advected) renders one grey, non-emissive volume instance \
+         with delta tracking"
     )]
     MotionBlurUnsupported,
     #[error(

@@ -151,6 +151,14 @@ fn bad_shot_files_get_clear_errors() {
             "unknown channel 'smoke'",
         ),
         (
+            format!("{good}\n[motion_blur]\nmode = \"advected\"\nsub_frames = 1\n"),
+            "motion_blur.sub_frames must be 2 to 1024",
+        ),
+        (
+            format!("{good}\n[motion_blur]\nmode = \"lagrangian\"\n"),
+            "motion_blur.mode must be eulerian or advected",
+        ),
+        (
             edit("fluid_data_0020.vdb", "fluid_data_9999.vdb"),
             "fluid_data_9999.vdb",
         ),
@@ -640,4 +648,74 @@ fn spectral_tracking_hero_mis_and_single_wavelengths_agree_on_a_chromatic_frame(
         let r = block_stats(&dir, |seed| body(seed, other));
         assert_blocks_agree(&reference, &r, other);
     }
+}
+
+#[test]
+fn time_resolved_blur_with_a_closed_shutter_renders_the_static_frame() {
+    // `advected` motion blur with the shutter closed at the cached frame: every voxel's
+    // curve is its own value, the kd-tree is rebuilt from the curves' bounds, and the image
+    // must match the static render (block means, six seeds each).
+    let dir = tmp("advected");
+    let still = block_stats(&dir, |seed| smoke_body(&dir, &format!("seed = {seed}")));
+    let resolved = block_stats(&dir, |seed| {
+        format!(
+            "{}\n[motion_blur]\nmode = \"advected\"\nsub_frames = 3\n",
+            smoke_body(&dir, &format!("seed = {seed}"))
+        )
+    });
+    assert_blocks_agree(&still, &resolved, "advected, shutter closed");
+}
+
+#[test]
+fn the_shipped_explosion_moves_over_a_half_frame_shutter() {
+    // Frame 7's density advected over a 180° shutter (the explosion_blur shot's settings):
+    // the smoke reaches voxels it does not fill at the frame, and the curves vary in time.
+    use volume_core::temporal::{advect_channel, AdvectSettings, Tolerance};
+    let (v, _) = plume_cli::frame::load_frame(
+        &data().join("explosion/fluid_data_0007.vdb"),
+        &plume_cli::frame::FrameSettings::default(),
+    )
+    .expect("frame 7");
+    let density = v
+        .channel(volume_core::ChannelKind::Density)
+        .expect("density");
+    let at_frame = density
+        .active_voxels_iter()
+        .filter(|(_, c)| c[0] > 0.0)
+        .count() as u64;
+    let size = v
+        .channel(volume_core::ChannelKind::Velocity)
+        .expect("velocity")
+        .transform()
+        .voxel_size()
+        .x;
+    let settings = AdvectSettings {
+        shutter: [-0.25, 0.25],
+        sub_frames: 17,
+        max_step_voxels: 1.0,
+        scale: (size * 0.1 * 25.0 / 24.0) as f32,
+        tolerance: Tolerance {
+            absolute: 1e-4,
+            relative: 0.01,
+        },
+    };
+    let (tc, report) =
+        advect_channel(&v, volume_core::ChannelKind::Density, &settings).expect("advect");
+    assert!(
+        report.voxels > at_frame * 11 / 10,
+        "{report:?}: {at_frame} voxels at the frame"
+    );
+    assert!(report.max_displacement_voxels > 4.0, "{report:?}");
+    // Curves that change: more than one kept sample on most voxels, fewer than all.
+    assert!(report.kept_samples > 3 * report.voxels, "{report:?}");
+    assert!(report.kept_samples < report.raw_samples, "{report:?}");
+    // At the frame's time the curves give back the frame.
+    let mut worst = 0.0f32;
+    for (vx, c) in density.active_voxels_iter() {
+        worst = worst.max((tc.voxel_at(vx, 0.0) - c[0]).abs());
+    }
+    assert!(
+        worst < 0.01,
+        "curves at time 0 differ from the frame by {worst}"
+    );
 }

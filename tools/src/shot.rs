@@ -79,9 +79,14 @@
 //! estimator = "collision" # collision | nee (delta tracking); line | line_nee | line_fnee
 //!                         # (regular tracking)
 //!
-//! [motion_blur]     # optional: Eulerian blur over camera.shutter (delta tracking, one grey
-//! mode = "eulerian"  # non-emissive volume); velocity in voxels per simulation time unit
-//! time_per_frame = 0.1041667  # simulation time units per frame (Mantaflow at 24 fps)
+//! [motion_blur]     # optional: blur over camera.shutter (delta tracking, one grey
+//! mode = "eulerian"  # non-emissive volume): eulerian (back-advected lookups, as Cycles) or
+//!                    # advected (time-resolved voxels: each voxel a curve over the shutter,
+//!                    # advected through the velocity at load, RDP-compressed)
+//! time_per_frame = 0.1041667  # simulation time units per frame (Mantaflow at 24 fps); the
+//!                    # velocity grid is in its voxels per simulation time unit
+//! sub_frames = 17    # advected: sub-frame states over the shutter
+//! tolerance = 0.01   # advected: RDP tolerance, relative (plus 1e-4 absolute)
 //!
 //! [output]
 //! exr = "smoke.exr"   # relative to this file
@@ -129,6 +134,20 @@ pub struct MotionBlurSection {
     pub mode: String,
     #[serde(default = "default_time_per_frame")]
     pub time_per_frame: f64,
+    /// `advected`: sub-frame states sampled over the shutter.
+    #[serde(default = "default_sub_frames")]
+    pub sub_frames: u32,
+    /// `advected`: relative RDP tolerance of the voxel curves (absolute 1e-4 besides).
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+}
+
+fn default_sub_frames() -> u32 {
+    17
+}
+
+fn default_tolerance() -> f64 {
+    0.01
 }
 
 fn default_motion_mode() -> String {
@@ -872,8 +891,14 @@ impl Shot {
             return bad("render.free_flight must be delta or decomposition");
         }
         if let Some(mb) = &shot.motion_blur {
-            if mb.mode != "eulerian" {
-                return bad("motion_blur.mode must be eulerian");
+            if !["eulerian", "advected"].contains(&mb.mode.as_str()) {
+                return bad("motion_blur.mode must be eulerian or advected");
+            }
+            if !(2..=1024).contains(&mb.sub_frames) {
+                return bad("motion_blur.sub_frames must be 2 to 1024");
+            }
+            if !(mb.tolerance.is_finite() && (0.0..1.0).contains(&mb.tolerance)) {
+                return bad("motion_blur.tolerance must be in [0, 1)");
             }
             if !(mb.time_per_frame.is_finite() && mb.time_per_frame > 0.0) {
                 return bad("motion_blur.time_per_frame must be a positive number");

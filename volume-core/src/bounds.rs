@@ -144,6 +144,23 @@ impl CellBounds {
         CellBounds { cells, channels }
     }
 
+    /// The bounds of a time-resolved volume: `max`'s maxima and means with the minima of
+    /// `min` (a volume holding each voxel's minimum over the shutter on the same voxels).
+    /// Where the two cover different cells the minorant falls back to 0, which is always
+    /// valid.
+    pub fn over_time(max: &Volume, min: &Volume) -> CellBounds {
+        let mut b = CellBounds::new(max);
+        let lo = CellBounds::new(min);
+        for (k, ch) in b.channels.iter_mut().enumerate() {
+            let Some(a) = ch else { continue };
+            match &lo.channels[k] {
+                Some(l) if lo.cells == b.cells => a.min.clone_from(&l.min),
+                _ => a.min.iter_mut().for_each(|m| *m = 0.0),
+            }
+        }
+        b
+    }
+
     /// The box of cells covered.
     pub fn cells(&self) -> CellBox {
         self.cells

@@ -174,6 +174,15 @@ impl Channel {
         self.voxel_component(v, 0)
     }
 
+    /// Where voxel `v`'s value sits among the channel's active voxels (a dense index
+    /// `0 … active_voxels`), or `None` where inactive: per-voxel side data (a time-resolved
+    /// curve) is kept in arrays indexed by it.
+    #[inline(always)]
+    pub fn value_slot(&self, v: IVec3) -> Option<usize> {
+        let (b, n) = self.locate(v)?;
+        b.value_index(n).map(|i| i as usize)
+    }
+
     /// Whether voxel `v` is active.
     pub fn is_active(&self, v: IVec3) -> bool {
         self.locate(v)
@@ -185,10 +194,7 @@ impl Channel {
     /// `floor(h) … floor(h)+1` (trilinear).
     #[inline]
     pub fn sample_walk(&self, h: Vec3, lookup: Lookup, c: usize) -> f32 {
-        // floor(h) by truncation and a correction below zero: `f32::floor` is a libm call
-        // on baseline x86-64 (no SSE4.1), and this is the hottest line of a render.
-        let t = h.as_ivec3();
-        let v = t - IVec3::select(h.cmplt(t.as_vec3()), IVec3::ONE, IVec3::ZERO);
+        let v = floor_cell(h);
         let base = v.as_vec3();
         match lookup {
             Lookup::Nearest => self.voxel_component(v, c),
@@ -209,18 +215,9 @@ impl Channel {
                         }
                     }
                 } else {
-                    for (j, kj) in k.iter_mut().enumerate() {
-                        let d = IVec3::new((j >> 2) as i32 & 1, (j >> 1) as i32 & 1, j as i32 & 1);
-                        *kj = self.voxel_component(v + d, c);
-                    }
+                    k = corners(v, |u| self.voxel_component(u, c));
                 }
-                let x00 = k[0] + f.x * (k[4] - k[0]);
-                let x10 = k[2] + f.x * (k[6] - k[2]);
-                let x01 = k[1] + f.x * (k[5] - k[1]);
-                let x11 = k[3] + f.x * (k[7] - k[3]);
-                let y0 = x00 + f.y * (x10 - x00);
-                let y1 = x01 + f.y * (x11 - x01);
-                y0 + f.z * (y1 - y0)
+                trilinear(&k, f)
             }
         }
     }
@@ -261,4 +258,34 @@ impl Channel {
                 })
             })
     }
+}
+
+/// The cell `floor(h)` of walk-space point `h`, by truncation and a correction below zero:
+/// `f32::floor` is a libm call on baseline x86-64 (no SSE4.1), and this is the hottest line
+/// of a render.
+#[inline(always)]
+pub fn floor_cell(h: Vec3) -> IVec3 {
+    let t = h.as_ivec3();
+    t - IVec3::select(h.cmplt(t.as_vec3()), IVec3::ONE, IVec3::ZERO)
+}
+
+/// The 8 corner values `value(v + d)` of trilinear cell `v`, in x, y, z bit order (corner k is
+/// `v + (k>>2 & 1, k>>1 & 1, k & 1)`).
+#[inline(always)]
+pub fn corners(v: IVec3, mut value: impl FnMut(IVec3) -> f32) -> [f32; 8] {
+    std::array::from_fn(|j| {
+        value(v + IVec3::new((j >> 2) as i32 & 1, (j >> 1) as i32 & 1, j as i32 & 1))
+    })
+}
+
+/// The trilinear blend of corner values `k` (see [`corners`]) at fractions `f` in the cell.
+#[inline(always)]
+pub fn trilinear(k: &[f32; 8], f: Vec3) -> f32 {
+    let x00 = k[0] + f.x * (k[4] - k[0]);
+    let x10 = k[2] + f.x * (k[6] - k[2]);
+    let x01 = k[1] + f.x * (k[5] - k[1]);
+    let x11 = k[3] + f.x * (k[7] - k[3]);
+    let y0 = x00 + f.y * (x10 - x00);
+    let y1 = x01 + f.y * (x11 - x01);
+    y0 + f.z * (y1 - y0)
 }

@@ -31,9 +31,21 @@ pub fn tiles(
     z: std::ops::Range<i32>,
     value: impl Fn([i32; 3]) -> [f32; 3],
 ) -> volume_core::Channel {
+    tiles_sized(kind, 1.0 / 64.0, x, y, z, value)
+}
+
+/// [`tiles`] with voxels of edge `voxel`.
+pub fn tiles_sized(
+    kind: ChannelKind,
+    voxel: f64,
+    x: std::ops::Range<i32>,
+    y: std::ops::Range<i32>,
+    z: std::ops::Range<i32>,
+    value: impl Fn([i32; 3]) -> [f32; 3],
+) -> volume_core::Channel {
     let mut b = ChannelBuilder::new(
         kind,
-        IndexTransform::uniform(1.0 / 64.0),
+        IndexTransform::uniform(voxel),
         NonFinitePolicy::Reject,
     );
     for i in x {

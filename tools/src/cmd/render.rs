@@ -8,6 +8,7 @@ use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::emitters::EmissionSampler;
 use integrator::light::{Environment, PointLight, Sun};
+use integrator::motion::Motion;
 use integrator::phase::HenyeyGreenstein;
 use integrator::render::{
     render, render_for, Emission, EmissionEstimator, EmissionWeight, Filter, Instance, Medium,
@@ -15,6 +16,7 @@ use integrator::render::{
 };
 use integrator::track::{Control, EventProbabilities, Transmittance};
 use volume_core::bounds::CellBounds;
+use volume_core::temporal::{advect_channel, AdvectSettings, TemporalChannel, Tolerance};
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
 use volume_core::{Asset, ChannelKind, Mix, Volume, VoxelCenter};
 
@@ -112,14 +114,75 @@ fn place(volume: Volume, v: &VolumeSection, path: &std::path::Path) -> Result<Vo
         .map_err(|e| format!("{}: placement: {e}", path.display()))?)
 }
 
+/// World units moved per velocity unit per frame: Mantaflow's velocity is in voxels of its
+/// grid per simulation time unit.
+fn motion_scale(velocity: &volume_core::Channel, mb: &plume_cli::shot::MotionBlurSection) -> f32 {
+    let size = velocity.transform().voxel_size();
+    (size.x.min(size.y).min(size.z) * mb.time_per_frame) as f32
+}
+
+/// The velocity channel motion blur needs, or the error naming the shot and the volume.
+fn velocity_of<'a>(
+    shot_path: &std::path::Path,
+    shot: &Shot,
+    v: &'a Volume,
+) -> Result<&'a volume_core::Channel, CmdError> {
+    Ok(v.channel(ChannelKind::Velocity).ok_or_else(|| {
+        format!(
+            "{}: motion_blur needs a velocity grid in {}",
+            shot_path.display(),
+            shot.volume.file.display()
+        )
+    })?)
+}
+
+/// With `motion_blur.mode = "advected"`: the first volume's density resolved over the
+/// camera's shutter (time-resolved voxels), and its structure rebuilt from the curves'
+/// per-voxel maxima and minima so that it bounds the density at every time.
+fn resolve_motion(
+    shot_path: &std::path::Path,
+    shot: &Shot,
+    first: &mut (Volume, Structure),
+) -> Result<Option<TemporalChannel>, CmdError> {
+    let Some(mb) = shot.motion_blur.as_ref().filter(|m| m.mode == "advected") else {
+        return Ok(None);
+    };
+    let (v, structure) = first;
+    let vel = velocity_of(shot_path, shot, v)?;
+    let settings = AdvectSettings {
+        shutter: shot.camera.shutter,
+        sub_frames: mb.sub_frames,
+        max_step_voxels: 1.0,
+        scale: motion_scale(vel, mb),
+        tolerance: Tolerance {
+            absolute: 1e-4,
+            relative: mb.tolerance as f32,
+        },
+    };
+    let (tc, _) = advect_channel(v, ChannelKind::Density, &settings)
+        .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))?;
+    let bounds_volume =
+        |c: &volume_core::Channel| Volume::new(vec![c.clone()], v.lookup(), v.center());
+    let (max, min) = (bounds_volume(tc.max()), bounds_volume(tc.min()));
+    let (Ok(max), Ok(min)) = (max, min) else {
+        return Err(format!("{}: motion_blur: bad density bounds", shot_path.display()).into());
+    };
+    *structure = structure_of(&CellBounds::over_time(&max, &min), structure.kind());
+    Ok(Some(tc))
+}
+
+/// The majorant structure `kind` over `cells`, with default settings.
+fn structure_of(cells: &CellBounds, kind: &str) -> Structure {
+    match kind {
+        "global" => Structure::Global(GlobalBound::build(cells)),
+        "supervoxel" => Structure::SuperVoxel(SuperVoxelGrid::build(cells, 8)),
+        _ => Structure::KdTree(KdTree::build(cells, KdParams::default())),
+    }
+}
+
 /// The majorant structure `kind` of `volume`, built now with default settings.
 fn build_structure(volume: &Volume, kind: &str) -> Structure {
-    let cells = CellBounds::new(volume);
-    match kind {
-        "global" => Structure::Global(GlobalBound::build(&cells)),
-        "supervoxel" => Structure::SuperVoxel(SuperVoxelGrid::build(&cells, 8)),
-        _ => Structure::KdTree(KdTree::build(&cells, KdParams::default())),
-    }
+    structure_of(&CellBounds::new(volume), kind)
 }
 
 pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
@@ -312,6 +375,7 @@ pub fn render_film_with(
     for i in &shot.instances {
         loaded.push(volume_of(i)?);
     }
+    let resolved = resolve_motion(shot_path, shot, &mut loaded[0])?;
     let load = t_load.elapsed().as_secs_f64();
     let c = &shot.camera;
     let camera = Camera::look_at(
@@ -411,21 +475,13 @@ pub fn render_film_with(
         .collect();
     // Eulerian motion blur of the (one) volume over the camera's shutter.
     let motion = match &shot.motion_blur {
-        Some(mb) => {
+        Some(mb) if mb.mode == "eulerian" => {
             let v = &loaded[0].0;
-            let vel = v.channel(ChannelKind::Velocity).ok_or_else(|| {
-                format!(
-                    "{}: motion_blur needs a velocity grid in {}",
-                    shot_path.display(),
-                    shot.volume.file.display()
-                )
-            })?;
-            let size = vel.transform().voxel_size();
-            let scale = (size.x.min(size.y).min(size.z) * mb.time_per_frame) as f32;
+            let vel = velocity_of(shot_path, shot, v)?;
             let reach = c.shutter[0].abs().max(c.shutter[1].abs());
-            integrator::motion::EulerianMotion::new(v, reach, scale)
+            integrator::motion::EulerianMotion::new(v, reach, motion_scale(vel, mb))
         }
-        None => None,
+        _ => None,
     };
     let instances = loaded
         .iter()
@@ -446,7 +502,11 @@ pub fn render_film_with(
         .collect::<Vec<_>>();
     let mut instances = instances;
     if let Some(first) = instances.first_mut() {
-        first.motion = motion.as_ref();
+        first.motion = match (&resolved, &motion) {
+            (Some(tc), _) => Some(Motion::Resolved(tc)),
+            (None, Some(m)) => Some(Motion::Eulerian(m)),
+            (None, None) => None,
+        };
     }
     let scene = Scene {
         instances,

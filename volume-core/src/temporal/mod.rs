@@ -1,8 +1,16 @@
 //! Time-resolved voxels for motion blur (Wrenninge 2016, "Efficient Rendering of Volumetric
 //! Motion Blur Using Temporally Unstructured Volumes"): each voxel a curve over the shutter,
-//! compressed per voxel. This session lands the compressor; the time-resolved channels,
-//! temporal majorants and rendering with a shutter follow (the motion-blur issue).
+//! compressed per voxel by RDP ([`compress`]), stored in a [`TemporalChannel`] whose per-voxel
+//! maxima and minima feed the majorant structures (temporal majorants), and built from a
+//! frame and its velocity by [`advect_channel`].
 
+mod advect;
+mod channel;
 mod rdp;
 
+pub use advect::{
+    advect_channel, sub_frame_times, trace_back, AdvectError, AdvectReport, AdvectSettings,
+    ExtendedVelocity,
+};
+pub use channel::{TemporalChannel, VoxelCurve};
 pub use rdp::{compress, interpolate, Tolerance};

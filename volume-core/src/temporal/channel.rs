@@ -1,0 +1,213 @@
+//! Time-resolved channels (Wrenninge 2016): each active voxel holds a piecewise-linear curve
+//! `(time, value)` over the shutter, compressed by RDP, stored as one sample array with a
+//! per-voxel offset. The voxels sit in the masked bricks of a static [`Channel`] holding each
+//! voxel's maximum over the shutter — so the majorant structures built from it bound the
+//! field at every time (temporal majorants) — and a second one holding the minimum (the
+//! minorants). A lookup finds the voxel's slot in O(1) through the bricks and evaluates its
+//! curve at the path's time.
+
+use glam::{DVec3, IVec3, Vec3};
+
+use crate::builder::{BuildError, ChannelBuilder, LeafInput, NonFinitePolicy};
+use crate::channel::{corners, floor_cell, trilinear, Channel, ChannelKind};
+use crate::space::{IndexTransform, Lookup, VoxelCenter};
+
+use super::rdp::{compress, interpolate, Tolerance};
+
+/// The 8³ brick holding voxel `v`.
+pub(crate) fn brick_of(v: IVec3) -> IVec3 {
+    IVec3::new(v.x >> 3, v.y >> 3, v.z >> 3)
+}
+
+/// A channel whose voxels vary over the shutter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TemporalChannel {
+    /// Per voxel: the maximum of its curve (the support and the temporal majorants).
+    max: Channel,
+    /// Per voxel: the minimum of its curve (the temporal minorants), on the same voxels.
+    min: Channel,
+    /// Per slot of `max`: its curve is `samples[offsets[s] .. offsets[s + 1]]`.
+    offsets: Vec<u32>,
+    /// `(time, value)`, time in frames from the cached frame.
+    samples: Vec<(f32, f32)>,
+    /// The shutter `[open, close]` (frames) the curves cover.
+    shutter: [f32; 2],
+}
+
+/// One voxel's samples over the shutter, before compression.
+pub struct VoxelCurve {
+    pub voxel: IVec3,
+    /// Sorted by time.
+    pub samples: Vec<(f32, f32)>,
+}
+
+impl TemporalChannel {
+    /// Builds the channel from per-voxel curves (voxels whose samples are all zero are left
+    /// out), each compressed to `tol`.
+    pub fn from_curves(
+        kind: ChannelKind,
+        transform: IndexTransform,
+        curves: Vec<VoxelCurve>,
+        tol: Tolerance,
+        shutter: [f32; 2],
+    ) -> Result<TemporalChannel, BuildError> {
+        // Bricks of kept voxels: max, min and the compressed curve per voxel.
+        let mut kept: Vec<(IVec3, Vec<(f32, f32)>)> = curves
+            .into_iter()
+            .filter(|c| c.samples.iter().any(|s| s.1 != 0.0))
+            .map(|c| (c.voxel, compress(&c.samples, tol)))
+            .collect();
+        kept.sort_by_key(|(v, _)| (brick_of(*v).to_array(), v.to_array()));
+        let build = |pick: fn(&[(f32, f32)]) -> f32| {
+            let mut b = ChannelBuilder::new(kind, transform, NonFinitePolicy::Zero);
+            let mut i = 0;
+            while i < kept.len() {
+                let brick = brick_of(kept[i].0);
+                let mut values = [0.0f32; 512];
+                let mut mask = [0u64; 8];
+                while i < kept.len() && brick_of(kept[i].0) == brick {
+                    let l = kept[i].0 - brick * 8;
+                    let n = ((l.x << 6) | (l.y << 3) | l.z) as usize;
+                    values[n] = pick(&kept[i].1);
+                    mask[n / 64] |= 1 << (n % 64);
+                    i += 1;
+                }
+                let o = brick * 8;
+                // Values are finite and the leaves aligned: the builder cannot fail.
+                let _ = b.add_leaf(&LeafInput {
+                    origin: o.to_array(),
+                    values: &values,
+                    mask: &mask,
+                });
+            }
+            b.finish().map(|(c, _)| c)
+        };
+        let max = build(|c| c.iter().map(|s| s.1).fold(f32::NEG_INFINITY, f32::max))?;
+        let min = build(|c| c.iter().map(|s| s.1).fold(f32::INFINITY, f32::min))?;
+        let mut curves: Vec<Option<&[(f32, f32)]>> = vec![None; kept.len()];
+        for (v, c) in &kept {
+            if let Some(s) = max.value_slot(*v) {
+                if let Some(slot) = curves.get_mut(s) {
+                    *slot = Some(c);
+                }
+            }
+        }
+        let mut offsets = Vec::with_capacity(kept.len() + 1);
+        let mut samples = Vec::new();
+        offsets.push(0u32);
+        for c in curves {
+            samples.extend_from_slice(c.unwrap_or(&[]));
+            offsets.push(samples.len() as u32);
+        }
+        Ok(TemporalChannel {
+            max,
+            min,
+            offsets,
+            samples,
+            shutter,
+        })
+    }
+
+    /// A static channel as a time-resolved one with a single sample per voxel (the same
+    /// field at every time).
+    pub fn constant(channel: &Channel, shutter: [f32; 2]) -> Result<TemporalChannel, BuildError> {
+        let curves = channel
+            .active_voxels_iter()
+            .map(|(v, c)| VoxelCurve {
+                voxel: v,
+                samples: vec![(shutter[0], c[0])],
+            })
+            .collect();
+        TemporalChannel::from_curves(
+            channel.kind(),
+            *channel.transform(),
+            curves,
+            Tolerance {
+                absolute: 0.0,
+                relative: 0.0,
+            },
+            shutter,
+        )
+    }
+
+    pub fn kind(&self) -> ChannelKind {
+        self.max.kind()
+    }
+
+    /// The per-voxel maximum over the shutter (what temporal majorants are built from).
+    pub fn max(&self) -> &Channel {
+        &self.max
+    }
+
+    /// The per-voxel minimum over the shutter (the temporal minorants).
+    pub fn min(&self) -> &Channel {
+        &self.min
+    }
+
+    pub fn shutter(&self) -> [f32; 2] {
+        self.shutter
+    }
+
+    /// Stored `(time, value)` samples over all voxels.
+    pub fn sample_count(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// Voxels with a curve.
+    pub fn active_voxels(&self) -> u64 {
+        self.max.active_voxels()
+    }
+
+    /// Bytes of the curves (offsets and f32 samples) and the two bound channels.
+    pub fn bytes(&self) -> usize {
+        self.offsets.len() * 4 + self.samples.len() * 8 + self.max.bytes() + self.min.bytes()
+    }
+
+    /// The curve of voxel `v` (empty where inactive).
+    pub fn curve(&self, v: IVec3) -> &[(f32, f32)] {
+        match self.max.value_slot(v) {
+            Some(s) => {
+                let (a, b) = (self.offsets[s] as usize, self.offsets[s + 1] as usize);
+                &self.samples[a..b]
+            }
+            None => &[],
+        }
+    }
+
+    /// Voxel `v`'s value at `time` (0 where inactive; the end values beyond the shutter).
+    #[inline]
+    pub fn voxel_at(&self, v: IVec3, time: f32) -> f32 {
+        let c = self.curve(v);
+        if c.is_empty() {
+            0.0
+        } else {
+            interpolate(c, time)
+        }
+    }
+
+    /// The field at walk-space point `h` and `time` under `lookup` (as
+    /// [`Channel::sample_walk`], every voxel evaluated at `time`).
+    #[inline]
+    pub fn sample_walk(&self, h: Vec3, lookup: Lookup, time: f32) -> f32 {
+        let v = floor_cell(h);
+        match lookup {
+            Lookup::Nearest => self.voxel_at(v, time),
+            Lookup::Trilinear => {
+                let k = corners(v, |u| self.voxel_at(u, time));
+                trilinear(&k, h - v.as_vec3())
+            }
+        }
+    }
+
+    /// The field at world point `p` and `time`.
+    pub fn sample_world(&self, p: DVec3, lookup: Lookup, center: VoxelCenter, time: f32) -> f32 {
+        self.sample_walk(self.max.world_to_walk(p, lookup, center), lookup, time)
+    }
+
+    /// Every voxel with a curve, and the curve.
+    pub fn curves(&self) -> impl Iterator<Item = (IVec3, &[(f32, f32)])> + '_ {
+        self.max
+            .active_voxels_iter()
+            .map(|(v, _)| (v, self.curve(v)))
+    }
+}
