@@ -32,6 +32,8 @@ pub struct TemporalChannel {
     samples: Vec<(f32, f32)>,
     /// The shutter `[open, close]` (frames) the curves cover.
     shutter: [f32; 2],
+    /// Largest and mean absolute error of the compressed curves at the input samples.
+    error: (f32, f64),
 }
 
 /// One voxel's samples over the shutter, before compression.
@@ -52,10 +54,20 @@ impl TemporalChannel {
         shutter: [f32; 2],
     ) -> Result<TemporalChannel, BuildError> {
         // Bricks of kept voxels: max, min and the compressed curve per voxel.
+        let (mut worst, mut sum, mut n) = (0.0f32, 0.0f64, 0u64);
         let mut kept: Vec<(IVec3, Vec<(f32, f32)>)> = curves
             .into_iter()
             .filter(|c| c.samples.iter().any(|s| s.1 != 0.0))
-            .map(|c| (c.voxel, compress(&c.samples, tol)))
+            .map(|c| {
+                let k = compress(&c.samples, tol);
+                for &(t, v) in &c.samples {
+                    let e = (interpolate(&k, t) - v).abs();
+                    worst = worst.max(e);
+                    sum += f64::from(e);
+                    n += 1;
+                }
+                (c.voxel, k)
+            })
             .collect();
         kept.sort_by_key(|(v, _)| (brick_of(*v).to_array(), v.to_array()));
         let build = |pick: fn(&[(f32, f32)]) -> f32| {
@@ -105,6 +117,7 @@ impl TemporalChannel {
             offsets,
             samples,
             shutter,
+            error: (worst, if n > 0 { sum / n as f64 } else { 0.0 }),
         })
     }
 
@@ -146,6 +159,35 @@ impl TemporalChannel {
 
     pub fn shutter(&self) -> [f32; 2] {
         self.shutter
+    }
+
+    /// Largest and mean absolute error of the stored curves at the samples they were built
+    /// from (the RDP tolerance bounds each).
+    pub fn compression_error(&self) -> (f32, f64) {
+        self.error
+    }
+
+    /// A static channel of the field at `time` (every voxel's curve evaluated there).
+    pub fn frozen(&self, time: f32) -> Result<Channel, BuildError> {
+        let curves = self
+            .curves()
+            .map(|(v, c)| VoxelCurve {
+                voxel: v,
+                samples: vec![(time, interpolate(c, time))],
+            })
+            .collect();
+        let exact = Tolerance {
+            absolute: 0.0,
+            relative: 0.0,
+        };
+        let t = TemporalChannel::from_curves(
+            self.kind(),
+            *self.max.transform(),
+            curves,
+            exact,
+            [time, time],
+        )?;
+        Ok(t.max)
     }
 
     /// Stored `(time, value)` samples over all voxels.

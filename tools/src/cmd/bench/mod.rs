@@ -3,6 +3,7 @@
 
 mod lookups;
 mod mitsuba;
+mod motion;
 mod read;
 mod render;
 mod structures;
@@ -140,6 +141,27 @@ pub enum Bench {
         #[arg(long, default_value = "scripts/mitsuba_render.py")]
         script: PathBuf,
     },
+    /// Motion blur on a shot with `[motion_blur]`, for each of `frames`: time-resolved voxels
+    /// (bytes against the static frame and against keeping every sub-frame, compression
+    /// error, build time) and render time and RMSE of the static frame, Eulerian blur and
+    /// time-resolved voxels against a ground truth averaged from static renders of advected
+    /// sub-frame volumes.
+    Motion {
+        shot: PathBuf,
+        /// Frames to measure (the shot's volume file is replaced by each).
+        #[arg(required = true)]
+        frames: Vec<PathBuf>,
+        #[arg(long, default_value_t = 16)]
+        spp: u32,
+        /// Static sub-frame states averaged into the ground truth.
+        #[arg(long, default_value_t = 32)]
+        truth_states: u32,
+        /// Samples per pixel of the ground truth, over all its states.
+        #[arg(long, default_value_t = 1024)]
+        truth_spp: u32,
+        #[arg(long, default_value_t = 160)]
+        width: u32,
+    },
     /// Majorant overhead, intervals per ray and build time of every majorant structure,
     /// side by side, over uniformly random lines through each frame.
     Structures(StructuresArgs),
@@ -246,6 +268,14 @@ pub fn run(b: &Bench) -> Result<ExitCode, CmdError> {
             width,
         } => render::chromatic(shot, *seconds, *reference_spp, *width),
         Bench::Resolution { shot, spp, width } => render::resolution(shot, *spp, *width),
+        Bench::Motion {
+            shot,
+            frames,
+            spp,
+            truth_states,
+            truth_spp,
+            width,
+        } => motion::motion(shot, frames, *spp, *truth_states, *truth_spp, *width),
         Bench::Transmittance {
             file,
             lines,
