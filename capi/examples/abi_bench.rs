@@ -64,6 +64,7 @@ fn main() {
         let asset = Asset {
             volume,
             structures,
+            temporal: None,
             metadata: vec![],
         };
         asset.write(&path).expect("write asset");

@@ -85,6 +85,7 @@ fn fire_asset(dir: &Path) -> PathBuf {
     Asset {
         volume,
         structures,
+        temporal: None,
         metadata: vec![("source".into(), vdb.display().to_string())],
     }
     .write(&path)

@@ -10,6 +10,19 @@ fn tmp(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// `plume convert DATA/input -o out extra...`.
+fn convert(input: &str, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let input = data().join(input);
+    let mut args = vec![
+        "convert",
+        input.to_str().expect("utf-8"),
+        "-o",
+        out.to_str().expect("utf-8"),
+    ];
+    args.extend_from_slice(extra);
+    plume(&args)
+}
+
 #[test]
 fn a_sequence_converts_to_one_asset_per_frame_and_stats_reads_them() {
     let dir = tmp("seq");
@@ -96,17 +109,72 @@ fn several_frames_need_a_hash_pattern_and_bad_assets_are_named() {
     assert!(!s.status.success());
     let e = String::from_utf8_lossy(&s.stderr);
     assert!(e.contains("bad.plume") && e.contains("truncated"), "{e}");
-    let r = plume(&[
-        "convert",
-        data()
-            .join("smoke/fluid_data_0020.vdb")
-            .to_str()
-            .expect("utf-8"),
-        "-o",
-        dir.join("y.plume").to_str().expect("utf-8"),
-        "--channels",
-        "densty",
-    ]);
+    let r = convert(
+        "smoke/fluid_data_0020.vdb",
+        &dir.join("y.plume"),
+        &["--channels", "densty"],
+    );
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("unknown channel 'densty'"));
+}
+
+#[test]
+fn a_time_resolved_asset_renders_within_its_shutter_and_refuses_a_wider_one() {
+    let dir = tmp("shutter");
+    let asset = dir.join("explosion_0007.plume");
+    let frame = "explosion/fluid_data_0007.vdb";
+    let r = convert(frame, &asset, &["--shutter", "-0.25,0.25"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = plume(&["stats", asset.to_str().expect("utf-8"), "--json"]);
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    // Bad shutters are named.
+    let bad = convert(frame, &dir.join("bad.plume"), &["--shutter", "0.5,-0.5"]);
+    assert!(!bad.status.success());
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("shutter [0.5, -0.5]"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
+    let shot = |shutter: &str| {
+        let path = dir.join("shot.toml");
+        std::fs::write(
+            &path,
+            format!(
+                r#"
+[volume]
+file = "{}"
+[medium]
+sigma_t = 25.0
+albedo = 0.85
+[camera]
+eye = [2.47, -3.6, 1.7]
+look_at = [2.47, 2.5, 1.5]
+fov = 38.0
+width = 32
+height = 24
+shutter = {shutter}
+[render]
+spp = 4
+[output]
+exr = "out.exr"
+"#,
+                asset.display()
+            ),
+        )
+        .expect("shot");
+        plume(&["render", path.to_str().expect("utf-8")])
+    };
+    let ok = shot("[-0.25, 0.25]");
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let wide = shot("[-0.5, 0.25]");
+    assert!(!wide.status.success());
+    let err = String::from_utf8_lossy(&wide.stderr);
+    assert!(
+        err.contains("falls outside the shutter [-0.25, 0.25]"),
+        "{err}"
+    );
 }

@@ -72,9 +72,36 @@ fn asset() -> Asset {
             },
         )),
     ];
+    // Time-resolved density: a pulse over the shutter on a few voxels of one brick.
+    let curves = (0..40)
+        .map(|k| volume_core::temporal::VoxelCurve {
+            voxel: glam::IVec3::new(k % 8, (k / 8) % 8, 3),
+            samples: (0..9)
+                .map(|j| {
+                    let t = -0.25 + 0.5 * j as f32 / 8.0;
+                    (t, ((k + j) % 5) as f32 * 0.1)
+                })
+                .collect(),
+        })
+        .collect();
+    let temporal = volume_core::temporal::TemporalChannel::from_curves(
+        ChannelKind::Density,
+        *volume
+            .channel(ChannelKind::Density)
+            .expect("density")
+            .transform(),
+        curves,
+        volume_core::temporal::Tolerance {
+            absolute: 0.01,
+            relative: 0.0,
+        },
+        [-0.25, 0.25],
+    )
+    .expect("temporal");
     Asset {
         volume,
         structures,
+        temporal: Some(temporal),
         metadata: vec![
             ("source".into(), "test".into()),
             ("build_seconds.kdtree".into(), "0.01".into()),
@@ -149,8 +176,8 @@ fn a_flipped_bit_in_any_section_fails_its_checksum() {
     let secs = sections(&bytes);
     assert_eq!(
         secs.len(),
-        1 + 3 + 3,
-        "META, three channels, three structures"
+        1 + 3 + 1 + 3,
+        "META, three channels, the time-resolved density, three structures"
     );
     for (tag, off, len) in &secs {
         for pos in [*off, off + len / 2, off + len - 1] {
@@ -173,11 +200,20 @@ fn a_flipped_bit_in_any_section_fails_its_checksum() {
 #[test]
 fn another_version_or_magic_is_refused() {
     let mut b = asset().to_bytes();
-    b[8..12].copy_from_slice(&2u32.to_le_bytes());
+    b[8..12].copy_from_slice(&3u32.to_le_bytes());
     assert_eq!(
         Asset::from_bytes(&b),
-        Err(AssetErrorKind::Version { found: 2 })
+        Err(AssetErrorKind::Version { found: 3 })
     );
+    // A version-1 asset (no time-resolved section) still reads.
+    let v1 = Asset {
+        temporal: None,
+        ..asset()
+    };
+    let mut b = v1.to_bytes();
+    b[8..12].copy_from_slice(&1u32.to_le_bytes());
+    reseal(&mut b);
+    assert_eq!(Asset::from_bytes(&b).as_ref(), Ok(&v1));
     let mut b = asset().to_bytes();
     b[0] = b'X';
     assert_eq!(Asset::from_bytes(&b), Err(AssetErrorKind::BadMagic));
@@ -227,6 +263,7 @@ fn inconsistent_contents_are_refused_even_when_resealed() {
         ("KDTR", 114, (!3u32).to_le_bytes().to_vec()),        // a child past the last node
         ("SVOX", 12, 0i32.to_le_bytes().to_vec()),            // block size 0
         ("GLOB", 24, f32::NAN.to_le_bytes().to_vec()),        // a NaN bound
+        ("TDEN", 0, f32::NAN.to_le_bytes().to_vec()),         // a NaN shutter
     ];
     for (tag, at, patch) in cases {
         let mut b = bytes.clone();

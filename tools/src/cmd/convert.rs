@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use volume_core::bounds::CellBounds;
+use volume_core::temporal::{advect_channel, AdvectSettings, Tolerance};
 use volume_core::walk::{CameraFocus, GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid};
 use volume_core::{Asset, ChannelKind, Lookup, NonFinitePolicy, Precision, VoxelCenter};
 
@@ -75,6 +76,22 @@ pub struct Args {
     /// Refuse NaN/Inf voxels instead of zeroing them with a warning.
     #[arg(long)]
     pub reject_nonfinite: bool,
+    /// Time-resolved density [Wre16] over a shutter `OPEN,CLOSE` in frames from the cached
+    /// frame (e.g. `-0.25,0.25`, 180° centred): each voxel's density advected through the
+    /// velocity to `--sub-frames` states, RDP-compressed; the structures then bound it at
+    /// every time of the shutter. Needs the velocity channel.
+    #[arg(long, value_name = "OPEN,CLOSE", allow_hyphen_values = true)]
+    pub shutter: Option<String>,
+    /// Sub-frame states sampled over the shutter.
+    #[arg(long, default_value_t = 17)]
+    pub sub_frames: u32,
+    /// RDP tolerance of the curves, relative (plus 1e-4 absolute).
+    #[arg(long, default_value_t = 0.01)]
+    pub rdp_tolerance: f32,
+    /// Simulation time units per frame (Mantaflow at 24 fps: 0.1 · 25 / 24); the velocity
+    /// grid is in its voxels per time unit.
+    #[arg(long, default_value_t = 0.1 * 25.0 / 24.0)]
+    pub time_per_frame: f64,
 }
 
 fn settings(a: &Args) -> Result<FrameSettings, CmdError> {
@@ -186,8 +203,71 @@ fn convert_frame(
     ] {
         metadata.push((k.to_string(), v.clone()));
     }
+    let shutter = a
+        .shutter
+        .as_deref()
+        .map(|text| {
+            let v: Vec<f32> = text
+                .split(',')
+                .map(|x| x.trim().parse::<f32>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| {
+                    format!("--shutter {text}: expected OPEN,CLOSE in frames, e.g. -0.25,0.25")
+                })?;
+            match v[..] {
+                [o, c] => Ok([o, c]),
+                _ => Err(format!(
+                    "--shutter {text}: expected two numbers, OPEN,CLOSE"
+                )),
+            }
+        })
+        .transpose()?;
+    let temporal = match shutter {
+        Some(sh) => {
+            let t = Instant::now();
+            let vel = volume.channel(ChannelKind::Velocity).ok_or_else(|| {
+                format!(
+                    "{}: --shutter needs the velocity channel (keep it in --channels)",
+                    path.display()
+                )
+            })?;
+            let size = vel.transform().voxel_size();
+            let settings = AdvectSettings {
+                shutter: [sh[0], sh[1]],
+                sub_frames: a.sub_frames,
+                max_step_voxels: 1.0,
+                scale: (size.x.min(size.y).min(size.z) * a.time_per_frame) as f32,
+                tolerance: Tolerance {
+                    absolute: 1e-4,
+                    relative: a.rdp_tolerance,
+                },
+            };
+            let (tc, report) = advect_channel(&volume, ChannelKind::Density, &settings)
+                .map_err(|e| format!("{}: --shutter: {e}", path.display()))?;
+            metadata.push((
+                "build_seconds.temporal".into(),
+                format!("{:.4}", t.elapsed().as_secs_f64()),
+            ));
+            metadata.push(("settings.shutter".into(), format!("{},{}", sh[0], sh[1])));
+            metadata.push(("settings.sub_frames".into(), a.sub_frames.to_string()));
+            metadata.push((
+                "temporal.samples".into(),
+                format!("{} of {}", report.kept_samples, report.raw_samples),
+            ));
+            Some(tc)
+        }
+        None => None,
+    };
     let t = Instant::now();
-    let cells = CellBounds::new(&volume);
+    let cells = match &temporal {
+        Some(tc) => {
+            let (max, min) = tc
+                .bounds_volumes(&volume)
+                .map_err(|e| format!("{}: --shutter: {e}", path.display()))?;
+            CellBounds::over_time(&max, &min)
+        }
+        None => CellBounds::new(&volume),
+    };
     metadata.push((
         "build_seconds.cell_bounds".into(),
         format!("{:.4}", t.elapsed().as_secs_f64()),
@@ -226,6 +306,7 @@ fn convert_frame(
     let asset = Asset {
         volume,
         structures,
+        temporal,
         metadata,
     };
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {

@@ -62,23 +62,40 @@ pub struct Args {
 
 /// A volume instance's field and the structure to walk it with: an asset's own, or built
 /// now; placed by the instance's transform.
-fn volume_of(v: &VolumeSection) -> Result<(Volume, Structure), CmdError> {
+fn volume_of(v: &VolumeSection) -> Result<Loaded, CmdError> {
     let path = &v.file;
     let kind = v.structure.as_str();
-    let (volume, prebuilt) = if path.extension().is_some_and(|e| e == "plume") {
+    let (volume, prebuilt, temporal) = if path.extension().is_some_and(|e| e == "plume") {
         let a = Asset::read(path)?;
         let s = a.structures.into_iter().find(|s| s.kind() == kind);
-        (a.volume, s)
+        (a.volume, s, a.temporal)
     } else {
-        (load_frame(path, &frame_settings(v))?.0, None)
+        (load_frame(path, &frame_settings(v))?.0, None, None)
     };
+    if temporal.is_some() && v.placed() {
+        return Err(format!(
+            "{}: a time-resolved asset cannot be placed (scale, rotate, translate) yet",
+            path.display()
+        )
+        .into());
+    }
     let volume = place(volume, v, path)?;
-    let structure = match prebuilt {
-        Some(s) => s,
-        None => build_structure(&volume, kind),
+    let structure = match (prebuilt, &temporal) {
+        (Some(s), _) => s,
+        (None, None) => build_structure(&volume, kind),
+        (None, Some(tc)) => {
+            let (max, min) = tc
+                .bounds_volumes(&volume)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            structure_of(&CellBounds::over_time(&max, &min), kind)
+        }
     };
-    Ok((volume, structure))
+    Ok((volume, structure, temporal))
 }
+
+/// A loaded instance: its volume, structure and (from a time-resolved asset) its
+/// time-resolved density.
+type Loaded = (Volume, Structure, Option<TemporalChannel>);
 
 /// How a shot's volume section reads a frame: its voxel centre and grid names.
 pub fn frame_settings(v: &VolumeSection) -> FrameSettings {
@@ -136,6 +153,37 @@ fn velocity_of<'a>(
     })?)
 }
 
+/// A time-resolved asset's density, checked against the shot: its shutter must lie within
+/// the asset's.
+fn stored_motion(
+    shot_path: &std::path::Path,
+    shot: &Shot,
+    tc: TemporalChannel,
+) -> Result<TemporalChannel, CmdError> {
+    let [a, b] = tc.shutter();
+    let [open, close] = shot.camera.shutter;
+    if open < a || close > b {
+        return Err(format!(
+            "{}: camera.shutter [{open}, {close}] falls outside the shutter [{a}, {b}] the asset {} was converted for (plume convert --shutter)",
+            shot_path.display(),
+            shot.volume.file.display()
+        )
+        .into());
+    }
+    if shot
+        .motion_blur
+        .as_ref()
+        .is_some_and(|m| m.mode == "eulerian")
+    {
+        return Err(format!(
+            "{}: motion_blur.mode = \"eulerian\" with a time-resolved asset: drop [motion_blur] to use the asset's curves",
+            shot_path.display()
+        )
+        .into());
+    }
+    Ok(tc)
+}
+
 /// With `motion_blur.mode = "advected"`: the first volume's density resolved over the
 /// camera's shutter (time-resolved voxels), and its structure rebuilt from the curves'
 /// per-voxel maxima and minima so that it bounds the density at every time.
@@ -161,12 +209,9 @@ fn resolve_motion(
     };
     let (tc, _) = advect_channel(v, ChannelKind::Density, &settings)
         .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))?;
-    let bounds_volume =
-        |c: &volume_core::Channel| Volume::new(vec![c.clone()], v.lookup(), v.center());
-    let (max, min) = (bounds_volume(tc.max()), bounds_volume(tc.min()));
-    let (Ok(max), Ok(min)) = (max, min) else {
-        return Err(format!("{}: motion_blur: bad density bounds", shot_path.display()).into());
-    };
+    let (max, min) = tc
+        .bounds_volumes(v)
+        .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))?;
     *structure = structure_of(&CellBounds::over_time(&max, &min), structure.kind());
     Ok(Some(tc))
 }
@@ -364,18 +409,34 @@ pub fn render_film_with(
     volume: Option<Volume>,
 ) -> Result<Rendered, CmdError> {
     let t_load = Instant::now();
-    let mut loaded = vec![match volume {
+    let (first, stored) = match volume {
         Some(v) => {
             let v = place(v, &shot.volume, &shot.volume.file)?;
             let s = build_structure(&v, &shot.volume.structure);
-            (v, s)
+            ((v, s), None)
         }
-        None => volume_of(&shot.volume)?,
-    }];
+        None => {
+            let (v, s, t) = volume_of(&shot.volume)?;
+            ((v, s), t)
+        }
+    };
+    let mut loaded = vec![first];
     for i in &shot.instances {
-        loaded.push(volume_of(i)?);
+        let (v, s, t) = volume_of(i)?;
+        if t.is_some() {
+            return Err(format!(
+                "{}: {}: only the first volume may be time-resolved",
+                shot_path.display(),
+                i.file.display()
+            )
+            .into());
+        }
+        loaded.push((v, s));
     }
-    let resolved = resolve_motion(shot_path, shot, &mut loaded[0])?;
+    let resolved = match stored {
+        Some(tc) => Some(stored_motion(shot_path, shot, tc)?),
+        None => resolve_motion(shot_path, shot, &mut loaded[0])?,
+    };
     let load = t_load.elapsed().as_secs_f64();
     let c = &shot.camera;
     let camera = Camera::look_at(

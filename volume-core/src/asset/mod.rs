@@ -29,8 +29,11 @@ use crate::walk::Structure;
 
 /// The file's first eight bytes.
 pub const MAGIC: [u8; 8] = *b"PLUMEVOL";
-/// The format version this build reads and writes.
-pub const VERSION: u32 = 1;
+/// The format version this build writes. Version 2 added the time-resolved density
+/// section (`TDEN`); this build reads versions 1 and 2.
+pub const VERSION: u32 = 2;
+/// The oldest version this build reads.
+pub const OLDEST_VERSION: u32 = 1;
 const HEADER_BYTES: usize = 64;
 const ENTRY_BYTES: usize = 32;
 const ALIGN: usize = 64;
@@ -40,6 +43,9 @@ const ALIGN: usize = 64;
 pub struct Asset {
     pub volume: Volume,
     pub structures: Vec<Structure>,
+    /// Time-resolved density over the asset's shutter (`plume convert --shutter`): the
+    /// structures then bound it at every time of the shutter.
+    pub temporal: Option<crate::temporal::TemporalChannel>,
     /// Free-form key/value metadata (sources, build settings, build seconds, ...).
     pub metadata: Vec<(String, String)>,
 }
@@ -51,7 +57,9 @@ pub enum AssetErrorKind {
     Io(String),
     #[error("not a plume asset (wrong magic number)")]
     BadMagic,
-    #[error("asset format version {found}; this build reads version {VERSION}")]
+    #[error(
+        "asset format version {found}; this build reads versions {OLDEST_VERSION} to {VERSION}"
+    )]
     Version { found: u32 },
     #[error("truncated: {actual} bytes, the header says {expected}")]
     Truncated { expected: u64, actual: u64 },
@@ -152,7 +160,7 @@ impl Asset {
             u64::from_le_bytes(a)
         };
         let version = u32_at(8);
-        if version != VERSION {
+        if !(OLDEST_VERSION..=VERSION).contains(&version) {
             return Err(AssetErrorKind::Version { found: version });
         }
         let file_len = u64_at(24);

@@ -9,6 +9,7 @@ use crate::bounds::{mean_from_byte, quantize_mean, Bound, Bounds};
 use crate::brick::{BrickMeta, Values};
 use crate::channel::{Channel, ChannelKind, EMPTY_SLOT};
 use crate::space::{CellBox, IndexTransform, Lookup, VoxelCenter};
+use crate::temporal::TemporalChannel;
 use crate::volume::{Mix, Volume};
 use crate::walk::kdtree::{KdNode, EMPTY_LEAF, LEAF};
 use crate::walk::{CameraFocus, GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid};
@@ -461,6 +462,36 @@ fn rebuild_nodes(
     Ok(nodes)
 }
 
+/// The time-resolved density: the shutter, the channel of per-voxel maxima (its bricks hold
+/// the curves' voxels), and per voxel slot an offset into the `(time, value)` samples. The
+/// minima are derived on load.
+fn encode_temporal(t: &TemporalChannel) -> Vec<u8> {
+    let mut o = Out::default();
+    let (shutter, max, offsets, samples, error) = t.parts();
+    o.f32(shutter[0]);
+    o.f32(shutter[1]);
+    o.f32(error.0);
+    o.f64(error.1);
+    let c = encode_channel(max);
+    o.array(&c, |o, b| o.buf.push(*b));
+    o.array(offsets, |o, x| o.u32(*x));
+    o.array(samples, |o, (t, v)| {
+        o.f32(*t);
+        o.f32(*v);
+    });
+    o.buf
+}
+
+fn decode_temporal(i: &mut In<'_>) -> R<TemporalChannel> {
+    let shutter = [i.f32("shutter open")?, i.f32("shutter close")?];
+    let error = (i.f32("largest error")?, i.f64("mean error")?);
+    let bytes = i.array("maxima", 1, |i| i.u8("byte"))?;
+    let max = decode_channel(&mut In::new(&bytes))?;
+    let offsets = i.array("offsets", 4, |i| i.u32("offset"))?;
+    let samples = i.array("samples", 8, |i| Ok((i.f32("time")?, i.f32("value")?)))?;
+    TemporalChannel::from_parts(shutter, max, offsets, samples, error).map_err(bad)
+}
+
 /// Every section's tag, index and payload.
 pub(super) fn encode(a: &Asset) -> Vec<([u8; 4], u32, Vec<u8>)> {
     let mut out = Vec::new();
@@ -480,6 +511,9 @@ pub(super) fn encode(a: &Asset) -> Vec<([u8; 4], u32, Vec<u8>)> {
     out.push((*b"META", 0, meta.buf));
     for (n, c) in a.volume.channels.iter().enumerate() {
         out.push((*b"CHAN", n as u32, encode_channel(c)));
+    }
+    if let Some(t) = &a.temporal {
+        out.push((*b"TDEN", 0, encode_temporal(t)));
     }
     for (n, s) in a.structures.iter().enumerate() {
         let mut o = Out::default();
@@ -513,6 +547,7 @@ pub(super) fn decode(sections: &[([u8; 4], u32, &[u8])]) -> R<Asset> {
     let mut metadata = Vec::new();
     let mut channels = Vec::new();
     let mut structures = Vec::new();
+    let mut temporal = None;
     for (tag, index, payload) in sections {
         let mut i = In::new(payload);
         let name = format!("section {}[{index}]", tag_str(tag));
@@ -567,6 +602,7 @@ pub(super) fn decode(sections: &[([u8; 4], u32, &[u8])]) -> R<Asset> {
                 }));
             }
             b"KDTR" => structures.push(Structure::KdTree(decode_kdtree(&mut i).map_err(ctx)?)),
+            b"TDEN" => temporal = Some(decode_temporal(&mut i).map_err(ctx)?),
             other => return Err(AssetErrorKind::UnknownSection(tag_str(other))),
         }
     }
@@ -576,6 +612,7 @@ pub(super) fn decode(sections: &[([u8; 4], u32, &[u8])]) -> R<Asset> {
     Ok(Asset {
         volume,
         structures,
+        temporal,
         metadata,
     })
 }

@@ -19,6 +19,41 @@ pub(crate) fn brick_of(v: IVec3) -> IVec3 {
     IVec3::new(v.x >> 3, v.y >> 3, v.z >> 3)
 }
 
+fn curve_max(c: &[(f32, f32)]) -> f32 {
+    c.iter().map(|s| s.1).fold(f32::NEG_INFINITY, f32::max)
+}
+
+fn curve_min(c: &[(f32, f32)]) -> f32 {
+    c.iter().map(|s| s.1).fold(f32::INFINITY, f32::min)
+}
+
+/// A channel of one value per voxel, from `(voxel, value)` sorted by brick.
+fn bound_channel(
+    kind: ChannelKind,
+    transform: IndexTransform,
+    items: impl Iterator<Item = (IVec3, f32)>,
+) -> Result<Channel, BuildError> {
+    let mut b = ChannelBuilder::new(kind, transform, NonFinitePolicy::Zero);
+    let mut items = items.peekable();
+    while let Some(&(first, _)) = items.peek() {
+        let brick = brick_of(first);
+        let mut values = [0.0f32; 512];
+        let mut mask = [0u64; 8];
+        while let Some((v, x)) = items.next_if(|(v, _)| brick_of(*v) == brick) {
+            let l = v - brick * 8;
+            let n = ((l.x << 6) | (l.y << 3) | l.z) as usize;
+            values[n] = x;
+            mask[n / 64] |= 1 << (n % 64);
+        }
+        b.add_leaf(&LeafInput {
+            origin: (brick * 8).to_array(),
+            values: &values,
+            mask: &mask,
+        })?;
+    }
+    b.finish().map(|(c, _)| c)
+}
+
 /// A channel whose voxels vary over the shutter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TemporalChannel {
@@ -71,31 +106,10 @@ impl TemporalChannel {
             .collect();
         kept.sort_by_key(|(v, _)| (brick_of(*v).to_array(), v.to_array()));
         let build = |pick: fn(&[(f32, f32)]) -> f32| {
-            let mut b = ChannelBuilder::new(kind, transform, NonFinitePolicy::Zero);
-            let mut i = 0;
-            while i < kept.len() {
-                let brick = brick_of(kept[i].0);
-                let mut values = [0.0f32; 512];
-                let mut mask = [0u64; 8];
-                while i < kept.len() && brick_of(kept[i].0) == brick {
-                    let l = kept[i].0 - brick * 8;
-                    let n = ((l.x << 6) | (l.y << 3) | l.z) as usize;
-                    values[n] = pick(&kept[i].1);
-                    mask[n / 64] |= 1 << (n % 64);
-                    i += 1;
-                }
-                let o = brick * 8;
-                // Values are finite and the leaves aligned: the builder cannot fail.
-                let _ = b.add_leaf(&LeafInput {
-                    origin: o.to_array(),
-                    values: &values,
-                    mask: &mask,
-                });
-            }
-            b.finish().map(|(c, _)| c)
+            bound_channel(kind, transform, kept.iter().map(|(v, c)| (*v, pick(c))))
         };
-        let max = build(|c| c.iter().map(|s| s.1).fold(f32::NEG_INFINITY, f32::max))?;
-        let min = build(|c| c.iter().map(|s| s.1).fold(f32::INFINITY, f32::min))?;
+        let max = build(curve_max)?;
+        let min = build(curve_min)?;
         let mut curves: Vec<Option<&[(f32, f32)]>> = vec![None; kept.len()];
         for (v, c) in &kept {
             if let Some(s) = max.value_slot(*v) {
@@ -159,6 +173,86 @@ impl TemporalChannel {
 
     pub fn shutter(&self) -> [f32; 2] {
         self.shutter
+    }
+
+    /// What the asset stores: the shutter, the maxima channel, the offsets and the samples.
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn parts(&self) -> ([f32; 2], &Channel, &[u32], &[(f32, f32)], (f32, f64)) {
+        (
+            self.shutter,
+            &self.max,
+            &self.offsets,
+            &self.samples,
+            self.error,
+        )
+    }
+
+    /// The channel from stored parts, validated: one curve per active voxel of `max`,
+    /// offsets increasing to the sample count, times finite, sorted and within the shutter,
+    /// values finite and non-negative, each voxel's maximum its curve's. The minima are
+    /// derived.
+    pub(crate) fn from_parts(
+        shutter: [f32; 2],
+        max: Channel,
+        offsets: Vec<u32>,
+        samples: Vec<(f32, f32)>,
+        error: (f32, f64),
+    ) -> Result<TemporalChannel, String> {
+        if !(shutter[0].is_finite() && shutter[1].is_finite() && shutter[0] <= shutter[1]) {
+            return Err(format!("shutter {shutter:?} is not an interval"));
+        }
+        let n = max.active_voxels() as usize;
+        if offsets.len() != n + 1 || offsets.first() != Some(&0) {
+            return Err(format!("{} offsets for {n} voxels", offsets.len()));
+        }
+        if offsets.windows(2).any(|w| w[0] >= w[1]) || offsets[n] as usize != samples.len() {
+            return Err("curve offsets do not increase to the sample count".into());
+        }
+        let mut mins = Vec::with_capacity(n);
+        for (v, c) in max.active_voxels_iter() {
+            let s = max.value_slot(v).ok_or("a voxel without a slot")?;
+            let curve = &samples[offsets[s] as usize..offsets[s + 1] as usize];
+            let ok = curve.iter().all(|&(t, x)| {
+                t.is_finite() && (shutter[0]..=shutter[1]).contains(&t) && x.is_finite() && x >= 0.0
+            }) && curve.windows(2).all(|w| w[0].0 <= w[1].0);
+            if !ok || curve_max(curve) != c[0] {
+                return Err(format!(
+                    "the curve of voxel {v} is malformed or exceeds its bound"
+                ));
+            }
+            mins.push((v, curve_min(curve)));
+        }
+        mins.sort_by_key(|(v, _)| (brick_of(*v).to_array(), v.to_array()));
+        let min = bound_channel(max.kind(), *max.transform(), mins.into_iter())
+            .map_err(|e| e.to_string())?;
+        Ok(TemporalChannel {
+            max,
+            min,
+            offsets,
+            samples,
+            shutter,
+            error,
+        })
+    }
+
+    /// `volume` with its density replaced by the per-voxel maxima, and by the minima: what
+    /// `CellBounds::over_time` takes, so that structures bound the density at every time
+    /// (and the volume's other extinction channels as they are).
+    pub fn bounds_volumes(
+        &self,
+        volume: &crate::volume::Volume,
+    ) -> Result<(crate::volume::Volume, crate::volume::Volume), crate::volume::VolumeError> {
+        let with = |c: &Channel| {
+            let mut channels: Vec<Channel> = volume
+                .channels()
+                .iter()
+                .filter(|x| x.kind() != self.kind())
+                .cloned()
+                .collect();
+            channels.push(c.clone());
+            crate::volume::Volume::new(channels, volume.lookup(), volume.center())
+        };
+        Ok((with(&self.max)?, with(&self.min)?))
     }
 
     /// Largest and mean absolute error of the stored curves at the samples they were built
