@@ -127,6 +127,18 @@ fn a_time_resolved_asset_renders_within_its_shutter_and_refuses_a_wider_one() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let s = plume(&["stats", asset.to_str().expect("utf-8"), "--json"]);
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let doc: Value = serde_json::from_slice(&s.stdout).expect("json");
+    let t = &doc["temporal"];
+    assert_eq!(t["shutter"][0].as_f64(), Some(-0.25), "{doc}");
+    let (voxels, samples) = (
+        t["voxels"].as_u64().unwrap_or(0),
+        t["samples"].as_u64().unwrap_or(0),
+    );
+    assert!(
+        voxels > 15_000 && samples > voxels && samples < 17 * voxels,
+        "{t}"
+    );
+    assert!(t["max_error"].as_f64().is_some_and(|e| e < 0.01), "{t}");
     // Bad shutters are named.
     let bad = convert(frame, &dir.join("bad.plume"), &["--shutter", "0.5,-0.5"]);
     assert!(!bad.status.success());

@@ -43,6 +43,17 @@ struct ChannelJson {
     bytes: usize,
 }
 
+/// The time-resolved density of an asset converted with `--shutter`.
+#[derive(Serialize)]
+struct TemporalJson {
+    shutter: [f32; 2],
+    voxels: u64,
+    samples: usize,
+    bytes: usize,
+    max_error: f32,
+    mean_error: f64,
+}
+
 #[derive(Serialize)]
 struct StatsJson {
     path: String,
@@ -53,6 +64,8 @@ struct StatsJson {
     voxel_limit_overhead: f64,
     channels: Vec<ChannelJson>,
     structures: Vec<StructureJson>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    temporal: Option<TemporalJson>,
 }
 
 pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
@@ -119,6 +132,17 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
                 }
             })
             .collect(),
+        temporal: asset.temporal.as_ref().map(|t| {
+            let (max_error, mean_error) = t.compression_error();
+            TemporalJson {
+                shutter: t.shutter(),
+                voxels: t.active_voxels(),
+                samples: t.sample_count(),
+                bytes: t.bytes(),
+                max_error,
+                mean_error,
+            }
+        }),
     };
     if a.json {
         println!("{}", serde_json::to_string(&doc)?);
@@ -132,6 +156,19 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
         println!(
             "  channel {:<12} {}  {:>9} voxels  {:>6} bricks  {:>10} bytes",
             c.name, c.precision, c.active_voxels, c.bricks, c.bytes
+        );
+    }
+    if let Some(t) = &doc.temporal {
+        println!(
+            "  time-resolved density over [{}, {}] frames: {} voxels, {} samples ({:.1} a voxel), {} bytes in memory, largest curve error {:.5} (mean {:.6})",
+            t.shutter[0],
+            t.shutter[1],
+            t.voxels,
+            t.samples,
+            t.samples as f64 / t.voxels.max(1) as f64,
+            t.bytes,
+            t.max_error,
+            t.mean_error
         );
     }
     println!(
