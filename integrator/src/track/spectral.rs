@@ -198,3 +198,62 @@ pub fn spectral_ratio_tracking<M: RayMedium, const N: usize>(
     }
     (tr, lookups)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bound on one collision's weight factor `μ_e(λ) / (μ̄ P_e)` under the maximum
+    /// probabilities (Kutz et al. 2017, eq. 14): `P_e = max_λ μ_e(λ) / Σ_e' max_λ μ_e'(λ)`
+    /// and `μ_e(λ) ≤ max_λ μ_e(λ)` give `factor ≤ Σ_e max_λ μ_e(λ) / μ̄`, at most 3 (each
+    /// maximum is at most μ̄), and 1 for a grey medium. Under the history probabilities
+    /// (eq. 15) factors are non-negative but unbounded (a wavelength the path has lost counts
+    /// less); both keep every weight finite.
+    #[test]
+    fn collision_weights_stay_within_the_papers_bounds() {
+        let mut rng = Pcg32::new(17, 3);
+        for case in 0..20_000 {
+            let grey = case % 5 == 0;
+            let mut mu_t = [0.0f32; 4];
+            let mut albedo = [0.0f32; 4];
+            for j in 0..4 {
+                mu_t[j] = if grey && j > 0 {
+                    mu_t[0]
+                } else {
+                    5.0 * rng.next_f32()
+                };
+                albedo[j] = if grey && j > 0 {
+                    albedo[0]
+                } else {
+                    rng.next_f32()
+                };
+            }
+            let peak = mu_t.iter().copied().fold(0.0f32, f32::max);
+            let mu_bar = peak * (1.0 + 2.0 * rng.next_f32()) + 1e-3;
+            let max_of = |f: &dyn Fn(usize) -> f32| (0..4).map(f).fold(0.0f32, f32::max);
+            let sum_max = max_of(&|j| mu_t[j] * (1.0 - albedo[j]))
+                + max_of(&|j| mu_t[j] * albedo[j])
+                + max_of(&|j| mu_bar - mu_t[j]);
+            let bound = sum_max / mu_bar;
+            assert!(bound <= 3.0 + 1e-5);
+            for choice in [EventProbabilities::Max, EventProbabilities::History] {
+                let mut w = [1.0f32; 4];
+                let before = w;
+                let event = spectral_event(mu_bar, &mu_t, &albedo, choice, &mut w, &mut rng);
+                for j in 0..4 {
+                    let factor = w[j] / before[j];
+                    assert!(factor.is_finite() && factor >= 0.0, "{choice:?}: {factor}");
+                    if choice == EventProbabilities::Max && event != Some(false) {
+                        assert!(
+                            factor <= bound * (1.0 + 1e-5),
+                            "factor {factor} above {bound} (μ̄ {mu_bar}, μ_t {mu_t:?}, albedo {albedo:?})"
+                        );
+                        if grey {
+                            assert!((factor - 1.0).abs() < 1e-4, "grey factor {factor}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
