@@ -513,8 +513,9 @@ PlumeStatus plume_sampler_release(const PlumeSampler *sampler);
 /**
  * The channel's value at world point `point` and time `time`: `out_count` must be at least
  * the channel's components (1, or 3 for velocity). Outside the data the value is 0.
- * Volumes without time-resolved channels (every asset of format version 1) hold the same
- * values at every time; `time` must still be finite.
+ * `time` is in frames from the cached frame: a time-resolved asset (`plume convert
+ * --shutter`) evaluates its density curves there and refuses a time outside its shutter;
+ * other volumes hold the same values at every finite time.
  *
  * # Safety
  * `sampler` is NULL or a handle plume returned; `point` is NULL or 3 floats; `out_values`
@@ -528,7 +529,8 @@ PlumeStatus plume_sampler_sample(const PlumeSampler *sampler,
 
 /**
  * `count` points at once: `points` holds `3·count` floats (x, y, z per point), `times`
- * `count` floats or NULL (time 0 for all), `out_values` room for `out_count ≥
+ * `count` floats or NULL (time 0 for all; for a time-resolved volume 0 must lie in its
+ * shutter), `out_values` room for `out_count ≥
  * count·components` floats (point-major). All inputs are checked before anything is
  * written.
  *

@@ -5,7 +5,7 @@ use integrator::medium::{Emission, EmissionWeight, Temperature};
 use volume_core::ChannelKind;
 
 use crate::intervals::{mix_of, PlumeMix};
-use crate::sampler::{check_time, finite3};
+use crate::sampler::finite3;
 use crate::status::{arg, guard, Error, PlumeStatus};
 use crate::volume::{volume, PlumeVolume};
 
@@ -55,7 +55,7 @@ pub unsafe extern "C" fn plume_emission(
         let v = self::volume(volume, "volume")?;
         let e = arg(emission, "emission")?;
         let p = finite3(arg(point, "point")?, "point")?.as_dvec3();
-        check_time(time, "time")?;
+        crate::volume::check_time_of(v, time, "time")?;
         if count == 0 {
             return Ok(());
         }

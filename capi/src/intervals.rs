@@ -110,9 +110,7 @@ pub(crate) fn rays_of(
             r.t_min, r.t_max
         )));
     }
-    if !r.time.is_finite() {
-        return Err(bad(&format!("time {} is not finite", r.time)));
-    }
+    crate::volume::check_time_of(v, r.time, &format!("{argument}.time"))?;
     let world = WorldRay {
         origin: glam::Vec3::from_array(r.origin).as_dvec3(),
         dir: glam::Vec3::from_array(r.dir).as_dvec3(),

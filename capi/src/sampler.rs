@@ -8,7 +8,9 @@ use volume_core::{Channel, Lookup};
 
 use crate::handle::{Handle, Kind};
 use crate::status::{arg, guard, out, Error, PlumeStatus, Result};
-use crate::volume::{channel_of, PlumeFilter, PlumeVolume, VolumeData, VolumeHandle};
+use crate::volume::{
+    channel_of, check_time_of, PlumeFilter, PlumeVolume, VolumeData, VolumeHandle,
+};
 
 /// One channel of a volume under a filter. Opaque; reference-counted; holds a reference to
 /// its volume; immutable, so it may be used from many threads at once.
@@ -53,12 +55,24 @@ impl SamplerData {
         }
         Ok(())
     }
-    fn eval(&self, p: Vec3, out: &mut [f32]) {
+    fn eval(&self, p: Vec3, time: f32, out: &mut [f32]) {
         let c = self.channel();
         let h = c.world_to_walk(p.as_dvec3(), self.lookup, self.volume.volume.center());
+        if let Some(t) = self.temporal() {
+            // The curves live on the density's grid: the same walk point.
+            out[0] = t.sample_walk(h, self.lookup, time);
+            return;
+        }
         for (k, o) in out.iter_mut().enumerate().take(self.comps()) {
             *o = c.sample_walk(h, self.lookup, k);
         }
+    }
+    /// The time-resolved channel this sampler reads, if any.
+    fn temporal(&self) -> Option<&volume_core::temporal::TemporalChannel> {
+        self.volume
+            .temporal
+            .as_ref()
+            .filter(|t| t.kind() == self.kind)
     }
 }
 
@@ -70,14 +84,6 @@ pub(crate) fn finite3(p: &[f32; 3], argument: &str) -> Result<Vec3> {
             "{argument} = ({}, {}, {}) is not finite",
             p[0], p[1], p[2]
         )))
-    }
-}
-
-pub(crate) fn check_time(time: f32, argument: &str) -> Result<()> {
-    if time.is_finite() {
-        Ok(())
-    } else {
-        Err(Error::invalid(format!("{argument} = {time} is not finite")))
     }
 }
 
@@ -141,8 +147,9 @@ pub unsafe extern "C" fn plume_sampler_release(sampler: *const PlumeSampler) -> 
 
 /// The channel's value at world point `point` and time `time`: `out_count` must be at least
 /// the channel's components (1, or 3 for velocity). Outside the data the value is 0.
-/// Volumes without time-resolved channels (every asset of format version 1) hold the same
-/// values at every time; `time` must still be finite.
+/// `time` is in frames from the cached frame: a time-resolved asset (`plume convert
+/// --shutter`) evaluates its density curves there and refuses a time outside its shutter;
+/// other volumes hold the same values at every finite time.
 ///
 /// # Safety
 /// `sampler` is NULL or a handle plume returned; `point` is NULL or 3 floats; `out_values`
@@ -158,18 +165,23 @@ pub unsafe extern "C" fn plume_sampler_sample(
     guard("plume_sampler_sample", || {
         let s = SamplerHandle::get(sampler.cast(), "sampler")?;
         let p = finite3(arg(point, "point")?, "point")?;
-        check_time(time, "time")?;
+        check_time_of(&s.volume, time, "time")?;
         if out_values.is_null() {
             return Err(Error::null("out_values"));
         }
         s.check_count(out_count)?;
-        s.eval(p, std::slice::from_raw_parts_mut(out_values, s.comps()));
+        s.eval(
+            p,
+            time,
+            std::slice::from_raw_parts_mut(out_values, s.comps()),
+        );
         Ok(())
     })
 }
 
 /// `count` points at once: `points` holds `3·count` floats (x, y, z per point), `times`
-/// `count` floats or NULL (time 0 for all), `out_values` room for `out_count ≥
+/// `count` floats or NULL (time 0 for all; for a time-resolved volume 0 must lie in its
+/// shutter), `out_values` room for `out_count ≥
 /// count·components` floats (point-major). All inputs are checked before anything is
 /// written.
 ///
@@ -212,15 +224,25 @@ pub unsafe extern "C" fn plume_sampler_sample_n(
                 i / 3
             )));
         }
-        if !times.is_null() {
-            let ts = std::slice::from_raw_parts(times, count);
-            if let Some(i) = ts.iter().position(|x| !x.is_finite()) {
-                return Err(Error::invalid(format!("times[{i}] is not finite")));
-            }
+        let ts: &[f32] = if times.is_null() {
+            &[]
+        } else {
+            std::slice::from_raw_parts(times, count)
+        };
+        for (i, &t) in ts.iter().enumerate() {
+            check_time_of(&s.volume, t, &format!("times[{i}]"))?;
+        }
+        if ts.is_empty() {
+            check_time_of(&s.volume, 0.0, "times (NULL: time 0)")?;
         }
         let o = std::slice::from_raw_parts_mut(out_values, need);
-        for (p, o) in pts.chunks_exact(3).zip(o.chunks_exact_mut(s.comps())) {
-            s.eval(Vec3::new(p[0], p[1], p[2]), o);
+        for (k, (p, o)) in pts
+            .chunks_exact(3)
+            .zip(o.chunks_exact_mut(s.comps()))
+            .enumerate()
+        {
+            let t = ts.get(k).copied().unwrap_or(0.0);
+            s.eval(Vec3::new(p[0], p[1], p[2]), t, o);
         }
         Ok(())
     })

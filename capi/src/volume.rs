@@ -8,6 +8,7 @@ use std::sync::{Arc, OnceLock};
 
 use glam::{DVec3, IVec3};
 use volume_core::bounds::CellBounds;
+use volume_core::temporal::TemporalChannel;
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid};
 use volume_core::{Asset, ChannelKind, Lookup, Volume, VoxelCenter};
 
@@ -126,6 +127,10 @@ pub struct PlumeChannelInfo {
 /// What a volume handle holds.
 pub(crate) struct VolumeData {
     pub volume: Volume,
+    /// Time-resolved density (an asset converted with `plume convert --shutter`): samplers
+    /// and trackers evaluate it at the call's time; every structure bounds it over the
+    /// shutter.
+    pub temporal: Option<TemporalChannel>,
     /// Structures from the asset, by [`PlumeStructure`] index; the rest built on first use.
     structures: [OnceLock<Structure>; 3],
     /// Per channel (by `PlumeChannel`): value min and max over active voxels.
@@ -147,7 +152,11 @@ pub(crate) fn kind_index(k: ChannelKind) -> usize {
 }
 
 impl VolumeData {
-    pub fn new(volume: Volume, stored: Vec<Structure>) -> VolumeData {
+    pub fn new(
+        volume: Volume,
+        stored: Vec<Structure>,
+        temporal: Option<TemporalChannel>,
+    ) -> VolumeData {
         let structures: [OnceLock<Structure>; 3] = Default::default();
         for s in stored {
             let i = match s {
@@ -169,6 +178,7 @@ impl VolumeData {
         }
         VolumeData {
             volume,
+            temporal,
             structures,
             ranges,
         }
@@ -183,7 +193,14 @@ impl VolumeData {
             ))
         })?;
         Ok(cell.get_or_init(|| {
-            let cells = CellBounds::new(&self.volume);
+            let over_time = self
+                .temporal
+                .as_ref()
+                .and_then(|t| t.bounds_volumes(&self.volume).ok());
+            let cells = match over_time {
+                Some((max, min)) => CellBounds::over_time(&max, &min),
+                None => CellBounds::new(&self.volume),
+            };
             match i {
                 0 => Structure::Global(GlobalBound::build(&cells)),
                 1 => Structure::SuperVoxel(SuperVoxelGrid::build(&cells, 8)),
@@ -266,7 +283,10 @@ pub unsafe extern "C" fn plume_volume_open(
         *o = std::ptr::null_mut();
         let path = c_path(path, "path")?;
         let asset = Asset::read(path).map_err(|e| Error::new(PlumeStatus::Io, e.to_string()))?;
-        publish(VolumeData::new(asset.volume, asset.structures), o);
+        publish(
+            VolumeData::new(asset.volume, asset.structures, asset.temporal),
+            o,
+        );
         Ok(())
     })
 }
@@ -361,7 +381,7 @@ fn open_vdb(
     settings.map = settings.map.only(&keep);
     let (volume, _) = vdb_frame::load_frame(path, &settings)
         .map_err(|e| Error::new(PlumeStatus::Io, e.to_string()))?;
-    Ok(VolumeData::new(volume, Vec::new()))
+    Ok(VolumeData::new(volume, Vec::new(), None))
 }
 
 #[cfg(not(feature = "vdb"))]
@@ -469,6 +489,22 @@ pub unsafe extern "C" fn plume_volume_channel_info(
         };
         Ok(())
     })
+}
+
+/// An error unless `time` is finite and, for a time-resolved volume, within its shutter.
+pub(crate) fn check_time_of(v: &VolumeData, time: f32, argument: &str) -> Result<()> {
+    if !time.is_finite() {
+        return Err(Error::invalid(format!("{argument} = {time} is not finite")));
+    }
+    if let Some(t) = &v.temporal {
+        let [a, b] = t.shutter();
+        if !(a..=b).contains(&time) {
+            return Err(Error::invalid(format!(
+                "{argument} = {time} lies outside the shutter [{a}, {b}] the volume was converted for"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Unused-argument check shared by the other modules: a channel the volume has.

@@ -499,3 +499,146 @@ fn a_vdb_frame_opened_through_the_abi_matches_its_asset() {
         plume::plume_volume_release(a);
     }
 }
+
+/// A time-resolved asset through the ABI: samplers evaluate the curves at the call's time,
+/// the trackers see the density at the ray's time, and a time outside the asset's shutter
+/// is an error.
+#[test]
+fn a_time_resolved_asset_is_sampled_and_tracked_at_the_calls_time() {
+    use volume_core::temporal::{advect_channel, AdvectSettings, Tolerance};
+    let dir = scratch("temporal");
+    let vdb = root().join("data/explosion/fluid_data_0007.vdb");
+    let (volume, _) =
+        vdb_frame::load_frame(&vdb, &vdb_frame::FrameSettings::default()).expect("frame 7");
+    let scale = (volume
+        .channel(ChannelKind::Velocity)
+        .expect("velocity")
+        .transform()
+        .voxel_size()
+        .x
+        * 0.1
+        * 25.0
+        / 24.0) as f32;
+    let settings = AdvectSettings {
+        shutter: [-0.25, 0.25],
+        sub_frames: 9,
+        max_step_voxels: 1.0,
+        scale,
+        tolerance: Tolerance {
+            absolute: 1e-4,
+            relative: 0.01,
+        },
+    };
+    let (tc, _) = advect_channel(&volume, ChannelKind::Density, &settings).expect("advect");
+    let (max, min) = tc.bounds_volumes(&volume).expect("bounds");
+    let kd = KdTree::build(&CellBounds::over_time(&max, &min), KdParams::default());
+    let path = dir.join("explosion_0007_blur.plume");
+    Asset {
+        volume: volume.clone(),
+        structures: vec![Structure::KdTree(kd.clone())],
+        temporal: Some(tc.clone()),
+        metadata: vec![],
+    }
+    .write(&path)
+    .expect("write");
+    let cpath = std::ffi::CString::new(path.display().to_string()).expect("path");
+    // SAFETY: valid pointers; handles released at the end.
+    unsafe {
+        let mut v = std::ptr::null_mut();
+        assert_eq!(
+            plume::plume_volume_open(cpath.as_ptr(), &mut v),
+            plume::PlumeStatus::Ok
+        );
+        let mut info = std::mem::zeroed::<plume::PlumeVolumeInfo>();
+        plume::plume_volume_info(v, &mut info);
+        let mut s = std::ptr::null_mut();
+        assert_eq!(
+            plume::plume_sampler_create(v, 0, 1, &mut s),
+            plume::PlumeStatus::Ok
+        );
+        let (lo, hi) = (
+            Vec3::from_array(info.world_min),
+            Vec3::from_array(info.world_max),
+        );
+        let mut rng = Pcg32::new(5, 1);
+        let mut moved = 0;
+        for _ in 0..2000 {
+            let p = lo + (hi - lo) * Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+            let time = -0.25 + 0.5 * rng.next_f32();
+            let mut x = 0.0f32;
+            assert_eq!(
+                plume::plume_sampler_sample(s, &p.to_array(), time, &mut x, 1),
+                plume::PlumeStatus::Ok
+            );
+            let want = tc.sample_world(p.as_dvec3(), volume.lookup(), volume.center(), time);
+            assert_eq!(x.to_bits(), want.to_bits(), "at {p} t {time}");
+            let still = volume
+                .channel(ChannelKind::Density)
+                .expect("density")
+                .sample_world(p.as_dvec3(), volume.lookup(), volume.center(), 0);
+            moved += ((x - still).abs() > 1e-3) as u32;
+        }
+        assert!(moved > 20, "only {moved} of 2000 samples moved");
+        let mut x = 0.0f32;
+        assert_eq!(
+            plume::plume_sampler_sample(s, &lo.to_array(), 0.5, &mut x, 1),
+            plume::PlumeStatus::InvalidArgument
+        );
+        // Transmittance at the ray's time: the Rust-side MovingRay with the same numbers.
+        let c = 0.5 * (lo + hi);
+        let ray = plume::PlumeRay {
+            origin: [c.x, lo.y - 1.0, c.z],
+            dir: [0.0, 1.0, 0.0],
+            t_min: 0.0,
+            t_max: f32::INFINITY,
+            time: 0.2,
+        };
+        let medium = plume::PlumeMedium {
+            sigma_t: 25.0,
+            mix: plume::PlumeMix {
+                density: 1.0,
+                flame: 0.0,
+            },
+        };
+        let mut r = std::mem::zeroed::<plume::PlumeRandom>();
+        plume::plume_random_seed(&mut r, 9, 4);
+        let mut e = std::mem::zeroed::<plume::PlumeEstimate>();
+        assert_eq!(
+            plume::plume_transmittance(v, 2, 0, &medium, &ray, &mut r, &mut e),
+            plume::PlumeStatus::Ok
+        );
+        let world = WorldRay {
+            origin: Vec3::from_array(ray.origin).as_dvec3(),
+            dir: DVec3::Y,
+        };
+        let walk = volume.walk_ray(&world).expect("walk");
+        let ext = Extinction {
+            volume: &volume,
+            mix: Mix::DENSITY,
+            sigma: 25.0,
+        };
+        let structure = Structure::KdTree(kd);
+        let m = integrator::motion::MovingRay {
+            motion: integrator::motion::Motion::Resolved(&tc),
+            single: SingleRay::new(&structure, &ext, &walk),
+            world,
+            dt: 0.2,
+        };
+        let want = residual_ratio_tracking_in(
+            &m,
+            Control::Zero,
+            0.0,
+            f32::INFINITY,
+            &mut Pcg32::new(9, 4),
+        );
+        assert_eq!(e.value.to_bits(), want.value.to_bits());
+        assert!(e.value < 0.99, "the ray misses the smoke: T = {}", e.value);
+        let late = plume::PlumeRay { time: 0.3, ..ray };
+        assert_eq!(
+            plume::plume_transmittance(v, 2, 0, &medium, &late, &mut r, &mut e),
+            plume::PlumeStatus::InvalidArgument
+        );
+        plume::plume_sampler_release(s);
+        plume::plume_volume_release(v);
+    }
+}
