@@ -108,3 +108,28 @@ pub(crate) unsafe fn arg<'a, T>(p: *const T, name: &str) -> Result<&'a T> {
 pub(crate) unsafe fn out<'a, T>(p: *mut T, name: &str) -> Result<&'a mut T> {
     p.as_mut().ok_or_else(|| Error::null(name))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn message() -> String {
+        // SAFETY: plume_last_error returns a valid NUL-terminated string.
+        unsafe { std::ffi::CStr::from_ptr(plume_last_error()) }
+            .to_string_lossy()
+            .into_owned()
+    }
+
+    #[test]
+    fn a_panic_becomes_an_internal_status_and_a_message_not_an_unwind() {
+        let s = guard("plume_test", || -> Result<()> { panic!("boom {}", 7) });
+        assert_eq!(s, PlumeStatus::Internal);
+        assert!(message().contains("plume_test: internal error") && message().contains("boom 7"));
+        let s = guard("plume_test", || Err(Error::invalid("bad x")));
+        assert_eq!(s, PlumeStatus::InvalidArgument);
+        assert_eq!(message(), "plume_test: bad x");
+        assert_eq!(guard("plume_test", || Ok(())), PlumeStatus::Ok);
+        // A success leaves the last error as it was.
+        assert_eq!(message(), "plume_test: bad x");
+    }
+}
