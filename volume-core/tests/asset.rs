@@ -277,3 +277,33 @@ fn inconsistent_contents_are_refused_even_when_resealed() {
         }
     }
 }
+
+#[test]
+fn half_precision_curves_round_trip_exactly_in_fewer_bytes() {
+    let full = asset();
+    let half = Asset {
+        temporal: full.temporal.as_ref().map(|t| t.to_half().expect("half")),
+        ..full.clone()
+    };
+    let (a, b) = (full.to_bytes(), half.to_bytes());
+    assert_eq!(Asset::from_bytes(&b).as_ref(), Ok(&half));
+    let tden = |bytes: &[u8]| {
+        sections(bytes)
+            .iter()
+            .find(|s| s.0 == "TDEN")
+            .map(|s| s.2)
+            .expect("TDEN")
+    };
+    assert!(tden(&b) < tden(&a) * 2 / 3, "{} vs {}", tden(&b), tden(&a));
+    // Rounded values stay within half precision of the originals.
+    let (tf, th) = (
+        full.temporal.as_ref().expect("temporal"),
+        half.temporal.as_ref().expect("temporal"),
+    );
+    for ((v, c), (w, d)) in tf.curves().zip(th.curves()) {
+        assert_eq!(v, w);
+        for (x, y) in c.iter().zip(d) {
+            assert!((x.1 - y.1).abs() <= x.1.abs() * 2f32.powi(-11) + 1e-7);
+        }
+    }
+}

@@ -88,6 +88,10 @@ pub struct Args {
     /// RDP tolerance of the curves, relative (plus 1e-4 absolute).
     #[arg(long, default_value_t = 0.01)]
     pub rdp_tolerance: f32,
+    /// Storage of the curves' samples: f16 (4 bytes a sample; values within 0.05% of
+    /// themselves) or f32.
+    #[arg(long, default_value = "f16", value_parser = ["f16", "f32"])]
+    pub curve_precision: String,
     /// Simulation time units per frame (Mantaflow at 24 fps: 0.1 · 25 / 24); the velocity
     /// grid is in its voxels per time unit.
     #[arg(long, default_value_t = 0.1 * 25.0 / 24.0)]
@@ -244,6 +248,12 @@ fn convert_frame(
             };
             let (tc, report) = advect_channel(&volume, ChannelKind::Density, &settings)
                 .map_err(|e| format!("{}: --shutter: {e}", path.display()))?;
+            let tc = if a.curve_precision == "f16" {
+                tc.to_half()
+                    .map_err(|e| format!("{}: --shutter: {e}", path.display()))?
+            } else {
+                tc
+            };
             metadata.push((
                 "build_seconds.temporal".into(),
                 format!("{:.4}", t.elapsed().as_secs_f64()),

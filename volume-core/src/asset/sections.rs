@@ -472,23 +472,49 @@ fn encode_temporal(t: &TemporalChannel) -> Vec<u8> {
     o.f32(shutter[1]);
     o.f32(error.0);
     o.f64(error.1);
-    let c = encode_channel(max);
+    // Half precision when every sample (hence every maximum) is exact in it.
+    let half = t.is_half();
+    o.u32(half as u32);
+    let c = if half {
+        encode_channel(&max.with_precision(crate::brick::Precision::F16))
+    } else {
+        encode_channel(max)
+    };
     o.array(&c, |o, b| o.buf.push(*b));
     o.array(offsets, |o, x| o.u32(*x));
-    o.array(samples, |o, (t, v)| {
-        o.f32(*t);
-        o.f32(*v);
-    });
+    if half {
+        o.array(samples, |o, (t, v)| {
+            o.buf
+                .extend_from_slice(&f16::from_f32(*t).to_bits().to_le_bytes());
+            o.buf
+                .extend_from_slice(&f16::from_f32(*v).to_bits().to_le_bytes());
+        });
+    } else {
+        o.array(samples, |o, (t, v)| {
+            o.f32(*t);
+            o.f32(*v);
+        });
+    }
     o.buf
 }
 
 fn decode_temporal(i: &mut In<'_>) -> R<TemporalChannel> {
     let shutter = [i.f32("shutter open")?, i.f32("shutter close")?];
     let error = (i.f32("largest error")?, i.f64("mean error")?);
+    let half = match i.u32("sample precision")? {
+        0 => false,
+        1 => true,
+        x => return Err(bad(format!("unknown sample precision {x}"))),
+    };
     let bytes = i.array("maxima", 1, |i| i.u8("byte"))?;
-    let max = decode_channel(&mut In::new(&bytes))?;
+    let max = decode_channel(&mut In::new(&bytes))?.with_precision(crate::brick::Precision::F32);
     let offsets = i.array("offsets", 4, |i| i.u32("offset"))?;
-    let samples = i.array("samples", 8, |i| Ok((i.f32("time")?, i.f32("value")?)))?;
+    let samples = if half {
+        let h = |i: &mut In<'_>, what: &str| Ok(f16::from_bits(i.u16(what)?).to_f32());
+        i.array("samples", 4, |i| Ok((h(i, "time")?, h(i, "value")?)))?
+    } else {
+        i.array("samples", 8, |i| Ok((i.f32("time")?, i.f32("value")?)))?
+    };
     TemporalChannel::from_parts(shutter, max, offsets, samples, error).map_err(bad)
 }
 

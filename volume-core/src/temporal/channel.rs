@@ -7,6 +7,7 @@
 //! curve at the path's time.
 
 use glam::{DVec3, IVec3, Vec3};
+use half::f16;
 
 use crate::builder::{BuildError, ChannelBuilder, LeafInput, NonFinitePolicy};
 use crate::channel::{corners, floor_cell, trilinear, Channel, ChannelKind};
@@ -233,6 +234,51 @@ impl TemporalChannel {
             shutter,
             error,
         })
+    }
+
+    /// The same curves with times and values rounded to half precision (the asset then
+    /// stores 4 bytes a sample instead of 8): values move by at most 2⁻¹¹ of themselves
+    /// (0.05%, well inside a 1% tolerance), times stay sorted and within the shutter. The
+    /// bounds are rebuilt from the rounded curves, so they stay exact.
+    pub fn to_half(&self) -> Result<TemporalChannel, BuildError> {
+        let [open, close] = self.shutter;
+        let round = |x: f32| f16::from_f32(x).to_f32();
+        let mut samples = Vec::with_capacity(self.samples.len());
+        for &(t, v) in &self.samples {
+            samples.push((round(t).clamp(open, close), round(v).max(0.0)));
+        }
+        let mut max_of = Vec::new();
+        let mut min_of = Vec::new();
+        for (v, _) in self.max.active_voxels_iter() {
+            let Some(s) = self.max.value_slot(v) else {
+                continue;
+            };
+            let c = &samples[self.offsets[s] as usize..self.offsets[s + 1] as usize];
+            max_of.push((v, curve_max(c)));
+            min_of.push((v, curve_min(c)));
+        }
+        let key = |(v, _): &(IVec3, f32)| (brick_of(*v).to_array(), v.to_array());
+        max_of.sort_by_key(key);
+        min_of.sort_by_key(key);
+        let (kind, transform) = (self.kind(), *self.max.transform());
+        let max = bound_channel(kind, transform, max_of.into_iter())?;
+        let min = bound_channel(kind, transform, min_of.into_iter())?;
+        // Rebuilt bricks keep the voxels, so the slots (and the offsets) are the same.
+        let peak = samples.iter().map(|s| s.1).fold(0.0f32, f32::max);
+        Ok(TemporalChannel {
+            max,
+            min,
+            offsets: self.offsets.clone(),
+            samples,
+            shutter: self.shutter,
+            error: (self.error.0 + peak * 2f32.powi(-11), self.error.1),
+        })
+    }
+
+    /// Whether every sample is exact in half precision (how the asset stores them).
+    pub(crate) fn is_half(&self) -> bool {
+        let exact = |x: f32| f16::from_f32(x).to_f32() == x;
+        self.samples.iter().all(|&(t, v)| exact(t) && exact(v))
     }
 
     /// `volume` with its density replaced by the per-voxel maxima, and by the minima: what
