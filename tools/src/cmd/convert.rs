@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use volume_core::bounds::CellBounds;
-use volume_core::temporal::{advect_channel, AdvectSettings, Tolerance};
+use volume_core::temporal::{advect_channel_with, AdvectSettings, Tolerance};
 use volume_core::walk::{CameraFocus, GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid};
 use volume_core::{Asset, ChannelKind, Lookup, NonFinitePolicy, Precision, VoxelCenter};
 
@@ -170,6 +170,7 @@ fn convert_frame(
     out: &Path,
     a: &Args,
     s: &FrameSettings,
+    bar: Option<&indicatif::ProgressBar>,
 ) -> Result<Converted, CmdError> {
     let (volume, sources) = load_frame(path, s)?;
     let mut warnings = Vec::new();
@@ -246,8 +247,16 @@ fn convert_frame(
                     relative: a.rdp_tolerance,
                 },
             };
-            let (tc, report) = advect_channel(&volume, ChannelKind::Density, &settings)
-                .map_err(|e| format!("{}: --shutter: {e}", path.display()))?;
+            let progress = |done: u64, total: u64| {
+                if let Some(b) = bar {
+                    b.set_length(total);
+                    b.set_position(done);
+                    b.set_message("bricks advected");
+                }
+            };
+            let (tc, report) =
+                advect_channel_with(&volume, ChannelKind::Density, &settings, &progress)
+                    .map_err(|e| format!("{}: --shutter: {e}", path.display()))?;
             let tc = if a.curve_precision == "f16" {
                 tc.to_half()
                     .map_err(|e| format!("{}: --shutter: {e}", path.display()))?
@@ -408,8 +417,13 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
     let results: Vec<Result<Converted, String>> = jobs
         .par_iter()
         .map(|(inp, out)| {
-            let r = convert_frame(inp, out, a, &s).map_err(|e| e.to_string());
-            bar.inc(1);
+            // One frame: the bar follows its advection (the long part of `--shutter`).
+            let step = (!several).then_some(&bar);
+            let r = convert_frame(inp, out, a, &s, step).map_err(|e| e.to_string());
+            match bar.length().filter(|_| !several) {
+                Some(len) => bar.set_position(len),
+                None => bar.inc(1),
+            }
             r
         })
         .collect();

@@ -208,6 +208,17 @@ pub fn advect_channel(
     kind: ChannelKind,
     s: &AdvectSettings,
 ) -> Result<(TemporalChannel, AdvectReport), AdvectError> {
+    advect_channel_with(volume, kind, s, &|_, _| {})
+}
+
+/// [`advect_channel`] reporting progress: `progress(done, total)` in candidate bricks, from
+/// the worker threads (for a progress bar).
+pub fn advect_channel_with(
+    volume: &Volume,
+    kind: ChannelKind,
+    s: &AdvectSettings,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<(TemporalChannel, AdvectReport), AdvectError> {
     let [open, close] = s.shutter;
     if !(open.is_finite() && close.is_finite() && open <= close && open >= -1.0 && close <= 1.0) {
         return Err(AdvectError::BadShutter(open, close));
@@ -263,9 +274,15 @@ pub fn advect_channel(
     let set: Vec<(i32, i32, i32)> = set.into_iter().collect();
     report.candidates = set.len() as u64 * 512;
     // Each brick's voxels independently, in parallel; then in brick order.
+    let done = std::sync::atomic::AtomicU64::new(0);
+    let total = set.len() as u64;
     let per_brick: Vec<Vec<VoxelCurve>> = set
         .par_iter()
         .map(|&(bx, by, bz)| {
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if k % 64 == 0 || k == total {
+                progress(k, total);
+            }
             let o = IVec3::new(bx, by, bz) * 8;
             let mut out = Vec::new();
             for n in 0..512 {

@@ -9,8 +9,8 @@ mod channel;
 mod rdp;
 
 pub use advect::{
-    advect_channel, sub_frame_times, trace_back, AdvectError, AdvectReport, AdvectSettings,
-    ExtendedVelocity,
+    advect_channel, advect_channel_with, sub_frame_times, trace_back, AdvectError, AdvectReport,
+    AdvectSettings, ExtendedVelocity,
 };
 pub use channel::{TemporalChannel, VoxelCurve};
 pub use rdp::{compress, interpolate, Tolerance};
