@@ -3,7 +3,7 @@
 //! the ray's overlap with the volume once and skipping empty space. The iterator lives in
 //! caller-provided storage (no allocation per ray).
 
-use volume_core::walk::{MajorantWalk, StructureWalk};
+use volume_core::walk::{Interval, MajorantWalk, StructureWalk};
 use volume_core::{Mix, WorldRay};
 
 use crate::status::{arg, guard, out, Error, PlumeStatus, Result};
@@ -47,6 +47,18 @@ pub struct PlumeInterval {
     /// The field's mean over the region the interval crosses (a control for residual ratio
     /// tracking).
     pub mean: f32,
+}
+
+impl From<Interval> for PlumeInterval {
+    fn from(iv: Interval) -> PlumeInterval {
+        PlumeInterval {
+            t0: iv.t0,
+            t1: iv.t1,
+            majorant: iv.majorant,
+            minorant: iv.minorant,
+            mean: iv.mean,
+        }
+    }
 }
 
 /// Caller-provided storage for an interval iterator: put it on the stack, one per ray in
@@ -204,13 +216,7 @@ pub unsafe extern "C" fn plume_intervals_next(
         let state = &mut *state;
         match state.walk.next() {
             Some(iv) => {
-                *o = PlumeInterval {
-                    t0: iv.t0,
-                    t1: iv.t1,
-                    majorant: iv.majorant,
-                    minorant: iv.minorant,
-                    mean: iv.mean,
-                };
+                *o = iv.into();
                 *found = 1;
             }
             None => *found = 0,
@@ -253,13 +259,7 @@ pub unsafe extern "C" fn plume_intervals_collect(
                     format!("capacity = {capacity}: the ray has more intervals"),
                 ));
             }
-            *out_intervals.add(*count) = PlumeInterval {
-                t0: iv.t0,
-                t1: iv.t1,
-                majorant: iv.majorant,
-                minorant: iv.minorant,
-                mean: iv.mean,
-            };
+            *out_intervals.add(*count) = iv.into();
             *count += 1;
         }
         Ok(())

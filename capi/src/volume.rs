@@ -507,7 +507,7 @@ pub(crate) fn check_time_of(v: &VolumeData, time: f32, argument: &str) -> Result
     Ok(())
 }
 
-/// Unused-argument check shared by the other modules: a channel the volume has.
+/// Channel `channel` (a `PlumeChannel`) of `v`, or the error naming `argument`.
 pub(crate) fn channel_of<'a>(
     v: &'a VolumeData,
     channel: u32,

@@ -176,11 +176,10 @@ impl<W: MajorantWalk> RayMedium for MovingRay<'_, W> {
                 let h = self.single.ray.at(t);
                 let v = ext.volume;
                 // Flame, when weighted, stays as cached (only density is time-resolved).
-                let flame = match v.channel(ChannelKind::Flame) {
-                    Some(f) if ext.mix.weights[1] != 0.0 => {
-                        ext.mix.weights[1] * f.sample_walk(h, v.lookup(), 0)
-                    }
-                    _ => 0.0,
+                let w = ext.mix.weights[1];
+                let flame = match (w != 0.0).then(|| v.channel(ChannelKind::Flame)).flatten() {
+                    Some(f) => w * f.sample_walk(h, v.lookup(), 0),
+                    None => 0.0,
                 };
                 ext.sigma * (ext.mix.weights[0] * tc.sample_walk(h, v.lookup(), self.dt) + flame)
             }

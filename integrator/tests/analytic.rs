@@ -4,7 +4,8 @@
 mod common;
 
 use common::{
-    along_x, cube, filled, grey, luminance, mean_and_error, scene, settings, walks, with_voxels,
+    along_x, camera, cube, filled, grey, luminance, mean_and_error, scene, settings, walks,
+    with_voxels,
 };
 use glam::DVec3;
 use integrator::camera::Camera;
@@ -173,15 +174,7 @@ fn furnace(
                     sigma_t,
                     ..grey(4.0, 1.0, g)
                 },
-                Camera::look_at(
-                    DVec3::new(0.5, -1.5, 0.5),
-                    DVec3::new(0.5, 0.5, 0.5),
-                    DVec3::Z,
-                    40.0,
-                    16,
-                    16,
-                )
-                .expect("camera"),
+                camera([0.5, -1.5, 0.5], [0.5, 0.5, 0.5], 40.0, 16, 16),
                 1.0,
             )
         },
@@ -465,15 +458,7 @@ fn single_scattering_from_a_point_or_sphere_light_matches_quadrature() {
     };
     // Like `along_x`, with a footprint so narrow (10⁻⁵) that even the light 0.1 from the ray
     // looks the same from every pixel: the pixels' spread is then the estimator's noise.
-    let camera = Camera::look_at(
-        DVec3::new(-1000.0, 0.5, 0.5),
-        DVec3::new(0.5, 0.5, 0.5),
-        DVec3::Z,
-        1e-6,
-        4,
-        4,
-    )
-    .expect("camera");
+    let camera = camera([-1000.0, 0.5, 0.5], [0.5, 0.5, 0.5], 1e-6, 4, 4);
     for z in [1.5f64, 0.6] {
         let truth = truth(z);
         let mut spread = Vec::new();
@@ -537,15 +522,7 @@ fn a_constant_map_with_mis_matches_the_constant_sky_by_phase_sampling() {
                 &v,
                 &kd,
                 grey(3.0, 0.8, 0.5),
-                Camera::look_at(
-                    DVec3::new(0.5, -1.5, 0.5),
-                    DVec3::new(0.5, 0.5, 0.5),
-                    DVec3::Z,
-                    40.0,
-                    8,
-                    8,
-                )
-                .expect("camera"),
+                camera([0.5, -1.5, 0.5], [0.5, 0.5, 0.5], 40.0, 8, 8),
                 sky,
             )
         };
@@ -675,15 +652,7 @@ fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
         ..grey(2.0, 0.8, 0.3)
     };
     let emitter = integrator::emitters::EmissionSampler::build(&v, &medium).expect("emitter");
-    let camera = Camera::look_at(
-        DVec3::new(0.5, -1.2, 0.5),
-        DVec3::new(0.5, 0.5, 0.5),
-        DVec3::Z,
-        50.0,
-        8,
-        8,
-    )
-    .expect("camera");
+    let camera = camera([0.5, -1.2, 0.5], [0.5, 0.5, 0.5], 50.0, 8, 8);
     let image = |est: E| {
         let mut s = scene(&v, &kd, medium.clone(), camera, 0.0);
         s.emission = est;

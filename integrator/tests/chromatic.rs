@@ -5,11 +5,10 @@
 mod common;
 
 use common::{
-    along_x, assert_xyz_agree, assert_xyz_near, cube, grey, mean_xyz, scene, settings, walks,
-    with_voxels,
+    along_x, assert_xyz_agree, assert_xyz_near, camera, cube, grey, mean_xyz, scene, settings,
+    walks, with_voxels,
 };
 use glam::DVec3;
-use integrator::camera::Camera;
 use integrator::render::{render, Coefficient, Medium, Scene, Tracking};
 use integrator::spectrum::{cmf, d65};
 
@@ -80,15 +79,7 @@ fn hero_mis_agrees_with_single_wavelength_paths_in_a_scattering_chromatic_medium
     // the hero, MIS over the wavelengths) against N = 1 (every wavelength its own flight).
     let v = cube(1.0, 1.0);
     let (kd, voxels) = walks(&v);
-    let camera = Camera::look_at(
-        DVec3::new(0.5, -1.5, 0.5),
-        DVec3::new(0.5, 0.5, 0.5),
-        DVec3::Z,
-        40.0,
-        8,
-        8,
-    )
-    .expect("camera");
+    let camera = camera([0.5, -1.5, 0.5], [0.5, 0.5, 0.5], 40.0, 8, 8);
     let image = |n: usize, seed: u64| {
         let scene = with_voxels(
             Scene {
@@ -162,15 +153,7 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
             &format!("{choice:?}, decomposition {decompose} vs analytic"),
         );
     }
-    let camera = Camera::look_at(
-        DVec3::new(0.5, -1.5, 0.5),
-        DVec3::new(0.5, 0.5, 0.5),
-        DVec3::Z,
-        40.0,
-        8,
-        8,
-    )
-    .expect("camera");
+    let camera = camera([0.5, -1.5, 0.5], [0.5, 0.5, 0.5], 40.0, 8, 8);
     let medium = Medium {
         sigma_t: Coefficient::table(&[400.0, 700.0], &[1.0, 6.0]).expect("table"),
         albedo: Coefficient::reflectance([0.9, 0.7, 0.5]),

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{assert_xyz_agree, grey, mean_xyz, scene, settings, tiles};
+use common::{assert_xyz_agree, camera, grey, mean_xyz, scene, settings, tiles};
 use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::render::{render, Instance, Scene};
@@ -61,15 +61,7 @@ fn overlapping_instances_render_like_their_summed_density() {
     let b2 = slab(4, 8, |_| 1.0);
     let sum2 = slab(4, 8, |_| 2.0);
     let (ka, kb, ks, ka2, kb2, ks2) = (kd(&a), kd(&b), kd(&sum), kd(&a2), kd(&b2), kd(&sum2));
-    let camera = Camera::look_at(
-        DVec3::new(0.75, -2.0, 0.5),
-        DVec3::new(0.75, 0.5, 0.5),
-        DVec3::Z,
-        40.0,
-        8,
-        8,
-    )
-    .expect("camera");
+    let camera = camera([0.75, -2.0, 0.5], [0.75, 0.5, 0.5], 40.0, 8, 8);
     let sun = integrator::light::Sun::new(DVec3::new(0.5, -0.4, 1.0), 5800.0, 2.0);
     let image = |s: Scene<'_, KdTree>, seed: u64| {
         let s = Scene { sun, ..s };

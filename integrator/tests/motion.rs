@@ -5,8 +5,7 @@
 
 mod common;
 
-use common::{grey, scene, settings, tiles, tiles_sized};
-use glam::DVec3;
+use common::{camera, grey, scene, settings, tiles, tiles_sized};
 use integrator::camera::Camera;
 use integrator::motion::{EulerianMotion, Motion};
 use integrator::render::render;
@@ -24,15 +23,7 @@ fn a_cube_at_constant_velocity_averages_its_transmittance_over_the_shutter() {
     let v = moving_cube();
     let kd = KdTree::build(&CellBounds::new(&v), KdParams::default());
     let motion = EulerianMotion::new(&v, 0.5, 1.0 / 64.0).expect("velocity");
-    let camera = Camera::look_at(
-        DVec3::new(-1000.0, 0.1, 0.5),
-        DVec3::new(0.5, 0.1, 0.5),
-        DVec3::Z,
-        1e-6,
-        4,
-        4,
-    )
-    .expect("camera");
+    let camera = camera([-1000.0, 0.1, 0.5], [0.5, 0.1, 0.5], 1e-6, 4, 4);
     let alpha = |shutter: (f32, f32), moving: bool| {
         let mut s = scene(&v, &kd, grey(1.5, 0.5, 0.0), camera, 1.0);
         if moving {
@@ -91,15 +82,7 @@ fn film_alpha(
 }
 
 fn side_camera(y: f64) -> Camera {
-    Camera::look_at(
-        DVec3::new(-1000.0, y, 0.5),
-        DVec3::new(0.5, y, 0.5),
-        DVec3::Z,
-        1e-6,
-        4,
-        4,
-    )
-    .expect("camera")
+    camera([-1000.0, y, 0.5], [0.5, y, 0.5], 1e-6, 4, 4)
 }
 
 #[test]

@@ -217,3 +217,16 @@ pub fn assert_xyz_agree(a: &([f64; 3], [f64; 3]), b: &([f64; 3], [f64; 3]), what
         );
     }
 }
+
+/// A pinhole camera at `eye` looking at `at`, z up, `fov` degrees, `width`×`height` pixels.
+pub fn camera(eye: [f64; 3], at: [f64; 3], fov: f64, width: u32, height: u32) -> Camera {
+    Camera::look_at(
+        DVec3::from_array(eye),
+        DVec3::from_array(at),
+        DVec3::Z,
+        fov,
+        width,
+        height,
+    )
+    .expect("camera")
+}

@@ -309,25 +309,9 @@ impl TemporalChannel {
 
     /// A static channel of the field at `time` (every voxel's curve evaluated there).
     pub fn frozen(&self, time: f32) -> Result<Channel, BuildError> {
-        let curves = self
-            .curves()
-            .map(|(v, c)| VoxelCurve {
-                voxel: v,
-                samples: vec![(time, interpolate(c, time))],
-            })
-            .collect();
-        let exact = Tolerance {
-            absolute: 0.0,
-            relative: 0.0,
-        };
-        let t = TemporalChannel::from_curves(
-            self.kind(),
-            *self.max.transform(),
-            curves,
-            exact,
-            [time, time],
-        )?;
-        Ok(t.max)
+        // Active voxels come brick by brick, as `bound_channel` takes them.
+        let values = self.curves().map(|(v, c)| (v, interpolate(c, time)));
+        bound_channel(self.kind(), *self.max.transform(), values)
     }
 
     /// Stored `(time, value)` samples over all voxels.

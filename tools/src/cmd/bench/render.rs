@@ -34,8 +34,7 @@ pub(super) fn render_efficiency(
         s
     };
     let reference = render_film(path, &with("delta", "kdtree", reference_spp, 1000), false)?;
-    let n = reference.film.xyz.len();
-    let ref_rgb: Vec<[f32; 3]> = (0..n).map(|i| reference.film.rgb(i)).collect();
+    let ref_rgb = super::film_rgb(&reference);
     println!(
         "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (delta, kd-tree; {:.1} s); {} threads",
         path.display(),
@@ -60,14 +59,7 @@ pub(super) fn render_efficiency(
             continue; // emission is gathered by delta tracking only
         }
         let r = render_film(path, &with(tracking, structure, spp, 1), false)?;
-        let mut se = 0.0f64;
-        for (i, rf) in ref_rgb.iter().enumerate() {
-            let c = r.film.rgb(i);
-            for k in 0..3 {
-                se += f64::from(c[k] - rf[k]).powi(2);
-            }
-        }
-        let rmse = (se / (3 * n) as f64).sqrt();
+        let rmse = super::rmse(&super::film_rgb(&r), &ref_rgb);
         let score = rmse * r.secs.sqrt();
         let b = *base.get_or_insert(score);
         let paths = r.stats.paths.max(1) as f64;
