@@ -419,7 +419,9 @@ extern "C" {
  * Emitted radiance per unit length at world point `point` for `count` wavelengths
  * `wavelengths_nm` into `out_radiance`. `sigma_a` holds the absorption coefficient per
  * density unit at each wavelength (needed, and read, only with `weight` 1; else may be
- * NULL). Lookups use the volume's filter.
+ * NULL). Lookups use the volume's filter. `time` is in frames from the cached frame: a
+ * time-resolved volume's flame, temperature and density are read there (it must lie within
+ * the volume's shutter); a static volume's do not depend on it.
  *
  * # Safety
  * `volume` is NULL or a handle plume returned; arrays hold `count` floats.

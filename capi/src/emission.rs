@@ -36,7 +36,9 @@ pub struct PlumeEmission {
 /// Emitted radiance per unit length at world point `point` for `count` wavelengths
 /// `wavelengths_nm` into `out_radiance`. `sigma_a` holds the absorption coefficient per
 /// density unit at each wavelength (needed, and read, only with `weight` 1; else may be
-/// NULL). Lookups use the volume's filter.
+/// NULL). Lookups use the volume's filter. `time` is in frames from the cached frame: a
+/// time-resolved volume's flame, temperature and density are read there (it must lie within
+/// the volume's shutter); a static volume's do not depend on it.
 ///
 /// # Safety
 /// `volume` is NULL or a handle plume returned; arrays hold `count` floats.
@@ -131,9 +133,12 @@ pub unsafe extern "C" fn plume_emission(
         );
         let vol = &v.volume;
         let (lookup, center) = (vol.lookup(), vol.center());
-        let at = |k: ChannelKind| {
-            vol.channel(k)
-                .map_or(0.0, |c| c.sample_world(p, lookup, center, 0))
+        // Time-resolved channels (flame and temperature move with the smoke) at `time`.
+        let at = |k: ChannelKind| match v.temporal.as_ref().and_then(|t| t.get(k)) {
+            Some(t) => t.sample_world(p, lookup, center, time),
+            None => vol
+                .channel(k)
+                .map_or(0.0, |c| c.sample_world(p, lookup, center, 0)),
         };
         let flame = at(ChannelKind::Flame);
         let heat = if em.needs_temperature() {

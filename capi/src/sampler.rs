@@ -59,7 +59,7 @@ impl SamplerData {
         let c = self.channel();
         let h = c.world_to_walk(p.as_dvec3(), self.lookup, self.volume.volume.center());
         if let Some(t) = self.temporal() {
-            // The curves live on the density's grid: the same walk point.
+            // The curves live on their channel's grid: the same walk point.
             out[0] = t.sample_walk(h, self.lookup, time);
             return;
         }
@@ -69,10 +69,7 @@ impl SamplerData {
     }
     /// The time-resolved channel this sampler reads, if any.
     fn temporal(&self) -> Option<&volume_core::temporal::TemporalChannel> {
-        self.volume
-            .temporal
-            .as_ref()
-            .filter(|t| t.kind() == self.kind)
+        self.volume.temporal.as_ref().and_then(|t| t.get(self.kind))
     }
 }
 

@@ -8,7 +8,7 @@ use std::sync::{Arc, OnceLock};
 
 use glam::{DVec3, IVec3};
 use volume_core::bounds::CellBounds;
-use volume_core::temporal::TemporalChannel;
+use volume_core::temporal::TemporalSet;
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid};
 use volume_core::{Asset, ChannelKind, Lookup, Volume, VoxelCenter};
 
@@ -127,10 +127,10 @@ pub struct PlumeChannelInfo {
 /// What a volume handle holds.
 pub(crate) struct VolumeData {
     pub volume: Volume,
-    /// Time-resolved density (an asset converted with `plume convert --shutter`): samplers
-    /// and trackers evaluate it at the call's time; every structure bounds it over the
-    /// shutter.
-    pub temporal: Option<TemporalChannel>,
+    /// Time-resolved channels (an asset converted with `plume convert --shutter`): samplers,
+    /// trackers and emission evaluate them at the call's time; every structure bounds the
+    /// extinction over the shutter.
+    pub temporal: Option<TemporalSet>,
     /// Structures from the asset, by [`PlumeStructure`] index; the rest built on first use.
     structures: [OnceLock<Structure>; 3],
     /// Per channel (by `PlumeChannel`): value min and max over active voxels.
@@ -155,7 +155,7 @@ impl VolumeData {
     pub fn new(
         volume: Volume,
         stored: Vec<Structure>,
-        temporal: Option<TemporalChannel>,
+        temporal: Option<TemporalSet>,
     ) -> VolumeData {
         let structures: [OnceLock<Structure>; 3] = Default::default();
         for s in stored {

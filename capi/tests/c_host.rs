@@ -505,7 +505,7 @@ fn a_vdb_frame_opened_through_the_abi_matches_its_asset() {
 /// is an error.
 #[test]
 fn a_time_resolved_asset_is_sampled_and_tracked_at_the_calls_time() {
-    use volume_core::temporal::{advect_channel, AdvectSettings, Tolerance};
+    use volume_core::temporal::{advect_channels, AdvectSettings, Tolerance};
     let dir = scratch("temporal");
     let vdb = root().join("data/explosion/fluid_data_0007.vdb");
     let (volume, _) =
@@ -529,14 +529,21 @@ fn a_time_resolved_asset_is_sampled_and_tracked_at_the_calls_time() {
             relative: 0.01,
         },
     };
-    let (tc, _) = advect_channel(&volume, ChannelKind::Density, &settings).expect("advect");
-    let (max, min) = tc.bounds_volumes(&volume).expect("bounds");
+    let kinds = [
+        ChannelKind::Density,
+        ChannelKind::Flame,
+        ChannelKind::Temperature,
+    ];
+    let (set, _) = advect_channels(&volume, &kinds, &settings, &|_, _| {}).expect("advect");
+    let tc = set.get(ChannelKind::Density).expect("density").clone();
+    let flame = set.get(ChannelKind::Flame).expect("flame").clone();
+    let (max, min) = set.bounds_volumes(&volume).expect("bounds");
     let kd = KdTree::build(&CellBounds::over_time(&max, &min), KdParams::default());
     let path = dir.join("explosion_0007_blur.plume");
     Asset {
         volume: volume.clone(),
         structures: vec![Structure::KdTree(kd.clone())],
-        temporal: Some(tc.clone()),
+        temporal: Some(set.clone()),
         metadata: vec![],
     }
     .write(&path)
@@ -579,6 +586,57 @@ fn a_time_resolved_asset_is_sampled_and_tracked_at_the_calls_time() {
             moved += ((x - still).abs() > 1e-3) as u32;
         }
         assert!(moved > 20, "only {moved} of 2000 samples moved");
+        // Emission reads the flame where it is at the call's time.
+        let em = plume::PlumeEmission {
+            weight: 0,
+            temperature: 0,
+            t_min: 1500.0,
+            t_max: 3000.0,
+            offset: 0.0,
+            scale: 1.0,
+            cutoff: 0.01,
+            intensity: 2.0,
+            normalize_at: 3000.0,
+            mix: plume::PlumeMix {
+                density: 1.0,
+                flame: 0.0,
+            },
+        };
+        let model = integrator::medium::Emission::with(
+            integrator::medium::EmissionWeight::Flame,
+            integrator::medium::Temperature::FromFlame {
+                t_min: 1500.0,
+                t_max: 3000.0,
+                cutoff: 0.01,
+            },
+            2.0,
+            Some(3000.0),
+            0.0,
+        );
+        let mut glowing = 0;
+        for _ in 0..2000 {
+            let p = lo + (hi - lo) * Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+            let time = -0.25 + 0.5 * rng.next_f32();
+            let mut e = 0.0f32;
+            assert_eq!(
+                plume::plume_emission(
+                    v,
+                    &em,
+                    &p.to_array(),
+                    time,
+                    1,
+                    &600.0,
+                    std::ptr::null(),
+                    &mut e
+                ),
+                plume::PlumeStatus::Ok
+            );
+            let f = flame.sample_world(p.as_dvec3(), volume.lookup(), volume.center(), time);
+            let want = model.radiance_at(f, 0.0, 0.0, 600.0);
+            assert_eq!(e.to_bits(), want.to_bits(), "emission at {p} t {time}");
+            glowing += (e > 0.0) as u32;
+        }
+        assert!(glowing > 20, "only {glowing} of 2000 points emit");
         let mut x = 0.0f32;
         assert_eq!(
             plume::plume_sampler_sample(s, &lo.to_array(), 0.5, &mut x, 1),
@@ -619,7 +677,7 @@ fn a_time_resolved_asset_is_sampled_and_tracked_at_the_calls_time() {
         };
         let structure = Structure::KdTree(kd);
         let m = integrator::motion::MovingRay {
-            motion: integrator::motion::Motion::Resolved(&tc),
+            motion: integrator::motion::Motion::Resolved(&set),
             single: SingleRay::new(&structure, &ext, &walk),
             world,
             dt: 0.2,

@@ -47,6 +47,14 @@ impl EmissionSampler {
     /// The distribution of `volume`'s emission under `medium` (whose `emission` it uses),
     /// or `None` when nothing emits.
     pub fn build(volume: &Volume, medium: &Medium) -> Option<EmissionSampler> {
+        EmissionSampler::build_reaching(volume, medium, 0)
+    }
+
+    /// [`EmissionSampler::build`] for emission that may move up to `reach` walk-space cells
+    /// from where `volume` has it (Eulerian motion blur): each block's power is spread
+    /// evenly over the blocks within that reach, so every point the moving emission can
+    /// occupy keeps a positive density.
+    pub fn build_reaching(volume: &Volume, medium: &Medium, reach: i32) -> Option<EmissionSampler> {
         let em: &Emission = medium.emission.as_ref()?;
         let source = match em.weight {
             EmissionWeight::Flame => volume.channel(ChannelKind::Flame)?,
@@ -114,6 +122,22 @@ impl EmissionSampler {
         }
         if power.is_empty() {
             return None;
+        }
+        let spread = (reach.max(0) + BLOCK - 1) / BLOCK;
+        if spread > 0 {
+            let n = f64::from((2 * spread + 1).pow(3));
+            let mut wide = std::collections::HashMap::new();
+            for (b, p) in &power {
+                for dx in -spread..=spread {
+                    for dy in -spread..=spread {
+                        for dz in -spread..=spread {
+                            let c = *b + IVec3::new(dx, dy, dz) * BLOCK;
+                            *wide.entry(c).or_insert(0.0) += p / n;
+                        }
+                    }
+                }
+            }
+            power = wide;
         }
         let mut blocks: Vec<(IVec3, f64)> = power.into_iter().collect();
         blocks.sort_by_key(|(b, _)| (b.x, b.y, b.z));

@@ -5,13 +5,19 @@
 //!   `ρ(x − v(x) · dt · scale)`. The motion-blur issue's baseline: exact for a constant
 //!   velocity, an approximation otherwise. Its majorant is the global bound over the occupied
 //!   box dilated by the largest displacement over the shutter.
-//! - Time-resolved voxels (Wrenninge 2016): the density is a [`TemporalChannel`], each voxel
-//!   a curve over the shutter; the instance's own structure, built from the curves' per-voxel
-//!   maxima and minima, bounds it at every time, so every tracker runs on it unchanged.
+//! - Time-resolved voxels (Wrenninge 2016): density, flame and temperature may each be a
+//!   [`volume_core::temporal::TemporalChannel`] of a [`TemporalSet`], each voxel a curve over
+//!   the shutter; the instance's own structure, built from the curves' per-voxel maxima and
+//!   minima, bounds the extinction at every time, so every tracker runs on it unchanged.
+//!
+//! Emission moves with the smoke: [`Probe`] reads flame and temperature where the density is
+//! read, at the path's time (back-advected under Eulerian blur, on the curves when they are
+//! time-resolved).
 
-use volume_core::temporal::TemporalChannel;
+use glam::{DVec3, Vec3};
+use volume_core::temporal::TemporalSet;
 use volume_core::walk::{GlobalBound, Interval, MajorantWalk};
-use volume_core::{ChannelKind, Volume, WalkRay, WorldRay};
+use volume_core::{ChannelKind, Mix, Volume, WalkRay, WorldRay};
 
 use crate::track::ray_medium::Scaled;
 use crate::track::{Extinction, RayMedium, SingleRay};
@@ -21,9 +27,79 @@ use crate::track::{Extinction, RayMedium, SingleRay};
 pub enum Motion<'a> {
     /// Eulerian blur through the velocity channel.
     Eulerian(&'a EulerianMotion),
-    /// Time-resolved density: the instance's structure must bound it over the shutter
+    /// Time-resolved channels: the instance's structure must bound them over the shutter
     /// (built from `CellBounds::over_time`).
-    Resolved(&'a TemporalChannel),
+    Resolved(&'a TemporalSet),
+}
+
+/// Where an instance's channels are read at one point of a path at the path's time: the
+/// static channels at the point (back-advected under Eulerian blur), the time-resolved
+/// ones on their curves.
+#[derive(Clone, Copy)]
+pub struct Probe<'a> {
+    volume: &'a Volume,
+    resolved: Option<&'a TemporalSet>,
+    /// Walk-space and world point the channels are read at.
+    h: Vec3,
+    x: DVec3,
+    /// Frames from the cached frame.
+    dt: f32,
+}
+
+impl<'a> Probe<'a> {
+    /// `volume` (moving by `motion`) at walk-space point `h`, world point `x`, time `dt`.
+    #[inline]
+    pub fn new(
+        volume: &'a Volume,
+        motion: Option<Motion<'a>>,
+        h: Vec3,
+        x: DVec3,
+        dt: f32,
+    ) -> Probe<'a> {
+        let at = |h, x, resolved| Probe {
+            volume,
+            resolved,
+            h,
+            x,
+            dt,
+        };
+        match motion {
+            None => at(h, x, None),
+            Some(Motion::Resolved(set)) => at(h, x, Some(set)),
+            Some(Motion::Eulerian(m)) => {
+                let (h, x) = m.displaced(volume, x, dt).unwrap_or((h, x));
+                at(h, x, None)
+            }
+        }
+    }
+
+    /// Channel `kind` there (0 without it): extinction channels on the structures' walk
+    /// grid, the others (temperature, which may have its own resolution) at the world point.
+    #[inline]
+    pub fn value(&self, kind: ChannelKind) -> f32 {
+        let v = self.volume;
+        let on_walk = kind == ChannelKind::Density || kind == ChannelKind::Flame;
+        if let Some(t) = self.resolved.and_then(|s| s.get(kind)) {
+            return if on_walk {
+                t.sample_walk(self.h, v.lookup(), self.dt)
+            } else {
+                t.sample_world(self.x, v.lookup(), v.center(), self.dt)
+            };
+        }
+        match v.channel(kind) {
+            Some(c) if on_walk => c.sample_walk(self.h, v.lookup(), 0),
+            Some(c) => c.sample_world(self.x, v.lookup(), v.center(), 0),
+            None => 0.0,
+        }
+    }
+
+    /// The mixed extinction field (density units) there.
+    #[inline]
+    pub fn extinction(&self, mix: Mix) -> f32 {
+        let [wd, wf] = mix.weights;
+        let part = |w: f32, k| if w != 0.0 { w * self.value(k) } else { 0.0 };
+        part(wd, ChannelKind::Density) + part(wf, ChannelKind::Flame)
+    }
 }
 
 /// What Eulerian blur of one volume needs.
@@ -34,6 +110,9 @@ pub struct EulerianMotion {
     /// World units moved per velocity unit per frame (voxel size × time units per frame for
     /// Mantaflow's velocity, in voxels per time unit).
     pub scale: f32,
+    /// The largest displacement over the shutter, in walk-space cells (rounded up, plus one
+    /// for the lookup's footprint): how far the bound is dilated, and an emitter's reach.
+    pub reach_cells: i32,
 }
 
 impl EulerianMotion {
@@ -54,7 +133,22 @@ impl EulerianMotion {
         Some(EulerianMotion {
             bound: GlobalBound::build(&cells_bounds).dilated(cells),
             scale,
+            reach_cells: cells,
         })
+    }
+}
+
+impl EulerianMotion {
+    /// Where the field at world point `x` and time `dt` came from, `x − v(x) · dt · scale`,
+    /// as a walk-space and a world point (`None` without velocity or extinction channels).
+    #[inline]
+    pub fn displaced(&self, volume: &Volume, x: DVec3, dt: f32) -> Option<(Vec3, DVec3)> {
+        let vel = volume.channel(ChannelKind::Velocity)?;
+        let r = volume.reference()?;
+        let vel_at = |c| f64::from(vel.sample_world(x, volume.lookup(), volume.center(), c));
+        let d = DVec3::new(vel_at(0), vel_at(1), vel_at(2)) * f64::from(self.scale * dt);
+        let y = x - d;
+        Some((r.world_to_walk(y, volume.lookup(), volume.center()), y))
     }
 }
 
@@ -92,20 +186,10 @@ impl RayMedium for EulerianRay<'_> {
     fn mu(&self, t: f32) -> f32 {
         let v = self.ext.volume;
         let x = self.world.origin + f64::from(t) * self.world.dir;
-        let Some(vel) = v.channel(ChannelKind::Velocity) else {
-            return self.ext.at(self.ray.at(t));
-        };
-        let vel_at = |c| vel.sample_world(x, v.lookup(), v.center(), c);
-        let d = glam::DVec3::new(
-            f64::from(vel_at(0)),
-            f64::from(vel_at(1)),
-            f64::from(vel_at(2)),
-        ) * f64::from(self.motion.scale * self.dt);
-        let Some(r) = v.reference() else {
-            return 0.0;
-        };
-        let h = r.world_to_walk(x - d, v.lookup(), v.center());
-        self.ext.at(h)
+        match self.motion.displaced(v, x, self.dt) {
+            Some((h, _)) => self.ext.at(h),
+            None => self.ext.at(self.ray.at(t)),
+        }
     }
 }
 
@@ -171,17 +255,17 @@ impl<W: MajorantWalk> RayMedium for MovingRay<'_, W> {
                 dt: self.dt,
             }
             .mu(t),
-            Motion::Resolved(tc) => {
+            Motion::Resolved(_) => {
                 let ext = &self.single.ext;
-                let h = self.single.ray.at(t);
-                let v = ext.volume;
-                // Flame, when weighted, stays as cached (only density is time-resolved).
-                let w = ext.mix.weights[1];
-                let flame = match (w != 0.0).then(|| v.channel(ChannelKind::Flame)).flatten() {
-                    Some(f) => w * f.sample_walk(h, v.lookup(), 0),
-                    None => 0.0,
-                };
-                ext.sigma * (ext.mix.weights[0] * tc.sample_walk(h, v.lookup(), self.dt) + flame)
+                let x = self.world.origin + f64::from(t) * self.world.dir;
+                let p = Probe::new(
+                    ext.volume,
+                    Some(self.motion),
+                    self.single.ray.at(t),
+                    x,
+                    self.dt,
+                );
+                ext.sigma * p.extinction(ext.mix)
             }
         }
     }

@@ -20,7 +20,7 @@ use volume_core::{ChannelKind, Mix, WorldRay};
 
 use crate::equiangular::EquiAngular;
 use crate::medium::{Emission, EmissionWeight};
-use crate::motion::MovingRay;
+use crate::motion::{MovingRay, Probe};
 use crate::render::{EmissionEstimator, Instance, Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
 use crate::spectrum::{Spectrum, Wavelengths};
@@ -149,8 +149,7 @@ struct Gather<'a, const N: usize> {
 /// probability `T(t)`.
 #[allow(clippy::too_many_arguments)]
 fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
-    s: &Scene<'_, W>,
-    coeff: &[Coefficients<N>],
+    media: &PathMedia<'_, '_, W, N>,
     world: &WorldRay,
     sampling: &Rays<'_, W>,
     real: &Rays<'_, W>,
@@ -159,13 +158,14 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     st: &mut Stats,
 ) -> Option<f32> {
     let Gather { beta, w, l } = path;
+    let (s, coeff, time) = (media.s, &media.coeff, media.time);
     let mut tc = TentativeCollisions::new(sampling.intervals(0.0, f32::INFINITY), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
         for ((inst, part), c) in s.instances.iter().zip(real.parts()).zip(coeff) {
             let Some(em) = &inst.medium.emission else {
                 continue;
             };
-            let e = emission_at(inst, em, c, &part.ray, world, t, w, st);
+            let e = emission_at(inst, em, c, &part.ray, world, (t, time), w, st);
             for ((a, v), b) in l.iter_mut().zip(e).zip(beta) {
                 *a += b * v / mu_bar;
             }
@@ -179,7 +179,8 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     None
 }
 
-/// Instance `inst`'s emission `ε` at `t` along its walk ray `ray` (world ray `world`).
+/// Instance `inst`'s emission `ε` at `t` along its walk ray `ray` (world ray `world`), at
+/// the path's shutter time `time`: flame and temperature move with the smoke.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn emission_at<W, const N: usize>(
@@ -188,23 +189,17 @@ fn emission_at<W, const N: usize>(
     c: &Coefficients<N>,
     ray: &volume_core::WalkRay,
     world: &WorldRay,
-    t: f32,
+    (t, time): (f32, f32),
     w: &Wavelengths<N>,
     st: &mut Stats,
 ) -> Spectrum<N> {
-    let v = inst.volume;
-    let h = ray.at(t);
-    let flame = v
-        .channel(ChannelKind::Flame)
-        .map_or(0.0, |fc| fc.sample_walk(h, v.lookup(), 0));
+    let x = world.origin + f64::from(t) * world.dir;
+    let p = Probe::new(inst.volume, inst.motion, ray.at(t), x, time);
+    let flame = p.value(ChannelKind::Flame);
     st.lookups += 1;
-    // The temperature grid may have its own resolution: look it up at the world point.
     let heat = if em.needs_temperature() {
         st.lookups += 1;
-        v.channel(ChannelKind::Temperature).map_or(0.0, |tc| {
-            let p = world.origin + f64::from(t) * world.dir;
-            tc.sample_world(p, v.lookup(), v.center(), 0)
-        })
+        p.value(ChannelKind::Temperature)
     } else {
         0.0
     };
@@ -212,7 +207,7 @@ fn emission_at<W, const N: usize>(
         EmissionWeight::Flame => [0.0; N],
         EmissionWeight::Absorption => {
             st.lookups += 1;
-            let rho = v.extinction_walk(h, inst.medium.mix);
+            let rho = p.extinction(inst.medium.mix);
             std::array::from_fn(|j| (1.0 - c.albedo[j]) * c.sigma_t[j] * rho)
         }
     };
@@ -300,7 +295,7 @@ fn line_flight<W: MajorantWalk, const N: usize>(
                 return;
             }
             let t = t0 + (t1 - t0) * rng.next_f32();
-            let e = emission_at(inst, em, &media.coeff[0], wr, world, t, w, st);
+            let e = emission_at(inst, em, &media.coeff[0], wr, world, (t, media.time), w, st);
             if e.iter().all(|&v| v == 0.0) {
                 return;
             }
@@ -395,7 +390,16 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
             }
             _ => {
                 let r32 = r as f32;
-                let e = emission_at(inst, em, &media.coeff[k], &wr, &world, r32, w, st);
+                let e = emission_at(
+                    inst,
+                    em,
+                    &media.coeff[k],
+                    &wr,
+                    &world,
+                    (r32, media.time),
+                    w,
+                    st,
+                );
                 if e.iter().all(|&x| x == 0.0) {
                     continue;
                 }
@@ -707,7 +711,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             };
             let sampling = media.sampling_rays(&world);
             let t = sampling.and_then(|sr| {
-                delta_tracking_emissive(s, &media.coeff, &world, &sr, &rays, gather, rng, st)
+                delta_tracking_emissive(&media, &world, &sr, &rays, gather, rng, st)
             });
             (t, 0.0)
         } else if let (true, Some(g)) = (line, voxels) {

@@ -45,8 +45,8 @@ pub struct Instance<'a, W> {
     /// to sample, as `EmissionSampler::build` says when nothing emits; the next-event
     /// estimators then add nothing for this instance).
     pub emitter: Option<&'a EmissionSampler>,
-    /// Motion blur at each path's shutter time (delta tracking, one grey non-emissive
-    /// instance): Eulerian, or time-resolved density.
+    /// Motion blur at each path's shutter time (delta tracking, one grey instance; its
+    /// emitter must cover where the emission moves): Eulerian, or time-resolved channels.
     pub motion: Option<Motion<'a>>,
 }
 
@@ -106,8 +106,8 @@ pub enum SceneError {
     #[error("the scene has no volume")]
     NoVolume,
     #[error(
-        "motion blur (eulerian or advected) renders one grey, non-emissive volume instance \
-         with delta tracking"
+        "motion blur (eulerian or advected) renders one grey volume instance with delta \
+         tracking (emission by the collision or nee estimator)"
     )]
     MotionBlurUnsupported,
     #[error(
@@ -151,7 +151,6 @@ impl<W> Scene<'_, W> {
         let emits = self.instances.iter().any(|i| i.medium.emission.is_some());
         if self.instances.iter().any(|i| i.motion.is_some())
             && (self.instances.len() > 1
-                || emits
                 || self.tracking != Tracking::DeltaRatio
                 || first.medium.chromatic())
         {

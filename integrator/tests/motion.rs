@@ -10,7 +10,9 @@ use integrator::camera::Camera;
 use integrator::motion::{EulerianMotion, Motion};
 use integrator::render::render;
 use volume_core::bounds::CellBounds;
-use volume_core::temporal::{advect_channel, AdvectSettings, TemporalChannel, Tolerance};
+use volume_core::temporal::{
+    advect_channel, advect_channels, AdvectSettings, TemporalChannel, TemporalSet, Tolerance,
+};
 use volume_core::walk::{KdParams, KdTree};
 use volume_core::{ChannelKind, Lookup, Volume, VoxelCenter};
 
@@ -93,34 +95,7 @@ fn time_resolved_voxels_of_a_cube_at_constant_velocity_average_its_transmittance
     // 68.75% of the shutter. The switch falls on sub-frame 11, and the voxels' curves ramp
     // linearly from 1 there to 0 at sub-frame 12, adding half a sub-frame (1/32) of cover:
     // f = 0.6875 + 0.03125, T = f e^{−1.5} + 1 − f.
-    let v = Volume::new(
-        vec![
-            tiles_sized(ChannelKind::Density, 1.0 / 16.0, 0..2, 0..2, 0..2, |_| {
-                [1.0, 0.0, 0.0]
-            }),
-            tiles_sized(
-                ChannelKind::Velocity,
-                1.0 / 16.0,
-                -1..3,
-                -2..4,
-                -1..3,
-                |_| [0.0, 32.0, 0.0],
-            ),
-        ],
-        Lookup::Nearest,
-        VoxelCenter::Cell,
-    )
-    .expect("volume");
-    let settings = AdvectSettings {
-        shutter: [-0.5, 0.5],
-        sub_frames: 17,
-        max_step_voxels: 1.0,
-        scale: 1.0 / 64.0,
-        tolerance: Tolerance {
-            absolute: 1e-4,
-            relative: 0.0,
-        },
-    };
+    let (v, settings) = (small_cube(&[ChannelKind::Density]), cube_shutter());
     let (tc, report) = advect_channel(&v, ChannelKind::Density, &settings).expect("advect");
     assert!(report.kept_samples < report.raw_samples / 4, "{report:?}");
     let vol = |c: &volume_core::Channel| {
@@ -128,8 +103,9 @@ fn time_resolved_voxels_of_a_cube_at_constant_velocity_average_its_transmittance
     };
     let cells = CellBounds::over_time(&vol(tc.max()), &vol(tc.min()));
     let kd = KdTree::build(&cells, KdParams::default());
+    let set = TemporalSet::from(tc);
     let mut s = scene(&v, &kd, grey(1.5, 0.5, 0.0), side_camera(0.09375), 1.0);
-    s.instances[0].motion = Some(Motion::Resolved(&tc));
+    s.instances[0].motion = Some(Motion::Resolved(&set));
     let n = 4.0 * 4.0 * 4096.0;
     let t_in = (-1.5f64).exp();
     let f = 0.6875 + 0.5 / 16.0;
@@ -148,10 +124,157 @@ fn a_time_resolved_volume_with_one_sample_per_voxel_renders_the_static_image() {
     let kd = KdTree::build(&CellBounds::new(&v), KdParams::default());
     let density = v.channel(ChannelKind::Density).expect("density");
     let tc = TemporalChannel::constant(density, [-0.5, 0.5]).expect("temporal");
+    let set = TemporalSet::from(tc);
     let mut s = scene(&v, &kd, grey(1.5, 0.8, 0.3), side_camera(0.3), 1.0);
     let (_, still) = film_alpha(&s, (-0.5, 0.5));
-    s.instances[0].motion = Some(Motion::Resolved(&tc));
+    s.instances[0].motion = Some(Motion::Resolved(&set));
     let (_, resolved) = film_alpha(&s, (-0.5, 0.5));
     assert_eq!(still.transmittance, resolved.transmittance);
     assert_eq!(still.xyz, resolved.xyz);
+}
+
+/// A unit cube of voxels 1/16 holding 1 in channels `kinds`, with a velocity of 32 voxels per
+/// time unit along +y over a margin around it.
+fn small_cube(kinds: &[ChannelKind]) -> Volume {
+    let mut channels: Vec<_> = kinds
+        .iter()
+        .map(|&k| tiles_sized(k, 1.0 / 16.0, 0..2, 0..2, 0..2, |_| [1.0, 0.0, 0.0]))
+        .collect();
+    channels.push(tiles_sized(
+        ChannelKind::Velocity,
+        1.0 / 16.0,
+        -1..3,
+        -2..4,
+        -1..3,
+        |_| [0.0, 32.0, 0.0],
+    ));
+    Volume::new(channels, Lookup::Nearest, VoxelCenter::Cell).expect("volume")
+}
+
+/// The small cube's advection: shutter [−0.5, 0.5], 17 sub-frames, a frame of one time unit
+/// (the cube moves 0.5 a frame), curves within 1e-4.
+fn cube_shutter() -> AdvectSettings {
+    AdvectSettings {
+        shutter: [-0.5, 0.5],
+        sub_frames: 17,
+        max_step_voxels: 1.0,
+        scale: 1.0 / 64.0,
+        tolerance: Tolerance {
+            absolute: 1e-4,
+            relative: 0.0,
+        },
+    }
+}
+
+/// The small cube with density and flame, both resolved over [`cube_shutter`] by
+/// `advect_channels`.
+fn resolved_emissive_cube() -> (Volume, TemporalSet) {
+    let kinds = [ChannelKind::Density, ChannelKind::Flame];
+    let v = small_cube(&kinds);
+    let (set, _) = advect_channels(&v, &kinds, &cube_shutter(), &|_, _| {}).expect("advect");
+    (v, set)
+}
+
+/// The kd-tree bounding `set`'s channels of `v` at every time.
+fn temporal_kd(v: &Volume, set: &TemporalSet) -> KdTree {
+    let (max, min) = set.bounds_volumes(v).expect("bounds");
+    KdTree::build(&CellBounds::over_time(&max, &min), KdParams::default())
+}
+
+/// An absorbing, emitting medium (σ_t 1.5 per density unit): flame 1 burns at 2000 K with
+/// luminance `intensity` per unit length.
+fn burning(albedo: f32, intensity: f32) -> integrator::render::Medium {
+    integrator::render::Medium {
+        emission: Some(integrator::render::Emission::new(
+            intensity, 2000.0, 2000.0, 5.0,
+        )),
+        ..grey(1.5, albedo, 0.0)
+    }
+}
+
+#[test]
+fn a_moving_flame_emits_its_time_averaged_radiance() {
+    // Density ρ(t) = flame φ(t) along the whole ray through the cube (every voxel on the
+    // line has the same curve: the motion is along y): a slab of optical depth 1.5 ρ(t)
+    // emitting I φ(t) per unit length gives L(t) = I/1.5 · (1 − e^{−1.5 ρ(t)}) with no sky
+    // and albedo 0. The film averages it over the shutter; the truth integrates the voxel's
+    // curve over the shutter by quadrature. Flame and density are both read at the path's
+    // time: a static flame would shine 1.37× brighter over the time the smoke has left.
+    let (v, set) = resolved_emissive_cube();
+    let kd = temporal_kd(&v, &set);
+    let intensity = 3.0f32;
+    let mut s = scene(&v, &kd, burning(0.0, intensity), side_camera(0.09375), 0.0);
+    s.instances[0].motion = Some(Motion::Resolved(&set));
+    let settings = integrator::render::Settings {
+        shutter: (-0.5, 0.5),
+        ..settings(4, 4, 4096, 3, 0)
+    };
+    let film = render::<_, 4>(&s, &settings, &|| {}).expect("render").0;
+    let (mean, sd) = common::luminance(&film);
+    let density = set.get(ChannelKind::Density).expect("density");
+    let voxel = glam::IVec3::new(5, 1, 8);
+    let n = 100_000;
+    let truth = (0..n)
+        .map(|k| {
+            let t = -0.5 + (k as f32 + 0.5) / n as f32;
+            let rho = f64::from(density.voxel_at(voxel, t));
+            f64::from(intensity) / 1.5 * (1.0 - (-1.5 * rho).exp())
+        })
+        .sum::<f64>()
+        / f64::from(n);
+    // Every pixel sees the same line (a 1e-6 field of view): their spread is the noise.
+    assert!(
+        (mean - truth).abs() < 4.0 * sd / 4.0 + 2e-3 * truth,
+        "Y {mean} vs {truth} (pixel σ {sd})"
+    );
+    assert!(truth > 0.2 && truth < 0.9 * f64::from(intensity) / 1.5 * (1.0 - (-1.5f64).exp()));
+}
+
+#[test]
+fn next_event_estimation_of_a_moving_flame_agrees_with_collision_gathering() {
+    // A scattering, emitting cube moving half its size over the shutter, no sky: emission
+    // reaches the camera directly and through scattering. The collision estimator gathers
+    // it where paths go; NEE draws points from the emitter, which must cover everywhere the
+    // flame goes over the shutter (built from the curves' maxima for time-resolved voxels,
+    // spread by the largest displacement for Eulerian blur). Two independent estimators of
+    // one image agree within their noise, for both kinds of blur. The camera's line at
+    // y = 1.1 lies above the cube as cached: only the moving flame lights it, so an emitter
+    // of the static flame alone misses much of what NEE should draw (measured: 20% low).
+    use integrator::emitters::EmissionSampler;
+    use integrator::render::EmissionEstimator;
+    let estimate = |s: &mut integrator::render::Scene<'_, KdTree>, e| {
+        s.emission = e;
+        let settings = integrator::render::Settings {
+            shutter: (-0.5, 0.5),
+            ..settings(4, 4, 8192, 11, 8)
+        };
+        let film = render::<_, 4>(s, &settings, &|| {}).expect("render").0;
+        common::mean_xyz(&film)
+    };
+    let medium = burning(0.8, 3.0);
+    // Time-resolved voxels.
+    let (v, set) = resolved_emissive_cube();
+    let kd = temporal_kd(&v, &set);
+    let (max, _) = set.bounds_volumes(&v).expect("bounds");
+    let emitter = EmissionSampler::build(&max, &medium).expect("emitter");
+    let mut s = scene(&v, &kd, medium.clone(), side_camera(1.1), 0.0);
+    s.instances[0].motion = Some(Motion::Resolved(&set));
+    s.instances[0].emitter = Some(&emitter);
+    let collision = estimate(&mut s, EmissionEstimator::Collision);
+    let nee = estimate(&mut s, EmissionEstimator::Nee);
+    common::assert_xyz_agree(&collision, &nee, "time-resolved voxels");
+    // Eulerian blur of the same cube, flame included.
+    let mut channels = vec![common::filled(ChannelKind::Flame, 1.0)];
+    channels.extend(moving_cube().channels().iter().cloned());
+    let v = Volume::new(channels, Lookup::Nearest, VoxelCenter::Cell).expect("volume");
+    let kd = KdTree::build(&CellBounds::new(&v), KdParams::default());
+    let motion = EulerianMotion::new(&v, 0.5, 1.0 / 64.0).expect("velocity");
+    let emitter =
+        EmissionSampler::build_reaching(&v, &medium, motion.reach_cells).expect("emitter");
+    let mut s = scene(&v, &kd, medium, side_camera(1.1), 0.0);
+    s.instances[0].motion = Some(Motion::Eulerian(&motion));
+    s.instances[0].emitter = Some(&emitter);
+    let collision = estimate(&mut s, EmissionEstimator::Collision);
+    let nee = estimate(&mut s, EmissionEstimator::Nee);
+    common::assert_xyz_agree(&collision, &nee, "Eulerian blur");
 }

@@ -128,7 +128,13 @@ fn a_time_resolved_asset_renders_within_its_shutter_and_refuses_a_wider_one() {
     let s = plume(&["stats", asset.to_str().expect("utf-8"), "--json"]);
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
     let doc: Value = serde_json::from_slice(&s.stdout).expect("json");
-    let t = &doc["temporal"];
+    // Density, flame and temperature each vary over the shutter.
+    let channels: Vec<&str> = doc["temporal"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|t| t["channel"].as_str()).collect())
+        .unwrap_or_default();
+    assert_eq!(channels, ["density", "flame", "temperature"], "{doc}");
+    let t = &doc["temporal"][0];
     assert_eq!(t["shutter"][0].as_f64(), Some(-0.25), "{doc}");
     let (voxels, samples) = (
         t["voxels"].as_u64().unwrap_or(0),

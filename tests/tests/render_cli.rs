@@ -588,27 +588,56 @@ fn render_options_override_the_shot_and_report_figures() {
     }
 }
 
+/// The test shot on the fire frame lit by its own flames (and a dim sky), at `seed`, with
+/// `tracking` and the emission `estimator`.
+fn fire_body(dir: &std::path::Path, seed: u64, tracking: &str, estimator: &str) -> String {
+    let fire = data().join("fire/fluid_data_0024.vdb");
+    let smoke = data().join("smoke/fluid_data_0020.vdb");
+    smoke_body(dir, &format!("seed = {seed}\ntracking = \"{tracking}\""))
+        .replace(&smoke.display().to_string(), &fire.display().to_string())
+        .replace("sigma_t = 60.0", "sigma_t = 150.0")
+        .replace("albedo = 0.95", "albedo = 0.5")
+        .replace(
+            "look_at = [1.48, 1.48, 1.35]",
+            "look_at = [1.48, 1.48, 1.7]",
+        )
+        .replace(
+            "[sun]\ndirection = [-0.6, -0.5, 0.8]\nintensity = 2.5",
+            &format!("[emission]\nintensity = 8.0\nestimator = \"{estimator}\""),
+        )
+}
+
+#[test]
+fn a_burning_frame_blurred_over_a_shutter_agrees_between_emission_estimators() {
+    // The fire frame over a half-frame shutter, flame and temperature moving with the smoke:
+    // collision gathering and NEE (whose emitter must cover where the flame goes) agree per
+    // block, six seeds each, for time-resolved voxels and for Eulerian blur.
+    // (integrator/tests/motion.rs checks fast motion analytically. Over long shutters NEE's
+    // emitter, built from each voxel's maximum over the shutter, matches the emission at any
+    // one time poorly and its fireflies outgrow six seeds: over a two-frame shutter it
+    // agrees only when measured over 20 seeds.)
+    let dir = tmp("fire_blur");
+    let blurred = |seed: u64, estimator: &str, mode: &str| {
+        format!(
+            "{}\n[motion_blur]\nmode = \"{mode}\"\nsub_frames = 9\n",
+            fire_body(&dir, seed, "delta", estimator)
+                .replace("height = 48", "height = 48\nshutter = [-0.25, 0.25]")
+        )
+    };
+    for mode in ["advected", "eulerian"] {
+        let collision = block_stats(&dir, |seed| blurred(seed, "collision", mode));
+        let nee = block_stats(&dir, |seed| blurred(seed, "nee", mode));
+        assert_blocks_agree(&collision, &nee, &format!("{mode}, nee"));
+    }
+}
+
 #[test]
 fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
     // The fire frame lit by its own flames (and a dim sky): collision, nee, line, line_nee
     // and line_fnee, six seeds each, per 12 × 12 block.
     let dir = tmp("emission");
-    let fire = data().join("fire/fluid_data_0024.vdb");
-    let smoke = data().join("smoke/fluid_data_0020.vdb");
-    let body = |seed: u64, tracking: &str, estimator: &str| {
-        smoke_body(&dir, &format!("seed = {seed}\ntracking = \"{tracking}\""))
-            .replace(&smoke.display().to_string(), &fire.display().to_string())
-            .replace("sigma_t = 60.0", "sigma_t = 150.0")
-            .replace("albedo = 0.95", "albedo = 0.5")
-            .replace(
-                "look_at = [1.48, 1.48, 1.35]",
-                "look_at = [1.48, 1.48, 1.7]",
-            )
-            .replace(
-                "[sun]\ndirection = [-0.6, -0.5, 0.8]\nintensity = 2.5",
-                &format!("[emission]\nintensity = 8.0\nestimator = \"{estimator}\""),
-            )
-    };
+    let body =
+        |seed: u64, tracking: &str, estimator: &str| fire_body(&dir, seed, tracking, estimator);
     let reference = block_stats(&dir, |seed| body(seed, "delta", "collision"));
     assert!(
         reference[5].0 > 0.02,

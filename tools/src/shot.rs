@@ -80,9 +80,11 @@
 //!                         # (regular tracking)
 //!
 //! [motion_blur]     # optional: blur over camera.shutter (delta tracking, one grey
-//! mode = "eulerian"  # non-emissive volume): eulerian (back-advected lookups, as Cycles) or
-//!                    # advected (time-resolved voxels: each voxel a curve over the shutter,
-//!                    # advected through the velocity at load, RDP-compressed)
+//! mode = "eulerian"  # volume; emission by collision or nee: fire moves with the smoke):
+//!                    # eulerian (back-advected lookups, as Cycles) or advected
+//!                    # (time-resolved voxels: each voxel's density, flame and temperature a
+//!                    # curve over the shutter, advected through the velocity at load,
+//!                    # RDP-compressed)
 //! time_per_frame = 0.1041667  # simulation time units per frame (Mantaflow at 24 fps); the
 //!                    # velocity grid is in its voxels per simulation time unit
 //! sub_frames = 17    # advected: sub-frame states over the shutter

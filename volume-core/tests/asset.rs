@@ -72,32 +72,38 @@ fn asset() -> Asset {
             },
         )),
     ];
-    // Time-resolved density: a pulse over the shutter on a few voxels of one brick.
-    let curves = (0..40)
-        .map(|k| volume_core::temporal::VoxelCurve {
-            voxel: glam::IVec3::new(k % 8, (k / 8) % 8, 3),
-            samples: (0..9)
-                .map(|j| {
-                    let t = -0.25 + 0.5 * j as f32 / 8.0;
-                    (t, ((k + j) % 5) as f32 * 0.1)
-                })
-                .collect(),
-        })
-        .collect();
-    let temporal = volume_core::temporal::TemporalChannel::from_curves(
-        ChannelKind::Density,
-        *volume
-            .channel(ChannelKind::Density)
-            .expect("density")
-            .transform(),
-        curves,
-        volume_core::temporal::Tolerance {
-            absolute: 0.01,
-            relative: 0.0,
-        },
-        [-0.25, 0.25],
-    )
-    .expect("temporal");
+    // Time-resolved density and flame: pulses over the shutter on a few voxels of one brick.
+    let curves = |kind: ChannelKind| {
+        (0..40)
+            .map(|k| volume_core::temporal::VoxelCurve {
+                voxel: glam::IVec3::new(k % 8, (k / 8) % 8, 3),
+                samples: (0..9)
+                    .map(|j| {
+                        let t = -0.25 + 0.5 * j as f32 / 8.0;
+                        (t, ((k + j + kind as i32) % 5) as f32 * 0.1)
+                    })
+                    .collect(),
+            })
+            .collect()
+    };
+    let resolved = |kind: ChannelKind| {
+        volume_core::temporal::TemporalChannel::from_curves(
+            kind,
+            *volume.channel(kind).expect("channel").transform(),
+            curves(kind),
+            volume_core::temporal::Tolerance {
+                absolute: 0.01,
+                relative: 0.0,
+            },
+            [-0.25, 0.25],
+        )
+        .expect("temporal")
+    };
+    let temporal = volume_core::temporal::TemporalSet::new(vec![
+        resolved(ChannelKind::Density),
+        resolved(ChannelKind::Flame),
+    ])
+    .expect("set");
     Asset {
         volume,
         structures,
@@ -176,8 +182,8 @@ fn a_flipped_bit_in_any_section_fails_its_checksum() {
     let secs = sections(&bytes);
     assert_eq!(
         secs.len(),
-        1 + 3 + 1 + 3,
-        "META, three channels, the time-resolved density, three structures"
+        1 + 3 + 2 + 3,
+        "META, three channels, the time-resolved density and flame, three structures"
     );
     for (tag, off, len) in &secs {
         for pos in [*off, off + len / 2, off + len - 1] {
@@ -200,11 +206,27 @@ fn a_flipped_bit_in_any_section_fails_its_checksum() {
 #[test]
 fn another_version_or_magic_is_refused() {
     let mut b = asset().to_bytes();
-    b[8..12].copy_from_slice(&3u32.to_le_bytes());
+    b[8..12].copy_from_slice(&4u32.to_le_bytes());
     assert_eq!(
         Asset::from_bytes(&b),
-        Err(AssetErrorKind::Version { found: 3 })
+        Err(AssetErrorKind::Version { found: 4 })
     );
+    // A version-2 asset (one time-resolved density section) still reads.
+    let full = asset();
+    let density = full
+        .temporal
+        .as_ref()
+        .and_then(|t| t.get(ChannelKind::Density))
+        .expect("density")
+        .clone();
+    let v2 = Asset {
+        temporal: Some(density.into()),
+        ..full
+    };
+    let mut b = v2.to_bytes();
+    b[8..12].copy_from_slice(&2u32.to_le_bytes());
+    reseal(&mut b);
+    assert_eq!(Asset::from_bytes(&b).as_ref(), Ok(&v2));
     // A version-1 asset (no time-resolved section) still reads.
     let v1 = Asset {
         temporal: None,
@@ -279,6 +301,24 @@ fn inconsistent_contents_are_refused_even_when_resealed() {
 }
 
 #[test]
+fn time_resolved_channels_must_share_one_shutter() {
+    // Each TDEN section is valid alone; the second's close moved from 0.25 to 0.5 frames.
+    let mut b = asset().to_bytes();
+    let tden: Vec<usize> = sections(&b)
+        .iter()
+        .filter(|s| s.0 == "TDEN")
+        .map(|s| s.1)
+        .collect();
+    assert_eq!(tden.len(), 2, "one TDEN section per time-resolved channel");
+    b[tden[1] + 4..tden[1] + 8].copy_from_slice(&0.5f32.to_le_bytes());
+    reseal(&mut b);
+    match Asset::from_bytes(&b) {
+        Err(AssetErrorKind::Malformed(m)) => assert!(m.contains("shutter"), "{m}"),
+        other => panic!("mismatched shutters accepted or misreported: {other:?}"),
+    }
+}
+
+#[test]
 fn half_precision_curves_round_trip_exactly_in_fewer_bytes() {
     let full = asset();
     let half = Asset {
@@ -300,10 +340,14 @@ fn half_precision_curves_round_trip_exactly_in_fewer_bytes() {
         full.temporal.as_ref().expect("temporal"),
         half.temporal.as_ref().expect("temporal"),
     );
-    for ((v, c), (w, d)) in tf.curves().zip(th.curves()) {
-        assert_eq!(v, w);
-        for (x, y) in c.iter().zip(d) {
-            assert!((x.1 - y.1).abs() <= x.1.abs() * 2f32.powi(-11) + 1e-7);
+    assert_eq!(tf.channels().len(), 2);
+    for (cf, ch) in tf.channels().iter().zip(th.channels()) {
+        assert_eq!(cf.kind(), ch.kind());
+        for ((v, c), (w, d)) in cf.curves().zip(ch.curves()) {
+            assert_eq!(v, w);
+            for (x, y) in c.iter().zip(d) {
+                assert!((x.1 - y.1).abs() <= x.1.abs() * 2f32.powi(-11) + 1e-7);
+            }
         }
     }
 }

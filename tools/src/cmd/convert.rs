@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use volume_core::bounds::CellBounds;
-use volume_core::temporal::{advect_channel_with, AdvectSettings, Tolerance};
+use volume_core::temporal::{advect_channels, AdvectSettings, Tolerance};
 use volume_core::walk::{CameraFocus, GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid};
 use volume_core::{Asset, ChannelKind, Lookup, NonFinitePolicy, Precision, VoxelCenter};
 
@@ -76,10 +76,11 @@ pub struct Args {
     /// Refuse NaN/Inf voxels instead of zeroing them with a warning.
     #[arg(long)]
     pub reject_nonfinite: bool,
-    /// Time-resolved density [Wre16] over a shutter `OPEN,CLOSE` in frames from the cached
-    /// frame (e.g. `-0.25,0.25`, 180° centred): each voxel's density advected through the
-    /// velocity to `--sub-frames` states, RDP-compressed; the structures then bound it at
-    /// every time of the shutter. Needs the velocity channel.
+    /// Time-resolved channels [Wre16] over a shutter `OPEN,CLOSE` in frames from the cached
+    /// frame (e.g. `-0.25,0.25`, 180° centred): each voxel's density, flame and temperature
+    /// (those converted) advected through the velocity to `--sub-frames` states,
+    /// RDP-compressed; the structures then bound the extinction at every time of the
+    /// shutter. Needs the velocity channel.
     #[arg(long, value_name = "OPEN,CLOSE", allow_hyphen_values = true)]
     pub shutter: Option<String>,
     /// Sub-frame states sampled over the shutter.
@@ -254,9 +255,10 @@ fn convert_frame(
                     b.set_message("bricks advected");
                 }
             };
-            let (tc, report) =
-                advect_channel_with(&volume, ChannelKind::Density, &settings, &progress)
-                    .map_err(|e| format!("{}: --shutter: {e}", path.display()))?;
+            // Every scalar channel moves: density, and a fire's flame and temperature.
+            let kinds = crate::cmd::render::resolved_kinds(&volume, true, true);
+            let (tc, reports) = advect_channels(&volume, &kinds, &settings, &progress)
+                .map_err(|e| format!("{}: --shutter: {e}", path.display()))?;
             let tc = if a.curve_precision == "f16" {
                 tc.to_half()
                     .map_err(|e| format!("{}: --shutter: {e}", path.display()))?
@@ -269,10 +271,12 @@ fn convert_frame(
             ));
             metadata.push(("settings.shutter".into(), format!("{},{}", sh[0], sh[1])));
             metadata.push(("settings.sub_frames".into(), a.sub_frames.to_string()));
-            metadata.push((
-                "temporal.samples".into(),
-                format!("{} of {}", report.kept_samples, report.raw_samples),
-            ));
+            for (k, r) in kinds.iter().zip(&reports) {
+                metadata.push((
+                    format!("temporal.samples.{}", k.name()),
+                    format!("{} of {}", r.kept_samples, r.raw_samples),
+                ));
+            }
             Some(tc)
         }
         None => None,

@@ -16,7 +16,7 @@ use integrator::render::{
 };
 use integrator::track::{Control, EventProbabilities, Transmittance};
 use volume_core::bounds::CellBounds;
-use volume_core::temporal::{advect_channel, AdvectSettings, TemporalChannel, Tolerance};
+use volume_core::temporal::{advect_channels, AdvectSettings, TemporalSet, Tolerance};
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
 use volume_core::{Asset, ChannelKind, Mix, Volume, VoxelCenter};
 
@@ -94,8 +94,8 @@ fn volume_of(v: &VolumeSection) -> Result<Loaded, CmdError> {
 }
 
 /// A loaded instance: its volume, structure and (from a time-resolved asset) its
-/// time-resolved density.
-type Loaded = (Volume, Structure, Option<TemporalChannel>);
+/// time-resolved channels.
+type Loaded = (Volume, Structure, Option<TemporalSet>);
 
 /// How a shot's volume section reads a frame: its voxel centre and grid names.
 pub fn frame_settings(v: &VolumeSection) -> FrameSettings {
@@ -153,13 +153,13 @@ fn velocity_of<'a>(
     })?)
 }
 
-/// A time-resolved asset's density, checked against the shot: its shutter must lie within
+/// A time-resolved asset's channels, checked against the shot: its shutter must lie within
 /// the asset's.
 fn stored_motion(
     shot_path: &std::path::Path,
     shot: &Shot,
-    tc: TemporalChannel,
-) -> Result<TemporalChannel, CmdError> {
+    tc: TemporalSet,
+) -> Result<TemporalSet, CmdError> {
     let [a, b] = tc.shutter();
     let [open, close] = shot.camera.shutter;
     if open < a || close > b {
@@ -184,14 +184,15 @@ fn stored_motion(
     Ok(tc)
 }
 
-/// With `motion_blur.mode = "advected"`: the first volume's density resolved over the
-/// camera's shutter (time-resolved voxels), and its structure rebuilt from the curves'
-/// per-voxel maxima and minima so that it bounds the density at every time.
+/// With `motion_blur.mode = "advected"`: the first volume's density (and, when the shot
+/// emits, its flame and temperature) resolved over the camera's shutter (time-resolved
+/// voxels), and its structure rebuilt from the curves' per-voxel maxima and minima so that
+/// it bounds the extinction at every time.
 fn resolve_motion(
     shot_path: &std::path::Path,
     shot: &Shot,
     first: &mut (Volume, Structure),
-) -> Result<Option<TemporalChannel>, CmdError> {
+) -> Result<Option<TemporalSet>, CmdError> {
     let Some(mb) = shot.motion_blur.as_ref().filter(|m| m.mode == "advected") else {
         return Ok(None);
     };
@@ -207,13 +208,28 @@ fn resolve_motion(
             relative: mb.tolerance as f32,
         },
     };
-    let (tc, _) = advect_channel(v, ChannelKind::Density, &settings)
+    let kinds = resolved_kinds(v, shot.emission.is_some(), shot.medium.flame_density != 0.0);
+    let (tc, _) = advect_channels(v, &kinds, &settings, &|_, _| {})
         .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))?;
     let (max, min) = tc
         .bounds_volumes(v)
         .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))?;
     *structure = structure_of(&CellBounds::over_time(&max, &min), structure.kind());
     Ok(Some(tc))
+}
+
+/// The channels of `v` that motion blur resolves over time: the density, the flame when it
+/// adds extinction or the shot emits, the temperature when the shot emits.
+pub fn resolved_kinds(v: &Volume, emits: bool, flame_extinction: bool) -> Vec<ChannelKind> {
+    [
+        (ChannelKind::Density, true),
+        (ChannelKind::Flame, emits || flame_extinction),
+        (ChannelKind::Temperature, emits),
+    ]
+    .into_iter()
+    .filter(|&(k, wanted)| wanted && v.channel(k).is_some())
+    .map(|(k, _)| k)
+    .collect()
 }
 
 /// The majorant structure `kind` over `cells`, with default settings.
@@ -519,21 +535,6 @@ pub fn render_film_with(
         Some("line_fnee") => EmissionEstimator::LineFnee,
         _ => EmissionEstimator::Collision,
     };
-    // Where each instance emits, for the next-event estimators.
-    let emitters: Vec<Option<EmissionSampler>> = loaded
-        .iter()
-        .zip(&media)
-        .map(|((v, _), med)| {
-            if matches!(
-                estimator,
-                EmissionEstimator::Collision | EmissionEstimator::Line
-            ) {
-                None
-            } else {
-                EmissionSampler::build(v, med)
-            }
-        })
-        .collect();
     // Eulerian motion blur of the (one) volume over the camera's shutter.
     let motion = match &shot.motion_blur {
         Some(mb) if mb.mode == "eulerian" => {
@@ -544,6 +545,31 @@ pub fn render_film_with(
         }
         _ => None,
     };
+    // Where each instance emits, for the next-event estimators.
+    let emitters: Vec<Option<EmissionSampler>> = loaded
+        .iter()
+        .zip(&media)
+        .enumerate()
+        .map(|(k, ((v, _), med))| {
+            if matches!(
+                estimator,
+                EmissionEstimator::Collision | EmissionEstimator::Line
+            ) {
+                return Ok(None);
+            }
+            // A moving volume's emitter covers where its emission goes over the shutter.
+            Ok(match (k, &resolved, &motion) {
+                (0, Some(set), _) => {
+                    let (max, _) = set
+                        .bounds_volumes(v)
+                        .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))?;
+                    EmissionSampler::build(&max, med)
+                }
+                (0, None, Some(m)) => EmissionSampler::build_reaching(v, med, m.reach_cells),
+                _ => EmissionSampler::build(v, med),
+            })
+        })
+        .collect::<Result<_, CmdError>>()?;
     let instances = loaded
         .iter()
         .zip(&voxels)

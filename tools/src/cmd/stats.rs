@@ -43,9 +43,10 @@ struct ChannelJson {
     bytes: usize,
 }
 
-/// The time-resolved density of an asset converted with `--shutter`.
+/// A time-resolved channel of an asset converted with `--shutter`.
 #[derive(Serialize)]
 struct TemporalJson {
+    channel: &'static str,
     shutter: [f32; 2],
     voxels: u64,
     samples: usize,
@@ -64,8 +65,8 @@ struct StatsJson {
     voxel_limit_overhead: f64,
     channels: Vec<ChannelJson>,
     structures: Vec<StructureJson>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    temporal: Option<TemporalJson>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    temporal: Vec<TemporalJson>,
 }
 
 pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
@@ -132,17 +133,23 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
                 }
             })
             .collect(),
-        temporal: asset.temporal.as_ref().map(|t| {
-            let (max_error, mean_error) = t.compression_error();
-            TemporalJson {
-                shutter: t.shutter(),
-                voxels: t.active_voxels(),
-                samples: t.sample_count(),
-                bytes: t.bytes(),
-                max_error,
-                mean_error,
-            }
-        }),
+        temporal: asset
+            .temporal
+            .iter()
+            .flat_map(|s| s.channels())
+            .map(|t| {
+                let (max_error, mean_error) = t.compression_error();
+                TemporalJson {
+                    channel: t.kind().name(),
+                    shutter: t.shutter(),
+                    voxels: t.active_voxels(),
+                    samples: t.sample_count(),
+                    bytes: t.bytes(),
+                    max_error,
+                    mean_error,
+                }
+            })
+            .collect(),
     };
     if a.json {
         println!("{}", serde_json::to_string(&doc)?);
@@ -158,9 +165,10 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
             c.name, c.precision, c.active_voxels, c.bricks, c.bytes
         );
     }
-    if let Some(t) = &doc.temporal {
+    for t in &doc.temporal {
         println!(
-            "  time-resolved density over [{}, {}] frames: {} voxels, {} samples ({:.1} a voxel), {} bytes in memory, largest curve error {:.5} (mean {:.6})",
+            "  time-resolved {} over [{}, {}] frames: {} voxels, {} samples ({:.1} a voxel), {} bytes in memory, largest curve error {:.5} (mean {:.6})",
+            t.channel,
             t.shutter[0],
             t.shutter[1],
             t.voxels,

@@ -11,7 +11,7 @@
 //! ```
 //! Sections: `META` (lookup, voxel convention, key/value metadata: sources, settings, build
 //! times), `CHAN` (one per channel: kind, precision, transform, slot index, bricks, values),
-//! `GLOB`, `SVOX`, `KDTR` (the structures).
+//! `GLOB`, `SVOX`, `KDTR` (the structures), `TDEN` (one per time-resolved channel).
 //!
 //! Loading checks, in order, before it builds anything: the magic, the version, the file
 //! length, the header and table checksums, that every section lies inside the file, each
@@ -30,8 +30,9 @@ use crate::walk::Structure;
 /// The file's first eight bytes.
 pub const MAGIC: [u8; 8] = *b"PLUMEVOL";
 /// The format version this build writes. Version 2 added the time-resolved density
-/// section (`TDEN`); this build reads versions 1 and 2.
-pub const VERSION: u32 = 2;
+/// section (`TDEN`); version 3 allows one `TDEN` per time-resolved channel (density, flame,
+/// temperature). This build reads versions 1 to 3.
+pub const VERSION: u32 = 3;
 /// The oldest version this build reads.
 pub const OLDEST_VERSION: u32 = 1;
 const HEADER_BYTES: usize = 64;
@@ -43,9 +44,9 @@ const ALIGN: usize = 64;
 pub struct Asset {
     pub volume: Volume,
     pub structures: Vec<Structure>,
-    /// Time-resolved density over the asset's shutter (`plume convert --shutter`): the
-    /// structures then bound it at every time of the shutter.
-    pub temporal: Option<crate::temporal::TemporalChannel>,
+    /// Time-resolved channels over the asset's shutter (`plume convert --shutter`): the
+    /// structures then bound them at every time of the shutter.
+    pub temporal: Option<crate::temporal::TemporalSet>,
     /// Free-form key/value metadata (sources, build settings, build seconds, ...).
     pub metadata: Vec<(String, String)>,
 }

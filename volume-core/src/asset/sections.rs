@@ -9,7 +9,7 @@ use crate::bounds::{mean_from_byte, quantize_mean, Bound, Bounds};
 use crate::brick::{BrickMeta, Values};
 use crate::channel::{Channel, ChannelKind, EMPTY_SLOT};
 use crate::space::{CellBox, IndexTransform, Lookup, VoxelCenter};
-use crate::temporal::TemporalChannel;
+use crate::temporal::{TemporalChannel, TemporalSet};
 use crate::volume::{Mix, Volume};
 use crate::walk::kdtree::{KdNode, EMPTY_LEAF, LEAF};
 use crate::walk::{CameraFocus, GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid};
@@ -462,7 +462,7 @@ fn rebuild_nodes(
     Ok(nodes)
 }
 
-/// The time-resolved density: the shutter, the channel of per-voxel maxima (its bricks hold
+/// A time-resolved channel (density, flame or temperature; one section each): the shutter, the channel of per-voxel maxima (its bricks hold
 /// the curves' voxels), and per voxel slot an offset into the `(time, value)` samples. The
 /// minima are derived on load.
 fn encode_temporal(t: &TemporalChannel) -> Vec<u8> {
@@ -538,8 +538,8 @@ pub(super) fn encode(a: &Asset) -> Vec<([u8; 4], u32, Vec<u8>)> {
     for (n, c) in a.volume.channels.iter().enumerate() {
         out.push((*b"CHAN", n as u32, encode_channel(c)));
     }
-    if let Some(t) = &a.temporal {
-        out.push((*b"TDEN", 0, encode_temporal(t)));
+    for (n, t) in a.temporal.iter().flat_map(|s| s.channels()).enumerate() {
+        out.push((*b"TDEN", n as u32, encode_temporal(t)));
     }
     for (n, s) in a.structures.iter().enumerate() {
         let mut o = Out::default();
@@ -573,7 +573,7 @@ pub(super) fn decode(sections: &[([u8; 4], u32, &[u8])]) -> R<Asset> {
     let mut metadata = Vec::new();
     let mut channels = Vec::new();
     let mut structures = Vec::new();
-    let mut temporal = None;
+    let mut temporal = Vec::new();
     for (tag, index, payload) in sections {
         let mut i = In::new(payload);
         let name = format!("section {}[{index}]", tag_str(tag));
@@ -628,13 +628,18 @@ pub(super) fn decode(sections: &[([u8; 4], u32, &[u8])]) -> R<Asset> {
                 }));
             }
             b"KDTR" => structures.push(Structure::KdTree(decode_kdtree(&mut i).map_err(ctx)?)),
-            b"TDEN" => temporal = Some(decode_temporal(&mut i).map_err(ctx)?),
+            b"TDEN" => temporal.push(decode_temporal(&mut i).map_err(ctx)?),
             other => return Err(AssetErrorKind::UnknownSection(tag_str(other))),
         }
     }
     let lookup = lookup.ok_or_else(|| bad("no META section"))?;
     let volume =
         Volume::new(channels, lookup, center).map_err(|e| bad(format!("channels: {e}")))?;
+    let temporal = if temporal.is_empty() {
+        None
+    } else {
+        Some(TemporalSet::new(temporal).map_err(|e| bad(format!("time-resolved channels: {e}")))?)
+    };
     Ok(Asset {
         volume,
         structures,

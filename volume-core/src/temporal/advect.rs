@@ -18,6 +18,7 @@ use crate::volume::Volume;
 
 use super::channel::{brick_of, TemporalChannel, VoxelCurve};
 use super::rdp::Tolerance;
+use super::set::TemporalSet;
 
 /// How a frame becomes time-resolved.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,6 +68,8 @@ pub enum AdvectError {
     TooFewSubFrames(u32),
     #[error(transparent)]
     Build(#[from] BuildError),
+    #[error(transparent)]
+    Set(#[from] super::set::TemporalSetError),
 }
 
 /// The sub-frame times: `sub_frames` evenly over the shutter.
@@ -219,6 +222,24 @@ pub fn advect_channel_with(
     s: &AdvectSettings,
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> Result<(TemporalChannel, AdvectReport), AdvectError> {
+    let (set, mut reports) = advect_channels(volume, &[kind], s, progress)?;
+    let c = set
+        .get(kind)
+        .cloned()
+        .ok_or(AdvectError::NoChannel(kind.name()))?;
+    Ok((c, reports.remove(0)))
+}
+
+/// Channels `kinds` of `volume` resolved over the shutter by advection with its velocity
+/// (one extended velocity field serves them all; the temperature of a fire moves with its
+/// flame), with one report per channel. `progress(done, total)` counts candidate bricks
+/// over all the channels.
+pub fn advect_channels(
+    volume: &Volume,
+    kinds: &[ChannelKind],
+    s: &AdvectSettings,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<(TemporalSet, Vec<AdvectReport>), AdvectError> {
     let [open, close] = s.shutter;
     if !(open.is_finite() && close.is_finite() && open <= close && open >= -1.0 && close <= 1.0) {
         return Err(AdvectError::BadShutter(open, close));
@@ -229,87 +250,147 @@ pub fn advect_channel_with(
     let velocity = volume
         .channel(ChannelKind::Velocity)
         .ok_or(AdvectError::NoVelocity)?;
-    let channel = volume
-        .channel(kind)
-        .ok_or(AdvectError::NoChannel(kind.name()))?;
-    let (center, lookup) = (volume.center(), volume.lookup());
+    let channels = kinds
+        .iter()
+        .map(|&k| volume.channel(k).ok_or(AdvectError::NoChannel(k.name())))
+        .collect::<Result<Vec<_>, _>>()?;
     let max_speed = velocity
         .active_voxels_iter()
         .map(|(_, c)| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
         .fold(0.0f32, f32::max);
-    let size = channel.transform().voxel_size();
-    let edge = size.x.min(size.y).min(size.z) as f32;
     let t_abs = open.abs().max(close.abs());
-    let disp_voxels = max_speed * s.scale * t_abs / edge;
-    let times = sub_frame_times(s);
-    let step = s.max_step_voxels.max(1e-3);
-    // Candidate voxels: the channel's bricks dilated by the largest displacement (+1 for
-    // the trilinear footprint).
-    let reach = (disp_voxels.ceil() as i32 + 1 + 7) / 8;
-    let bricks: std::collections::BTreeSet<[i32; 3]> = channel
-        .active_voxels_iter()
-        .map(|(v, _)| brick_of(v).to_array())
-        .collect();
-    let mut set = std::collections::BTreeSet::new();
-    for b in &bricks {
-        for dx in -reach..=reach {
-            for dy in -reach..=reach {
-                for dz in -reach..=reach {
-                    set.insert((b[0] + dx, b[1] + dy, b[2] + dz));
-                }
-            }
-        }
-    }
-    let transform = *channel.transform();
-    let offset = center.offset();
     // The velocity extended as far as anything moves over the shutter, in its own voxels.
     let vsize = velocity.transform().voxel_size();
     let vedge = vsize.x.min(vsize.y).min(vsize.z) as f32;
     let layers = (max_speed * s.scale * t_abs / vedge).ceil() as i32 + 2;
-    let extended = ExtendedVelocity::new(velocity, center, layers);
-    let mut report = AdvectReport {
-        max_displacement_voxels: disp_voxels,
-        ..Default::default()
+    let extended = ExtendedVelocity::new(velocity, volume.center(), layers);
+    let field = Advection {
+        volume,
+        velocity: &extended,
+        max_speed,
+        settings: s,
     };
-    let set: Vec<(i32, i32, i32)> = set.into_iter().collect();
-    report.candidates = set.len() as u64 * 512;
-    // Each brick's voxels independently, in parallel; then in brick order.
-    let done = std::sync::atomic::AtomicU64::new(0);
-    let total = set.len() as u64;
-    let per_brick: Vec<Vec<VoxelCurve>> = set
-        .par_iter()
-        .map(|&(bx, by, bz)| {
-            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if k % 64 == 0 || k == total {
-                progress(k, total);
-            }
-            let o = IVec3::new(bx, by, bz) * 8;
-            let mut out = Vec::new();
-            for n in 0..512 {
-                let v = o + IVec3::new(n >> 6, (n >> 3) & 7, n & 7);
-                let x = transform.index_to_world(v.as_dvec3() + DVec3::splat(offset));
-                let samples: Vec<(f32, f32)> = times
-                    .iter()
-                    .map(|&t| {
-                        // Steps of at most `max_step_voxels` of displacement.
-                        let steps = (max_speed * s.scale * t.abs() / (edge * step))
-                            .ceil()
-                            .max(1.0) as u32;
-                        let p = trace_back(&extended, x, t, s.scale, steps);
-                        (t, channel.sample_world(p, lookup, center, 0).max(0.0))
-                    })
-                    .collect();
-                if samples.iter().any(|p| p.1 != 0.0) {
-                    out.push(VoxelCurve { voxel: v, samples });
+    let sets: Vec<Vec<(i32, i32, i32)>> = channels.iter().map(|c| field.candidates(c)).collect();
+    let total: u64 = sets.iter().map(|b| b.len() as u64).sum();
+    let mut done = 0u64;
+    let mut out = Vec::with_capacity(kinds.len());
+    let mut reports = Vec::with_capacity(kinds.len());
+    for (c, set) in channels.iter().zip(&sets) {
+        let base = done;
+        let (t, r) = field.resolve(c, set, &|k, _| progress(base + k, total))?;
+        done += set.len() as u64;
+        out.push(t);
+        reports.push(r);
+    }
+    let set = TemporalSet::new(out)?;
+    Ok((set, reports))
+}
+
+/// One frame's velocity, extended, and how to advect through it.
+struct Advection<'a> {
+    volume: &'a Volume,
+    velocity: &'a ExtendedVelocity,
+    max_speed: f32,
+    settings: &'a AdvectSettings,
+}
+
+impl Advection<'_> {
+    /// The channel's smallest voxel edge (world units) and largest displacement over the
+    /// shutter in those voxels.
+    fn reach(&self, channel: &Channel) -> (f32, f32) {
+        let size = channel.transform().voxel_size();
+        let edge = size.x.min(size.y).min(size.z) as f32;
+        let [open, close] = self.settings.shutter;
+        let t_abs = open.abs().max(close.abs());
+        (edge, self.max_speed * self.settings.scale * t_abs / edge)
+    }
+
+    /// Candidate bricks: the channel's bricks dilated by the largest displacement (+1 for
+    /// the trilinear footprint).
+    fn candidates(&self, channel: &Channel) -> Vec<(i32, i32, i32)> {
+        let (_, disp_voxels) = self.reach(channel);
+        let reach = (disp_voxels.ceil() as i32 + 1 + 7) / 8;
+        let bricks: std::collections::BTreeSet<[i32; 3]> = channel
+            .active_voxels_iter()
+            .map(|(v, _)| brick_of(v).to_array())
+            .collect();
+        let mut set = std::collections::BTreeSet::new();
+        for b in &bricks {
+            for dx in -reach..=reach {
+                for dy in -reach..=reach {
+                    for dz in -reach..=reach {
+                        set.insert((b[0] + dx, b[1] + dy, b[2] + dz));
+                    }
                 }
             }
-            out
-        })
-        .collect();
-    let curves: Vec<VoxelCurve> = per_brick.into_iter().flatten().collect();
-    report.voxels = curves.len() as u64;
-    report.raw_samples = report.voxels * times.len() as u64;
-    let t = TemporalChannel::from_curves(kind, transform, curves, s.tolerance, s.shutter)?;
-    report.kept_samples = t.sample_count() as u64;
-    Ok((t, report))
+        }
+        set.into_iter().collect()
+    }
+
+    /// `channel`'s curves over the candidate bricks `set`: each voxel's samples of the
+    /// frame's field, under the volume's lookup, at the back-traced points.
+    fn resolve(
+        &self,
+        channel: &Channel,
+        set: &[(i32, i32, i32)],
+        progress: &(dyn Fn(u64, u64) + Sync),
+    ) -> Result<(TemporalChannel, AdvectReport), AdvectError> {
+        let s = self.settings;
+        let (center, lookup) = (self.volume.center(), self.volume.lookup());
+        let (edge, disp_voxels) = self.reach(channel);
+        let times = sub_frame_times(s);
+        let step = s.max_step_voxels.max(1e-3);
+        let transform = *channel.transform();
+        let offset = center.offset();
+        let mut report = AdvectReport {
+            max_displacement_voxels: disp_voxels,
+            candidates: set.len() as u64 * 512,
+            ..Default::default()
+        };
+        // Each brick's voxels independently, in parallel; then in brick order.
+        let done = std::sync::atomic::AtomicU64::new(0);
+        let total = set.len() as u64;
+        let per_brick: Vec<Vec<VoxelCurve>> = set
+            .par_iter()
+            .map(|&(bx, by, bz)| {
+                let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                if k % 64 == 0 || k == total {
+                    progress(k, total);
+                }
+                let o = IVec3::new(bx, by, bz) * 8;
+                let mut out = Vec::new();
+                for n in 0..512 {
+                    let v = o + IVec3::new(n >> 6, (n >> 3) & 7, n & 7);
+                    let x = transform.index_to_world(v.as_dvec3() + DVec3::splat(offset));
+                    let samples: Vec<(f32, f32)> = times
+                        .iter()
+                        .map(|&t| {
+                            // Steps of at most `max_step_voxels` of displacement.
+                            let steps = (self.max_speed * s.scale * t.abs() / (edge * step))
+                                .ceil()
+                                .max(1.0) as u32;
+                            let p = trace_back(self.velocity, x, t, s.scale, steps);
+                            (t, channel.sample_world(p, lookup, center, 0).max(0.0))
+                        })
+                        .collect();
+                    if samples.iter().any(|p| p.1 != 0.0) {
+                        out.push(VoxelCurve { voxel: v, samples });
+                    }
+                }
+                out
+            })
+            .collect();
+        let curves: Vec<VoxelCurve> = per_brick.into_iter().flatten().collect();
+        report.voxels = curves.len() as u64;
+        report.raw_samples = report.voxels * times.len() as u64;
+        let t = TemporalChannel::from_curves(
+            channel.kind(),
+            transform,
+            curves,
+            s.tolerance,
+            s.shutter,
+        )?;
+        report.kept_samples = t.sample_count() as u64;
+        Ok((t, report))
+    }
 }

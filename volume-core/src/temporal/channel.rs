@@ -281,26 +281,6 @@ impl TemporalChannel {
         self.samples.iter().all(|&(t, v)| exact(t) && exact(v))
     }
 
-    /// `volume` with its density replaced by the per-voxel maxima, and by the minima: what
-    /// `CellBounds::over_time` takes, so that structures bound the density at every time
-    /// (and the volume's other extinction channels as they are).
-    pub fn bounds_volumes(
-        &self,
-        volume: &crate::volume::Volume,
-    ) -> Result<(crate::volume::Volume, crate::volume::Volume), crate::volume::VolumeError> {
-        let with = |c: &Channel| {
-            let mut channels: Vec<Channel> = volume
-                .channels()
-                .iter()
-                .filter(|x| x.kind() != self.kind())
-                .cloned()
-                .collect();
-            channels.push(c.clone());
-            crate::volume::Volume::new(channels, volume.lookup(), volume.center())
-        };
-        Ok((with(&self.max)?, with(&self.min)?))
-    }
-
     /// Largest and mean absolute error of the stored curves at the samples they were built
     /// from (the RDP tolerance bounds each).
     pub fn compression_error(&self) -> (f32, f64) {

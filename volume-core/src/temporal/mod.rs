@@ -7,10 +7,12 @@
 mod advect;
 mod channel;
 mod rdp;
+mod set;
 
 pub use advect::{
-    advect_channel, advect_channel_with, sub_frame_times, trace_back, AdvectError, AdvectReport,
-    AdvectSettings, ExtendedVelocity,
+    advect_channel, advect_channel_with, advect_channels, sub_frame_times, trace_back, AdvectError,
+    AdvectReport, AdvectSettings, ExtendedVelocity,
 };
 pub use channel::{TemporalChannel, VoxelCurve};
 pub use rdp::{compress, interpolate, Tolerance};
+pub use set::{TemporalSet, TemporalSetError};

@@ -1,0 +1,108 @@
+//! The time-resolved channels of one volume: density, and for fire the flame and the
+//! temperature (the motion-blur issue: "temperature is time-resolved too"), over one shutter.
+
+use crate::channel::ChannelKind;
+use crate::volume::{Volume, VolumeError};
+
+use super::TemporalChannel;
+
+/// Time-resolved channels of distinct kinds sharing one shutter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TemporalSet {
+    channels: Vec<TemporalChannel>,
+}
+
+/// Why channels do not make a [`TemporalSet`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TemporalSetError {
+    #[error("no time-resolved channel")]
+    Empty,
+    #[error("two time-resolved {0} channels")]
+    Duplicate(&'static str),
+    #[error("the time-resolved {kind} covers the shutter {found:?}, the others {expected:?}")]
+    Shutters {
+        kind: &'static str,
+        found: [f32; 2],
+        expected: [f32; 2],
+    },
+    #[error("a time-resolved {0} channel: only scalar channels vary over the shutter")]
+    NotScalar(&'static str),
+}
+
+impl TemporalSet {
+    /// The set of `channels`: at least one, distinct scalar kinds, one shutter.
+    pub fn new(channels: Vec<TemporalChannel>) -> Result<TemporalSet, TemporalSetError> {
+        let first = channels.first().ok_or(TemporalSetError::Empty)?;
+        let shutter = first.shutter();
+        for (i, c) in channels.iter().enumerate() {
+            let kind = c.kind();
+            if kind.components() != 1 {
+                return Err(TemporalSetError::NotScalar(kind.name()));
+            }
+            if channels[..i].iter().any(|o| o.kind() == kind) {
+                return Err(TemporalSetError::Duplicate(kind.name()));
+            }
+            if c.shutter() != shutter {
+                return Err(TemporalSetError::Shutters {
+                    kind: kind.name(),
+                    found: c.shutter(),
+                    expected: shutter,
+                });
+            }
+        }
+        Ok(TemporalSet { channels })
+    }
+
+    /// The time-resolved channel of `kind`, if that channel varies.
+    #[inline]
+    pub fn get(&self, kind: ChannelKind) -> Option<&TemporalChannel> {
+        self.channels.iter().find(|c| c.kind() == kind)
+    }
+
+    pub fn channels(&self) -> &[TemporalChannel] {
+        &self.channels
+    }
+
+    /// The shutter `[open, close]` (frames from the cached frame) every channel covers.
+    pub fn shutter(&self) -> [f32; 2] {
+        self.channels[0].shutter()
+    }
+
+    /// Bytes of every channel's curves and bounds.
+    pub fn bytes(&self) -> usize {
+        self.channels.iter().map(TemporalChannel::bytes).sum()
+    }
+
+    /// `volume` with each time-resolved channel replaced by its per-voxel maxima, and by its
+    /// minima: what `CellBounds::over_time` takes, so that the structures bound the field at
+    /// every time (the other channels as they are).
+    pub fn bounds_volumes(&self, volume: &Volume) -> Result<(Volume, Volume), VolumeError> {
+        let with = |pick: fn(&TemporalChannel) -> &crate::channel::Channel| {
+            let mut channels: Vec<_> = volume
+                .channels()
+                .iter()
+                .filter(|x| self.get(x.kind()).is_none())
+                .cloned()
+                .collect();
+            channels.extend(self.channels.iter().map(|t| pick(t).clone()));
+            Volume::new(channels, volume.lookup(), volume.center())
+        };
+        Ok((with(TemporalChannel::max)?, with(TemporalChannel::min)?))
+    }
+
+    /// Every channel rounded to half precision ([`TemporalChannel::to_half`]).
+    pub fn to_half(&self) -> Result<TemporalSet, crate::builder::BuildError> {
+        let channels = self
+            .channels
+            .iter()
+            .map(TemporalChannel::to_half)
+            .collect::<Result<_, _>>()?;
+        Ok(TemporalSet { channels })
+    }
+}
+
+impl From<TemporalChannel> for TemporalSet {
+    fn from(c: TemporalChannel) -> TemporalSet {
+        TemporalSet { channels: vec![c] }
+    }
+}
