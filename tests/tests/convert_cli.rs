@@ -153,6 +153,34 @@ fn a_time_resolved_asset_renders_within_its_shutter_and_refuses_a_wider_one() {
         "{}",
         String::from_utf8_lossy(&bad.stderr)
     );
+    // Frame interpolation (the labelled baseline) from frame 7 towards frame 8: curves of
+    // at most three samples, recorded as such; a shutter reaching frame 6 names that file.
+    let interp = dir.join("explosion_0007_interp.plume");
+    let r = convert(
+        frame,
+        &interp,
+        &["--shutter", "0,0.5", "--motion", "interpolated"],
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = plume(&["stats", interp.to_str().expect("utf-8"), "--json"]);
+    let doc: Value = serde_json::from_slice(&s.stdout).expect("json");
+    let t = &doc["temporal"][0];
+    let (voxels, samples) = (
+        t["voxels"].as_u64().unwrap_or(0),
+        t["samples"].as_u64().unwrap_or(0),
+    );
+    assert!(
+        voxels > 15_000 && samples > voxels && samples <= 2 * voxels,
+        "{t}"
+    );
+    let r = convert(
+        frame,
+        &dir.join("bad_interp.plume"),
+        &["--shutter", "-0.25,0.25", "--motion", "interpolated"],
+    );
+    assert!(!r.status.success());
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("fluid_data_0006.vdb"), "{e}");
     let shot = |shutter: &str| {
         let path = dir.join("shot.toml");
         std::fs::write(

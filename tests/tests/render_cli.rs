@@ -156,7 +156,7 @@ fn bad_shot_files_get_clear_errors() {
         ),
         (
             format!("{good}\n[motion_blur]\nmode = \"lagrangian\"\n"),
-            "motion_blur.mode must be eulerian or advected",
+            "motion_blur.mode must be eulerian, advected or interpolated",
         ),
         (
             edit("fluid_data_0020.vdb", "fluid_data_9999.vdb"),
@@ -693,6 +693,37 @@ fn time_resolved_blur_with_a_closed_shutter_renders_the_static_frame() {
         )
     });
     assert_blocks_agree(&still, &resolved, "advected, shutter closed");
+}
+
+#[test]
+fn frame_interpolation_at_the_next_frames_time_renders_the_next_frame() {
+    // `interpolated` motion blur of smoke frame 20 with the shutter closed at +1 frame: every
+    // voxel's curve ends at its value in frame 21, so the image must match the static render
+    // of frame 21 (block means, six seeds each) though the kd-tree is built from the curves.
+    let dir = tmp("interpolated");
+    let next = block_stats(&dir, |seed| {
+        smoke_body(&dir, &format!("seed = {seed}")).replace("0020.vdb", "0021.vdb")
+    });
+    let interpolated = block_stats(&dir, |seed| {
+        format!(
+            "{}\n[motion_blur]\nmode = \"interpolated\"\n",
+            smoke_body(&dir, &format!("seed = {seed}"))
+                .replace("height = 48", "height = 48\nshutter = [1.0, 1.0]")
+        )
+    });
+    assert_blocks_agree(&next, &interpolated, "interpolated at +1 frame");
+    // A shutter reaching a frame that is not there names its file.
+    let body = format!(
+        "{}\n[motion_blur]\nmode = \"interpolated\"\n",
+        smoke_body(&dir, "").replace("height = 48", "height = 48\nshutter = [-0.25, 0.25]")
+    );
+    let r = plume(&["render", shot(&dir, &body).to_str().expect("utf-8")]);
+    assert!(!r.status.success());
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        e.contains("fluid_data_0019.vdb") && e.contains("not found"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -49,6 +49,19 @@ pub fn split_frame_number(name: &str) -> Option<(&str, &str, &str)> {
     Some((&name[..start], &name[start..end], &name[end..]))
 }
 
+/// The file of the frame `delta` frames from `path`'s (its last run of digits moved by
+/// `delta`, padded to the same width): `fluid_data_0007.vdb` → `fluid_data_0006.vdb` for −1.
+/// `None` without digits or before frame 0.
+pub fn neighbour_frame(path: &Path, delta: i64) -> Option<std::path::PathBuf> {
+    let name = path.file_name()?.to_str()?;
+    let (pre, digits, post) = split_frame_number(name)?;
+    let n = digits.parse::<i64>().ok()?.checked_add(delta)?;
+    if n < 0 {
+        return None;
+    }
+    Some(path.with_file_name(format!("{pre}{n:0w$}{post}", w = digits.len())))
+}
+
 fn frame_of(path: &Path) -> Frame {
     let name = path
         .file_name()

@@ -84,7 +84,9 @@
 //!                    # eulerian (back-advected lookups, as Cycles) or advected
 //!                    # (time-resolved voxels: each voxel's density, flame and temperature a
 //!                    # curve over the shutter, advected through the velocity at load,
-//!                    # RDP-compressed)
+//!                    # RDP-compressed), or interpolated (a labelled baseline: each voxel
+//!                    # linear between this frame and the files numbered one before and
+//!                    # after it; fast motion ghosts instead of blurring)
 //! time_per_frame = 0.1041667  # simulation time units per frame (Mantaflow at 24 fps); the
 //!                    # velocity grid is in its voxels per simulation time unit
 //! sub_frames = 17    # advected: sub-frame states over the shutter
@@ -893,8 +895,8 @@ impl Shot {
             return bad("render.free_flight must be delta or decomposition");
         }
         if let Some(mb) = &shot.motion_blur {
-            if !["eulerian", "advected"].contains(&mb.mode.as_str()) {
-                return bad("motion_blur.mode must be eulerian or advected");
+            if !["eulerian", "advected", "interpolated"].contains(&mb.mode.as_str()) {
+                return bad("motion_blur.mode must be eulerian, advected or interpolated");
             }
             if !(2..=1024).contains(&mb.sub_frames) {
                 return bad("motion_blur.sub_frames must be 2 to 1024");

@@ -6,7 +6,7 @@ use glam::{DVec3, IVec3, Vec3};
 use proptest::prelude::*;
 use volume_core::bounds::CellBounds;
 use volume_core::temporal::{
-    advect_channel, AdvectSettings, TemporalChannel, Tolerance, VoxelCurve,
+    advect_channel, interpolate_channel, AdvectSettings, TemporalChannel, Tolerance, VoxelCurve,
 };
 use volume_core::walk::{GlobalBound, KdParams, KdTree, MajorantWalk, Structure, SuperVoxelGrid};
 use volume_core::{
@@ -236,4 +236,89 @@ fn a_constant_velocity_moves_the_field_rigidly() {
     let a = t.sample_world(p, Lookup::Trilinear, VoxelCenter::Cell, 0.25);
     let b = density.sample_world(p, Lookup::Trilinear, VoxelCenter::Cell, 0);
     assert!((a - b).abs() > 0.05, "{a} vs {b}");
+}
+
+#[test]
+fn frame_interpolation_passes_through_the_frames_and_ghosts_a_moving_puff() {
+    // Three random sparse frames on one grid: every voxel's curve takes the frame values at
+    // the frame times and the linear blend between them (exact curves: tolerance 0).
+    let frames: Vec<Volume> = [11u64, 12, 13]
+        .iter()
+        .map(|&s| Volume::new(vec![sparse(s)], Lookup::Nearest, VoxelCenter::Cell).expect("v"))
+        .collect();
+    let at: Vec<(i32, &Volume)> = vec![(-1, &frames[0]), (0, &frames[1]), (1, &frames[2])];
+    let exact = Tolerance {
+        absolute: 0.0,
+        relative: 0.0,
+    };
+    let tc = interpolate_channel(&at, ChannelKind::Density, [-1.0, 1.0], exact).expect("interp");
+    let ch = |k: usize| frames[k].channel(ChannelKind::Density).expect("density");
+    let mut s = 3u64;
+    for _ in 0..5000 {
+        let v = IVec3::new(
+            (lcg(&mut s) * 16.0) as i32,
+            (lcg(&mut s) * 8.0) as i32,
+            (lcg(&mut s) * 16.0) as i32,
+        );
+        for (t, want) in [
+            (-1.0, ch(0).voxel(v)),
+            (0.0, ch(1).voxel(v)),
+            (1.0, ch(2).voxel(v)),
+            (-0.25, 0.25 * ch(0).voxel(v) + 0.75 * ch(1).voxel(v)),
+            (0.5, 0.5 * ch(1).voxel(v) + 0.5 * ch(2).voxel(v)),
+        ] {
+            let got = tc.voxel_at(v, t);
+            assert!(
+                (got - want).abs() <= 1e-6 * want.max(1.0),
+                "{v} t {t}: {got} vs {want}"
+            );
+        }
+    }
+    // A one-voxel puff moving 4 voxels between frames 0 and +1: halfway it is half there at
+    // both places and nowhere between (two ghosts, not a streak).
+    let puff = |x: i32| {
+        let mut b = ChannelBuilder::new(
+            ChannelKind::Density,
+            IndexTransform::uniform(0.1),
+            NonFinitePolicy::Reject,
+        );
+        let mut values = [0.0f32; 512];
+        let mut mask = [0u64; 8];
+        let n = (x << 6) as usize;
+        values[n] = 1.0;
+        mask[n / 64] |= 1 << (n % 64);
+        b.add_leaf(&LeafInput {
+            origin: [0, 0, 0],
+            values: &values,
+            mask: &mask,
+        })
+        .expect("leaf");
+        Volume::new(
+            vec![b.finish().expect("c").0],
+            Lookup::Nearest,
+            VoxelCenter::Cell,
+        )
+        .expect("v")
+    };
+    let (a, b) = (puff(1), puff(5));
+    let tc = interpolate_channel(&[(0, &a), (1, &b)], ChannelKind::Density, [0.0, 1.0], exact)
+        .expect("interp");
+    let row: Vec<f32> = (0..8)
+        .map(|x| tc.voxel_at(IVec3::new(x, 0, 0), 0.5))
+        .collect();
+    assert_eq!(row, [0.0, 0.5, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0]);
+    // A shutter reaching a frame that is not given is an error naming it.
+    let e = interpolate_channel(
+        &[(0, &a), (1, &b)],
+        ChannelKind::Density,
+        [-0.25, 0.25],
+        exact,
+    );
+    assert!(
+        matches!(
+            e,
+            Err(volume_core::temporal::InterpolateError::MissingFrame { need: -1, .. })
+        ),
+        "{e:?}"
+    );
 }

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use volume_core::bounds::CellBounds;
-use volume_core::temporal::{advect_channels, AdvectSettings, Tolerance};
+use volume_core::temporal::{advect_channels, interpolate_channels, AdvectSettings, Tolerance};
 use volume_core::walk::{CameraFocus, GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid};
 use volume_core::{Asset, ChannelKind, Lookup, NonFinitePolicy, Precision, VoxelCenter};
 
@@ -83,7 +83,17 @@ pub struct Args {
     /// shutter. Needs the velocity channel.
     #[arg(long, value_name = "OPEN,CLOSE", allow_hyphen_values = true)]
     pub shutter: Option<String>,
-    /// Sub-frame states sampled over the shutter.
+    /// How `--shutter` resolves the channels over time: `advected` (each voxel traced back
+    /// through the velocity [Wre16]) or `interpolated` (a labelled baseline: each voxel
+    /// linear between this frame and the files numbered one before and after it, which
+    /// ghosts fast motion instead of blurring it).
+    #[arg(long, default_value = "advected", value_parser = ["advected", "interpolated"])]
+    pub motion: String,
+    /// The channels `--shutter` resolves over time (default: density, flame and temperature,
+    /// those converted); e.g. `--resolve density` for smoke rendered without fire.
+    #[arg(long, value_delimiter = ',', value_name = "CHANNELS")]
+    pub resolve: Option<Vec<String>>,
+    /// Sub-frame states sampled over the shutter (`--motion advected`).
     #[arg(long, default_value_t = 17)]
     pub sub_frames: u32,
     /// RDP tolerance of the curves, relative (plus 1e-4 absolute).
@@ -231,34 +241,73 @@ fn convert_frame(
     let temporal = match shutter {
         Some(sh) => {
             let t = Instant::now();
-            let vel = volume.channel(ChannelKind::Velocity).ok_or_else(|| {
-                format!(
-                    "{}: --shutter needs the velocity channel (keep it in --channels)",
-                    path.display()
-                )
-            })?;
-            let size = vel.transform().voxel_size();
-            let settings = AdvectSettings {
-                shutter: [sh[0], sh[1]],
-                sub_frames: a.sub_frames,
-                max_step_voxels: 1.0,
-                scale: (size.x.min(size.y).min(size.z) * a.time_per_frame) as f32,
-                tolerance: Tolerance {
-                    absolute: 1e-4,
-                    relative: a.rdp_tolerance,
-                },
-            };
-            let progress = |done: u64, total: u64| {
-                if let Some(b) = bar {
-                    b.set_length(total);
-                    b.set_position(done);
-                    b.set_message("bricks advected");
-                }
+            let tolerance = Tolerance {
+                absolute: 1e-4,
+                relative: a.rdp_tolerance,
             };
             // Every scalar channel moves: density, and a fire's flame and temperature.
-            let kinds = crate::cmd::render::resolved_kinds(&volume, true, true);
-            let (tc, reports) = advect_channels(&volume, &kinds, &settings, &progress)
-                .map_err(|e| format!("{}: --shutter: {e}", path.display()))?;
+            let kinds = match &a.resolve {
+                None => crate::cmd::render::resolved_kinds(&volume, true, true),
+                Some(names) => names
+                    .iter()
+                    .map(|n| {
+                        ChannelKind::from_name(n)
+                            .filter(|k| k.components() == 1)
+                            .ok_or_else(|| {
+                                format!("--resolve: '{n}' is not a scalar channel (density, flame, temperature)")
+                            })
+                            .and_then(|k| {
+                                volume.channel(k).map(|_| k).ok_or_else(|| {
+                                    format!("--resolve: {} has no {n} channel", path.display())
+                                })
+                            })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?,
+            };
+            let shutter_error =
+                |e: &dyn std::fmt::Display| format!("{}: --shutter: {e}", path.display());
+            let (tc, samples) = if a.motion == "interpolated" {
+                let near = crate::cmd::render::neighbour_volumes(path, s, sh)?;
+                let mut frames: Vec<(i32, &volume_core::Volume)> = vec![(0, &volume)];
+                frames.extend(near.iter().map(|(k, _, v)| (*k, v)));
+                let tc = interpolate_channels(&frames, &kinds, sh, tolerance)
+                    .map_err(|e| shutter_error(&e))?;
+                let samples: Vec<(u64, u64)> = tc
+                    .channels()
+                    .iter()
+                    .map(|c| (c.sample_count() as u64, 0))
+                    .collect();
+                (tc, samples)
+            } else {
+                let vel = volume.channel(ChannelKind::Velocity).ok_or_else(|| {
+                    format!(
+                        "{}: --shutter needs the velocity channel (keep it in --channels)",
+                        path.display()
+                    )
+                })?;
+                let size = vel.transform().voxel_size();
+                let settings = AdvectSettings {
+                    shutter: sh,
+                    sub_frames: a.sub_frames,
+                    max_step_voxels: 1.0,
+                    scale: (size.x.min(size.y).min(size.z) * a.time_per_frame) as f32,
+                    tolerance,
+                };
+                let progress = |done: u64, total: u64| {
+                    if let Some(b) = bar {
+                        b.set_length(total);
+                        b.set_position(done);
+                        b.set_message("bricks advected");
+                    }
+                };
+                let (tc, reports) = advect_channels(&volume, &kinds, &settings, &progress)
+                    .map_err(|e| shutter_error(&e))?;
+                let samples = reports
+                    .iter()
+                    .map(|r| (r.kept_samples, r.raw_samples))
+                    .collect();
+                (tc, samples)
+            };
             let tc = if a.curve_precision == "f16" {
                 tc.to_half()
                     .map_err(|e| format!("{}: --shutter: {e}", path.display()))?
@@ -270,12 +319,17 @@ fn convert_frame(
                 format!("{:.4}", t.elapsed().as_secs_f64()),
             ));
             metadata.push(("settings.shutter".into(), format!("{},{}", sh[0], sh[1])));
-            metadata.push(("settings.sub_frames".into(), a.sub_frames.to_string()));
-            for (k, r) in kinds.iter().zip(&reports) {
-                metadata.push((
-                    format!("temporal.samples.{}", k.name()),
-                    format!("{} of {}", r.kept_samples, r.raw_samples),
-                ));
+            metadata.push(("settings.motion".into(), a.motion.clone()));
+            if a.motion == "advected" {
+                metadata.push(("settings.sub_frames".into(), a.sub_frames.to_string()));
+            }
+            for (k, (kept, raw)) in kinds.iter().zip(&samples) {
+                let text = if *raw > 0 {
+                    format!("{kept} of {raw}")
+                } else {
+                    kept.to_string()
+                };
+                metadata.push((format!("temporal.samples.{}", k.name()), text));
             }
             Some(tc)
         }

@@ -16,7 +16,9 @@ use integrator::render::{
 };
 use integrator::track::{Control, EventProbabilities, Transmittance};
 use volume_core::bounds::CellBounds;
-use volume_core::temporal::{advect_channels, AdvectSettings, TemporalSet, Tolerance};
+use volume_core::temporal::{
+    advect_channels, interpolate_channels, AdvectSettings, TemporalSet, Tolerance,
+};
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
 use volume_core::{Asset, ChannelKind, Mix, Volume, VoxelCenter};
 
@@ -186,36 +188,88 @@ fn stored_motion(
 
 /// With `motion_blur.mode = "advected"`: the first volume's density (and, when the shot
 /// emits, its flame and temperature) resolved over the camera's shutter (time-resolved
-/// voxels), and its structure rebuilt from the curves' per-voxel maxima and minima so that
-/// it bounds the extinction at every time.
+/// voxels); with `"interpolated"`, the same channels blended between the neighbouring frames'
+/// files. Its structure is rebuilt from the curves' per-voxel maxima and minima so that it
+/// bounds the extinction at every time.
 fn resolve_motion(
     shot_path: &std::path::Path,
     shot: &Shot,
     first: &mut (Volume, Structure),
 ) -> Result<Option<TemporalSet>, CmdError> {
-    let Some(mb) = shot.motion_blur.as_ref().filter(|m| m.mode == "advected") else {
+    let Some(mb) = shot
+        .motion_blur
+        .as_ref()
+        .filter(|m| m.mode == "advected" || m.mode == "interpolated")
+    else {
         return Ok(None);
     };
     let (v, structure) = first;
-    let vel = velocity_of(shot_path, shot, v)?;
-    let settings = AdvectSettings {
-        shutter: shot.camera.shutter,
-        sub_frames: mb.sub_frames,
-        max_step_voxels: 1.0,
-        scale: motion_scale(vel, mb),
-        tolerance: Tolerance {
-            absolute: 1e-4,
-            relative: mb.tolerance as f32,
-        },
-    };
     let kinds = resolved_kinds(v, shot.emission.is_some(), shot.medium.flame_density != 0.0);
-    let (tc, _) = advect_channels(v, &kinds, &settings, &|_, _| {})
-        .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))?;
-    let (max, min) = tc
-        .bounds_volumes(v)
-        .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))?;
+    let tolerance = Tolerance {
+        absolute: 1e-4,
+        relative: mb.tolerance as f32,
+    };
+    let shutter = shot.camera.shutter;
+    let err = |e: &dyn std::fmt::Display| format!("{}: motion_blur: {e}", shot_path.display());
+    let tc = if mb.mode == "interpolated" {
+        let neighbours = neighbour_frames(&shot.volume, shutter)?;
+        let mut frames: Vec<(i32, &Volume)> = vec![(0, &*v)];
+        frames.extend(neighbours.iter().map(|(k, n)| (*k, n)));
+        interpolate_channels(&frames, &kinds, shutter, tolerance).map_err(|e| err(&e))?
+    } else {
+        let vel = velocity_of(shot_path, shot, v)?;
+        let settings = AdvectSettings {
+            shutter,
+            sub_frames: mb.sub_frames,
+            max_step_voxels: 1.0,
+            scale: motion_scale(vel, mb),
+            tolerance,
+        };
+        advect_channels(v, &kinds, &settings, &|_, _| {})
+            .map_err(|e| err(&e))?
+            .0
+    };
+    let (max, min) = tc.bounds_volumes(v).map_err(|e| err(&e))?;
     *structure = structure_of(&CellBounds::over_time(&max, &min), structure.kind());
     Ok(Some(tc))
+}
+
+/// The frames before and after `section`'s (by the number in its file name) that a shutter
+/// `[open, close]` reaches, read and placed as the section says.
+fn neighbour_frames(
+    section: &VolumeSection,
+    shutter: [f32; 2],
+) -> Result<Vec<(i32, Volume)>, CmdError> {
+    neighbour_volumes(&section.file, &frame_settings(section), shutter)?
+        .into_iter()
+        .map(|(k, path, v)| Ok((k, place(v, section, &path)?)))
+        .collect()
+}
+
+/// The frames before and after `file` (by the number in its name) that a shutter
+/// `[open, close]` reaches, each as (offset, path, volume), read with `settings`.
+pub fn neighbour_volumes(
+    file: &std::path::Path,
+    settings: &FrameSettings,
+    [open, close]: [f32; 2],
+) -> Result<Vec<(i32, PathBuf, Volume)>, CmdError> {
+    let mut out = Vec::new();
+    for (k, reached) in [(-1, open < 0.0), (1, close > 0.0)] {
+        if !reached {
+            continue;
+        }
+        let path = plume_cli::inputs::neighbour_frame(file, i64::from(k)).ok_or_else(|| {
+            format!(
+                "{}: frame interpolation needs the frame {} this one, but the file name has no frame number to step",
+                file.display(),
+                if k < 0 { "before" } else { "after" }
+            )
+        })?;
+        let (volume, _) =
+            load_frame(&path, settings).map_err(|e| format!("frame interpolation: {e}"))?;
+        out.push((k, path, volume));
+    }
+    Ok(out)
 }
 
 /// The channels of `v` that motion blur resolves over time: the density, the flame when it

@@ -281,6 +281,34 @@ impl TemporalChannel {
         self.samples.iter().all(|&(t, v)| exact(t) && exact(v))
     }
 
+    /// Each voxel's maximum and minimum over the part `[t0, t1]` of the shutter (the curve at
+    /// both ends and its samples between): the bounds of one time bin, on the voxels of
+    /// [`TemporalChannel::max`].
+    pub fn bounds_over(&self, [t0, t1]: [f32; 2]) -> Result<(Channel, Channel), BuildError> {
+        let range = |c: &[(f32, f32)]| {
+            let ends = [interpolate(c, t0), interpolate(c, t1)];
+            let inside = c.iter().filter(|s| s.0 > t0 && s.0 < t1).map(|s| s.1);
+            ends.into_iter()
+                .chain(inside)
+                .fold((f32::NEG_INFINITY, f32::INFINITY), |(hi, lo), v| {
+                    (hi.max(v), lo.min(v))
+                })
+        };
+        let ranges: Vec<(IVec3, (f32, f32))> = self.curves().map(|(v, c)| (v, range(c))).collect();
+        let transform = *self.max.transform();
+        let max = bound_channel(
+            self.kind(),
+            transform,
+            ranges.iter().map(|(v, r)| (*v, r.0)),
+        )?;
+        let min = bound_channel(
+            self.kind(),
+            transform,
+            ranges.iter().map(|(v, r)| (*v, r.1)),
+        )?;
+        Ok((max, min))
+    }
+
     /// Largest and mean absolute error of the stored curves at the samples they were built
     /// from (the RDP tolerance bounds each).
     pub fn compression_error(&self) -> (f32, f64) {

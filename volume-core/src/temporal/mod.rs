@@ -2,10 +2,12 @@
 //! Motion Blur Using Temporally Unstructured Volumes"): each voxel a curve over the shutter,
 //! compressed per voxel by RDP ([`compress`]), stored in a [`TemporalChannel`] whose per-voxel
 //! maxima and minima feed the majorant structures (temporal majorants), and built from a
-//! frame and its velocity by [`advect_channel`].
+//! frame and its velocity by [`advect_channel`] — or, as a labelled baseline that ghosts
+//! fast motion, by [`interpolate_channel`] between cached frames.
 
 mod advect;
 mod channel;
+mod interpolate;
 mod rdp;
 mod set;
 
@@ -14,5 +16,6 @@ pub use advect::{
     AdvectReport, AdvectSettings, ExtendedVelocity,
 };
 pub use channel::{TemporalChannel, VoxelCurve};
+pub use interpolate::{interpolate_channel, interpolate_channels, InterpolateError};
 pub use rdp::{compress, interpolate, Tolerance};
 pub use set::{TemporalSet, TemporalSetError};

@@ -1,7 +1,7 @@
 //! The time-resolved channels of one volume: density, and for fire the flame and the
 //! temperature (the motion-blur issue: "temperature is time-resolved too"), over one shutter.
 
-use crate::channel::ChannelKind;
+use crate::channel::{Channel, ChannelKind};
 use crate::volume::{Volume, VolumeError};
 
 use super::TemporalChannel;
@@ -27,6 +27,8 @@ pub enum TemporalSetError {
     },
     #[error("a time-resolved {0} channel: only scalar channels vary over the shutter")]
     NotScalar(&'static str),
+    #[error("time-resolved bounds: {0}")]
+    Bounds(String),
 }
 
 impl TemporalSet {
@@ -77,17 +79,49 @@ impl TemporalSet {
     /// minima: what `CellBounds::over_time` takes, so that the structures bound the field at
     /// every time (the other channels as they are).
     pub fn bounds_volumes(&self, volume: &Volume) -> Result<(Volume, Volume), VolumeError> {
-        let with = |pick: fn(&TemporalChannel) -> &crate::channel::Channel| {
-            let mut channels: Vec<_> = volume
-                .channels()
-                .iter()
-                .filter(|x| self.get(x.kind()).is_none())
-                .cloned()
-                .collect();
-            channels.extend(self.channels.iter().map(|t| pick(t).clone()));
-            Volume::new(channels, volume.lookup(), volume.center())
+        let pick = |f: fn(&TemporalChannel) -> &Channel| self.channels.iter().map(f).cloned();
+        Ok((
+            self.with(volume, pick(TemporalChannel::max))?,
+            self.with(volume, pick(TemporalChannel::min))?,
+        ))
+    }
+
+    /// [`TemporalSet::bounds_volumes`] over the part `[t0, t1]` of the shutter only (one
+    /// time bin).
+    pub fn bounds_volumes_over(
+        &self,
+        volume: &Volume,
+        bin: [f32; 2],
+    ) -> Result<(Volume, Volume), TemporalSetError> {
+        let (mut max, mut min) = (Vec::new(), Vec::new());
+        for c in &self.channels {
+            let (hi, lo) = c
+                .bounds_over(bin)
+                .map_err(|e| TemporalSetError::Bounds(e.to_string()))?;
+            max.push(hi);
+            min.push(lo);
+        }
+        let volume_of = |channels: Vec<Channel>| {
+            self.with(volume, channels.into_iter())
+                .map_err(|e| TemporalSetError::Bounds(e.to_string()))
         };
-        Ok((with(TemporalChannel::max)?, with(TemporalChannel::min)?))
+        Ok((volume_of(max)?, volume_of(min)?))
+    }
+
+    /// `volume` with its time-resolved channels replaced by `replacements`.
+    fn with(
+        &self,
+        volume: &Volume,
+        replacements: impl Iterator<Item = Channel>,
+    ) -> Result<Volume, VolumeError> {
+        let mut channels: Vec<Channel> = volume
+            .channels()
+            .iter()
+            .filter(|x| self.get(x.kind()).is_none())
+            .cloned()
+            .collect();
+        channels.extend(replacements);
+        Volume::new(channels, volume.lookup(), volume.center())
     }
 
     /// Every channel rounded to half precision ([`TemporalChannel::to_half`]).

@@ -7,6 +7,7 @@ mod motion;
 mod read;
 mod render;
 mod structures;
+mod time_bins;
 mod transmittance;
 
 use std::path::PathBuf;
@@ -162,6 +163,20 @@ pub enum Bench {
         #[arg(long, default_value_t = 160)]
         width: u32,
     },
+    /// Temporal majorants over time bins against one bound over the whole shutter: for each
+    /// frame and bin count, the majorant and real optical depth of camera rays at random
+    /// times (delta tracking's cost is proportional to the majorant's) and the build time.
+    TimeBins {
+        shot: PathBuf,
+        /// Frames to measure (the shot's volume file is replaced by each).
+        #[arg(required = true)]
+        frames: Vec<PathBuf>,
+        /// Bin counts to compare (1: one bound over the shutter).
+        #[arg(long, value_delimiter = ',', default_value = "1,2,4,8")]
+        bins: Vec<u32>,
+        #[arg(long, default_value_t = 20000)]
+        rays: u32,
+    },
     /// Majorant overhead, intervals per ray and build time of every majorant structure,
     /// side by side, over uniformly random lines through each frame.
     Structures(StructuresArgs),
@@ -276,6 +291,12 @@ pub fn run(b: &Bench) -> Result<ExitCode, CmdError> {
             truth_spp,
             width,
         } => motion::motion(shot, frames, *spp, *truth_states, *truth_spp, *width),
+        Bench::TimeBins {
+            shot,
+            frames,
+            bins,
+            rays,
+        } => time_bins::time_bins(shot, frames, bins, *rays),
         Bench::Transmittance {
             file,
             lines,

@@ -1,7 +1,8 @@
 //! `plume bench motion`: time-resolved voxels [Wre16] against Eulerian blur [KK07] and the
 //! static frame, on one shot's frames, in one run: storage against keeping every sub-frame,
 //! compression error, build time, render time, and RMSE against a ground truth averaged
-//! from static renders of advected sub-frame volumes at stratified shutter times.
+//! from static renders of advected sub-frame volumes at stratified shutter times; frame
+//! interpolation between the neighbouring frames' files (the labelled baseline) beside them.
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -38,9 +39,9 @@ pub(super) fn motion(
         rayon::current_num_threads()
     );
     println!(
-        "  {:<22} {:>8} {:>9} {:>9} {:>8} {:>9} {:>9} {:>8} | {:>7} {:>7} {:>7} | {:>9} {:>9} {:>9}",
+        "  {:<22} {:>8} {:>9} {:>9} {:>8} {:>9} {:>9} {:>8} | {:>7} {:>7} {:>7} {:>7} | {:>9} {:>9} {:>9} {:>9}",
         "frame", "voxels", "static MB", "curves MB", "×static", "all-sub MB", "max err", "build s",
-        "static s", "euler s", "advect s", "RMSE stat", "RMSE eul", "RMSE adv"
+        "static s", "euler s", "advect s", "interp s", "RMSE stat", "RMSE eul", "RMSE adv", "RMSE int"
     );
     for frame in frames {
         let mut shot = base.clone();
@@ -133,12 +134,14 @@ pub(super) fn motion(
         let (ts, es) = run(None)?;
         let (te, ee) = run(Some("eulerian"))?;
         let (ta, ea) = run(Some("advected"))?;
+        // Frame interpolation (the labelled baseline) between the neighbouring frames' files.
+        let (ti, ei) = run(Some("interpolated"))?;
         let name = frame
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         println!(
-            "  {:<22} {:>8} {:>9.3} {:>9.3} {:>7.2}x {:>9.3} {:>9.5} {:>8.2} | {:>7.2} {:>7.2} {:>7.2} | {:>9.5} {:>9.5} {:>9.5}",
+            "  {:<22} {:>8} {:>9.3} {:>9.3} {:>7.2}x {:>9.3} {:>9.5} {:>8.2} | {:>7.2} {:>7.2} {:>7.2} {:>7.2} | {:>9.5} {:>9.5} {:>9.5} {:>9.5}",
             name,
             report.voxels,
             static_bytes / 1e6,
@@ -150,9 +153,11 @@ pub(super) fn motion(
             ts,
             te,
             ta,
+            ti,
             es,
             ee,
-            ea
+            ea,
+            ei
         );
     }
     Ok(ExitCode::SUCCESS)
