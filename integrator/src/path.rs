@@ -472,16 +472,29 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         self.coeff[0].sigma_t.iter().fold(0.0f32, |m, &v| m.max(v))
     }
 
-    /// The first instance's walk of `wr` scaled by [`PathMedia::sigma_max`].
-    fn max_ray(&self, wr: volume_core::WalkRay) -> SingleRay<'a, W> {
+    /// The first instance's walk of world ray `world` (walk ray `wr`) scaled by
+    /// [`PathMedia::sigma_max`], at the path's time when it moves.
+    fn max_ray(&self, world: &WorldRay, wr: volume_core::WalkRay) -> Rays<'a, W> {
         let i = &self.s.instances[0];
-        SingleRay {
+        let one = SingleRay {
             walk: i.walk,
             ext: Extinction {
                 sigma: self.sigma_max(),
                 ..self.ext(0)
             },
             ray: wr,
+        };
+        match i.motion {
+            Some(motion) => Rays::Moving(
+                MovingRay {
+                    motion,
+                    single: SingleRay::new(one.walk, &one.ext, &one.ray),
+                    world: *world,
+                    dt: self.time,
+                },
+                one,
+            ),
+            None => Rays::One(one),
         }
     }
 
@@ -551,7 +564,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
                 return [1.0; N];
             };
             let (tr, lookups) = spectral_ratio_tracking(
-                &self.max_ray(wr),
+                &self.max_ray(&ray, wr),
                 self.sigma_max(),
                 &self.coeff[0].sigma_t,
                 t_max,
@@ -726,7 +739,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             // Chromatic medium, delta tracking: one spectral-tracking flight for all
             // wavelengths; its weights (the scattering albedo included) go into β.
             let (event, lookups, nulls) = spectral_decomposition_tracking(
-                &media.max_ray(wr),
+                &media.max_ray(&world, wr),
                 media.sigma_max(),
                 &c0.sigma_t,
                 &c0.albedo,

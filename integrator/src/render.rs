@@ -45,8 +45,9 @@ pub struct Instance<'a, W> {
     /// to sample, as `EmissionSampler::build` says when nothing emits; the next-event
     /// estimators then add nothing for this instance).
     pub emitter: Option<&'a EmissionSampler>,
-    /// Motion blur at each path's shutter time (delta tracking, one grey instance; its
-    /// emitter must cover where the emission moves): Eulerian, or time-resolved channels.
+    /// Motion blur at each path's shutter time (delta or spectral tracking, one instance;
+    /// its emitter must cover where the emission moves): Eulerian, or time-resolved
+    /// channels.
     pub motion: Option<Motion<'a>>,
 }
 
@@ -106,8 +107,8 @@ pub enum SceneError {
     #[error("the scene has no volume")]
     NoVolume,
     #[error(
-        "motion blur (eulerian or advected) renders one grey volume instance with delta \
-         tracking (emission by the collision or nee estimator)"
+        "motion blur renders one volume instance with delta tracking (spectral tracking for a \
+         chromatic medium; emission by the collision or nee estimator)"
     )]
     MotionBlurUnsupported,
     #[error(
@@ -150,9 +151,7 @@ impl<W> Scene<'_, W> {
         let first = self.instances.first().ok_or(SceneError::NoVolume)?;
         let emits = self.instances.iter().any(|i| i.medium.emission.is_some());
         if self.instances.iter().any(|i| i.motion.is_some())
-            && (self.instances.len() > 1
-                || self.tracking != Tracking::DeltaRatio
-                || first.medium.chromatic())
+            && (self.instances.len() > 1 || self.tracking != Tracking::DeltaRatio)
         {
             return Err(SceneError::MotionBlurUnsupported);
         }

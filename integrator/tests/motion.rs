@@ -278,3 +278,47 @@ fn next_event_estimation_of_a_moving_flame_agrees_with_collision_gathering() {
     let nee = estimate(&mut s, EmissionEstimator::Nee);
     common::assert_xyz_agree(&collision, &nee, "Eulerian blur");
 }
+
+#[test]
+fn spectral_tracking_blurs_a_chromatic_moving_cube_like_its_two_states() {
+    // The Eulerian cube of the first test with an extinction rising from 0.5 at 400 nm to
+    // 3 at 700 nm, a sky of 1: spectral tracking at each path's time. The line at y = 0.1
+    // crosses the cube over 70% of the shutter and misses it otherwise; absorbing only
+    // (with scattering, light reaching the line would depend on where the cube sits), the
+    // blurred image is 0.7 × the static cube's image + 0.3 × the bare sky's, both rendered
+    // without motion (independent estimates, per XYZ component).
+    use integrator::render::{Coefficient, Medium};
+    let v = moving_cube();
+    let kd = KdTree::build(&CellBounds::new(&v), KdParams::default());
+    let motion = EulerianMotion::new(&v, 0.5, 1.0 / 64.0).expect("velocity");
+    let medium = Medium {
+        sigma_t: Coefficient::table(&[400.0, 700.0], &[0.5, 3.0]).expect("table"),
+        ..grey(1.0, 0.0, 0.0)
+    };
+    let run = |y: f64, moving: bool, seed: u64| {
+        let mut s = scene(
+            &v,
+            &kd,
+            medium.clone(),
+            camera([-1000.0, y, 0.5], [0.5, y, 0.5], 1e-6, 4, 4),
+            1.0,
+        );
+        if moving {
+            s.instances[0].motion = Some(Motion::Eulerian(&motion));
+        }
+        let settings = integrator::render::Settings {
+            shutter: (-0.5, 0.5),
+            ..settings(4, 4, 4096, seed, 8)
+        };
+        common::mean_xyz(&render::<_, 4>(&s, &settings, &|| {}).expect("render").0)
+    };
+    let blurred = run(0.1, true, 5);
+    let (on, sky) = (run(0.1, false, 6), run(3.0, false, 7));
+    let mix: ([f64; 3], [f64; 3]) = (
+        std::array::from_fn(|c| 0.7 * on.0[c] + 0.3 * sky.0[c]),
+        std::array::from_fn(|c| ((0.7 * on.1[c]).powi(2) + (0.3 * sky.1[c]).powi(2)).sqrt()),
+    );
+    common::assert_xyz_agree(&blurred, &mix, "chromatic, blurred");
+    // The blur is visible: the static cube alone is darker.
+    assert!(on.0[1] < 0.9 * mix.0[1], "{on:?} vs {mix:?}");
+}

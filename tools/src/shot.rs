@@ -79,7 +79,7 @@
 //! estimator = "collision" # collision | nee (delta tracking); line | line_nee | line_fnee
 //!                         # (regular tracking)
 //!
-//! [motion_blur]     # optional: blur over camera.shutter (delta tracking, one grey
+//! [motion_blur]     # optional: blur over camera.shutter (delta or spectral tracking, one
 //! mode = "eulerian"  # volume; emission by collision or nee: fire moves with the smoke):
 //!                    # eulerian (back-advected lookups, as Cycles) or advected
 //!                    # (time-resolved voxels: each voxel's density, flame and temperature a
