@@ -2,8 +2,9 @@
 //! (a callback, called as often as the tracker needs: delta tracking's count is unbounded)
 //! or from a seeded PCG32 whose state the host owns.
 
-use integrator::motion::{Motion, MovingIntervals, MovingRay};
+use integrator::motion::{Motion, MovingRay};
 use integrator::rng::{Pcg32, Random};
+use integrator::track::ray_medium::Either;
 use integrator::track::{
     decomposition_tracking_in, delta_tracking_in, residual_ratio_tracking_in, track_length_in,
     Control, Extinction, RayMedium, SingleRay,
@@ -209,8 +210,9 @@ fn sigma_of(m: &PlumeMedium) -> Result<f32> {
     }
 }
 
-/// One ray through a volume as the trackers see it: the static field, or a time-resolved
-/// density at the ray's time (under the same structures, which bound it over the shutter).
+/// One ray through a volume as the trackers see it: the static field, or time-resolved
+/// channels at the ray's time (under the same structures, which bound them over the
+/// shutter).
 pub(crate) enum AbiRay<'a> {
     Static(SingleRay<'a, Structure>),
     Moving(MovingRay<'a, Structure>),
@@ -218,7 +220,7 @@ pub(crate) enum AbiRay<'a> {
 
 impl RayMedium for AbiRay<'_> {
     type Intervals<'b>
-        = MovingIntervals<
+        = Either<
         <SingleRay<'b, Structure> as RayMedium>::Intervals<'b>,
         <MovingRay<'b, Structure> as RayMedium>::Intervals<'b>,
     >
@@ -227,8 +229,8 @@ impl RayMedium for AbiRay<'_> {
     #[inline]
     fn intervals(&self, t_min: f32, t_max: f32) -> Self::Intervals<'_> {
         match self {
-            AbiRay::Static(r) => MovingIntervals::Eulerian(r.intervals(t_min, t_max)),
-            AbiRay::Moving(r) => MovingIntervals::Resolved(r.intervals(t_min, t_max)),
+            AbiRay::Static(r) => Either::Left(r.intervals(t_min, t_max)),
+            AbiRay::Moving(r) => Either::Right(r.intervals(t_min, t_max)),
         }
     }
     #[inline]

@@ -12,6 +12,7 @@ use glam::{DVec3, IVec3, Vec3};
 use volume_core::{ChannelKind, Lookup, Volume};
 
 use crate::medium::{Emission, EmissionWeight, Medium};
+use crate::motion::Motion;
 use crate::spectrum::{cmf, planck};
 
 /// Block edge, in cells.
@@ -48,6 +49,26 @@ impl EmissionSampler {
     /// or `None` when nothing emits.
     pub fn build(volume: &Volume, medium: &Medium) -> Option<EmissionSampler> {
         EmissionSampler::build_reaching(volume, medium, 0)
+    }
+
+    /// [`EmissionSampler::build`] for `volume` moving by `motion`: covering every place its
+    /// emission reaches over the shutter — from the curves' per-voxel maxima for
+    /// time-resolved channels, spread by the largest displacement under Eulerian blur.
+    pub fn build_moving(
+        volume: &Volume,
+        medium: &Medium,
+        motion: Option<Motion<'_>>,
+    ) -> Result<Option<EmissionSampler>, volume_core::VolumeError> {
+        Ok(match motion {
+            None => EmissionSampler::build(volume, medium),
+            Some(Motion::Resolved(set)) => {
+                let (max, _) = set.bounds_volumes(volume)?;
+                EmissionSampler::build(&max, medium)
+            }
+            Some(Motion::Eulerian(m)) => {
+                EmissionSampler::build_reaching(volume, medium, m.reach_cells)
+            }
+        })
     }
 
     /// [`EmissionSampler::build`] for emission that may move up to `reach` walk-space cells

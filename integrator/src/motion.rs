@@ -19,8 +19,8 @@ use volume_core::temporal::TemporalSet;
 use volume_core::walk::{GlobalBound, Interval, MajorantWalk};
 use volume_core::{ChannelKind, Mix, Volume, WalkRay, WorldRay};
 
-use crate::track::ray_medium::Scaled;
-use crate::track::{Extinction, RayMedium, SingleRay};
+use crate::track::ray_medium::{Either, Scaled};
+use crate::track::{RayMedium, SingleRay};
 
 /// How an instance moves over the shutter.
 #[derive(Debug, Clone, Copy)]
@@ -47,15 +47,18 @@ pub struct Probe<'a> {
 }
 
 impl<'a> Probe<'a> {
-    /// `volume` (moving by `motion`) at walk-space point `h`, world point `x`, time `dt`.
+    /// `volume` (moving by `motion`) at distance `t` along a ray (its walk-space form `walk`,
+    /// world form `world`), at time `dt`.
     #[inline]
-    pub fn new(
+    pub fn along(
         volume: &'a Volume,
         motion: Option<Motion<'a>>,
-        h: Vec3,
-        x: DVec3,
+        walk: &WalkRay,
+        world: &WorldRay,
+        t: f32,
         dt: f32,
     ) -> Probe<'a> {
+        let (h, x) = (walk.at(t), world.origin + f64::from(t) * world.dir);
         let at = |h, x, resolved| Probe {
             volume,
             resolved,
@@ -121,13 +124,9 @@ impl EulerianMotion {
     pub fn new(volume: &Volume, max_frames: f32, scale: f32) -> Option<EulerianMotion> {
         let v = volume.channel(ChannelKind::Velocity)?;
         let r = volume.reference()?;
-        let max_speed = v
-            .active_voxels_iter()
-            .map(|(_, c)| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
-            .fold(0.0f32, f32::max);
+        let max_speed = volume_core::temporal::max_speed(v);
         // Displacement in the reference grid's cells (its smallest voxel edge).
-        let size = r.transform().voxel_size();
-        let edge = size.x.min(size.y).min(size.z) as f32;
+        let edge = r.transform().min_voxel_edge() as f32;
         let cells = (max_speed * scale * max_frames.abs() / edge).ceil() as i32 + 1;
         let cells_bounds = volume_core::bounds::CellBounds::new(volume);
         Some(EulerianMotion {
@@ -152,47 +151,6 @@ impl EulerianMotion {
     }
 }
 
-/// One volume's extinction along a world ray at shutter time `dt`, back-advected.
-pub struct EulerianRay<'a> {
-    pub motion: &'a EulerianMotion,
-    pub ext: Extinction<'a>,
-    pub world: WorldRay,
-    pub ray: WalkRay,
-    /// Frames from the cached frame.
-    pub dt: f32,
-}
-
-impl<'a> EulerianRay<'a> {
-    /// The dilated bound's interval (borrowing only the motion, not the ray).
-    fn intervals_owned(&self, t_min: f32, t_max: f32) -> Scaled<std::option::IntoIter<Interval>> {
-        // The dilated bound's minorant is 0, so decomposition and residual tracking stay valid.
-        Scaled::new(
-            self.motion
-                .bound
-                .walk(&self.ray, t_min, t_max, self.ext.mix),
-            self.ext.sigma,
-        )
-    }
-}
-
-impl RayMedium for EulerianRay<'_> {
-    type Intervals<'b>
-        = Scaled<std::option::IntoIter<Interval>>
-    where
-        Self: 'b;
-    fn intervals(&self, t_min: f32, t_max: f32) -> Self::Intervals<'_> {
-        self.intervals_owned(t_min, t_max)
-    }
-    fn mu(&self, t: f32) -> f32 {
-        let v = self.ext.volume;
-        let x = self.world.origin + f64::from(t) * self.world.dir;
-        match self.motion.displaced(v, x, self.dt) {
-            Some((h, _)) => self.ext.at(h),
-            None => self.ext.at(self.ray.at(t)),
-        }
-    }
-}
-
 /// A moving instance's extinction along one ray at the path's time `dt`.
 pub struct MovingRay<'a, W> {
     pub motion: Motion<'a>,
@@ -203,70 +161,49 @@ pub struct MovingRay<'a, W> {
     pub dt: f32,
 }
 
-/// [`MovingRay`]'s intervals.
-pub enum MovingIntervals<A, B> {
-    Eulerian(A),
-    Resolved(B),
-}
-
-impl<A, B> Iterator for MovingIntervals<A, B>
-where
-    A: Iterator<Item = Interval>,
-    B: Iterator<Item = Interval>,
-{
-    type Item = Interval;
-    #[inline]
-    fn next(&mut self) -> Option<Interval> {
-        match self {
-            MovingIntervals::Eulerian(a) => a.next(),
-            MovingIntervals::Resolved(b) => b.next(),
-        }
-    }
-}
-
 impl<W: MajorantWalk> RayMedium for MovingRay<'_, W> {
     type Intervals<'b>
-        = MovingIntervals<Scaled<std::option::IntoIter<Interval>>, Scaled<W::Walk<'b>>>
+        = Either<Scaled<std::option::IntoIter<Interval>>, Scaled<W::Walk<'b>>>
     where
         Self: 'b;
     fn intervals(&self, t_min: f32, t_max: f32) -> Self::Intervals<'_> {
+        let (ext, ray) = (&self.single.ext, &self.single.ray);
         match self.motion {
-            Motion::Eulerian(m) => MovingIntervals::Eulerian(
-                EulerianRay {
-                    motion: m,
-                    ext: self.single.ext,
-                    world: self.world,
-                    ray: self.single.ray,
-                    dt: self.dt,
-                }
-                .intervals_owned(t_min, t_max),
-            ),
-            Motion::Resolved(_) => MovingIntervals::Resolved(self.single.intervals(t_min, t_max)),
+            // The dilated bound's minorant is 0, so decomposition and residual tracking
+            // stay valid.
+            Motion::Eulerian(m) => Either::Left(Scaled::new(
+                m.bound.walk(ray, t_min, t_max, ext.mix),
+                ext.sigma,
+            )),
+            Motion::Resolved(_) => Either::Right(self.single.intervals(t_min, t_max)),
         }
     }
     #[inline]
     fn mu(&self, t: f32) -> f32 {
-        match self.motion {
-            Motion::Eulerian(m) => EulerianRay {
-                motion: m,
-                ext: self.single.ext,
-                world: self.world,
-                ray: self.single.ray,
-                dt: self.dt,
-            }
-            .mu(t),
-            Motion::Resolved(_) => {
-                let ext = &self.single.ext;
-                let x = self.world.origin + f64::from(t) * self.world.dir;
-                let p = Probe::new(
-                    ext.volume,
-                    Some(self.motion),
-                    self.single.ray.at(t),
-                    x,
-                    self.dt,
-                );
-                ext.sigma * p.extinction(ext.mix)
-            }
-        }
+        self.mu_at(&self.probe(t))
+    }
+}
+
+impl<'a, W> MovingRay<'a, W> {
+    /// Where the instance's channels are read at distance `t` along the ray.
+    #[inline]
+    pub fn probe(&self, t: f32) -> Probe<'a> {
+        let ext = &self.single.ext;
+        Probe::along(
+            ext.volume,
+            Some(self.motion),
+            &self.single.ray,
+            &self.world,
+            t,
+            self.dt,
+        )
+    }
+
+    /// The extinction at `p`, a probe of this ray ([`MovingRay::probe`]): what
+    /// [`RayMedium::mu`] gives there, for a caller that already read the point (one
+    /// back-advection under Eulerian blur serves emission and extinction both).
+    #[inline]
+    pub fn mu_at(&self, p: &Probe<'_>) -> f32 {
+        self.single.ext.sigma * p.extinction(self.single.ext.mix)
     }
 }

@@ -68,7 +68,7 @@ impl<W: MajorantWalk> RayMedium for Rays<'_, W> {
         = RaysIter<
         Scaled<W::Walk<'b>>,
         Merge<Scaled<W::Walk<'b>>>,
-        crate::motion::MovingIntervals<
+        crate::track::ray_medium::Either<
             Scaled<std::option::IntoIter<Interval>>,
             Scaled<W::Walk<'b>>,
         >,
@@ -109,20 +109,31 @@ impl<'a, W> Rays<'a, W> {
             })
         });
         if instances.len() == 1 {
-            let one = parts.next()?;
-            if let Some(motion) = instances[0].motion {
-                let moving = MovingRay {
-                    motion,
-                    single: SingleRay::new(one.walk, &one.ext, &one.ray),
-                    world: *ray,
-                    dt: time,
-                };
-                return Some(Rays::Moving(moving, one));
-            }
-            return Some(Rays::One(one));
+            return Some(Rays::single(&instances[0], parts.next()?, ray, time));
         }
         let parts: Vec<_> = parts.collect();
         (parts.len() == instances.len()).then_some(Rays::Many(MergedRay { parts }))
+    }
+
+    /// One instance's walk `one` of world ray `world`, at the path's `time` when it moves.
+    fn single(
+        instance: &Instance<'a, W>,
+        one: SingleRay<'a, W>,
+        world: &WorldRay,
+        time: f32,
+    ) -> Rays<'a, W> {
+        match instance.motion {
+            Some(motion) => Rays::Moving(
+                MovingRay {
+                    motion,
+                    single: SingleRay::new(one.walk, &one.ext, &one.ray),
+                    world: *world,
+                    dt: time,
+                },
+                one,
+            ),
+            None => Rays::One(one),
+        }
     }
 
     /// Each instance's walk of the ray.
@@ -161,17 +172,26 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     let (s, coeff, time) = (media.s, &media.coeff, media.time);
     let mut tc = TentativeCollisions::new(sampling.intervals(0.0, f32::INFINITY), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
+        // The last emitting instance's probe: a moving volume (always alone) reads its
+        // extinction there too instead of back-advecting the point again.
+        let mut probe = None;
         for ((inst, part), c) in s.instances.iter().zip(real.parts()).zip(coeff) {
             let Some(em) = &inst.medium.emission else {
                 continue;
             };
-            let e = emission_at(inst, em, c, &part.ray, world, (t, time), w, st);
+            let p = Probe::along(inst.volume, inst.motion, &part.ray, world, t, time);
+            let e = emission_at(inst, em, c, &p, w, st);
             for ((a, v), b) in l.iter_mut().zip(e).zip(beta) {
                 *a += b * v / mu_bar;
             }
+            probe = Some(p);
         }
         st.lookups += 1;
-        if rng.next_f32() * mu_bar < real.mu(t) {
+        let mu = match (real, &probe) {
+            (Rays::Moving(m, _), Some(p)) => m.mu_at(p),
+            _ => real.mu(t),
+        };
+        if rng.next_f32() * mu_bar < mu {
             return Some(t);
         }
         st.null_collisions += 1;
@@ -179,22 +199,17 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     None
 }
 
-/// Instance `inst`'s emission `ε` at `t` along its walk ray `ray` (world ray `world`), at
-/// the path's shutter time `time`: flame and temperature move with the smoke.
-#[allow(clippy::too_many_arguments)]
+/// Instance `inst`'s emission `ε` at probe `p` (a point of a path at the path's shutter
+/// time: flame and temperature move with the smoke).
 #[inline]
 fn emission_at<W, const N: usize>(
     inst: &Instance<'_, W>,
     em: &Emission,
     c: &Coefficients<N>,
-    ray: &volume_core::WalkRay,
-    world: &WorldRay,
-    (t, time): (f32, f32),
+    p: &Probe<'_>,
     w: &Wavelengths<N>,
     st: &mut Stats,
 ) -> Spectrum<N> {
-    let x = world.origin + f64::from(t) * world.dir;
-    let p = Probe::new(inst.volume, inst.motion, ray.at(t), x, time);
     let flame = p.value(ChannelKind::Flame);
     st.lookups += 1;
     let heat = if em.needs_temperature() {
@@ -295,7 +310,8 @@ fn line_flight<W: MajorantWalk, const N: usize>(
                 return;
             }
             let t = t0 + (t1 - t0) * rng.next_f32();
-            let e = emission_at(inst, em, &media.coeff[0], wr, world, (t, media.time), w, st);
+            let p = Probe::along(inst.volume, inst.motion, wr, world, t, media.time);
+            let e = emission_at(inst, em, &media.coeff[0], &p, w, st);
             if e.iter().all(|&v| v == 0.0) {
                 return;
             }
@@ -390,16 +406,8 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
             }
             _ => {
                 let r32 = r as f32;
-                let e = emission_at(
-                    inst,
-                    em,
-                    &media.coeff[k],
-                    &wr,
-                    &world,
-                    (r32, media.time),
-                    w,
-                    st,
-                );
+                let at = Probe::along(inst.volume, inst.motion, &wr, &world, r32, media.time);
+                let e = emission_at(inst, em, &media.coeff[k], &at, w, st);
                 if e.iter().all(|&x| x == 0.0) {
                     continue;
                 }
@@ -484,18 +492,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
             },
             ray: wr,
         };
-        match i.motion {
-            Some(motion) => Rays::Moving(
-                MovingRay {
-                    motion,
-                    single: SingleRay::new(one.walk, &one.ext, &one.ray),
-                    world: *world,
-                    dt: self.time,
-                },
-                one,
-            ),
-            None => Rays::One(one),
-        }
+        Rays::single(i, one, world, self.time)
     }
 
     /// FNEE's direction density of `world`'s direction from its origin (first instance).
@@ -602,7 +599,8 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     s: &Scene<'_, W>,
     settings: &Settings,
     ray: WorldRay,
-    // The path's time in the shutter: static volumes do not depend on it; Eulerian blur does.
+    // The path's time in the shutter (frames from the cached frame): moving volumes are
+    // read at it, static ones do not depend on it.
     time: f32,
     w: &Wavelengths<N>,
     rng: &mut Pcg32,

@@ -255,10 +255,12 @@ fn next_event_estimation_of_a_moving_flame_agrees_with_collision_gathering() {
     // Time-resolved voxels.
     let (v, set) = resolved_emissive_cube();
     let kd = temporal_kd(&v, &set);
-    let (max, _) = set.bounds_volumes(&v).expect("bounds");
-    let emitter = EmissionSampler::build(&max, &medium).expect("emitter");
+    let moving = Some(Motion::Resolved(&set));
+    let emitter = EmissionSampler::build_moving(&v, &medium, moving)
+        .expect("bounds")
+        .expect("emitter");
     let mut s = scene(&v, &kd, medium.clone(), side_camera(1.1), 0.0);
-    s.instances[0].motion = Some(Motion::Resolved(&set));
+    s.instances[0].motion = moving;
     s.instances[0].emitter = Some(&emitter);
     let collision = estimate(&mut s, EmissionEstimator::Collision);
     let nee = estimate(&mut s, EmissionEstimator::Nee);
@@ -269,10 +271,12 @@ fn next_event_estimation_of_a_moving_flame_agrees_with_collision_gathering() {
     let v = Volume::new(channels, Lookup::Nearest, VoxelCenter::Cell).expect("volume");
     let kd = KdTree::build(&CellBounds::new(&v), KdParams::default());
     let motion = EulerianMotion::new(&v, 0.5, 1.0 / 64.0).expect("velocity");
-    let emitter =
-        EmissionSampler::build_reaching(&v, &medium, motion.reach_cells).expect("emitter");
+    let moving = Some(Motion::Eulerian(&motion));
+    let emitter = EmissionSampler::build_moving(&v, &medium, moving)
+        .expect("bounds")
+        .expect("emitter");
     let mut s = scene(&v, &kd, medium, side_camera(1.1), 0.0);
-    s.instances[0].motion = Some(Motion::Eulerian(&motion));
+    s.instances[0].motion = moving;
     s.instances[0].emitter = Some(&emitter);
     let collision = estimate(&mut s, EmissionEstimator::Collision);
     let nee = estimate(&mut s, EmissionEstimator::Nee);

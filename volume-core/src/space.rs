@@ -164,6 +164,12 @@ impl IndexTransform {
         )
     }
 
+    /// The shortest voxel edge (world units): how far one voxel of motion reaches.
+    pub fn min_voxel_edge(&self) -> f64 {
+        let s = self.voxel_size();
+        s.x.min(s.y).min(s.z)
+    }
+
     /// Equal within `tol` in every entry (same grid up to rounding).
     pub fn approx_eq(&self, other: &IndexTransform, tol: f64) -> bool {
         self.to_vdb_mat4()

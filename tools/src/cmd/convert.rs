@@ -285,12 +285,11 @@ fn convert_frame(
                         path.display()
                     )
                 })?;
-                let size = vel.transform().voxel_size();
                 let settings = AdvectSettings {
                     shutter: sh,
                     sub_frames: a.sub_frames,
                     max_step_voxels: 1.0,
-                    scale: (size.x.min(size.y).min(size.z) * a.time_per_frame) as f32,
+                    scale: crate::cmd::render::motion_scale(vel, a.time_per_frame),
                     tolerance,
                 };
                 let progress = |done: u64, total: u64| {

@@ -85,12 +85,8 @@ fn volume_of(v: &VolumeSection) -> Result<Loaded, CmdError> {
     let structure = match (prebuilt, &temporal) {
         (Some(s), _) => s,
         (None, None) => build_structure(&volume, kind),
-        (None, Some(tc)) => {
-            let (max, min) = tc
-                .bounds_volumes(&volume)
-                .map_err(|e| format!("{}: {e}", path.display()))?;
-            structure_of(&CellBounds::over_time(&max, &min), kind)
-        }
+        (None, Some(tc)) => structure_over_time(&volume, tc, kind)
+            .map_err(|e| format!("{}: {e}", path.display()))?,
     };
     Ok((volume, structure, temporal))
 }
@@ -135,9 +131,28 @@ fn place(volume: Volume, v: &VolumeSection, path: &std::path::Path) -> Result<Vo
 
 /// World units moved per velocity unit per frame: Mantaflow's velocity is in voxels of its
 /// grid per simulation time unit.
-fn motion_scale(velocity: &volume_core::Channel, mb: &plume_cli::shot::MotionBlurSection) -> f32 {
-    let size = velocity.transform().voxel_size();
-    (size.x.min(size.y).min(size.z) * mb.time_per_frame) as f32
+pub fn motion_scale(velocity: &volume_core::Channel, time_per_frame: f64) -> f32 {
+    (velocity.transform().min_voxel_edge() * time_per_frame) as f32
+}
+
+/// How a shot's `[motion_blur]` advects a frame with velocity channel `velocity` over
+/// `shutter`: its sub-frames and tolerance (relative, plus 1e-4 absolute), steps of at most
+/// one voxel.
+pub fn advect_settings(
+    shutter: [f32; 2],
+    mb: &plume_cli::shot::MotionBlurSection,
+    velocity: &volume_core::Channel,
+) -> AdvectSettings {
+    AdvectSettings {
+        shutter,
+        sub_frames: mb.sub_frames,
+        max_step_voxels: 1.0,
+        scale: motion_scale(velocity, mb.time_per_frame),
+        tolerance: Tolerance {
+            absolute: 1e-4,
+            relative: mb.tolerance as f32,
+        },
+    }
 }
 
 /// The velocity channel motion blur needs, or the error naming the shot and the volume.
@@ -172,14 +187,11 @@ fn stored_motion(
         )
         .into());
     }
-    if shot
-        .motion_blur
-        .as_ref()
-        .is_some_and(|m| m.mode == "eulerian")
-    {
+    if let Some(m) = shot.motion_blur.as_ref().filter(|m| m.mode != "advected") {
         return Err(format!(
-            "{}: motion_blur.mode = \"eulerian\" with a time-resolved asset: drop [motion_blur] to use the asset's curves",
-            shot_path.display()
+            "{}: motion_blur.mode = \"{}\" with a time-resolved asset: drop [motion_blur] to use the asset's curves",
+            shot_path.display(),
+            m.mode
         )
         .into());
     }
@@ -205,33 +217,37 @@ fn resolve_motion(
     };
     let (v, structure) = first;
     let kinds = resolved_kinds(v, shot.emission.is_some(), shot.medium.flame_density != 0.0);
-    let tolerance = Tolerance {
-        absolute: 1e-4,
-        relative: mb.tolerance as f32,
-    };
     let shutter = shot.camera.shutter;
     let err = |e: &dyn std::fmt::Display| format!("{}: motion_blur: {e}", shot_path.display());
     let tc = if mb.mode == "interpolated" {
         let neighbours = neighbour_frames(&shot.volume, shutter)?;
         let mut frames: Vec<(i32, &Volume)> = vec![(0, &*v)];
         frames.extend(neighbours.iter().map(|(k, n)| (*k, n)));
+        let tolerance = Tolerance {
+            absolute: 1e-4,
+            relative: mb.tolerance as f32,
+        };
         interpolate_channels(&frames, &kinds, shutter, tolerance).map_err(|e| err(&e))?
     } else {
         let vel = velocity_of(shot_path, shot, v)?;
-        let settings = AdvectSettings {
-            shutter,
-            sub_frames: mb.sub_frames,
-            max_step_voxels: 1.0,
-            scale: motion_scale(vel, mb),
-            tolerance,
-        };
+        let settings = advect_settings(shutter, mb, vel);
         advect_channels(v, &kinds, &settings, &|_, _| {})
             .map_err(|e| err(&e))?
             .0
     };
-    let (max, min) = tc.bounds_volumes(v).map_err(|e| err(&e))?;
-    *structure = structure_of(&CellBounds::over_time(&max, &min), structure.kind());
+    *structure = structure_over_time(v, &tc, structure.kind()).map_err(|e| err(&e))?;
     Ok(Some(tc))
+}
+
+/// The majorant structure `kind` bounding `volume` with its channels `set` at every time of
+/// the shutter (built from the curves' per-voxel maxima and minima).
+fn structure_over_time(
+    volume: &Volume,
+    set: &TemporalSet,
+    kind: &str,
+) -> Result<Structure, volume_core::VolumeError> {
+    let (max, min) = set.bounds_volumes(volume)?;
+    Ok(structure_of(&CellBounds::over_time(&max, &min), kind))
 }
 
 /// The frames before and after `section`'s (by the number in its file name) that a shutter
@@ -595,11 +611,19 @@ pub fn render_film_with(
             let v = &loaded[0].0;
             let vel = velocity_of(shot_path, shot, v)?;
             let reach = c.shutter[0].abs().max(c.shutter[1].abs());
-            integrator::motion::EulerianMotion::new(v, reach, motion_scale(vel, mb))
+            integrator::motion::EulerianMotion::new(v, reach, motion_scale(vel, mb.time_per_frame))
         }
         _ => None,
     };
-    // Where each instance emits, for the next-event estimators.
+    // Only the first volume moves (Scene::check refuses more).
+    let first_motion = match (&resolved, &motion) {
+        (Some(tc), _) => Some(Motion::Resolved(tc)),
+        (None, Some(m)) => Some(Motion::Eulerian(m)),
+        (None, None) => None,
+    };
+    let motion_of = |k: usize| if k == 0 { first_motion } else { None };
+    // Where each instance emits, for the next-event estimators (a moving volume's emitter
+    // covers where its emission goes over the shutter).
     let emitters: Vec<Option<EmissionSampler>> = loaded
         .iter()
         .zip(&media)
@@ -611,44 +635,27 @@ pub fn render_film_with(
             ) {
                 return Ok(None);
             }
-            // A moving volume's emitter covers where its emission goes over the shutter.
-            Ok(match (k, &resolved, &motion) {
-                (0, Some(set), _) => {
-                    let (max, _) = set
-                        .bounds_volumes(v)
-                        .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))?;
-                    EmissionSampler::build(&max, med)
-                }
-                (0, None, Some(m)) => EmissionSampler::build_reaching(v, med, m.reach_cells),
-                _ => EmissionSampler::build(v, med),
-            })
+            EmissionSampler::build_moving(v, med, motion_of(k))
+                .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))
         })
-        .collect::<Result<_, CmdError>>()?;
+        .collect::<Result<_, String>>()?;
     let instances = loaded
         .iter()
         .zip(&voxels)
         .zip(media)
         .zip(&emitters)
+        .enumerate()
         .map(
-            |((((volume, structure), voxels), medium), emitter)| Instance {
+            |(k, ((((volume, structure), voxels), medium), emitter))| Instance {
                 volume,
                 walk: structure,
                 voxels: voxels.as_ref(),
                 medium,
                 emitter: emitter.as_ref(),
-                // Only the first volume is blurred (Scene::check refuses more).
-                motion: None,
+                motion: motion_of(k),
             },
         )
         .collect::<Vec<_>>();
-    let mut instances = instances;
-    if let Some(first) = instances.first_mut() {
-        first.motion = match (&resolved, &motion) {
-            (Some(tc), _) => Some(Motion::Resolved(tc)),
-            (None, Some(m)) => Some(Motion::Eulerian(m)),
-            (None, None) => None,
-        };
-    }
     let scene = Scene {
         instances,
         tracking,

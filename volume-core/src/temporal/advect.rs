@@ -192,6 +192,14 @@ impl ExtendedVelocity {
 }
 
 /// The point the characteristic through world point `x` at time `t` started from at time 0:
+/// The largest speed `|v|` over a velocity channel's active voxels.
+pub fn max_speed(velocity: &Channel) -> f32 {
+    velocity
+        .active_voxels_iter()
+        .map(|(_, c)| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
+        .fold(0.0f32, f32::max)
+}
+
 /// `steps` midpoint (RK2) steps back through `velocity`.
 pub fn trace_back(velocity: &ExtendedVelocity, x: DVec3, t: f32, scale: f32, steps: u32) -> DVec3 {
     let dt = f64::from(t) / f64::from(steps.max(1)) * f64::from(scale);
@@ -254,14 +262,10 @@ pub fn advect_channels(
         .iter()
         .map(|&k| volume.channel(k).ok_or(AdvectError::NoChannel(k.name())))
         .collect::<Result<Vec<_>, _>>()?;
-    let max_speed = velocity
-        .active_voxels_iter()
-        .map(|(_, c)| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
-        .fold(0.0f32, f32::max);
+    let max_speed = max_speed(velocity);
     let t_abs = open.abs().max(close.abs());
     // The velocity extended as far as anything moves over the shutter, in its own voxels.
-    let vsize = velocity.transform().voxel_size();
-    let vedge = vsize.x.min(vsize.y).min(vsize.z) as f32;
+    let vedge = velocity.transform().min_voxel_edge() as f32;
     let layers = (max_speed * s.scale * t_abs / vedge).ceil() as i32 + 2;
     let extended = ExtendedVelocity::new(velocity, volume.center(), layers);
     let field = Advection {
@@ -298,8 +302,7 @@ impl Advection<'_> {
     /// The channel's smallest voxel edge (world units) and largest displacement over the
     /// shutter in those voxels.
     fn reach(&self, channel: &Channel) -> (f32, f32) {
-        let size = channel.transform().voxel_size();
-        let edge = size.x.min(size.y).min(size.z) as f32;
+        let edge = channel.transform().min_voxel_edge() as f32;
         let [open, close] = self.settings.shutter;
         let t_abs = open.abs().max(close.abs());
         (edge, self.max_speed * self.settings.scale * t_abs / edge)

@@ -12,8 +12,8 @@ mod rdp;
 mod set;
 
 pub use advect::{
-    advect_channel, advect_channel_with, advect_channels, sub_frame_times, trace_back, AdvectError,
-    AdvectReport, AdvectSettings, ExtendedVelocity,
+    advect_channel, advect_channel_with, advect_channels, max_speed, sub_frame_times, trace_back,
+    AdvectError, AdvectReport, AdvectSettings, ExtendedVelocity,
 };
 pub use channel::{TemporalChannel, VoxelCurve};
 pub use interpolate::{interpolate_channel, interpolate_channels, InterpolateError};

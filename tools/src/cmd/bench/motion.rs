@@ -54,31 +54,14 @@ pub(super) fn motion(
         let vel = volume
             .channel(ChannelKind::Velocity)
             .ok_or_else(|| format!("{}: no velocity", frame.display()))?;
-        let size = vel.transform().voxel_size();
-        let scale = (size.x.min(size.y).min(size.z) * mb.time_per_frame) as f32;
-        let adv = |shutter: [f32; 2], sub_frames: u32, tol: Tolerance| {
-            advect_channel(
-                &volume,
-                ChannelKind::Density,
-                &AdvectSettings {
-                    shutter,
-                    sub_frames,
-                    max_step_voxels: 1.0,
-                    scale,
-                    tolerance: tol,
-                },
-            )
-            .map_err(|e| format!("{}: {e}", frame.display()))
+        // The shot's settings, and the exact frozen states of the truth beside them.
+        let shot_settings = crate::cmd::render::advect_settings(shutter, &mb, vel);
+        let adv = |settings: AdvectSettings| {
+            advect_channel(&volume, ChannelKind::Density, &settings)
+                .map_err(|e| format!("{}: {e}", frame.display()))
         };
         let t0 = Instant::now();
-        let (tc, report) = adv(
-            shutter,
-            mb.sub_frames,
-            Tolerance {
-                absolute: 1e-4,
-                relative: mb.tolerance as f32,
-            },
-        )?;
+        let (tc, report) = adv(shot_settings)?;
         let build = t0.elapsed().as_secs_f64();
         let static_bytes = density.bytes() as f64;
         // Every sub-frame kept: one static channel per sub-frame state.
@@ -93,7 +76,12 @@ pub(super) fn motion(
         let mut truth: Option<Vec<[f64; 3]>> = None;
         for k in 0..truth_states {
             let t = shutter[0] + (shutter[1] - shutter[0]) * (k as f32 + 0.5) / truth_states as f32;
-            let (state, _) = adv([t, t], 2, exact)?;
+            let (state, _) = adv(AdvectSettings {
+                shutter: [t, t],
+                sub_frames: 2,
+                tolerance: exact,
+                ..shot_settings
+            })?;
             let frozen = state.frozen(t)?;
             let v = Volume::new(vec![frozen], volume.lookup(), volume.center())?;
             let mut s = shot.clone();

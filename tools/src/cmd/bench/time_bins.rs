@@ -12,7 +12,7 @@ use std::time::Instant;
 use integrator::camera::Camera;
 use integrator::rng::Pcg32;
 use volume_core::bounds::CellBounds;
-use volume_core::temporal::{advect_channels, AdvectSettings, Tolerance};
+use volume_core::temporal::advect_channels;
 use volume_core::walk::{KdParams, KdTree, MajorantWalk};
 use volume_core::{ChannelKind, Mix};
 
@@ -56,23 +56,13 @@ pub(super) fn time_bins(
         let vel = volume
             .channel(ChannelKind::Velocity)
             .ok_or_else(|| format!("{}: no velocity", frame.display()))?;
-        let size = vel.transform().voxel_size();
-        let adv = AdvectSettings {
-            shutter: [open, close],
-            sub_frames: mb.sub_frames,
-            max_step_voxels: 1.0,
-            scale: (size.x.min(size.y).min(size.z) * mb.time_per_frame) as f32,
-            tolerance: Tolerance {
-                absolute: 1e-4,
-                relative: mb.tolerance as f32,
-            },
-        };
+        let adv = crate::cmd::render::advect_settings([open, close], &mb, vel);
         let (set, _) = advect_channels(&volume, &[ChannelKind::Density], &adv, &|_, _| {})
             .map_err(|e| format!("{}: {e}", frame.display()))?;
         let tc = set
             .get(ChannelKind::Density)
             .ok_or_else(|| format!("{}: no density", frame.display()))?;
-        let step = (size.x.min(size.y).min(size.z) * 0.25) as f32;
+        let step = (vel.transform().min_voxel_edge() * 0.25) as f32;
         let name = frame
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
