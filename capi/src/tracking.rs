@@ -2,12 +2,10 @@
 //! (a callback, called as often as the tracker needs: delta tracking's count is unbounded)
 //! or from a seeded PCG32 whose state the host owns.
 
-use integrator::motion::{Motion, MovingRay};
 use integrator::rng::{Pcg32, Random};
-use integrator::track::ray_medium::Either;
 use integrator::track::{
     decomposition_tracking_in, delta_tracking_in, residual_ratio_tracking_in, track_length_in,
-    Control, Extinction, RayMedium, SingleRay,
+    Control, Extinction, SingleRay,
 };
 
 use volume_core::walk::Structure;
@@ -210,38 +208,6 @@ fn sigma_of(m: &PlumeMedium) -> Result<f32> {
     }
 }
 
-/// One ray through a volume as the trackers see it: the static field, or time-resolved
-/// channels at the ray's time (under the same structures, which bound them over the
-/// shutter).
-pub(crate) enum AbiRay<'a> {
-    Static(SingleRay<'a, Structure>),
-    Moving(MovingRay<'a, Structure>),
-}
-
-impl RayMedium for AbiRay<'_> {
-    type Intervals<'b>
-        = Either<
-        <SingleRay<'b, Structure> as RayMedium>::Intervals<'b>,
-        <MovingRay<'b, Structure> as RayMedium>::Intervals<'b>,
-    >
-    where
-        Self: 'b;
-    #[inline]
-    fn intervals(&self, t_min: f32, t_max: f32) -> Self::Intervals<'_> {
-        match self {
-            AbiRay::Static(r) => Either::Left(r.intervals(t_min, t_max)),
-            AbiRay::Moving(r) => Either::Right(r.intervals(t_min, t_max)),
-        }
-    }
-    #[inline]
-    fn mu(&self, t: f32) -> f32 {
-        match self {
-            AbiRay::Static(r) => r.mu(t),
-            AbiRay::Moving(r) => r.mu(t),
-        }
-    }
-}
-
 /// Runs `body` on the checked arguments every tracker call shares: the volume's `structure`
 /// along `ray` under `medium`, drawing from `random` (its state written back after).
 ///
@@ -253,7 +219,7 @@ unsafe fn with_ray_medium<T>(
     medium: *const PlumeMedium,
     ray: *const PlumeRay,
     random: *mut PlumeRandom,
-    body: impl FnOnce(&AbiRay<'_>, &PlumeRay, &mut Source) -> Result<T>,
+    body: impl FnOnce(&SingleRay<'_, Structure>, &PlumeRay, &mut Source) -> Result<T>,
 ) -> Result<T> {
     let v = self::volume(volume, "volume")?;
     let m = arg(medium, "medium")?;
@@ -264,20 +230,13 @@ unsafe fn with_ray_medium<T>(
         volume: &v.volume,
         mix: mix_of(&m.mix, "medium->mix")?,
         sigma: sigma_of(m)? * world.dir.length() as f32,
+        // A time-resolved volume at the ray's time, under structures bounding it over the
+        // shutter.
+        temporal: v.temporal.as_ref().map(|t| (t, r.time)),
     };
     let s = v.structure(structure)?;
-    let single = SingleRay::new(s, &ext, &walk);
-    let rm = match &v.temporal {
-        Some(tc) => AbiRay::Moving(MovingRay {
-            motion: Motion::Resolved(tc),
-            single,
-            world,
-            dt: r.time,
-        }),
-        None => AbiRay::Static(single),
-    };
     let mut src = Source::of(rnd);
-    let result = body(&rm, r, &mut src)?;
+    let result = body(&SingleRay::new(s, &ext, &walk), r, &mut src)?;
     src.store(rnd)?;
     Ok(result)
 }

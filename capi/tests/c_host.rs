@@ -268,11 +268,7 @@ fn rust_image(asset: &Path, w: usize, h: usize, spp: usize, sigma_t: f32) -> Vec
         info.assume_init()
     };
     let (lo, hi) = (info.world_min, info.world_max);
-    let ext = Extinction {
-        volume: &a.volume,
-        mix: Mix::DENSITY,
-        sigma: sigma_t,
-    };
+    let ext = Extinction::new(&a.volume, Mix::DENSITY, sigma_t);
     let mut img = vec![0.0f32; w * h];
     for j in 0..h {
         for i in 0..w {
@@ -671,17 +667,11 @@ fn a_time_resolved_asset_is_sampled_and_tracked_at_the_calls_time() {
         };
         let walk = volume.walk_ray(&world).expect("walk");
         let ext = Extinction {
-            volume: &volume,
-            mix: Mix::DENSITY,
-            sigma: 25.0,
+            temporal: Some((&set, 0.2)),
+            ..Extinction::new(&volume, Mix::DENSITY, 25.0)
         };
         let structure = Structure::KdTree(kd);
-        let m = integrator::motion::MovingRay {
-            motion: integrator::motion::Motion::Resolved(&set),
-            single: SingleRay::new(&structure, &ext, &walk),
-            world,
-            dt: 0.2,
-        };
+        let m = SingleRay::new(&structure, &ext, &walk);
         let want = residual_ratio_tracking_in(
             &m,
             Control::Zero,

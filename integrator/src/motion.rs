@@ -7,8 +7,10 @@
 //!   box dilated by the largest displacement over the shutter.
 //! - Time-resolved voxels (Wrenninge 2016): density, flame and temperature may each be a
 //!   [`volume_core::temporal::TemporalChannel`] of a [`TemporalSet`], each voxel a curve over
-//!   the shutter; the instance's own structure, built from the curves' per-voxel maxima and
-//!   minima, bounds the extinction at every time, so every tracker runs on it unchanged.
+//!   the shutter; the instance's own structure (and voxel walk), built from the curves'
+//!   per-voxel maxima and minima, bounds the extinction at every time, and the trackers'
+//!   [`crate::track::Extinction`] reads the curves at the path's time, so every tracker runs
+//!   on it unchanged — regular tracking too, the field at one time being trilinear per cell.
 //!
 //! Emission moves with the smoke: [`Probe`] reads flame and temperature where the density is
 //! read, at the path's time (back-advected under Eulerian blur, on the curves when they are
@@ -19,7 +21,7 @@ use volume_core::temporal::TemporalSet;
 use volume_core::walk::{GlobalBound, Interval, MajorantWalk};
 use volume_core::{ChannelKind, Mix, Volume, WalkRay, WorldRay};
 
-use crate::track::ray_medium::{Either, Scaled};
+use crate::track::ray_medium::Scaled;
 use crate::track::{RayMedium, SingleRay};
 
 /// How an instance moves over the shutter.
@@ -99,9 +101,10 @@ impl<'a> Probe<'a> {
     /// The mixed extinction field (density units) there.
     #[inline]
     pub fn extinction(&self, mix: Mix) -> f32 {
-        let [wd, wf] = mix.weights;
-        let part = |w: f32, k| if w != 0.0 { w * self.value(k) } else { 0.0 };
-        part(wd, ChannelKind::Density) + part(wf, ChannelKind::Flame)
+        match self.resolved {
+            Some(set) => set.extinction_walk(self.volume, self.h, mix, self.dt),
+            None => self.volume.extinction_walk(self.h, mix),
+        }
     }
 }
 
@@ -151,32 +154,32 @@ impl EulerianMotion {
     }
 }
 
-/// A moving instance's extinction along one ray at the path's time `dt`.
-pub struct MovingRay<'a, W> {
-    pub motion: Motion<'a>,
-    /// The instance's static walk of the ray (its intervals serve time-resolved density).
+/// An instance under Eulerian blur along one ray at the path's time `dt`: the field read at
+/// back-advected points, under the dilated global bound. (Time-resolved channels need no ray
+/// of their own: [`crate::track::Extinction::temporal`] reads them at the path's time under
+/// the instance's structure.)
+pub struct EulerianRay<'a, W> {
+    pub motion: &'a EulerianMotion,
+    /// The instance's walk of the ray (its extinction and walk-space ray).
     pub single: SingleRay<'a, W>,
     pub world: WorldRay,
     /// Frames from the cached frame.
     pub dt: f32,
 }
 
-impl<W: MajorantWalk> RayMedium for MovingRay<'_, W> {
+impl<W> RayMedium for EulerianRay<'_, W> {
     type Intervals<'b>
-        = Either<Scaled<std::option::IntoIter<Interval>>, Scaled<W::Walk<'b>>>
+        = Scaled<std::option::IntoIter<Interval>>
     where
         Self: 'b;
     fn intervals(&self, t_min: f32, t_max: f32) -> Self::Intervals<'_> {
+        // The dilated bound's minorant is 0, so decomposition and residual tracking stay
+        // valid.
         let (ext, ray) = (&self.single.ext, &self.single.ray);
-        match self.motion {
-            // The dilated bound's minorant is 0, so decomposition and residual tracking
-            // stay valid.
-            Motion::Eulerian(m) => Either::Left(Scaled::new(
-                m.bound.walk(ray, t_min, t_max, ext.mix),
-                ext.sigma,
-            )),
-            Motion::Resolved(_) => Either::Right(self.single.intervals(t_min, t_max)),
-        }
+        Scaled::new(
+            self.motion.bound.walk(ray, t_min, t_max, ext.mix),
+            ext.sigma,
+        )
     }
     #[inline]
     fn mu(&self, t: f32) -> f32 {
@@ -184,14 +187,14 @@ impl<W: MajorantWalk> RayMedium for MovingRay<'_, W> {
     }
 }
 
-impl<'a, W> MovingRay<'a, W> {
+impl<'a, W> EulerianRay<'a, W> {
     /// Where the instance's channels are read at distance `t` along the ray.
     #[inline]
     pub fn probe(&self, t: f32) -> Probe<'a> {
         let ext = &self.single.ext;
         Probe::along(
             ext.volume,
-            Some(self.motion),
+            Some(Motion::Eulerian(self.motion)),
             &self.single.ray,
             &self.world,
             t,
@@ -199,9 +202,9 @@ impl<'a, W> MovingRay<'a, W> {
         )
     }
 
-    /// The extinction at `p`, a probe of this ray ([`MovingRay::probe`]): what
+    /// The extinction at `p`, a probe of this ray ([`EulerianRay::probe`]): what
     /// [`RayMedium::mu`] gives there, for a caller that already read the point (one
-    /// back-advection under Eulerian blur serves emission and extinction both).
+    /// back-advection serves emission and extinction both).
     #[inline]
     pub fn mu_at(&self, p: &Probe<'_>) -> f32 {
         self.single.ext.sigma * p.extinction(self.single.ext.mix)

@@ -20,7 +20,7 @@ use volume_core::{ChannelKind, Mix, WorldRay};
 
 use crate::equiangular::EquiAngular;
 use crate::medium::{Emission, EmissionWeight};
-use crate::motion::{MovingRay, Probe};
+use crate::motion::{EulerianRay, Motion, Probe};
 use crate::render::{EmissionEstimator, Instance, Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
 use crate::spectrum::{Spectrum, Wavelengths};
@@ -35,15 +35,16 @@ use crate::track::{
 enum Rays<'a, W> {
     One(SingleRay<'a, W>),
     Many(MergedRay<'a, W>),
-    /// One volume in motion, at the path's time.
-    Moving(MovingRay<'a, W>, SingleRay<'a, W>),
+    /// One volume under Eulerian blur, at the path's time (time-resolved volumes are
+    /// `One`: their extinction reads the curves).
+    Eulerian(EulerianRay<'a, W>, SingleRay<'a, W>),
 }
 
 /// [`Rays`]' intervals.
 enum RaysIter<A, B, C> {
     One(A),
     Many(B),
-    Moving(C),
+    Eulerian(C),
 }
 
 impl<A, B, C> Iterator for RaysIter<A, B, C>
@@ -58,7 +59,7 @@ where
         match self {
             RaysIter::One(a) => a.next(),
             RaysIter::Many(b) => b.next(),
-            RaysIter::Moving(c) => c.next(),
+            RaysIter::Eulerian(c) => c.next(),
         }
     }
 }
@@ -68,10 +69,7 @@ impl<W: MajorantWalk> RayMedium for Rays<'_, W> {
         = RaysIter<
         Scaled<W::Walk<'b>>,
         Merge<Scaled<W::Walk<'b>>>,
-        crate::track::ray_medium::Either<
-            Scaled<std::option::IntoIter<Interval>>,
-            Scaled<W::Walk<'b>>,
-        >,
+        Scaled<std::option::IntoIter<Interval>>,
     >
     where
         Self: 'b;
@@ -80,7 +78,7 @@ impl<W: MajorantWalk> RayMedium for Rays<'_, W> {
         match self {
             Rays::One(r) => RaysIter::One(r.intervals(t_min, t_max)),
             Rays::Many(m) => RaysIter::Many(m.intervals(t_min, t_max)),
-            Rays::Moving(e, _) => RaysIter::Moving(e.intervals(t_min, t_max)),
+            Rays::Eulerian(e, _) => RaysIter::Eulerian(e.intervals(t_min, t_max)),
         }
     }
     #[inline]
@@ -88,7 +86,7 @@ impl<W: MajorantWalk> RayMedium for Rays<'_, W> {
         match self {
             Rays::One(r) => r.mu(t),
             Rays::Many(m) => m.mu(t),
-            Rays::Moving(e, _) => e.mu(t),
+            Rays::Eulerian(e, _) => e.mu(t),
         }
     }
 }
@@ -123,8 +121,8 @@ impl<'a, W> Rays<'a, W> {
         time: f32,
     ) -> Rays<'a, W> {
         match instance.motion {
-            Some(motion) => Rays::Moving(
-                MovingRay {
+            Some(Motion::Eulerian(motion)) => Rays::Eulerian(
+                EulerianRay {
                     motion,
                     single: SingleRay::new(one.walk, &one.ext, &one.ray),
                     world: *world,
@@ -132,14 +130,14 @@ impl<'a, W> Rays<'a, W> {
                 },
                 one,
             ),
-            None => Rays::One(one),
+            _ => Rays::One(one),
         }
     }
 
     /// Each instance's walk of the ray.
     fn parts(&self) -> &[SingleRay<'a, W>] {
         match self {
-            Rays::One(r) | Rays::Moving(_, r) => std::slice::from_ref(r),
+            Rays::One(r) | Rays::Eulerian(_, r) => std::slice::from_ref(r),
             Rays::Many(m) => &m.parts,
         }
     }
@@ -172,7 +170,7 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     let (s, coeff, time) = (media.s, &media.coeff, media.time);
     let mut tc = TentativeCollisions::new(sampling.intervals(0.0, f32::INFINITY), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
-        // The last emitting instance's probe: a moving volume (always alone) reads its
+        // The last emitting instance's probe: a volume under Eulerian blur (always alone) reads its
         // extinction there too instead of back-advecting the point again.
         let mut probe = None;
         for ((inst, part), c) in s.instances.iter().zip(real.parts()).zip(coeff) {
@@ -188,7 +186,7 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
         }
         st.lookups += 1;
         let mu = match (real, &probe) {
-            (Rays::Moving(m, _), Some(p)) => m.mu_at(p),
+            (Rays::Eulerian(m, _), Some(p)) => m.mu_at(p),
             _ => real.mu(t),
         };
         if rng.next_f32() * mu_bar < mu {
@@ -471,6 +469,11 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
             volume: i.volume,
             mix: i.medium.mix,
             sigma: self.coeff[k].sigma_t[0],
+            // Time-resolved channels at the path's time.
+            temporal: match i.motion {
+                Some(Motion::Resolved(set)) => Some((set, self.time)),
+                _ => None,
+            },
         }
     }
 
@@ -549,7 +552,15 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
             let Some(sr) = i.volume.walk_ray(&ray) else {
                 return [1.0; N];
             };
-            let d = optical_depth(g, i.volume, &sr, 0.0, t_max, i.medium.mix);
+            let d = optical_depth(
+                g,
+                i.volume,
+                &sr,
+                0.0,
+                t_max,
+                i.medium.mix,
+                self.ext(0).temporal,
+            );
             return self.coeff[0]
                 .sigma_t
                 .map(|sig| (-f64::from(sig) * d).exp() as f32);
@@ -578,7 +589,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         let e = match &r {
             Rays::One(one) => est.estimate(one, 0.0, t_max, rng),
             Rays::Many(many) => est.estimate(many, 0.0, t_max, rng),
-            Rays::Moving(moving, _) => est.estimate(moving, 0.0, t_max, rng),
+            Rays::Eulerian(moving, _) => est.estimate(moving, 0.0, t_max, rng),
         };
         st.lookups += u64::from(e.lookups);
         [e.value; N]
@@ -681,13 +692,14 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 let te = ea.sample(u);
                 let h = wr.at(te as f32);
                 st.lookups += 1;
-                let rho = first.volume.extinction_walk(h, first.medium.mix);
+                let ext = media.ext(0);
+                let rho = ext.field_at(h);
                 if rho <= 0.0 {
                     continue;
                 }
                 let pe = ea.pdf(te) as f32;
-                let de =
-                    optical_depth(g, first.volume, &wr, 0.0, te as f32, first.medium.mix) as f32;
+                let de = optical_depth(g, first.volume, &wr, 0.0, te as f32, ext.mix, ext.temporal)
+                    as f32;
                 let xe = origin + te * dir;
                 let Some(ls) = light.sample(xe, u1, u2) else {
                     continue;
@@ -759,12 +771,12 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 None if s.decomposition => match &rays {
                     Rays::One(one) => decomposition_tracking_in(one, 0.0, f32::INFINITY, rng),
                     Rays::Many(many) => decomposition_tracking_in(many, 0.0, f32::INFINITY, rng),
-                    Rays::Moving(m, _) => decomposition_tracking_in(m, 0.0, f32::INFINITY, rng),
+                    Rays::Eulerian(m, _) => decomposition_tracking_in(m, 0.0, f32::INFINITY, rng),
                 },
                 None => match &rays {
                     Rays::One(one) => delta_tracking_in(one, 0.0, f32::INFINITY, rng),
                     Rays::Many(many) => delta_tracking_in(many, 0.0, f32::INFINITY, rng),
-                    Rays::Moving(m, _) => delta_tracking_in(m, 0.0, f32::INFINITY, rng),
+                    Rays::Eulerian(m, _) => delta_tracking_in(m, 0.0, f32::INFINITY, rng),
                 },
             };
             st.lookups += u64::from(f.lookups);
@@ -806,7 +818,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         };
         // Which instance the collision belongs to: in proportion to its extinction there.
         let k = match &rays {
-            Rays::One(_) | Rays::Moving(..) => 0,
+            Rays::One(_) | Rays::Eulerian(..) => 0,
             Rays::Many(m) => {
                 // One pass, no storage: weighted reservoir sampling keeps instance k with
                 // probability μ_k / Σ μ.
@@ -839,7 +851,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         // With equi-angular sampling, this vertex's share of the balance heuristic.
         let rho_here = if samplers.iter().any(Option::is_some) {
             st.lookups += 1;
-            first.volume.extinction_walk(wr.at(t), first.medium.mix)
+            media.ext(0).field_at(wr.at(t))
         } else {
             0.0
         };

@@ -45,9 +45,10 @@ pub struct Instance<'a, W> {
     /// to sample, as `EmissionSampler::build` says when nothing emits; the next-event
     /// estimators then add nothing for this instance).
     pub emitter: Option<&'a EmissionSampler>,
-    /// Motion blur at each path's shutter time (delta or spectral tracking, one instance;
-    /// its emitter must cover where the emission moves): Eulerian, or time-resolved
-    /// channels.
+    /// Motion blur at each path's shutter time (one instance; its structure and voxel walk
+    /// must bound the field over the shutter and its emitter cover where the emission
+    /// moves): Eulerian (delta and spectral tracking), or time-resolved channels (every
+    /// tracker).
     pub motion: Option<Motion<'a>>,
 }
 
@@ -107,8 +108,9 @@ pub enum SceneError {
     #[error("the scene has no volume")]
     NoVolume,
     #[error(
-        "motion blur renders one volume instance with delta tracking (spectral tracking for a \
-         chromatic medium; emission by the collision or nee estimator)"
+        "motion blur renders one volume instance; Eulerian blur with delta tracking only \
+         (its back-advected field has no exact per-cell integral), time-resolved voxels with \
+         every tracker"
     )]
     MotionBlurUnsupported,
     #[error(
@@ -150,8 +152,13 @@ impl<W> Scene<'_, W> {
     pub fn check(&self) -> Result<(), SceneError> {
         let first = self.instances.first().ok_or(SceneError::NoVolume)?;
         let emits = self.instances.iter().any(|i| i.medium.emission.is_some());
+        // Eulerian blur's back-advected field is not trilinear per cell: no regular tracking.
+        let eulerian = self
+            .instances
+            .iter()
+            .any(|i| matches!(i.motion, Some(Motion::Eulerian(_))));
         if self.instances.iter().any(|i| i.motion.is_some())
-            && (self.instances.len() > 1 || self.tracking != Tracking::DeltaRatio)
+            && (self.instances.len() > 1 || (eulerian && self.tracking != Tracking::DeltaRatio))
         {
             return Err(SceneError::MotionBlurUnsupported);
         }

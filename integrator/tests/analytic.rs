@@ -24,11 +24,7 @@ fn slab_transmittance_matches_exp_for_every_estimator_and_structure() {
     let cells = CellBounds::new(&v);
     let grid = VoxelGrid::build(&cells);
     let sigma = 3.0f32; // per world unit per density unit: μ = 1.5 in the cube
-    let ext = Extinction {
-        volume: &v,
-        mix: Mix::DENSITY,
-        sigma,
-    };
+    let ext = Extinction::new(&v, Mix::DENSITY, sigma);
     // A ray along x through the middle: chord length 1, T = exp(−1.5).
     let ray = WorldRay {
         origin: DVec3::new(-1.0, 0.5, 0.5),
@@ -73,11 +69,7 @@ fn delta_tracking_distances_follow_the_exponential_law() {
     let v = cube(0.5, 1.0);
     let cells = CellBounds::new(&v);
     let kd = KdTree::build(&cells, KdParams::default());
-    let ext = Extinction {
-        volume: &v,
-        mix: Mix::DENSITY,
-        sigma: 3.0,
-    };
+    let ext = Extinction::new(&v, Mix::DENSITY, 3.0);
     let ray = WorldRay {
         origin: DVec3::new(-1.0, 0.5, 0.5),
         dir: DVec3::X,
@@ -739,11 +731,7 @@ fn sphere_transmittance_matches_its_chords_for_every_estimator() {
         Structure::KdTree(KdTree::build(&cells, KdParams::default())),
     ];
     let sigma = 3.0f32;
-    let ext = Extinction {
-        volume: &v,
-        mix: Mix::DENSITY,
-        sigma,
-    };
+    let ext = Extinction::new(&v, Mix::DENSITY, sigma);
     for offset in [0.0f64, 0.2, 0.35] {
         let ray = WorldRay {
             origin: DVec3::new(-1.0, 0.5 + offset, 0.5 + 0.013),

@@ -52,6 +52,16 @@ fn a_cube_at_constant_velocity_averages_its_transmittance_over_the_shutter() {
     // A closed shutter at the cached frame, or no motion: the static cube.
     check(alpha((0.0, 0.0), true), t_in, "shutter closed");
     check(alpha((-0.5, 0.5), false), t_in, "static volume");
+    // Eulerian blur's back-advected field has no exact per-cell integral: regular tracking
+    // is refused.
+    let grid = volume_core::walk::VoxelGrid::build(&CellBounds::new(&v));
+    let mut s = common::with_voxels(scene(&v, &kd, grey(1.5, 0.5, 0.0), camera, 1.0), &grid);
+    s.tracking = integrator::render::Tracking::Regular;
+    s.instances[0].motion = Some(Motion::Eulerian(&motion));
+    assert_eq!(
+        s.check(),
+        Err(integrator::render::SceneError::MotionBlurUnsupported)
+    );
 }
 
 /// The moving cube of the Eulerian test.
@@ -93,29 +103,45 @@ fn time_resolved_voxels_of_a_cube_at_constant_velocity_average_its_transmittance
     // shutter (17 sub-frames) and the kd-tree built from their maxima and minima. Nearest
     // lookups: the ray at y = 0.09375 (voxel 1's centre) crosses the cube while s ≤ 0.09375,
     // 68.75% of the shutter. The switch falls on sub-frame 11, and the voxels' curves ramp
-    // linearly from 1 there to 0 at sub-frame 12, adding half a sub-frame (1/32) of cover:
-    // f = 0.6875 + 0.03125, T = f e^{−1.5} + 1 − f.
+    // linearly from 1 there to 0 at sub-frame 12: T(t) = exp(−1.5 ρ(t)) with ρ the curve of
+    // the line's voxels (all alike), averaged over the shutter by quadrature — about
+    // f e^{−1.5} + 1 − f with f = 0.6875 + 0.03125 (the ramp as half a sub-frame of cover).
+    // Delta tracking over the kd-tree, and regular tracking over the voxel walk of the
+    // curves at each path's time (exact per path: its spread is the shutter's alone).
     let (v, settings) = (small_cube(&[ChannelKind::Density]), cube_shutter());
     let (tc, report) = advect_channel(&v, ChannelKind::Density, &settings).expect("advect");
     assert!(report.kept_samples < report.raw_samples / 4, "{report:?}");
-    let vol = |c: &volume_core::Channel| {
-        Volume::new(vec![c.clone()], Lookup::Nearest, VoxelCenter::Cell).expect("volume")
-    };
-    let cells = CellBounds::over_time(&vol(tc.max()), &vol(tc.min()));
-    let kd = KdTree::build(&cells, KdParams::default());
-    let set = TemporalSet::from(tc);
-    let mut s = scene(&v, &kd, grey(1.5, 0.5, 0.0), side_camera(0.09375), 1.0);
-    s.instances[0].motion = Some(Motion::Resolved(&set));
-    let n = 4.0 * 4.0 * 4096.0;
-    let t_in = (-1.5f64).exp();
+    let quadrature = 100_000;
+    let want = (0..quadrature)
+        .map(|k| {
+            let t = -0.5 + (k as f32 + 0.5) / quadrature as f32;
+            (-1.5 * f64::from(tc.voxel_at(glam::IVec3::new(5, 1, 8), t))).exp()
+        })
+        .sum::<f64>()
+        / f64::from(quadrature);
     let f = 0.6875 + 0.5 / 16.0;
-    let want = f * t_in + 1.0 - f;
-    let (got, _) = film_alpha(&s, (-0.5, 0.5));
-    let se = (want * (1.0 - want) / n).sqrt();
     assert!(
-        (got - want).abs() < 4.0 * se + 1e-3,
-        "T {got} vs {want} (σ̂ {se})"
+        (want - (f * (-1.5f64).exp() + 1.0 - f)).abs() < 0.02,
+        "{want}"
     );
+    let set = TemporalSet::from(tc);
+    let kd = temporal_kd(&v, &set);
+    let voxels = temporal_voxels(&v, &set);
+    let n = 4.0 * 4.0 * 4096.0;
+    for regular in [false, true] {
+        let mut s = scene(&v, &kd, grey(1.5, 0.5, 0.0), side_camera(0.09375), 1.0);
+        s.instances[0].motion = Some(Motion::Resolved(&set));
+        if regular {
+            s = common::with_voxels(s, &voxels);
+            s.tracking = integrator::render::Tracking::Regular;
+        }
+        let (got, _) = film_alpha(&s, (-0.5, 0.5));
+        let se = (want * (1.0 - want) / n).sqrt();
+        assert!(
+            (got - want).abs() < 4.0 * se + 1e-3,
+            "regular {regular}: T {got} vs {want} (σ̂ {se})"
+        );
+    }
 }
 
 #[test]
@@ -175,6 +201,12 @@ fn resolved_emissive_cube() -> (Volume, TemporalSet) {
     (v, set)
 }
 
+/// The voxel walk covering `set`'s channels of `v` at every time (regular tracking).
+fn temporal_voxels(v: &Volume, set: &TemporalSet) -> volume_core::walk::VoxelGrid {
+    let (max, min) = set.bounds_volumes(v).expect("bounds");
+    volume_core::walk::VoxelGrid::build(&CellBounds::over_time(&max, &min))
+}
+
 /// The kd-tree bounding `set`'s channels of `v` at every time.
 fn temporal_kd(v: &Volume, set: &TemporalSet) -> KdTree {
     let (max, min) = set.bounds_volumes(v).expect("bounds");
@@ -200,17 +232,18 @@ fn a_moving_flame_emits_its_time_averaged_radiance() {
     // and albedo 0. The film averages it over the shutter; the truth integrates the voxel's
     // curve over the shutter by quadrature. Flame and density are both read at the path's
     // time: a static flame would shine 1.37× brighter over the time the smoke has left.
+    // Every estimator: collision gathering under delta tracking, the line estimators under
+    // regular tracking (on the curves at the path's time; with albedo 0 the NEE variants
+    // check their camera-ray part).
+    use integrator::render::{EmissionEstimator as E, Tracking};
     let (v, set) = resolved_emissive_cube();
     let kd = temporal_kd(&v, &set);
+    let voxels = temporal_voxels(&v, &set);
     let intensity = 3.0f32;
-    let mut s = scene(&v, &kd, burning(0.0, intensity), side_camera(0.09375), 0.0);
-    s.instances[0].motion = Some(Motion::Resolved(&set));
-    let settings = integrator::render::Settings {
-        shutter: (-0.5, 0.5),
-        ..settings(4, 4, 4096, 3, 0)
-    };
-    let film = render::<_, 4>(&s, &settings, &|| {}).expect("render").0;
-    let (mean, sd) = common::luminance(&film);
+    let medium = burning(0.0, intensity);
+    let moving = Some(Motion::Resolved(&set));
+    let emitter =
+        integrator::emitters::EmissionSampler::build_moving(&v, &medium, moving).expect("bounds");
     let density = set.get(ChannelKind::Density).expect("density");
     let voxel = glam::IVec3::new(5, 1, 8);
     let n = 100_000;
@@ -222,11 +255,27 @@ fn a_moving_flame_emits_its_time_averaged_radiance() {
         })
         .sum::<f64>()
         / f64::from(n);
-    // Every pixel sees the same line (a 1e-6 field of view): their spread is the noise.
-    assert!(
-        (mean - truth).abs() < 4.0 * sd / 4.0 + 2e-3 * truth,
-        "Y {mean} vs {truth} (pixel σ {sd})"
-    );
+    for est in [E::Collision, E::Line, E::LineNee, E::LineFnee] {
+        let mut s = scene(&v, &kd, medium.clone(), side_camera(0.09375), 0.0);
+        s.instances[0].motion = moving;
+        s.instances[0].emitter = emitter.as_ref();
+        s.emission = est;
+        if est != E::Collision {
+            s = common::with_voxels(s, &voxels);
+            s.tracking = Tracking::Regular;
+        }
+        let settings = integrator::render::Settings {
+            shutter: (-0.5, 0.5),
+            ..settings(4, 4, 4096, 3, 0)
+        };
+        let film = render::<_, 4>(&s, &settings, &|| {}).expect("render").0;
+        let (mean, sd) = common::luminance(&film);
+        // Every pixel sees the same line (a 1e-6 field of view): their spread is the noise.
+        assert!(
+            (mean - truth).abs() < 4.0 * sd / 4.0 + 2e-3 * truth,
+            "{est:?}: Y {mean} vs {truth} (pixel σ {sd})"
+        );
+    }
     assert!(truth > 0.2 && truth < 0.9 * f64::from(intensity) / 1.5 * (1.0 - (-1.5f64).exp()));
 }
 

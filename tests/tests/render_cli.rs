@@ -680,7 +680,7 @@ fn spectral_tracking_hero_mis_and_single_wavelengths_agree_on_a_chromatic_frame(
 }
 
 #[test]
-fn time_resolved_blur_with_a_closed_shutter_renders_the_static_frame() {
+fn time_resolved_blur_renders_the_static_frame_when_closed_and_suits_every_tracker() {
     // `advected` motion blur with the shutter closed at the cached frame: every voxel's
     // curve is its own value, the kd-tree is rebuilt from the curves' bounds, and the image
     // must match the static render (block means, six seeds each).
@@ -693,6 +693,18 @@ fn time_resolved_blur_with_a_closed_shutter_renders_the_static_frame() {
         )
     });
     assert_blocks_agree(&still, &resolved, "advected, shutter closed");
+    // Over a half-frame shutter, regular tracking on the curves at each path's time (its
+    // voxel walk covering the shutter) agrees with delta tracking.
+    let blurred = |seed: u64, tracking: &str| {
+        format!(
+            "{}\n[motion_blur]\nmode = \"advected\"\nsub_frames = 5\n",
+            smoke_body(&dir, &format!("seed = {seed}\ntracking = \"{tracking}\""))
+                .replace("height = 48", "height = 48\nshutter = [-0.25, 0.25]")
+        )
+    };
+    let delta = block_stats(&dir, |seed| blurred(seed, "delta"));
+    let regular = block_stats(&dir, |seed| blurred(seed, "regular"));
+    assert_blocks_agree(&delta, &regular, "advected, regular tracking");
 }
 
 #[test]

@@ -34,14 +34,10 @@ fn trackers_agree_with_exact_transmittance_on_shipped_frames() {
             // σ so that the mean optical depth of the lines is 1.5.
             let tau: f64 = lines
                 .iter()
-                .map(|(r, a, b)| optical_depth(&grid, &volume, r, *a, *b, mix))
+                .map(|(r, a, b)| optical_depth(&grid, &volume, r, *a, *b, mix, None))
                 .sum::<f64>()
                 / LINES as f64;
-            let ext = Extinction {
-                volume: &volume,
-                mix,
-                sigma: (1.5 / tau) as f32,
-            };
+            let ext = Extinction::new(&volume, mix, (1.5 / tau) as f32);
             let structures = [
                 Structure::Global(GlobalBound::build(&cells)),
                 Structure::SuperVoxel(SuperVoxelGrid::build(&cells, 8)),

@@ -79,8 +79,8 @@
 //! estimator = "collision" # collision | nee (delta tracking); line | line_nee | line_fnee
 //!                         # (regular tracking)
 //!
-//! [motion_blur]     # optional: blur over camera.shutter (delta or spectral tracking, one
-//! mode = "eulerian"  # volume; emission by collision or nee: fire moves with the smoke):
+//! [motion_blur]     # optional: blur over camera.shutter (one volume; fire moves with
+//! mode = "eulerian"  # the smoke; eulerian needs tracking = "delta"):
 //!                    # eulerian (back-advected lookups, as Cycles) or advected
 //!                    # (time-resolved voxels: each voxel's density, flame and temperature a
 //!                    # curve over the shutter, advected through the velocity at load,

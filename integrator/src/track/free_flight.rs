@@ -139,7 +139,10 @@ pub fn regular_tracking_pieces(
     let mut f = Flight::START;
     let drawn = -(1.0 - rng.next_f32()).ln() / ext.sigma.max(f32::MIN_POSITIVE);
     let mut tau = drawn;
-    for seg in grid.walk_covering(ext.volume, ray, t_min, t_max, ext.mix, cover) {
+    for seg in grid
+        .walk_covering(ext.volume, ray, t_min, t_max, ext.mix, cover)
+        .at_time(ext.temporal)
+    {
         f.lookups += 1;
         let d = seg.optical_depth();
         if d >= tau {

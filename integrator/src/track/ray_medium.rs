@@ -42,28 +42,6 @@ impl<'a, W> SingleRay<'a, W> {
     }
 }
 
-/// One of two interval iterators, chosen per ray (a moving or a static ray, Eulerian or
-/// time-resolved motion).
-pub enum Either<A, B> {
-    Left(A),
-    Right(B),
-}
-
-impl<A, B> Iterator for Either<A, B>
-where
-    A: Iterator<Item = Interval>,
-    B: Iterator<Item = Interval>,
-{
-    type Item = Interval;
-    #[inline]
-    fn next(&mut self) -> Option<Interval> {
-        match self {
-            Either::Left(a) => a.next(),
-            Either::Right(b) => b.next(),
-        }
-    }
-}
-
 /// A walk's intervals with their bounds scaled by σ.
 pub struct Scaled<I> {
     inner: I,

@@ -1,6 +1,7 @@
 //! Transmittance estimators.
 
 use volume_core::space::WalkRay;
+use volume_core::temporal::TemporalSet;
 use volume_core::walk::{MajorantWalk, VoxelGrid};
 use volume_core::{Mix, Volume};
 
@@ -15,13 +16,35 @@ pub struct Extinction<'a> {
     /// Extinction per unit `t` per density unit (σ_t times the world length of the ray's
     /// direction).
     pub sigma: f32,
+    /// The volume's time-resolved channels and the path's time: those channels are read on
+    /// their curves (the structures must bound them over the shutter).
+    pub temporal: Option<(&'a TemporalSet, f32)>,
 }
 
-impl Extinction<'_> {
+impl<'a> Extinction<'a> {
+    /// The extinction of `volume` under `mix` and `sigma`, static.
+    pub fn new(volume: &'a Volume, mix: Mix, sigma: f32) -> Extinction<'a> {
+        Extinction {
+            volume,
+            mix,
+            sigma,
+            temporal: None,
+        }
+    }
+
     /// μ at walk-space point `h`.
     #[inline]
     pub fn at(&self, h: glam::Vec3) -> f32 {
-        self.sigma * self.volume.extinction_walk(h, self.mix)
+        self.sigma * self.field_at(h)
+    }
+
+    /// The mixed field (density units, without `sigma`) at walk-space point `h`.
+    #[inline]
+    pub fn field_at(&self, h: glam::Vec3) -> f32 {
+        match self.temporal {
+            Some((set, time)) => set.extinction_walk(self.volume, h, self.mix, time),
+            None => self.volume.extinction_walk(h, self.mix),
+        }
     }
 }
 
@@ -185,11 +208,12 @@ pub fn exact_transmittance(
     t_min: f32,
     t_max: f32,
 ) -> f32 {
-    (-f64::from(ext.sigma) * optical_depth(grid, ext.volume, ray, t_min, t_max, ext.mix)).exp()
-        as f32
+    let depth = optical_depth(grid, ext.volume, ray, t_min, t_max, ext.mix, ext.temporal);
+    (-f64::from(ext.sigma) * depth).exp() as f32
 }
 
-/// `∫ field dt` over `[t_min, t_max]` by the voxel walk, in density units × `t`.
+/// `∫ field dt` over `[t_min, t_max]` by the voxel walk, in density units × `t` (with the
+/// channels of `temporal` at its time).
 pub fn optical_depth(
     grid: &VoxelGrid,
     volume: &Volume,
@@ -197,8 +221,10 @@ pub fn optical_depth(
     t_min: f32,
     t_max: f32,
     mix: Mix,
+    temporal: Option<(&TemporalSet, f32)>,
 ) -> f64 {
     grid.walk(volume, ray, t_min, t_max, mix)
+        .at_time(temporal)
         .map(|s| f64::from(s.optical_depth()))
         .sum()
 }

@@ -240,14 +240,28 @@ fn resolve_motion(
 }
 
 /// The majorant structure `kind` bounding `volume` with its channels `set` at every time of
-/// the shutter (built from the curves' per-voxel maxima and minima).
+/// the shutter.
 fn structure_over_time(
     volume: &Volume,
     set: &TemporalSet,
     kind: &str,
 ) -> Result<Structure, volume_core::VolumeError> {
-    let (max, min) = set.bounds_volumes(volume)?;
-    Ok(structure_of(&CellBounds::over_time(&max, &min), kind))
+    Ok(structure_of(&cells_over_time(volume, Some(set))?, kind))
+}
+
+/// The cell bounds of `volume`, over the whole shutter for its time-resolved channels `set`
+/// (from the curves' per-voxel maxima and minima).
+fn cells_over_time(
+    volume: &Volume,
+    set: Option<&TemporalSet>,
+) -> Result<CellBounds, volume_core::VolumeError> {
+    Ok(match set {
+        Some(set) => {
+            let (max, min) = set.bounds_volumes(volume)?;
+            CellBounds::over_time(&max, &min)
+        }
+        None => CellBounds::new(volume),
+    })
 }
 
 /// The frames before and after `section`'s (by the number in its file name) that a shutter
@@ -563,12 +577,19 @@ pub fn render_film_with(
     } else {
         Tracking::DeltaRatio
     };
+    // Regular tracking's voxel walk; a time-resolved volume's covers it over the shutter.
     let voxels: Vec<Option<VoxelGrid>> = loaded
         .iter()
-        .map(|(v, _)| {
-            (tracking == Tracking::Regular).then(|| VoxelGrid::build(&CellBounds::new(v)))
+        .enumerate()
+        .map(|(k, (v, _))| {
+            if tracking != Tracking::Regular {
+                return Ok(None);
+            }
+            let set = resolved.as_ref().filter(|_| k == 0);
+            Ok(Some(VoxelGrid::build(&cells_over_time(v, set)?)))
         })
-        .collect();
+        .collect::<Result<_, volume_core::VolumeError>>()
+        .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))?;
     let base = Medium {
         sigma_t,
         albedo,

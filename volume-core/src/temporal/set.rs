@@ -2,7 +2,7 @@
 //! temperature (the motion-blur issue: "temperature is time-resolved too"), over one shutter.
 
 use crate::channel::{Channel, ChannelKind};
-use crate::volume::{Volume, VolumeError};
+use crate::volume::{Mix, Volume, VolumeError, EXTINCTION};
 
 use super::TemporalChannel;
 
@@ -59,6 +59,34 @@ impl TemporalSet {
     #[inline]
     pub fn get(&self, kind: ChannelKind) -> Option<&TemporalChannel> {
         self.channels.iter().find(|c| c.kind() == kind)
+    }
+
+    /// Channel `kind` of `volume` at voxel `v` and `time`: its curve where it varies, the
+    /// static channel otherwise (0 without either).
+    #[inline]
+    pub fn voxel(&self, volume: &Volume, kind: ChannelKind, v: glam::IVec3, time: f32) -> f32 {
+        match self.get(kind) {
+            Some(t) => t.voxel_at(v, time),
+            None => volume.channel(kind).map_or(0.0, |c| c.voxel(v)),
+        }
+    }
+
+    /// The mixed extinction field of `volume` (density units) at walk-space point `h` and
+    /// `time`: [`Volume::extinction_walk`] with the varying channels on their curves.
+    #[inline]
+    pub fn extinction_walk(&self, volume: &Volume, h: glam::Vec3, mix: Mix, time: f32) -> f32 {
+        let mut sum = 0.0;
+        for (k, w) in EXTINCTION.into_iter().zip(mix.weights) {
+            if w == 0.0 {
+                continue;
+            }
+            sum += w * match (self.get(k), volume.channel(k)) {
+                (Some(t), _) => t.sample_walk(h, volume.lookup(), time),
+                (None, Some(c)) => c.sample_walk(h, volume.lookup(), 0),
+                (None, None) => 0.0,
+            };
+        }
+        sum
     }
 
     pub fn channels(&self) -> &[TemporalChannel] {

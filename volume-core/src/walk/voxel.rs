@@ -12,6 +12,7 @@ use glam::{IVec3, Vec3};
 
 use crate::bounds::CellBounds;
 use crate::space::{Lookup, WalkRay};
+use crate::temporal::TemporalSet;
 use crate::volume::{Mix, Volume};
 
 use super::dda::GridDda;
@@ -152,6 +153,7 @@ impl VoxelGrid {
         };
         VoxelWalk {
             volume,
+            temporal: None,
             mix,
             cover: covers.then_some(both),
             ray: *ray,
@@ -167,6 +169,8 @@ impl VoxelGrid {
 /// The two-level walk of one ray.
 pub struct VoxelWalk<'a> {
     volume: &'a Volume,
+    /// The volume's time-resolved channels and the time to read them at.
+    temporal: Option<(&'a TemporalSet, f32)>,
     mix: Mix,
     /// Also visit cells where this mix's field is non-zero.
     cover: Option<Mix>,
@@ -177,10 +181,27 @@ pub struct VoxelWalk<'a> {
     cells: Option<GridDda>,
 }
 
-impl VoxelWalk<'_> {
+impl<'a> VoxelWalk<'a> {
+    /// The walk with the channels of `temporal` read on their curves at its time: the field
+    /// at that time is still trilinear per cell, so the segments stay exact. The grid must
+    /// bound the field over the shutter (built from `CellBounds::over_time`).
+    pub fn at_time(mut self, temporal: Option<(&'a TemporalSet, f32)>) -> VoxelWalk<'a> {
+        self.temporal = temporal;
+        self
+    }
+
     /// The mixed value of voxel `v`.
     #[inline]
     fn voxel(&self, mix: Mix, v: IVec3) -> f32 {
+        if let Some((set, time)) = self.temporal {
+            let mut sum = 0.0;
+            for (k, w) in crate::volume::EXTINCTION.into_iter().zip(mix.weights) {
+                if w != 0.0 {
+                    sum += w * set.voxel(self.volume, k, v, time);
+                }
+            }
+            return sum;
+        }
         let mut sum = 0.0;
         for (c, w) in self
             .volume

@@ -183,11 +183,11 @@ pub(super) fn cost_constants(
     }
     let c_int = t.elapsed().as_secs_f64() / n.max(1) as f64;
     let g = GlobalBound::build(cells);
-    let ext = Extinction {
+    let ext = Extinction::new(
         volume,
         mix,
-        sigma: 4.0 / g.bounds()[0].max.max(g.bounds()[1].max).max(1e-6),
-    };
+        4.0 / g.bounds()[0].max.max(g.bounds()[1].max).max(1e-6),
+    );
     let mut rng = Pcg32::new(7, 7);
     let t = Instant::now();
     let mut lookups = 0u64;

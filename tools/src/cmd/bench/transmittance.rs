@@ -29,14 +29,10 @@ pub(super) fn transmittance(
     let lines = random_lines(cells.tight_box(mix), n_lines, 0x5eed);
     let tau = lines
         .iter()
-        .map(|(r, a, b)| optical_depth(&grid, &volume, r, *a, *b, mix))
+        .map(|(r, a, b)| optical_depth(&grid, &volume, r, *a, *b, mix, None))
         .sum::<f64>()
         / lines.len() as f64;
-    let ext = Extinction {
-        volume: &volume,
-        mix,
-        sigma: (depth / tau) as f32,
-    };
+    let ext = Extinction::new(&volume, mix, (depth / tau) as f32);
     let exact: Vec<f64> = lines
         .iter()
         .map(|(r, a, b)| f64::from(exact_transmittance(&grid, &ext, r, *a, *b)))
