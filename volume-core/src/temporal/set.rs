@@ -80,10 +80,11 @@ impl TemporalSet {
             if w == 0.0 {
                 continue;
             }
-            sum += w * match (self.get(k), volume.channel(k)) {
-                (Some(t), _) => t.sample_walk(h, volume.lookup(), time),
-                (None, Some(c)) => c.sample_walk(h, volume.lookup(), 0),
-                (None, None) => 0.0,
+            sum += w * match self.get(k) {
+                Some(t) => t.sample_walk(h, volume.lookup(), time),
+                None => volume
+                    .channel(k)
+                    .map_or(0.0, |c| c.sample_walk(h, volume.lookup(), 0)),
             };
         }
         sum
