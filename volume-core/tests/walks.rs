@@ -11,7 +11,7 @@ use volume_core::walk::{
 };
 use volume_core::{
     ChannelBuilder, ChannelKind, IndexTransform, LeafInput, Lookup, Mix, NonFinitePolicy,
-    TileInput, Volume, VoxelCenter, WorldRay,
+    TileInput, Volume, VoxelCenter, WalkRay, WorldRay,
 };
 
 /// A random sparse grid: bricks at random coordinates with random masks and values.
@@ -180,7 +180,19 @@ fn check(
     t_max: f32,
     mix: Mix,
 ) -> Result<(), TestCaseError> {
-    let wr = v.walk_ray(ray).expect("walk ray");
+    check_walk(v, s, &v.walk_ray(ray).expect("walk ray"), t_min, t_max, mix)
+}
+
+/// [`check`] for a ray given in walk space.
+fn check_walk(
+    v: &Volume,
+    s: &Structure,
+    wr: &WalkRay,
+    t_min: f32,
+    t_max: f32,
+    mix: Mix,
+) -> Result<(), TestCaseError> {
+    let wr = *wr;
     let iv: Vec<Interval> = s.walk(&wr, t_min, t_max, mix).collect();
     let len = (t_max - t_min).max(1e-6);
     let eps = 1e-4 * len.max(1.0);
@@ -315,6 +327,95 @@ proptest! {
         for &seed in &seeds {
             let (ray, t0, t1) = ray_for(&v, seed);
             check_voxel_walk(&v, &grid, &ray, t0 as f32, t1 as f32, mix)?;
+        }
+    }
+}
+
+/// Walk-space rays that stress the kd-tree's face links: axis-aligned rays lying in cell
+/// planes (the walk's `d = 0` rule), diagonals through cell corners (ties between faces),
+/// and general rays.
+fn stress_rays(b: volume_core::space::CellBox, seed: u64) -> Vec<WalkRay> {
+    let mut s = seed;
+    let lo = b.min.as_vec3() - 2.0;
+    let span = (b.max - b.min).as_vec3() + 4.0;
+    let mut point = |integer: bool| {
+        let p =
+            lo + span * glam::Vec3::new(lcg(&mut s) as f32, lcg(&mut s) as f32, lcg(&mut s) as f32);
+        if integer {
+            p.round()
+        } else {
+            p
+        }
+    };
+    let mut out = Vec::new();
+    for a in 0..3 {
+        for sign in [1.0f32, -1.0] {
+            let mut dir = glam::Vec3::ZERO;
+            dir[a] = sign;
+            let mut o = point(true);
+            o[a] -= sign * (span[a] + 2.0);
+            out.push(WalkRay { origin: o, dir });
+        }
+    }
+    for d in [
+        glam::Vec3::new(1.0, 1.0, 0.0),
+        glam::Vec3::new(-1.0, 1.0, 1.0),
+        glam::Vec3::new(1.0, -1.0, -1.0),
+        glam::Vec3::new(0.0, -1.0, 1.0),
+    ] {
+        let dir = d.normalize();
+        out.push(WalkRay {
+            origin: point(true) - dir * 2.0 * span.length(),
+            dir,
+        });
+    }
+    for _ in 0..6 {
+        let (a, c) = (point(false), point(false));
+        out.push(WalkRay {
+            origin: a,
+            dir: (c - a).normalize_or(glam::Vec3::X),
+        });
+    }
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, rng_seed: proptest::test_runner::RngSeed::Fixed(0x6b64), ..ProptestConfig::default() })]
+
+    /// The kd-tree's linked walk hands out exactly the leaves that a brute-force slab test of
+    /// every leaf box finds, in order and with their bounds; on rays in cell planes and
+    /// through corners, where ties decide, it still covers and bounds the field.
+    #[test]
+    fn kd_walk_visits_the_leaves_a_slab_test_finds(g in grid_spec(), seed in any::<u64>(), min_leaf in 1i32..4, cc in prop_oneof![Just(1.0f32), Just(4.0), Just(16.0)]) {
+        let v = build_volume(&g);
+        let cells = CellBounds::new(&v);
+        let kd = KdTree::build(&cells, KdParams { min_leaf, cost_collision: cc, ..KdParams::default() });
+        let mix = Mix { weights: [1.0, if g.flame { 0.5 } else { 0.0 }] };
+        let s = Structure::KdTree(kd.clone());
+        for ray in stress_rays(cells.tight_box(Mix::SUM), seed) {
+            let (t_min, t_max) = (0.0f32, 1e4f32);
+            check_walk(&v, &s, &ray, t_min, t_max, mix)?;
+            let walked: Vec<Interval> = kd.walk(&ray, t_min, t_max, mix).collect();
+            let on_plane = (0..3).any(|a| ray.dir[a] == 0.0 && ray.origin[a].fract() == 0.0);
+            if on_plane {
+                continue; // two leaves share the ray: either may be walked (checked above)
+            }
+            let mut brute: Vec<(f32, f32, f32)> = kd
+                .leaves()
+                .filter_map(|(b, bounds)| {
+                    let (t0, t1) = b.clip(&ray, t_min, t_max)?;
+                    let maj = volume_core::bounds::mixed(bounds, mix).0;
+                    (t1 - t0 > 1e-3 && maj > 0.0).then_some((t0, t1, maj))
+                })
+                .collect();
+            brute.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let long: Vec<&Interval> = walked.iter().filter(|x| x.t1 - x.t0 > 1e-3).collect();
+            prop_assert_eq!(long.len(), brute.len(), "walk {:?} vs slab test {:?}", walked, brute);
+            for (w, b) in long.iter().zip(&brute) {
+                let tol = 1e-4 * (1.0 + b.0.abs().max(b.1.abs()));
+                prop_assert!((w.t0 - b.0).abs() <= tol && (w.t1 - b.1).abs() <= tol && w.majorant == b.2,
+                    "walk {:?} vs slab test {:?}", w, b);
+            }
         }
     }
 }

@@ -371,14 +371,9 @@ fn decode_kdtree(i: &mut In<'_>) -> R<KdTree> {
     let leaves = get_bounds_array(i, "kd-tree leaves")?;
     let nodes = rebuild_nodes(&kinds, &splits, extent, leaves.len())?;
     let leaf_boxes = KdTree::derive_leaf_boxes(extent, &nodes, leaves.len());
-    Ok(KdTree {
-        extent,
-        nodes,
-        leaves,
-        leaf_boxes,
-        params,
-        sigma: resolved,
-    })
+    Ok(KdTree::from_parts(
+        extent, nodes, leaves, leaf_boxes, params, resolved,
+    ))
 }
 
 /// The kd-tree's nodes from their depth-first kinds and split offsets: every node's right

@@ -11,12 +11,13 @@
 //! least `min_leaf` cells on each side) that minimises the children's summed leaf cost —
 //! the surface area heuristic's choice — recursively, then collapses, bottom up, every
 //! subtree that costs more than a leaf. The cost constants are exposed in [`KdParams`].
+//! The walk (`kdwalk.rs`) follows face links between leaves.
 
-use crate::bounds::{mixed, mixed_mean, Bounds, CellBounds};
-use crate::space::{CellBox, WalkRay};
+use crate::bounds::{Bounds, CellBounds};
+use crate::space::CellBox;
 use crate::volume::Mix;
 
-use super::{Interval, MajorantWalk};
+use super::kdwalk::Ropes;
 
 /// Build settings of the kd-tree.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -128,6 +129,8 @@ pub struct KdTree {
     pub(crate) leaf_boxes: Vec<CellBox>,
     pub(crate) params: KdParams,
     pub(crate) sigma: f32,
+    /// The walk's face links, derived from the nodes.
+    pub(crate) ropes: Box<Ropes>,
 }
 
 struct Builder<'a> {
@@ -364,13 +367,27 @@ impl KdTree {
         if !extent.is_empty() {
             b.build(extent, 0);
         }
+        KdTree::from_parts(extent, b.nodes, b.leaves, b.leaf_boxes, params, sigma)
+    }
+
+    /// The tree of built or decoded parts, with its walk's links derived.
+    pub(crate) fn from_parts(
+        extent: CellBox,
+        nodes: Vec<KdNode>,
+        leaves: Vec<Bounds>,
+        leaf_boxes: Vec<CellBox>,
+        params: KdParams,
+        sigma: f32,
+    ) -> KdTree {
+        let ropes = Box::new(Ropes::new(extent, &nodes, &leaves));
         KdTree {
             extent,
-            nodes: b.nodes,
-            leaves: b.leaves,
-            leaf_boxes: b.leaf_boxes,
+            nodes,
+            leaves,
+            leaf_boxes,
             params,
             sigma,
+            ropes,
         }
     }
 
@@ -397,98 +414,5 @@ impl KdTree {
     /// The σ the tree was built for (resolved when [`KdParams::sigma`] was `None`).
     pub fn sigma(&self) -> f32 {
         self.sigma
-    }
-}
-
-/// Front-to-back traversal state: a stack of far children still to visit.
-pub struct KdWalk<'a> {
-    tree: &'a KdTree,
-    mix: Mix,
-    ray: WalkRay,
-    /// 1 / direction per axis (infinite along axes the ray does not move on).
-    inv_dir: glam::Vec3,
-    stack: [(u32, f32, f32); 64],
-    depth: usize,
-}
-
-impl Iterator for KdWalk<'_> {
-    type Item = Interval;
-
-    fn next(&mut self) -> Option<Interval> {
-        while self.depth > 0 {
-            self.depth -= 1;
-            let (mut node, t0, mut t1) = self.stack[self.depth];
-            loop {
-                let n = self.tree.nodes[node as usize];
-                let a = n.axis();
-                if a == LEAF {
-                    let leaf = n.payload();
-                    if leaf != EMPTY_LEAF && t1 > t0 {
-                        let b = &self.tree.leaves[leaf as usize];
-                        let (majorant, minorant) = mixed(b, self.mix);
-                        if majorant > 0.0 {
-                            let mean = mixed_mean(b, self.mix);
-                            return Some(Interval {
-                                t0,
-                                t1,
-                                majorant,
-                                minorant,
-                                mean,
-                            });
-                        }
-                    }
-                    break;
-                }
-                let a = a as usize;
-                let (left, right) = (node + 1, n.payload());
-                let (o, d) = (self.ray.origin[a], self.ray.dir[a]);
-                if d == 0.0 {
-                    node = if o < n.split { left } else { right };
-                    continue;
-                }
-                let ts = (n.split - o) * self.inv_dir[a];
-                let (first, second) = if d > 0.0 {
-                    (left, right)
-                } else {
-                    (right, left)
-                };
-                if ts <= t0 {
-                    node = second;
-                } else if ts >= t1 {
-                    node = first;
-                } else {
-                    if self.depth < self.stack.len() {
-                        self.stack[self.depth] = (second, ts, t1);
-                        self.depth += 1;
-                    }
-                    node = first;
-                    t1 = ts;
-                }
-            }
-        }
-        None
-    }
-}
-
-impl MajorantWalk for KdTree {
-    type Walk<'a> = KdWalk<'a>;
-
-    fn walk(&self, ray: &WalkRay, t_min: f32, t_max: f32, mix: Mix) -> KdWalk<'_> {
-        let mut w = KdWalk {
-            tree: self,
-            mix,
-            ray: *ray,
-            inv_dir: ray.dir.recip(),
-            stack: [(0, 0.0, 0.0); 64],
-            depth: 0,
-        };
-        if self.nodes.is_empty() {
-            return w;
-        }
-        if let Some((t0, t1)) = self.extent.clip(ray, t_min, t_max) {
-            w.stack[0] = (0, t0, t1);
-            w.depth = 1;
-        }
-        w
     }
 }

@@ -13,6 +13,7 @@
 mod dda;
 mod global;
 pub(crate) mod kdtree;
+mod kdwalk;
 mod supervoxel;
 mod voxel;
 
@@ -70,9 +71,6 @@ impl Structure {
 }
 
 /// The walk of whichever structure a [`Structure`] holds.
-// The kd-tree walk carries its traversal stack inline (~800 bytes): boxing it would cost an
-// allocation per ray.
-#[allow(clippy::large_enum_variant)]
 pub enum StructureWalk<'a> {
     Global(<GlobalBound as MajorantWalk>::Walk<'a>),
     SuperVoxel(<SuperVoxelGrid as MajorantWalk>::Walk<'a>),

@@ -1,0 +1,333 @@
+//! The kd-tree's ray traversal with neighbour links ("ropes", Havran, Bittner & Žára 1998;
+//! Popov et al. 2007, *Stackless KD-Tree Traversal for High Performance GPU Ray Tracing*).
+//!
+//! Each leaf keeps, per face, a link to the deepest node whose box holds the whole slab of
+//! cells beyond that face. A walk locates its first leaf from the root; from then on it
+//! leaves each leaf through the face its exit time picks, follows that face's link and
+//! locates the leaf it enters within the linked subtree, which is usually a leaf or a
+//! level or two above one. Locating compares one `t` with each plane's crossing time and
+//! picks the child without a branch, where a stack-based walk takes an unpredictable branch
+//! at every interior node it meets between two leaves (5–6 nodes per leaf on `fire_hr`).
+//!
+//! **Robustness.** Every decision compares the walk's current `t` against a plane's
+//! crossing time `(plane − o) / d`, computed by one formula; a leaf's exit time is the
+//! same formula over its faces, so on the face just crossed the two agree bit for bit and
+//! the tie is broken forward. Along an axis the ray does not move on (`d = 0`), the plane
+//! time is ±∞ and the ray lies on the side its origin is on (on the plane: the upper side,
+//! as half-open cells have it). Each step enters a leaf strictly beyond a face crossed
+//! forward, so a walk ends; rounding can only make a leaf's interval empty, never repeat it.
+
+use crate::bounds::{mixed, mixed_mean, Bounds};
+use crate::space::{CellBox, WalkRay};
+use crate::volume::Mix;
+
+use super::kdtree::{KdNode, KdTree, EMPTY_LEAF, LEAF};
+use super::{Interval, MajorantWalk};
+
+/// No link: the face lies on the tree's extent.
+const NONE: u32 = u32::MAX;
+
+/// A node as the walk reads it: a leaf's payload is its [`RopeLeaf`] index.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct WalkNode {
+    split: f32,
+    /// Bits 0–1: axis or `LEAF`; bits 2–31: right child or rope-leaf index.
+    meta: u32,
+}
+
+/// One leaf (empty ones included: the walk crosses them) with its box and face links, in
+/// one cache line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
+struct RopeLeaf {
+    /// The leaf's bounds (zero for an empty leaf).
+    bounds: Bounds,
+    /// Per axis and side (`2·axis + 1` for the upper face): the node beyond, or `NONE`.
+    next: [u32; 6],
+    /// Box faces relative to the extent's minimum: `faces[0]` the minimum corner,
+    /// `faces[1]` the maximum, in cells (the asset format bounds extents to 65,535 cells).
+    faces: [[u16; 3]; 2],
+}
+
+/// The kd-tree's traversal links, derived from its nodes (never stored in an asset).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(crate) struct Ropes {
+    /// The extent's minimum corner: walk nodes and leaf faces are relative to it.
+    origin: glam::Vec3,
+    nodes: Vec<WalkNode>,
+    leaves: Vec<RopeLeaf>,
+    /// Where a walk starts its first descent: per block of `ENTRY`³ cells of the extent,
+    /// the deepest node holding the block grown by one cell on every side, so that the
+    /// start point, however it rounds, lies inside it. Tracking restarts a walk at every
+    /// scattering vertex and a shadow ray often ends within a leaf or two, so the descent
+    /// from the root (17 levels on `fire_hr`) would otherwise be much of a walk's cost.
+    entry: Vec<u32>,
+    /// Blocks per axis of `entry`.
+    entry_dims: glam::IVec3,
+}
+
+/// Edge of an entry block, in cells.
+const ENTRY: i32 = 4;
+
+impl Ropes {
+    /// Links for the tree of `nodes` over `extent`, whose non-empty leaves hold `bounds`.
+    pub(crate) fn new(extent: CellBox, nodes: &[KdNode], bounds: &[Bounds]) -> Ropes {
+        let mut walk_nodes = Vec::with_capacity(nodes.len());
+        let mut leaves = Vec::new();
+        let mut boxes = Vec::new();
+        // Depth-first over (node, box): leaves get their rope index in node order.
+        let mut stack = vec![(0usize, extent)];
+        walk_nodes.resize(
+            nodes.len(),
+            WalkNode {
+                split: 0.0,
+                meta: LEAF | (EMPTY_LEAF << 2),
+            },
+        );
+        while let Some((n, b)) = stack.pop() {
+            let Some(node) = nodes.get(n) else { continue };
+            let (axis, payload) = (node.meta & 3, node.meta >> 2);
+            if axis == LEAF {
+                let bounds = if payload == EMPTY_LEAF {
+                    Bounds::default()
+                } else {
+                    bounds.get(payload as usize).copied().unwrap_or_default()
+                };
+                walk_nodes[n] = WalkNode {
+                    split: 0.0,
+                    meta: LEAF | ((leaves.len() as u32) << 2),
+                };
+                let rel = |c: glam::IVec3| {
+                    (c - extent.min)
+                        .clamp(glam::IVec3::ZERO, glam::IVec3::splat(65535))
+                        .to_array()
+                        .map(|x| x as u16)
+                };
+                leaves.push(RopeLeaf {
+                    faces: [rel(b.min), rel(b.max)],
+                    next: [NONE; 6],
+                    bounds,
+                });
+                boxes.push(b);
+                continue;
+            }
+            let a = axis as usize;
+            walk_nodes[n] = WalkNode {
+                split: node.split - extent.min[a] as f32,
+                meta: node.meta,
+            };
+            let plane = node.split as i32;
+            let (mut l, mut r) = (b, b);
+            l.max[a] = plane.clamp(b.min[a], b.max[a]);
+            r.min[a] = plane.clamp(b.min[a], b.max[a]);
+            stack.push((payload as usize, r));
+            stack.push((n + 1, l));
+        }
+        let entry_dims = (extent.dims() + glam::IVec3::splat(ENTRY - 1)) / ENTRY;
+        let mut ropes = Ropes {
+            origin: extent.min.as_vec3(),
+            nodes: walk_nodes,
+            leaves,
+            entry: Vec::new(),
+            entry_dims: entry_dims.max(glam::IVec3::ZERO),
+        };
+        if !extent.is_empty() {
+            let d = ropes.entry_dims;
+            ropes.entry.reserve((d.x * d.y * d.z) as usize);
+            for x in 0..d.x {
+                for y in 0..d.y {
+                    for z in 0..d.z {
+                        let lo = extent.min + glam::IVec3::new(x, y, z) * ENTRY;
+                        let grown = CellBox {
+                            min: lo - glam::IVec3::ONE,
+                            max: lo + glam::IVec3::splat(ENTRY + 1),
+                        };
+                        ropes.entry.push(ropes.deepest(&grown));
+                    }
+                }
+            }
+        }
+        for (i, b) in boxes.iter().enumerate() {
+            for a in 0..3 {
+                for upper in [false, true] {
+                    // The slab of cells just beyond this face.
+                    let mut region = *b;
+                    if upper {
+                        if b.max[a] >= extent.max[a] {
+                            continue;
+                        }
+                        region.min[a] = b.max[a];
+                        region.max[a] = b.max[a] + 1;
+                    } else {
+                        if b.min[a] <= extent.min[a] {
+                            continue;
+                        }
+                        region.max[a] = b.min[a];
+                        region.min[a] = b.min[a] - 1;
+                    }
+                    ropes.leaves[i].next[2 * a + usize::from(upper)] = ropes.deepest(&region);
+                }
+            }
+        }
+        ropes
+    }
+
+    /// The deepest node whose box holds all of `region`.
+    fn deepest(&self, region: &CellBox) -> u32 {
+        let mut n = 0usize;
+        while let Some(node) = self.nodes.get(n) {
+            let a = (node.meta & 3) as usize;
+            if a == LEAF as usize {
+                break;
+            }
+            let plane = node.split as i32 + self.origin[a] as i32;
+            if region.max[a] <= plane {
+                n += 1;
+            } else if region.min[a] >= plane {
+                n = (node.meta >> 2) as usize;
+            } else {
+                break;
+            }
+        }
+        n as u32
+    }
+}
+
+/// The walk of one ray through a [`KdTree`]: the leaf it is in and where it entered it.
+pub struct KdWalk<'a> {
+    ropes: &'a Ropes,
+    mix: Mix,
+    /// The ray's origin relative to the extent's minimum.
+    origin: [f32; 3],
+    /// 1 / direction per axis (+∞ along axes the ray does not move on).
+    inv_dir: [f32; 3],
+    /// Whether the ray moves up each axis (axes it does not move on count as up).
+    up: [bool; 3],
+    t: f32,
+    t_end: f32,
+    /// The node to locate the next leaf from (at `t`), or `NONE` once the walk is over.
+    node: u32,
+    /// Leaves left before the walk gives up (a guard that never trips on a valid tree).
+    budget: usize,
+}
+
+impl KdWalk<'_> {
+    /// The leaf holding the ray at `t`, from `node` down: at each plane the ray is on the
+    /// upper side when it has crossed it by `t` (moving up) or not yet reached it (moving
+    /// down); ties go the way the ray moves.
+    #[inline(always)]
+    fn locate(&self, mut node: u32, t: f32) -> u32 {
+        loop {
+            let Some(n) = self.ropes.nodes.get(node as usize) else {
+                return NONE; // never on a valid tree; `next` then ends the walk
+            };
+            let a = (n.meta & 3) as usize;
+            if a == LEAF as usize {
+                return n.meta >> 2;
+            }
+            let ts = (n.split - self.origin[a]) * self.inv_dir[a];
+            let upper = (t < ts) != self.up[a];
+            node = if upper { n.meta >> 2 } else { node + 1 };
+        }
+    }
+}
+
+impl Iterator for KdWalk<'_> {
+    type Item = Interval;
+
+    #[inline]
+    fn next(&mut self) -> Option<Interval> {
+        while self.node != NONE {
+            // The next leaf is located only when asked for: a tracker that stops in this
+            // interval never pays for it.
+            let leaf = self.locate(self.node, self.t);
+            let Some(l) = self.ropes.leaves.get(leaf as usize) else {
+                self.node = NONE;
+                break;
+            };
+            // Exit time: the nearest of the three faces ahead (NaN, from a ray lying in a
+            // face plane it does not move across, loses every `<`).
+            let mut exit = f32::INFINITY;
+            let mut axis = 0usize;
+            for a in 0..3 {
+                let face = f32::from(l.faces[usize::from(self.up[a])][a]);
+                let ta = (face - self.origin[a]) * self.inv_dir[a];
+                if ta < exit {
+                    exit = ta;
+                    axis = a;
+                }
+            }
+            let t0 = self.t;
+            let t1 = exit.min(self.t_end).max(t0);
+            self.t = t1;
+            self.budget = self.budget.saturating_sub(1);
+            self.node = if exit >= self.t_end || self.budget == 0 {
+                NONE
+            } else {
+                l.next[2 * axis + usize::from(self.up[axis])]
+            };
+            if t1 > t0 {
+                let (majorant, minorant) = mixed(&l.bounds, self.mix);
+                if majorant > 0.0 {
+                    return Some(Interval {
+                        t0,
+                        t1,
+                        majorant,
+                        minorant,
+                        mean: mixed_mean(&l.bounds, self.mix),
+                    });
+                }
+            }
+        }
+        None
+    }
+}
+
+impl MajorantWalk for KdTree {
+    type Walk<'a> = KdWalk<'a>;
+
+    fn walk(&self, ray: &WalkRay, t_min: f32, t_max: f32, mix: Mix) -> KdWalk<'_> {
+        let mut inv_dir = [f32::INFINITY; 3];
+        let mut up = [true; 3];
+        for a in 0..3 {
+            let d = ray.dir[a];
+            if d != 0.0 {
+                inv_dir[a] = 1.0 / d;
+                up[a] = d > 0.0;
+            }
+        }
+        let mut w = KdWalk {
+            ropes: &self.ropes,
+            mix,
+            origin: (ray.origin - self.ropes.origin).to_array(),
+            inv_dir,
+            up,
+            t: 0.0,
+            t_end: 0.0,
+            node: NONE,
+            budget: self.ropes.leaves.len() + 1,
+        };
+        if self.ropes.leaves.is_empty() {
+            return w;
+        }
+        if let Some((t0, t1)) = self.extent.clip(ray, t_min, t_max) {
+            w.t = t0;
+            w.t_end = t1;
+            // The entry block of the start point, relative to the extent (the clamp takes a
+            // point a rounding error outside back in; NaN casts to 0).
+            let p = (ray.at(t0) - self.ropes.origin) / ENTRY as f32;
+            let d = self.ropes.entry_dims;
+            let c = p
+                .floor()
+                .as_ivec3()
+                .clamp(glam::IVec3::ZERO, d - glam::IVec3::ONE);
+            w.node = self
+                .ropes
+                .entry
+                .get(((c.x * d.y + c.y) * d.z + c.z) as usize)
+                .copied()
+                .unwrap_or(0);
+        }
+        w
+    }
+}
