@@ -636,8 +636,11 @@ fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
     // The fire frame lit by its own flames (and a dim sky): collision, nee, line, line_nee
     // and line_fnee, six seeds each, per 12 × 12 block.
     let dir = tmp("emission");
-    let body =
-        |seed: u64, tracking: &str, estimator: &str| fire_body(&dir, seed, tracking, estimator);
+    // NEE's emitter samples are heavy-tailed: six seeds of 16 spp estimate their variance
+    // too poorly for a 4σ̂ test, so this one takes 64.
+    let body = |seed: u64, tracking: &str, estimator: &str| {
+        fire_body(&dir, seed, tracking, estimator).replace("spp = 16", "spp = 64")
+    };
     let reference = block_stats(&dir, |seed| body(seed, "delta", "collision"));
     assert!(
         reference[5].0 > 0.02,

@@ -564,6 +564,8 @@ fn a_camera_refines_what_it_sees_and_coarsens_the_rest() {
         &cells,
         KdParams {
             min_leaf: 1,
+            // Collisions dear enough that the smooth field is worth refining at all.
+            cost_collision: 4.0,
             camera: Some(camera),
             ..KdParams::default()
         },
@@ -572,6 +574,7 @@ fn a_camera_refines_what_it_sees_and_coarsens_the_rest() {
         &cells,
         KdParams {
             min_leaf: 1,
+            cost_collision: 4.0,
             ..KdParams::default()
         },
     );

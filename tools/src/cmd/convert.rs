@@ -54,13 +54,14 @@ pub struct Args {
     #[arg(long, default_value_t = 8)]
     pub block: i32,
     /// Smallest kd-tree leaf edge, in cells.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = volume_core::walk::KdParams::default().min_leaf)]
     pub kd_min_leaf: i32,
     /// kd-tree cost of an interval step (relative).
     #[arg(long, default_value_t = 1.0)]
     pub kd_cost_traverse: f32,
-    /// kd-tree cost of a tentative collision (relative; measured ≈ 4× an interval step).
-    #[arg(long, default_value_t = 4.0)]
+    /// kd-tree cost of a tentative collision, relative to an interval step (measured
+    /// 1.3–2×; BENCHMARKS.md).
+    #[arg(long, default_value_t = volume_core::walk::KdParams::default().cost_collision)]
     pub kd_cost_collision: f32,
     /// kd-tree σ: collisions per cell per density unit; default 1 / peak density.
     #[arg(long)]

@@ -88,9 +88,9 @@ impl Default for KdParams {
             min_leaf: 2,
             cost_traverse: 1.0,
             // Measured by `plume bench structures` on the 2-core Xeon of BENCHMARKS.md: a
-            // tentative collision (exponential step, trilinear lookup) costs 140 ns, an
-            // interval step 35–41 ns.
-            cost_collision: 4.0,
+            // tentative collision (exponential step, trilinear lookup) costs 64–104 ns, a
+            // step of the linked walk from leaf to leaf 47–51 ns.
+            cost_collision: 2.0,
             sigma: None,
             mix: Mix::SUM,
             max_depth: 40,

@@ -201,7 +201,7 @@ pub struct StructuresArgs {
     #[arg(long, value_delimiter = ',', default_value = "0")]
     kd_sigma: Vec<f32>,
     /// kd-tree collision costs (relative to an interval step) to compare.
-    #[arg(long, value_delimiter = ',', default_value = "4")]
+    #[arg(long, value_delimiter = ',', default_value = "2")]
     kd_cost_collision: Vec<f32>,
 }
 
