@@ -201,6 +201,7 @@ pub struct KdWalk<'a> {
     origin: [f32; 3],
     /// 1 / direction per axis (+∞ along axes the ray does not move on).
     inv_dir: [f32; 3],
+    dir: [f32; 3],
     /// Whether the ray moves up each axis (axes it does not move on count as up).
     up: [bool; 3],
     t: f32,
@@ -215,11 +216,39 @@ impl KdWalk<'_> {
     /// The leaf holding the ray at `t`, from `node` down: at each plane the ray is on the
     /// upper side when it has crossed it by `t` (moving up) or not yet reached it (moving
     /// down); ties go the way the ray moves.
+    /// The leaf holding the ray at `t`, from `node` down, deciding by position: the point
+    /// at `t` is on a plane's upper side when it lies above it, or on it while the ray
+    /// moves up (or not at all along that axis). One compare a level; the position's
+    /// rounding can disagree with [`Self::locate_exact`] only within an ulp of a plane, and
+    /// [`Iterator::next`] checks every leaf this picks.
     #[inline(always)]
     fn locate(&self, mut node: u32, t: f32) -> u32 {
+        let p = [
+            self.origin[0] + t * self.dir[0],
+            self.origin[1] + t * self.dir[1],
+            self.origin[2] + t * self.dir[2],
+        ];
         loop {
             let Some(n) = self.ropes.nodes.get(node as usize) else {
                 return NONE; // never on a valid tree; `next` then ends the walk
+            };
+            let a = (n.meta & 3) as usize;
+            if a == LEAF as usize {
+                return n.meta >> 2;
+            }
+            let upper = p[a] > n.split || (p[a] == n.split && self.up[a]);
+            node = if upper { n.meta >> 2 } else { node + 1 };
+        }
+    }
+
+    /// The leaf holding the ray at `t`, from `node` down, deciding by time: at each plane
+    /// the ray is on the upper side when it has crossed it by `t` (moving up) or not yet
+    /// reached it (moving down); ties go the way the ray moves. The same formula gives the
+    /// leaves' exit times, so this agrees with them bit for bit.
+    fn locate_exact(&self, mut node: u32, t: f32) -> u32 {
+        loop {
+            let Some(n) = self.ropes.nodes.get(node as usize) else {
+                return NONE;
             };
             let a = (n.meta & 3) as usize;
             if a == LEAF as usize {
@@ -240,11 +269,26 @@ impl Iterator for KdWalk<'_> {
         while self.node != NONE {
             // The next leaf is located only when asked for: a tracker that stops in this
             // interval never pays for it.
-            let leaf = self.locate(self.node, self.t);
-            let Some(l) = self.ropes.leaves.get(leaf as usize) else {
+            let mut leaf = self.locate(self.node, self.t);
+            let Some(mut l) = self.ropes.leaves.get(leaf as usize) else {
                 self.node = NONE;
                 break;
             };
+            // The ray must have entered the leaf by `t` by the exit times' own formula;
+            // where the position's rounding put it in a leaf just ahead, decide by time.
+            let mut entry = f32::NEG_INFINITY;
+            for a in 0..3 {
+                let face = f32::from(l.faces[usize::from(!self.up[a])][a]);
+                entry = entry.max((face - self.origin[a]) * self.inv_dir[a]);
+            }
+            if entry > self.t {
+                leaf = self.locate_exact(self.node, self.t);
+                let Some(exact) = self.ropes.leaves.get(leaf as usize) else {
+                    self.node = NONE;
+                    break;
+                };
+                l = exact;
+            }
             // Exit time: the nearest of the three faces ahead (NaN, from a ray lying in a
             // face plane it does not move across, loses every `<`).
             let mut exit = f32::INFINITY;
@@ -301,6 +345,7 @@ impl MajorantWalk for KdTree {
             mix,
             origin: (ray.origin - self.ropes.origin).to_array(),
             inv_dir,
+            dir: ray.dir.to_array(),
             up,
             t: 0.0,
             t_end: 0.0,

@@ -60,39 +60,14 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
             },
         )
         .sigma() as f64;
-        let (c_int, c_col) = cost_constants(&volume, &cells, &lines, mix);
-        let tau_real = depths.iter().sum::<f64>() / lines.len().max(1) as f64;
-        println!(
-            "  cost model: σ {sigma:.3} per cell per density unit (mean real optical depth {:.2}); measured c_interval {:.1} ns, c_collision {:.1} ns",
-            sigma * tau_real,
-            c_int * 1e9,
-            c_col * 1e9
-        );
-        println!(
-            "  {:<24} {:>7} {:>9} {:>9} {:>8} {:>9} {:>8}",
-            "structure", "leaves", "overhead", "intervals", "control", "cost ns", "build s"
-        );
-        let row = |name: String, leaves: usize, s: &Structure, secs: f64| {
-            let st = walk_stats(s, &lines, &depths, mix);
-            // Expected cost per ray: this structure's own measured walk (all its intervals,
-            // no lookups) plus tentative collisions σ ∫ majorant at the measured cost each.
-            let cost =
-                walk_seconds(s, &lines, mix) + c_col * sigma * st.majorant_overhead * tau_real;
-            let _ = c_int;
-            println!(
-                "  {:<24} {:>7} {:>9.3} {:>9.2} {:>8.3} {:>9.1} {:>8.4}",
-                name,
-                leaves,
-                st.majorant_overhead,
-                st.intervals_per_ray,
-                st.minorant_share,
-                cost * 1e9,
-                secs
-            );
-        };
+        // Every structure first, then their walks and the collision cost timed in rounds,
+        // each round running all of them, best of the rounds: a shared machine's slow
+        // spells then hit every row alike instead of whichever ran during one. Each walk is
+        // timed warm (its structure's working set in cache).
+        let mut rows: Vec<(String, usize, Structure, f64)> = Vec::new();
         let t = Instant::now();
         let g = Structure::Global(GlobalBound::build(&cells));
-        row("global (baseline)".into(), 1, &g, t.elapsed().as_secs_f64());
+        rows.push(("global (baseline)".into(), 1, g, t.elapsed().as_secs_f64()));
         for b in [4, 8, 16, 32] {
             let t = Instant::now();
             let sv = SuperVoxelGrid::build(&cells, b);
@@ -102,12 +77,12 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
                 .iter()
                 .filter(|x| x[0].max > 0.0 || x[1].max > 0.0)
                 .count();
-            row(
+            rows.push((
                 format!("super voxels {b}^3"),
                 n,
-                &Structure::SuperVoxel(sv),
+                Structure::SuperVoxel(sv),
                 secs,
-            );
+            ));
         }
         for &cc in &a.kd_cost_collision {
             for &sigma in &a.kd_sigma {
@@ -122,39 +97,86 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
                     let kd = KdTree::build(&cells, p);
                     let secs = t.elapsed().as_secs_f64();
                     let n = kd.leaf_count();
-                    row(
+                    rows.push((
                         format!("kd min {m} σ {:.3} cc {cc}", kd.sigma()),
                         n,
-                        &Structure::KdTree(kd),
+                        Structure::KdTree(kd),
                         secs,
-                    );
+                    ));
                 }
             }
+        }
+        let mut walk = vec![f64::MAX; rows.len()];
+        let (mut c_int, mut c_col) = (f64::MAX, f64::MAX);
+        for _ in 0..ROUNDS {
+            let (i, c) = cost_constants(&volume, &cells, &lines, mix);
+            c_int = c_int.min(i);
+            c_col = c_col.min(c);
+            for (w, (_, _, s, _)) in walk.iter_mut().zip(&rows) {
+                // Once to bring the structure into cache, as a render's many rays do, then
+                // timed.
+                walk_seconds(s, &lines, mix);
+                *w = w.min(walk_seconds(s, &lines, mix));
+            }
+        }
+        let tau_real = depths.iter().sum::<f64>() / lines.len().max(1) as f64;
+        println!(
+            "  cost model: σ {sigma:.3} per cell per density unit (mean real optical depth {:.2}); measured c_interval {:.1} ns, c_collision {:.1} ns (best of {ROUNDS} rounds)",
+            sigma * tau_real,
+            c_int * 1e9,
+            c_col * 1e9
+        );
+        println!(
+            "  {:<24} {:>7} {:>9} {:>9} {:>8} {:>9} {:>9} {:>8}",
+            "structure",
+            "leaves",
+            "overhead",
+            "intervals",
+            "control",
+            "walk ns",
+            "cost ns",
+            "build s"
+        );
+        for ((name, leaves, s, secs), w) in rows.iter().zip(&walk) {
+            let st = walk_stats(s, &lines, &depths, mix);
+            // Expected cost per ray: this structure's own measured walk (all its intervals,
+            // no lookups) plus tentative collisions σ ∫ majorant at the measured cost each.
+            let cost = w + c_col * sigma * st.majorant_overhead * tau_real;
+            println!(
+                "  {:<24} {:>7} {:>9.3} {:>9.2} {:>8.3} {:>9.1} {:>9.1} {:>8.4}",
+                name,
+                leaves,
+                st.majorant_overhead,
+                st.intervals_per_ray,
+                st.minorant_share,
+                w * 1e9,
+                cost * 1e9,
+                secs
+            );
         }
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// Seconds per line to walk every interval of `s` along `lines` (no lookups), best of 3.
+/// Timing rounds of `plume bench structures`.
+const ROUNDS: usize = 5;
+
+/// Seconds per line to walk every interval of `s` along `lines` (no lookups).
 pub(super) fn walk_seconds(
     s: &volume_core::walk::Structure,
     lines: &[(volume_core::WalkRay, f32, f32)],
     mix: volume_core::Mix,
 ) -> f64 {
     use volume_core::walk::MajorantWalk;
-    let mut best = f64::MAX;
-    for _ in 0..3 {
-        let t = Instant::now();
-        let mut sink = 0.0f32;
-        for (r, a, b) in lines {
-            for iv in s.walk(r, *a, *b, mix) {
-                sink += iv.majorant * (iv.t1 - iv.t0);
-            }
+    let t = Instant::now();
+    let mut sink = 0.0f32;
+    for (r, a, b) in lines {
+        for iv in s.walk(r, *a, *b, mix) {
+            sink += iv.majorant * (iv.t1 - iv.t0);
         }
-        std::hint::black_box(sink);
-        best = best.min(t.elapsed().as_secs_f64());
     }
-    best / lines.len().max(1) as f64
+    std::hint::black_box(sink);
+    t.elapsed().as_secs_f64() / lines.len().max(1) as f64
 }
 
 /// Seconds per interval step (walking the 4³ super-voxel grid without lookups) and per
