@@ -177,6 +177,11 @@ pub struct Emission {
     /// thin or empty smoke are sampled: any rate at or above the real extinction keeps delta
     /// tracking unbiased, the excess being null collisions.
     pub sampling_rate: f32,
+    /// Under point NEE (`EmissionEstimator::Nee`), the distance from a vertex, in voxel
+    /// edges, within which its emission is gathered along the next flight instead of
+    /// sampled (default 1; 0 = NEE everywhere, the textbook estimator, whose variance is
+    /// infinite at vertices inside the emission).
+    pub near_field: f32,
     /// `1 / Y(B(T_ref))`, or 1 without normalisation.
     norm: f32,
 }
@@ -216,7 +221,16 @@ impl Emission {
             temperature,
             intensity,
             sampling_rate,
+            near_field: 1.0,
             norm,
+        }
+    }
+
+    /// The same with point NEE's near field set to `voxels` voxel edges.
+    pub fn with_near_field(self, voxels: f32) -> Emission {
+        Emission {
+            near_field: voxels,
+            ..self
         }
     }
 

@@ -155,7 +155,8 @@ struct Gather<'a, const N: usize> {
 /// extinction), each adding `beta · ε(x) / μ̄` to `l` before the real-or-null choice. The sum
 /// over the tentative collisions a path reaches is an unbiased estimate of `∫ T ε dt` up to
 /// its collision: a tentative collision at `t` occurs at rate μ̄ and is reached with
-/// probability `T(t)`.
+/// probability `T(t)`. With `near`, tracks up to the largest distance and gathers each
+/// instance's emission only within its own (the near fields point NEE leaves out).
 #[allow(clippy::too_many_arguments)]
 fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     media: &PathMedia<'_, '_, W, N>,
@@ -163,20 +164,25 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     sampling: &Rays<'_, W>,
     real: &Rays<'_, W>,
     path: Gather<'_, N>,
+    near: Option<&[f32]>,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> Option<f32> {
+    let t_max = near.map_or(f32::INFINITY, |n| n.iter().copied().fold(0.0, f32::max));
     let Gather { beta, w, l } = path;
     let (s, coeff, time) = (media.s, &media.coeff, media.time);
-    let mut tc = TentativeCollisions::new(sampling.intervals(0.0, f32::INFINITY), |iv| iv.majorant);
+    let mut tc = TentativeCollisions::new(sampling.intervals(0.0, t_max), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
         // The last emitting instance's probe: a volume under Eulerian blur (always alone) reads its
         // extinction there too instead of back-advecting the point again.
         let mut probe = None;
-        for ((inst, part), c) in s.instances.iter().zip(real.parts()).zip(coeff) {
+        for (k, ((inst, part), c)) in s.instances.iter().zip(real.parts()).zip(coeff).enumerate() {
             let Some(em) = &inst.medium.emission else {
                 continue;
             };
+            if near.is_some_and(|n| n.get(k).is_none_or(|&r| t >= r)) {
+                continue;
+            }
             let p = Probe::along(inst.volume, inst.motion, &part.ray, world, t, time);
             let e = emission_at(inst, em, c, &p, w, st);
             for ((a, v), b) in l.iter_mut().zip(e).zip(beta) {
@@ -354,6 +360,7 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
     thr: &Spectrum<N>,
     w: &Wavelengths<N>,
     le: &mut Spectrum<N>,
+    near: &[f32],
     rng: &mut Pcg32,
     st: &mut Stats,
 ) {
@@ -404,6 +411,9 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
             }
             _ => {
                 let r32 = r as f32;
+                if s.emission == EmissionEstimator::Nee && near.get(k).is_some_and(|&n| r32 < n) {
+                    continue; // the near field is gathered along the next flight
+                }
                 let at = Probe::along(inst.volume, inst.motion, &wr, &world, r32, media.time);
                 let e = emission_at(inst, em, &media.coeff[k], &at, w, st);
                 if e.iter().all(|&x| x == 0.0) {
@@ -422,6 +432,32 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
             }
         }
     }
+}
+
+/// Per instance, the distance (world units) within which `Nee` leaves a vertex's emission
+/// to gathering along the next flight: the emission's `near_field` in voxel edges of the
+/// instance's grid (0 for instances that do not emit). A point drawn from an emitter a
+/// distance `r` away contributes `∝ 1 / r²`, so where the vertex lies inside the emission
+/// the estimator's second moment, `∫ r⁻⁴ r² dr`, diverges at `r → 0`: NEE alone has
+/// infinite variance there (fireflies that no sample count averages out). Splitting the
+/// emission integral at `r = near` — NEE beyond, collision gathering within: binary weights,
+/// a partition of unity in the sense of Veach's multiple importance sampling — keeps it
+/// unbiased with finite variance.
+fn near_field<W>(s: &Scene<'_, W>) -> Vec<f32> {
+    s.instances
+        .iter()
+        .map(|i| {
+            let (Some(em), Some(c)) = (&i.medium.emission, i.volume.reference()) else {
+                return 0.0;
+            };
+            let r = em.near_field * c.transform().min_voxel_edge() as f32;
+            if r.is_finite() && r > 0.0 {
+                r
+            } else {
+                0.0
+            }
+        })
+        .collect()
 }
 
 /// One instance's cross sections at a path's wavelengths.
@@ -631,6 +667,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         time,
     };
     let emits = s.instances.iter().any(|i| i.medium.emission.is_some());
+    let near = near_field(s);
     // Regular tracking, chromatic media and equi-angular sampling serve one instance
     // (Scene::check): its voxel walk.
     let voxels = match s.tracking {
@@ -719,6 +756,23 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 add(&mut l, &k, spectrum);
             }
         }
+        if emits
+            && s.emission == EmissionEstimator::Nee
+            && depth > 0
+            && near.iter().any(|&r| r > 0.0)
+        {
+            // The near field of the last vertex's emission, which its NEE leaves out:
+            // gathered along this (phase-sampled) direction up to `near` by a walk of its
+            // own, whose collision is not used.
+            if let Some(sr) = media.sampling_rays(&world) {
+                let gather = Gather {
+                    beta: throughput(&beta, &ratio),
+                    w,
+                    l: &mut le,
+                };
+                delta_tracking_emissive(&media, &world, &sr, &rays, gather, Some(&near), rng, st);
+            }
+        }
         let gathers = emits
             && match s.emission {
                 EmissionEstimator::Collision => true,
@@ -734,7 +788,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             };
             let sampling = media.sampling_rays(&world);
             let t = sampling.and_then(|sr| {
-                delta_tracking_emissive(&media, &world, &sr, &rays, gather, rng, st)
+                delta_tracking_emissive(&media, &world, &sr, &rays, gather, None, rng, st)
             });
             (t, 0.0)
         } else if let (true, Some(g)) = (line, voxels) {
@@ -898,7 +952,9 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 EmissionEstimator::Nee | EmissionEstimator::LineNee | EmissionEstimator::LineFnee
             )
         {
-            emission_nee(s, &media, voxels, p, wi, phase, &thr, w, &mut le, rng, st);
+            emission_nee(
+                s, &media, voxels, p, wi, phase, &thr, w, &mut le, &near, rng, st,
+            );
         }
         depth += 1;
         if settings.max_depth > 0 && depth >= settings.max_depth {

@@ -136,6 +136,13 @@ fn bad_shot_files_get_clear_errors() {
             "set render.tracking = \"regular\"",
         ),
         (
+            edit(
+                "[sun]",
+                "[emission]\nintensity = 1.0\nestimator = \"nee\"\nnear_field = -1.0\n[sun]",
+            ),
+            "emission.near_field = -1: expected a finite distance ≥ 0 in voxel edges",
+        ),
+        (
             edit("[medium]", "voxel_center = \"middle\"\n[medium]"),
             "volume.voxel_center must be cell or index",
         ),
@@ -636,11 +643,8 @@ fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
     // The fire frame lit by its own flames (and a dim sky): collision, nee, line, line_nee
     // and line_fnee, six seeds each, per 12 × 12 block.
     let dir = tmp("emission");
-    // NEE's emitter samples are heavy-tailed: six seeds of 16 spp estimate their variance
-    // too poorly for a 4σ̂ test, so this one takes 64.
-    let body = |seed: u64, tracking: &str, estimator: &str| {
-        fire_body(&dir, seed, tracking, estimator).replace("spp = 16", "spp = 64")
-    };
+    let body =
+        |seed: u64, tracking: &str, estimator: &str| fire_body(&dir, seed, tracking, estimator);
     let reference = block_stats(&dir, |seed| body(seed, "delta", "collision"));
     assert!(
         reference[5].0 > 0.02,

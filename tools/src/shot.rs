@@ -78,6 +78,9 @@
 //! sampling_rate = 20.0 # collision/nee: extra tentative collisions per metre per flame unit
 //! estimator = "collision" # collision | nee (delta tracking); line | line_nee | line_fnee
 //!                         # (regular tracking)
+//! near_field = 1.0    # nee: voxel edges from a vertex within which emission is gathered
+//!                     # along the next flight (0: NEE everywhere, infinite variance inside
+//!                     # the flame)
 //!
 //! [motion_blur]     # optional: blur over camera.shutter (one volume; fire moves with
 //! mode = "eulerian"  # the smoke; eulerian needs tracking = "delta"):
@@ -218,6 +221,14 @@ pub struct EmissionSection {
     /// or `line_fnee` (regular tracking).
     #[serde(default = "default_emission_estimator")]
     pub estimator: String,
+    /// With `nee`: the distance from a vertex, in voxel edges, within which emission is
+    /// gathered along the next flight rather than sampled (0: NEE everywhere).
+    #[serde(default = "default_near_field")]
+    pub near_field: f32,
+}
+
+fn default_near_field() -> f32 {
+    1.0
 }
 
 fn default_emission_estimator() -> String {
@@ -859,6 +870,12 @@ impl Shot {
             ];
             if !(finite.iter().all(|v| v.is_finite()) && e.normalize_at >= 0.0) {
                 return bad("emission: flame_cutoff, temperature_offset, temperature_scale, temperature_cutoff and normalize_at (≥ 0) must be finite");
+            }
+            if !(e.near_field.is_finite() && e.near_field >= 0.0) {
+                return bad(&format!(
+                    "emission.near_field = {}: expected a finite distance ≥ 0 in voxel edges",
+                    e.near_field
+                ));
             }
             let line = e.estimator.starts_with("line");
             if !["collision", "nee", "line", "line_nee", "line_fnee"]

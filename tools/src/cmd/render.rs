@@ -64,7 +64,7 @@ pub struct Args {
 
 /// A volume instance's field and the structure to walk it with: an asset's own, or built
 /// now; placed by the instance's transform.
-fn volume_of(v: &VolumeSection) -> Result<Loaded, CmdError> {
+fn volume_of(shot: &Shot, v: &VolumeSection) -> Result<Loaded, CmdError> {
     let path = &v.file;
     let kind = v.structure.as_str();
     let (volume, prebuilt, temporal) = if path.extension().is_some_and(|e| e == "plume") {
@@ -82,10 +82,11 @@ fn volume_of(v: &VolumeSection) -> Result<Loaded, CmdError> {
         .into());
     }
     let volume = place(volume, v, path)?;
+    let kd = kd_params_for(shot, v, &volume);
     let structure = match (prebuilt, &temporal) {
         (Some(s), _) => s,
-        (None, None) => build_structure(&volume, kind),
-        (None, Some(tc)) => structure_over_time(&volume, tc, kind)
+        (None, None) => build_structure(&volume, kind, kd),
+        (None, Some(tc)) => structure_over_time(&volume, tc, kind, kd)
             .map_err(|e| format!("{}: {e}", path.display()))?,
     };
     Ok((volume, structure, temporal))
@@ -235,7 +236,8 @@ fn resolve_motion(
             .map_err(|e| err(&e))?
             .0
     };
-    *structure = structure_over_time(v, &tc, structure.kind()).map_err(|e| err(&e))?;
+    let kd = kd_params_for(shot, &shot.volume, v);
+    *structure = structure_over_time(v, &tc, structure.kind(), kd).map_err(|e| err(&e))?;
     Ok(Some(tc))
 }
 
@@ -245,8 +247,9 @@ fn structure_over_time(
     volume: &Volume,
     set: &TemporalSet,
     kind: &str,
+    kd: KdParams,
 ) -> Result<Structure, volume_core::VolumeError> {
-    Ok(structure_of(&cells_over_time(volume, Some(set))?, kind))
+    Ok(structure_of(&cells_over_time(volume, Some(set))?, kind, kd))
 }
 
 /// The cell bounds of `volume`, over the whole shutter for its time-resolved channels `set`
@@ -316,18 +319,50 @@ pub fn resolved_kinds(v: &Volume, emits: bool, flame_extinction: bool) -> Vec<Ch
     .collect()
 }
 
-/// The majorant structure `kind` over `cells`, with default settings.
-fn structure_of(cells: &CellBounds, kind: &str) -> Structure {
+/// The majorant structure `kind` over `cells`; a kd-tree with `kd`.
+fn structure_of(cells: &CellBounds, kind: &str, kd: KdParams) -> Structure {
     match kind {
         "global" => Structure::Global(GlobalBound::build(cells)),
         "supervoxel" => Structure::SuperVoxel(SuperVoxelGrid::build(cells, 8)),
-        _ => Structure::KdTree(KdTree::build(cells, KdParams::default())),
+        _ => Structure::KdTree(KdTree::build(cells, kd)),
     }
 }
 
-/// The majorant structure `kind` of `volume`, built now with default settings.
-fn build_structure(volume: &Volume, kind: &str) -> Structure {
-    structure_of(&CellBounds::new(volume), kind)
+/// The majorant structure `kind` of `volume`, built now; a kd-tree with `kd`.
+fn build_structure(volume: &Volume, kind: &str, kd: KdParams) -> Structure {
+    structure_of(&CellBounds::new(volume), kind, kd)
+}
+
+/// The kd-tree a shot renders `section`'s (placed) `volume` with, built for what its free
+/// flights track: per voxel, the strongest wavelength's σ_t times the smoke and flame
+/// densities (times the section's density scale), plus the emission's sampling rate on the
+/// flame — rather than the defaults' plain sum of the channels at one collision per voxel
+/// at the peak. A shot whose coefficients do not parse keeps the defaults (the medium's own
+/// check reports it).
+pub fn kd_params_for(shot: &Shot, section: &VolumeSection, volume: &Volume) -> KdParams {
+    let m = &shot.medium;
+    let (Some((sigma_t, _)), Some(edge)) = (
+        m.coefficients(),
+        volume
+            .reference()
+            .map(|c| c.transform().min_voxel_edge() as f32),
+    ) else {
+        return KdParams::default();
+    };
+    let sigma = sigma_t.range().1 * section.density_scale;
+    let rate = shot.emission.as_ref().map_or(0.0, |e| e.sampling_rate);
+    let weights = [
+        sigma * m.smoke_density * edge,
+        (sigma * m.flame_density + rate) * edge,
+    ];
+    if !weights.iter().all(|w| w.is_finite() && *w >= 0.0) || weights.iter().all(|&w| w == 0.0) {
+        return KdParams::default();
+    }
+    KdParams {
+        sigma: Some(1.0),
+        mix: Mix { weights },
+        ..KdParams::default()
+    }
 }
 
 pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
@@ -434,6 +469,11 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
 
 /// The shot's emission model.
 fn emission_of(e: &plume_cli::shot::EmissionSection) -> Emission {
+    emission_model(e).with_near_field(e.near_field)
+}
+
+/// The shot's emission model, before the estimator's settings.
+fn emission_model(e: &plume_cli::shot::EmissionSection) -> Emission {
     if e.model == "physical" {
         Emission::with(
             EmissionWeight::Absorption,
@@ -512,17 +552,18 @@ pub fn render_film_with(
     let (first, stored) = match volume {
         Some(v) => {
             let v = place(v, &shot.volume, &shot.volume.file)?;
-            let s = build_structure(&v, &shot.volume.structure);
+            let kd = kd_params_for(shot, &shot.volume, &v);
+            let s = build_structure(&v, &shot.volume.structure, kd);
             ((v, s), None)
         }
         None => {
-            let (v, s, t) = volume_of(&shot.volume)?;
+            let (v, s, t) = volume_of(shot, &shot.volume)?;
             ((v, s), t)
         }
     };
     let mut loaded = vec![first];
     for i in &shot.instances {
-        let (v, s, t) = volume_of(i)?;
+        let (v, s, t) = volume_of(shot, i)?;
         if t.is_some() {
             return Err(format!(
                 "{}: {}: only the first volume may be time-resolved",

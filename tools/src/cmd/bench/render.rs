@@ -269,20 +269,22 @@ pub(super) fn emission(
     if shot.emission.is_none() {
         return Err(format!("{}: the shot has no [emission]", path.display()).into());
     }
-    let with = |tracking: &'static str, estimator: &'static str| {
+    let with = |tracking: &'static str, estimator: &'static str, near: f32| {
         move |s: &mut plume_cli::shot::Shot| {
             s.render.tracking = tracking.into();
             if let Some(e) = &mut s.emission {
                 e.estimator = estimator.into();
+                e.near_field = near;
             }
         }
     };
-    let (nee, col, line, line_nee, fnee) = (
-        with("delta", "nee"),
-        with("delta", "collision"),
-        with("regular", "line"),
-        with("regular", "line_nee"),
-        with("regular", "line_fnee"),
+    let (nee, nee_near, col, line, line_nee, fnee) = (
+        with("delta", "nee", 0.0),
+        with("delta", "nee", 1.0),
+        with("delta", "collision", 1.0),
+        with("regular", "line", 1.0),
+        with("regular", "line_nee", 1.0),
+        with("regular", "line_fnee", 1.0),
     );
     equal_time(
         path,
@@ -292,6 +294,7 @@ pub(super) fn emission(
         &fnee,
         &[
             ("point + NEE", &nee),
+            ("NEE, near field 1", &nee_near),
             ("collision", &col),
             ("line", &line),
             ("line + NEE", &line_nee),
