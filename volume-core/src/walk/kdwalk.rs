@@ -35,18 +35,16 @@ struct WalkNode {
     meta: u32,
 }
 
-/// One leaf (empty ones included: the walk crosses them) with its box and face links, in
-/// one cache line.
+/// One leaf (empty ones included: the walk crosses them) with its box and face links.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[repr(C, align(64))]
 struct RopeLeaf {
     /// The leaf's bounds (zero for an empty leaf).
     bounds: Bounds,
     /// Per axis and side (`2·axis + 1` for the upper face): the node beyond, or `NONE`.
     next: [u32; 6],
     /// Box faces relative to the extent's minimum: `faces[0]` the minimum corner,
-    /// `faces[1]` the maximum, in cells (the asset format bounds extents to 65,535 cells).
-    faces: [[u16; 3]; 2],
+    /// `faces[1]` the maximum, in cells.
+    faces: [[f32; 3]; 2],
 }
 
 /// The kd-tree's traversal links, derived from its nodes (never stored in an asset).
@@ -97,12 +95,7 @@ impl Ropes {
                     split: 0.0,
                     meta: LEAF | ((leaves.len() as u32) << 2),
                 };
-                let rel = |c: glam::IVec3| {
-                    (c - extent.min)
-                        .clamp(glam::IVec3::ZERO, glam::IVec3::splat(65535))
-                        .to_array()
-                        .map(|x| x as u16)
-                };
+                let rel = |c: glam::IVec3| (c - extent.min).as_vec3().to_array();
                 leaves.push(RopeLeaf {
                     faces: [rel(b.min), rel(b.max)],
                     next: [NONE; 6],
@@ -278,7 +271,7 @@ impl Iterator for KdWalk<'_> {
             // where the position's rounding put it in a leaf just ahead, decide by time.
             let mut entry = f32::NEG_INFINITY;
             for a in 0..3 {
-                let face = f32::from(l.faces[usize::from(!self.up[a])][a]);
+                let face = l.faces[usize::from(!self.up[a])][a];
                 entry = entry.max((face - self.origin[a]) * self.inv_dir[a]);
             }
             if entry > self.t {
@@ -294,7 +287,7 @@ impl Iterator for KdWalk<'_> {
             let mut exit = f32::INFINITY;
             let mut axis = 0usize;
             for a in 0..3 {
-                let face = f32::from(l.faces[usize::from(self.up[a])][a]);
+                let face = l.faces[usize::from(self.up[a])][a];
                 let ta = (face - self.origin[a]) * self.inv_dir[a];
                 if ta < exit {
                     exit = ta;
