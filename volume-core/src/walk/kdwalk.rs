@@ -2,20 +2,24 @@
 //! Popov et al. 2007, *Stackless KD-Tree Traversal for High Performance GPU Ray Tracing*).
 //!
 //! Each leaf keeps, per face, a link to the deepest node whose box holds the whole slab of
-//! cells beyond that face. A walk locates its first leaf from the root; from then on it
-//! leaves each leaf through the face its exit time picks, follows that face's link and
-//! locates the leaf it enters within the linked subtree, which is usually a leaf or a
-//! level or two above one. Locating compares one `t` with each plane's crossing time and
-//! picks the child without a branch, where a stack-based walk takes an unpredictable branch
-//! at every interior node it meets between two leaves (5–6 nodes per leaf on `fire_hr`).
+//! cells beyond that face. A walk finds its first leaf from an entry grid (per 4³ block of
+//! cells, the deepest node holding the block grown by a cell); from then on it leaves each
+//! leaf through the face its exit time picks, follows that face's link and locates the leaf
+//! it enters within the linked subtree, which is usually a leaf or a level or two above
+//! one. Locating compares the point at `t` with each plane and picks the child without a
+//! branch, where a stack-based walk takes an unpredictable branch at every interior node it
+//! meets between two leaves (5–6 nodes per leaf on `fire_hr`).
 //!
-//! **Robustness.** Every decision compares the walk's current `t` against a plane's
-//! crossing time `(plane − o) / d`, computed by one formula; a leaf's exit time is the
-//! same formula over its faces, so on the face just crossed the two agree bit for bit and
-//! the tie is broken forward. Along an axis the ray does not move on (`d = 0`), the plane
-//! time is ±∞ and the ray lies on the side its origin is on (on the plane: the upper side,
-//! as half-open cells have it). Each step enters a leaf strictly beyond a face crossed
-//! forward, so a walk ends; rounding can only make a leaf's interval empty, never repeat it.
+//! **Robustness.** Leaf entry and exit times come from one formula, `(face − o) / d`. A leaf
+//! the position picked is accepted only if the ray has entered it by `t` by that formula;
+//! otherwise (the position rounded across a plane) the leaf is located again from the entry
+//! grid by time, comparing `t` with each plane's crossing time by the same formula, so on a
+//! face just crossed the two agree bit for bit and the tie goes forward. Every interval
+//! handed out therefore passes the exact slab test of its leaf, and intervals follow each
+//! other without gaps. Along an axis the ray does not move on (`d = 0`), plane times are ±∞
+//! and the ray lies on the side its origin is on (on the plane: the upper side, as
+//! half-open cells have it). Each step enters a leaf beyond a face crossed forward, so a
+//! walk ends; rounding can only make a leaf's interval empty, never repeat it.
 
 use crate::bounds::{mixed, mixed_mean, Bounds};
 use crate::space::{CellBox, WalkRay};
@@ -165,6 +169,21 @@ impl Ropes {
         ropes
     }
 
+    /// The entry grid's node for point `p` (relative to the extent): it holds `p` even when
+    /// `p` is a rounding error off its block (the clamp takes a point a rounding error
+    /// outside the extent back in; NaN casts to 0).
+    fn entry_node(&self, p: glam::Vec3) -> u32 {
+        let d = self.entry_dims;
+        let c = (p / ENTRY as f32).floor().as_ivec3().clamp(
+            glam::IVec3::ZERO,
+            (d - glam::IVec3::ONE).max(glam::IVec3::ZERO),
+        );
+        self.entry
+            .get(((c.x * d.y + c.y) * d.z + c.z) as usize)
+            .copied()
+            .unwrap_or(0)
+    }
+
     /// The deepest node whose box holds all of `region`.
     fn deepest(&self, region: &CellBox) -> u32 {
         let mut n = 0usize;
@@ -206,9 +225,12 @@ pub struct KdWalk<'a> {
 }
 
 impl KdWalk<'_> {
-    /// The leaf holding the ray at `t`, from `node` down: at each plane the ray is on the
-    /// upper side when it has crossed it by `t` (moving up) or not yet reached it (moving
-    /// down); ties go the way the ray moves.
+    /// The point at `t`, relative to the extent.
+    #[inline(always)]
+    fn point(&self, t: f32) -> glam::Vec3 {
+        glam::Vec3::from(self.origin) + t * glam::Vec3::from(self.dir)
+    }
+
     /// The leaf holding the ray at `t`, from `node` down, deciding by position: the point
     /// at `t` is on a plane's upper side when it lies above it, or on it while the ray
     /// moves up (or not at all along that axis). One compare a level; the position's
@@ -216,11 +238,7 @@ impl KdWalk<'_> {
     /// [`Iterator::next`] checks every leaf this picks.
     #[inline(always)]
     fn locate(&self, mut node: u32, t: f32) -> u32 {
-        let p = [
-            self.origin[0] + t * self.dir[0],
-            self.origin[1] + t * self.dir[1],
-            self.origin[2] + t * self.dir[2],
-        ];
+        let p = self.point(t).to_array();
         loop {
             let Some(n) = self.ropes.nodes.get(node as usize) else {
                 return NONE; // never on a valid tree; `next` then ends the walk
@@ -275,7 +293,7 @@ impl Iterator for KdWalk<'_> {
                 entry = entry.max((face - self.origin[a]) * self.inv_dir[a]);
             }
             if entry > self.t {
-                leaf = self.locate_exact(self.node, self.t);
+                leaf = self.locate_exact(self.ropes.entry_node(self.point(self.t)), self.t);
                 let Some(exact) = self.ropes.leaves.get(leaf as usize) else {
                     self.node = NONE;
                     break;
@@ -351,20 +369,7 @@ impl MajorantWalk for KdTree {
         if let Some((t0, t1)) = self.extent.clip(ray, t_min, t_max) {
             w.t = t0;
             w.t_end = t1;
-            // The entry block of the start point, relative to the extent (the clamp takes a
-            // point a rounding error outside back in; NaN casts to 0).
-            let p = (ray.at(t0) - self.ropes.origin) / ENTRY as f32;
-            let d = self.ropes.entry_dims;
-            let c = p
-                .floor()
-                .as_ivec3()
-                .clamp(glam::IVec3::ZERO, d - glam::IVec3::ONE);
-            w.node = self
-                .ropes
-                .entry
-                .get(((c.x * d.y + c.y) * d.z + c.z) as usize)
-                .copied()
-                .unwrap_or(0);
+            w.node = self.ropes.entry_node(w.point(t0));
         }
         w
     }
