@@ -187,6 +187,9 @@ pub struct Emission {
 }
 
 impl Emission {
+    /// [`Emission::near_field`] unless set: one voxel edge.
+    pub const DEFAULT_NEAR_FIELD: f32 = 1.0;
+
     /// Blender's form: flame-weighted, flame mapped to `t_min … t_max` kelvin, normalised at
     /// `t_max`.
     pub fn new(intensity: f32, t_min: f32, t_max: f32, sampling_rate: f32) -> Emission {
@@ -221,7 +224,7 @@ impl Emission {
             temperature,
             intensity,
             sampling_rate,
-            near_field: 1.0,
+            near_field: Emission::DEFAULT_NEAR_FIELD,
             norm,
         }
     }

@@ -155,8 +155,8 @@ struct Gather<'a, const N: usize> {
 /// extinction), each adding `beta · ε(x) / μ̄` to `l` before the real-or-null choice. The sum
 /// over the tentative collisions a path reaches is an unbiased estimate of `∫ T ε dt` up to
 /// its collision: a tentative collision at `t` occurs at rate μ̄ and is reached with
-/// probability `T(t)`. With `near`, tracks up to the largest distance and gathers each
-/// instance's emission only within its own (the near fields point NEE leaves out).
+/// probability `T(t)`. With `near_only`, tracks up to the largest near field and gathers
+/// each instance's emission only within its own (what point NEE leaves out).
 #[allow(clippy::too_many_arguments)]
 fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     media: &PathMedia<'_, '_, W, N>,
@@ -164,23 +164,27 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     sampling: &Rays<'_, W>,
     real: &Rays<'_, W>,
     path: Gather<'_, N>,
-    near: Option<&[f32]>,
+    near_only: bool,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> Option<f32> {
-    let t_max = near.map_or(f32::INFINITY, |n| n.iter().copied().fold(0.0, f32::max));
     let Gather { beta, w, l } = path;
     let (s, coeff, time) = (media.s, &media.coeff, media.time);
+    let t_max = if near_only {
+        coeff.iter().map(|c| c.near_field).fold(0.0, f32::max)
+    } else {
+        f32::INFINITY
+    };
     let mut tc = TentativeCollisions::new(sampling.intervals(0.0, t_max), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
         // The last emitting instance's probe: a volume under Eulerian blur (always alone) reads its
         // extinction there too instead of back-advecting the point again.
         let mut probe = None;
-        for (k, ((inst, part), c)) in s.instances.iter().zip(real.parts()).zip(coeff).enumerate() {
+        for ((inst, part), c) in s.instances.iter().zip(real.parts()).zip(coeff) {
             let Some(em) = &inst.medium.emission else {
                 continue;
             };
-            if near.is_some_and(|n| n.get(k).is_none_or(|&r| t >= r)) {
+            if near_only && t >= c.near_field {
                 continue;
             }
             let p = Probe::along(inst.volume, inst.motion, &part.ray, world, t, time);
@@ -360,7 +364,6 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
     thr: &Spectrum<N>,
     w: &Wavelengths<N>,
     le: &mut Spectrum<N>,
-    near: &[f32],
     rng: &mut Pcg32,
     st: &mut Stats,
 ) {
@@ -411,7 +414,7 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
             }
             _ => {
                 let r32 = r as f32;
-                if s.emission == EmissionEstimator::Nee && near.get(k).is_some_and(|&n| r32 < n) {
+                if s.emission == EmissionEstimator::Nee && r32 < media.coeff[k].near_field {
                     continue; // the near field is gathered along the next flight
                 }
                 let at = Probe::along(inst.volume, inst.motion, &wr, &world, r32, media.time);
@@ -434,30 +437,25 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
     }
 }
 
-/// Per instance, the distance (world units) within which `Nee` leaves a vertex's emission
-/// to gathering along the next flight: the emission's `near_field` in voxel edges of the
-/// instance's grid (0 for instances that do not emit). A point drawn from an emitter a
+/// The distance (world units) within which `Nee` leaves a vertex's emission from `inst` to
+/// gathering along the next flight: the emission's `near_field` in voxel edges of the
+/// instance's grid (0 for an instance that does not emit). A point drawn from an emitter a
 /// distance `r` away contributes `∝ 1 / r²`, so where the vertex lies inside the emission
 /// the estimator's second moment, `∫ r⁻⁴ r² dr`, diverges at `r → 0`: NEE alone has
 /// infinite variance there (fireflies that no sample count averages out). Splitting the
 /// emission integral at `r = near` — NEE beyond, collision gathering within: binary weights,
 /// a partition of unity in the sense of Veach's multiple importance sampling — keeps it
 /// unbiased with finite variance.
-fn near_field<W>(s: &Scene<'_, W>) -> Vec<f32> {
-    s.instances
-        .iter()
-        .map(|i| {
-            let (Some(em), Some(c)) = (&i.medium.emission, i.volume.reference()) else {
-                return 0.0;
-            };
-            let r = em.near_field * c.transform().min_voxel_edge() as f32;
-            if r.is_finite() && r > 0.0 {
-                r
-            } else {
-                0.0
-            }
-        })
-        .collect()
+fn near_field<W>(inst: &Instance<'_, W>) -> f32 {
+    let (Some(em), Some(c)) = (&inst.medium.emission, inst.volume.reference()) else {
+        return 0.0;
+    };
+    let r = em.near_field * c.transform().min_voxel_edge() as f32;
+    if r.is_finite() && r > 0.0 {
+        r
+    } else {
+        0.0
+    }
 }
 
 /// One instance's cross sections at a path's wavelengths.
@@ -466,6 +464,8 @@ struct Coefficients<const N: usize> {
     sigma_t: Spectrum<N>,
     albedo: Spectrum<N>,
     chromatic: bool,
+    /// [`near_field`] of the instance.
+    near_field: f32,
 }
 
 impl<const N: usize> Coefficients<N> {
@@ -662,12 +662,12 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 sigma_t: i.medium.sigma_t.eval(w),
                 albedo: i.medium.albedo.eval(w),
                 chromatic: i.medium.chromatic(),
+                near_field: near_field(i),
             })
             .collect(),
         time,
     };
     let emits = s.instances.iter().any(|i| i.medium.emission.is_some());
-    let near = near_field(s);
     // Regular tracking, chromatic media and equi-angular sampling serve one instance
     // (Scene::check): its voxel walk.
     let voxels = match s.tracking {
@@ -759,7 +759,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         if emits
             && s.emission == EmissionEstimator::Nee
             && depth > 0
-            && near.iter().any(|&r| r > 0.0)
+            && media.coeff.iter().any(|c| c.near_field > 0.0)
         {
             // The near field of the last vertex's emission, which its NEE leaves out:
             // gathered along this (phase-sampled) direction up to `near` by a walk of its
@@ -770,7 +770,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                     w,
                     l: &mut le,
                 };
-                delta_tracking_emissive(&media, &world, &sr, &rays, gather, Some(&near), rng, st);
+                delta_tracking_emissive(&media, &world, &sr, &rays, gather, true, rng, st);
             }
         }
         let gathers = emits
@@ -788,7 +788,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             };
             let sampling = media.sampling_rays(&world);
             let t = sampling.and_then(|sr| {
-                delta_tracking_emissive(&media, &world, &sr, &rays, gather, None, rng, st)
+                delta_tracking_emissive(&media, &world, &sr, &rays, gather, false, rng, st)
             });
             (t, 0.0)
         } else if let (true, Some(g)) = (line, voxels) {
@@ -952,9 +952,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 EmissionEstimator::Nee | EmissionEstimator::LineNee | EmissionEstimator::LineFnee
             )
         {
-            emission_nee(
-                s, &media, voxels, p, wi, phase, &thr, w, &mut le, &near, rng, st,
-            );
+            emission_nee(s, &media, voxels, p, wi, phase, &thr, w, &mut le, rng, st);
         }
         depth += 1;
         if settings.max_depth > 0 && depth >= settings.max_depth {

@@ -60,7 +60,9 @@ pub enum EmissionEstimator {
     Collision,
     /// Delta tracking: gathered at tentative collisions on camera rays; from every
     /// scattering vertex, a point sampled in proportion to emitted power and connected
-    /// (next-event estimation; no MIS, delta tracking has no PDF).
+    /// (next-event estimation) where it lies beyond the emission's near field, and within
+    /// it gathered at the tentative collisions of a short walk along the next flight
+    /// (binary MIS weights: delta tracking has no PDF for a balance heuristic).
     Nee,
     /// Regular tracking: emission integrated along each free flight up to its collision
     /// (the track-length line estimator, one stratified point per cell).

@@ -228,7 +228,7 @@ pub struct EmissionSection {
 }
 
 fn default_near_field() -> f32 {
-    1.0
+    integrator::medium::Emission::DEFAULT_NEAR_FIELD
 }
 
 fn default_emission_estimator() -> String {

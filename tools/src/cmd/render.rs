@@ -469,12 +469,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
 
 /// The shot's emission model.
 fn emission_of(e: &plume_cli::shot::EmissionSection) -> Emission {
-    emission_model(e).with_near_field(e.near_field)
-}
-
-/// The shot's emission model, before the estimator's settings.
-fn emission_model(e: &plume_cli::shot::EmissionSection) -> Emission {
-    if e.model == "physical" {
+    let model = if e.model == "physical" {
         Emission::with(
             EmissionWeight::Absorption,
             Temperature::Channel {
@@ -498,7 +493,8 @@ fn emission_model(e: &plume_cli::shot::EmissionSection) -> Emission {
             Some(e.temperature_max),
             e.sampling_rate,
         )
-    }
+    };
+    model.with_near_field(e.near_field)
 }
 
 /// User + system CPU seconds of this process so far, all threads (getrusage).

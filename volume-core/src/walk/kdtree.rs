@@ -112,10 +112,10 @@ pub(crate) struct KdNode {
 }
 
 impl KdNode {
-    fn axis(self) -> u32 {
+    pub(crate) fn axis(self) -> u32 {
         self.meta & 3
     }
-    fn payload(self) -> u32 {
+    pub(crate) fn payload(self) -> u32 {
         self.meta >> 2
     }
 }
@@ -289,6 +289,30 @@ impl Builder<'_> {
 }
 
 impl KdTree {
+    /// Calls `f(index, node, box)` for every node reachable from the root, depth first, left
+    /// child first, with the box of cells it covers within `extent`.
+    pub(crate) fn visit_node_boxes(
+        extent: CellBox,
+        nodes: &[KdNode],
+        mut f: impl FnMut(usize, &KdNode, CellBox),
+    ) {
+        let mut stack = vec![(0usize, extent)];
+        while let Some((n, b)) = stack.pop() {
+            let Some(node) = nodes.get(n) else { continue };
+            f(n, node, b);
+            if node.axis() == LEAF {
+                continue;
+            }
+            let a = node.axis() as usize;
+            let plane = node.split as i32;
+            let (mut l, mut r) = (b, b);
+            l.max[a] = plane.clamp(b.min[a], b.max[a]);
+            r.min[a] = plane.clamp(b.min[a], b.max[a]);
+            stack.push((node.payload() as usize, r));
+            stack.push((n + 1, l));
+        }
+    }
+
     /// The boxes of the non-empty leaves, in leaf order, from the nodes and the extent (the
     /// asset stores only the nodes).
     pub(crate) fn derive_leaf_boxes(
@@ -303,30 +327,19 @@ impl KdTree {
             };
             leaf_count
         ];
-        let mut stack = vec![(0usize, extent)];
-        while let Some((n, b)) = stack.pop() {
-            let Some(node) = nodes.get(n) else { continue };
-            let payload = node.payload() as usize;
+        KdTree::visit_node_boxes(extent, nodes, |_, node, b| {
             if node.axis() == LEAF {
-                if let Some(slot) = boxes.get_mut(payload) {
+                if let Some(slot) = boxes.get_mut(node.payload() as usize) {
                     *slot = b;
                 }
-                continue;
             }
-            let a = node.axis() as usize;
-            let plane = node.split as i32;
-            let (mut l, mut r) = (b, b);
-            l.max[a] = plane.clamp(b.min[a], b.max[a]);
-            r.min[a] = plane.clamp(b.min[a], b.max[a]);
-            stack.push((payload, r));
-            stack.push((n + 1, l));
-        }
+        });
         boxes
     }
 
     /// Builds the tree over the occupied box of `cells`.
     pub fn build(cells: &CellBounds, mut params: KdParams) -> KdTree {
-        // The walk's stack holds one far child per level.
+        // The asset format reads at most 60 levels.
         params.max_depth = params.max_depth.min(60);
         let extent = cells.tight_box(Mix::SUM);
         let m = cells.mixed_max(params.mix);

@@ -74,55 +74,50 @@ const ENTRY: i32 = 4;
 impl Ropes {
     /// Links for the tree of `nodes` over `extent`, whose non-empty leaves hold `bounds`.
     pub(crate) fn new(extent: CellBox, nodes: &[KdNode], bounds: &[Bounds]) -> Ropes {
-        let mut walk_nodes = Vec::with_capacity(nodes.len());
-        let mut leaves = Vec::new();
-        let mut boxes = Vec::new();
-        // Depth-first over (node, box): leaves get their rope index in node order.
-        let mut stack = vec![(0usize, extent)];
-        walk_nodes.resize(
-            nodes.len(),
+        let origin = extent.min;
+        let mut walk_nodes = vec![
             WalkNode {
                 split: 0.0,
                 meta: LEAF | (EMPTY_LEAF << 2),
-            },
-        );
-        while let Some((n, b)) = stack.pop() {
-            let Some(node) = nodes.get(n) else { continue };
-            let (axis, payload) = (node.meta & 3, node.meta >> 2);
-            if axis == LEAF {
-                let bounds = if payload == EMPTY_LEAF {
-                    Bounds::default()
-                } else {
-                    bounds.get(payload as usize).copied().unwrap_or_default()
+            };
+            nodes.len()
+        ];
+        let mut leaves = Vec::new();
+        // Per rope leaf, its box relative to the extent (for the links below).
+        let mut boxes = Vec::new();
+        let rel = |b: CellBox| CellBox {
+            min: b.min - extent.min,
+            max: b.max - extent.min,
+        };
+        // Leaves get their rope index in visiting order.
+        KdTree::visit_node_boxes(extent, nodes, |n, node, b| {
+            let b = rel(b);
+            walk_nodes[n] = if node.axis() == LEAF {
+                let bounds = match node.payload() {
+                    EMPTY_LEAF => Bounds::default(),
+                    i => bounds.get(i as usize).copied().unwrap_or_default(),
                 };
-                walk_nodes[n] = WalkNode {
-                    split: 0.0,
-                    meta: LEAF | ((leaves.len() as u32) << 2),
-                };
-                let rel = |c: glam::IVec3| (c - extent.min).as_vec3().to_array();
                 leaves.push(RopeLeaf {
-                    faces: [rel(b.min), rel(b.max)],
+                    faces: [b.min.as_vec3().to_array(), b.max.as_vec3().to_array()],
                     next: [NONE; 6],
                     bounds,
                 });
                 boxes.push(b);
-                continue;
-            }
-            let a = axis as usize;
-            walk_nodes[n] = WalkNode {
-                split: node.split - extent.min[a] as f32,
-                meta: node.meta,
+                WalkNode {
+                    split: 0.0,
+                    meta: LEAF | ((leaves.len() as u32 - 1) << 2),
+                }
+            } else {
+                WalkNode {
+                    split: node.split - extent.min[node.axis() as usize] as f32,
+                    meta: node.meta,
+                }
             };
-            let plane = node.split as i32;
-            let (mut l, mut r) = (b, b);
-            l.max[a] = plane.clamp(b.min[a], b.max[a]);
-            r.min[a] = plane.clamp(b.min[a], b.max[a]);
-            stack.push((payload as usize, r));
-            stack.push((n + 1, l));
-        }
+        });
+        let extent = rel(extent);
         let entry_dims = (extent.dims() + glam::IVec3::splat(ENTRY - 1)) / ENTRY;
         let mut ropes = Ropes {
-            origin: extent.min.as_vec3(),
+            origin: origin.as_vec3(),
             nodes: walk_nodes,
             leaves,
             entry: Vec::new(),
@@ -134,7 +129,7 @@ impl Ropes {
             for x in 0..d.x {
                 for y in 0..d.y {
                     for z in 0..d.z {
-                        let lo = extent.min + glam::IVec3::new(x, y, z) * ENTRY;
+                        let lo = glam::IVec3::new(x, y, z) * ENTRY;
                         let grown = CellBox {
                             min: lo - glam::IVec3::ONE,
                             max: lo + glam::IVec3::splat(ENTRY + 1),
@@ -184,7 +179,7 @@ impl Ropes {
             .unwrap_or(0)
     }
 
-    /// The deepest node whose box holds all of `region`.
+    /// The deepest node whose box holds all of `region` (relative to the extent).
     fn deepest(&self, region: &CellBox) -> u32 {
         let mut n = 0usize;
         while let Some(node) = self.nodes.get(n) {
@@ -192,7 +187,7 @@ impl Ropes {
             if a == LEAF as usize {
                 break;
             }
-            let plane = node.split as i32 + self.origin[a] as i32;
+            let plane = node.split as i32;
             if region.max[a] <= plane {
                 n += 1;
             } else if region.min[a] >= plane {
