@@ -129,8 +129,9 @@ impl Medium {
         }
     }
 
-    /// Whether extinction depends on wavelength: then only regular tracking, which has the
-    /// free-flight PDF of every wavelength, can share one flight between them.
+    /// Whether extinction depends on wavelength: then a flight the path's wavelengths share
+    /// needs every wavelength's PDF of it (regular tracking's exact ones, or delta
+    /// tracking's null-scattering ones) or spectral tracking's weights.
     pub fn chromatic(&self) -> bool {
         !self.sigma_t.is_constant()
     }

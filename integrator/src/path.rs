@@ -4,11 +4,15 @@
 //! (or exact) transmittance; the environment reached by escaping paths; Russian roulette.
 //!
 //! Grey extinction: every wavelength shares the hero's flight and only the albedo differs.
-//! Chromatic extinction (regular tracking only): the flight is sampled for the hero and the
+//! Chromatic extinction, hero-wavelength MIS: the flight is sampled for the hero and the
 //! path evaluated for all `N`, combined by the balance heuristic over the wavelengths (the
 //! course's slide 6; Wilkie et al. 2014, eq. 9; pbrt-v4's rescaled path PDFs): each
 //! wavelength `j` carries its throughput over the hero's PDF, `β_j = f_j / p_h`, and the ratio
 //! `r_j = p_j / p_h`; a light's contribution is `β_j · L_j / mean_k r_k = f_j L_j / mean_k p_k`.
+//! Under regular tracking the PDFs are the exact free-flight densities; under delta tracking
+//! they are the null-scattering path PDFs of the flight's tentative collisions (Miller,
+//! Georgiev & Jarosz 2019), [`crate::track::Flight::rescaled_log_pdf`]. Or, under delta
+//! tracking, spectral tracking [KHLN17] weighs every wavelength within one flight.
 //!
 //! Several volume instances: null-collision trackers run through their merged walks
 //! ([`crate::track::MergedRay`]); a real collision belongs to instance `k` with probability
@@ -21,14 +25,17 @@ use volume_core::{ChannelKind, Mix, WorldRay};
 use crate::equiangular::EquiAngular;
 use crate::medium::{Emission, EmissionWeight};
 use crate::motion::{EulerianRay, Motion, Probe};
-use crate::render::{EmissionEstimator, Instance, Scene, Settings, Stats, Tracking};
+use crate::render::{
+    ChromaticFlights, EmissionEstimator, Instance, Scene, Settings, Stats, Tracking,
+};
 use crate::rng::Pcg32;
 use crate::spectrum::{Spectrum, Wavelengths};
 use crate::track::ray_medium::{Merge, Scaled};
 use crate::track::{
-    decomposition_tracking_in, delta_tracking_in, optical_depth, regular_tracking,
-    regular_tracking_pieces, spectral_decomposition_tracking, spectral_ratio_tracking, Extinction,
-    MergedRay, RayMedium, SingleRay, SpectralEvent, TentativeCollisions,
+    decomposition_tracking_in, delta_tracking_in, hero_ratio_tracking_in, optical_depth,
+    regular_tracking, regular_tracking_pieces, spectral_decomposition_tracking,
+    spectral_ratio_tracking, Extinction, Flight, MergedRay, RayMedium, SingleRay, SpectralEvent,
+    TentativeCollisions,
 };
 
 /// The scene's volumes along one world ray: one walk, or several merged.
@@ -487,6 +494,13 @@ impl<const N: usize> Coefficients<N> {
         }
         sum / N as f32
     }
+
+    /// Every wavelength's null-scattering path PDF of the hero's delta-tracking flight `f`
+    /// over the hero's, `p_j / p_h`, up to one factor common to all (which the estimator's
+    /// `β_j / mean_k r_k` cancels).
+    fn null_scattering_ratio(&self, f: &Flight) -> Spectrum<N> {
+        f.pdf_ratios(&self.sigma_t, self.sigma_t[0])
+    }
 }
 
 /// The scene as one path sees it: every instance's coefficients at its wavelengths.
@@ -495,6 +509,9 @@ struct PathMedia<'s, 'a, W, const N: usize> {
     coeff: Vec<Coefficients<N>>,
     /// The path's time in the shutter (frames from the cached frame).
     time: f32,
+    /// Hero-wavelength MIS under delta tracking (a chromatic medium): shadow rays are
+    /// tracked for the hero and weighted into the path's PDFs ([`PathMedia::lit`]).
+    hero: bool,
 }
 
 impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
@@ -571,6 +588,44 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         })
     }
 
+    /// The light a path of throughput `beta` and PDF ratios `ratio` (see [`trace`]) carries
+    /// from `p` along unit `dir` up to `t_max`, per unit of the light's radiance:
+    /// `β_j / mean_k r_k · T_j` with [`PathMedia::shadow`]'s transmittance; under
+    /// hero-wavelength MIS with delta tracking the shadow ray's tentative collisions are
+    /// part of the path: `β_j Π(1 − μ/μ̄) q_j / mean_k r_k q_k` with `q` their PDF ratios
+    /// ([`hero_ratio_tracking_in`]).
+    #[allow(clippy::too_many_arguments)]
+    fn lit(
+        &self,
+        beta: &Spectrum<N>,
+        ratio: &Spectrum<N>,
+        p: DVec3,
+        dir: DVec3,
+        t_max: f32,
+        rng: &mut Pcg32,
+        st: &mut Stats,
+    ) -> Spectrum<N> {
+        if !self.hero {
+            let tr = self.shadow(p, dir, t_max, rng, st);
+            let thr = throughput(beta, ratio);
+            return std::array::from_fn(|j| thr[j] * tr[j]);
+        }
+        let Some(rays) = self.rays(&WorldRay { origin: p, dir }) else {
+            return throughput(beta, ratio);
+        };
+        let (product, f) = hero_ratio_tracking_in(&rays, 0.0, t_max, rng);
+        st.lookups += u64::from(f.lookups);
+        if product == 0.0 {
+            return [0.0; N];
+        }
+        let q = self.coeff[0].null_scattering_ratio(&f);
+        let mean = ratio.iter().zip(&q).map(|(r, q)| r * q).sum::<f32>() / N as f32;
+        if mean.is_nan() || mean <= 0.0 {
+            return [0.0; N];
+        }
+        std::array::from_fn(|j| beta[j] * product * q[j] / mean)
+    }
+
     /// Transmittance at every wavelength from `p` along unit `dir` up to `t_max`: the
     /// scene's estimator through the instances' merged walks for grey extinction (ratio
     /// tracking by default), or exact over the voxel walk under regular tracking.
@@ -632,6 +687,13 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
     }
 }
 
+/// The throughput that multiplies a light: `β_j / mean r` (hero-wavelength MIS's balance
+/// heuristic over the wavelengths; `r` is all 1 for grey media).
+fn throughput<const N: usize>(beta: &Spectrum<N>, ratio: &Spectrum<N>) -> Spectrum<N> {
+    let mean = ratio.iter().sum::<f32>() / N as f32;
+    beta.map(|b| if mean > 0.0 { b / mean } else { 0.0 })
+}
+
 /// `k · e` added to `l` at every wavelength.
 #[inline]
 fn add<const N: usize>(l: &mut Spectrum<N>, k: &Spectrum<N>, e: &Spectrum<N>) {
@@ -653,6 +715,19 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> (Spectrum<N>, Spectrum<N>, f32) {
+    // Regular tracking, chromatic media and equi-angular sampling serve one instance
+    // (Scene::check): its voxel walk.
+    let voxels = match s.tracking {
+        Tracking::Regular => s.instances[0].voxels,
+        Tracking::DeltaRatio => None,
+    };
+    // A chromatic medium under delta tracking (one instance): spectral tracking, or the
+    // hero's flights weighted by their null-scattering PDFs.
+    let (spectral, hero_nulls) = match s.chromatic {
+        _ if !s.instances[0].medium.chromatic() || voxels.is_some() => (None, false),
+        ChromaticFlights::Spectral(choice) => (Some(choice), false),
+        ChromaticFlights::HeroMis => (None, true),
+    };
     let media = PathMedia {
         s,
         coeff: s
@@ -666,14 +741,9 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             })
             .collect(),
         time,
+        hero: hero_nulls,
     };
     let emits = s.instances.iter().any(|i| i.medium.emission.is_some());
-    // Regular tracking, chromatic media and equi-angular sampling serve one instance
-    // (Scene::check): its voxel walk.
-    let voxels = match s.tracking {
-        Tracking::Regular => s.instances[0].voxels,
-        Tracking::DeltaRatio => None,
-    };
     let mut l = [0.0f32; N];
     // The emitted part of the radiance, kept apart for the emission AOV.
     let mut le = [0.0f32; N];
@@ -694,13 +764,6 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     // Equi-angular sampling towards the point and sphere lights, MIS-combined with the
     // distance sampling of regular tracking (which has the PDF).
     let equiangular = voxels.filter(|_| s.equiangular && !emits);
-    // A chromatic medium under delta tracking: spectral tracking (one instance).
-    let spectral = (media.coeff[0].chromatic && voxels.is_none()).then_some(s.spectral);
-    // The throughput that multiplies a light: β_j / mean r.
-    let throughput = |beta: &Spectrum<N>, ratio: &Spectrum<N>| {
-        let mean = ratio.iter().sum::<f32>() / N as f32;
-        beta.map(|b| if mean > 0.0 { b / mean } else { 0.0 })
-    };
     loop {
         let world = WorldRay { origin, dir };
         let Some(rays) = media.rays(&world) else {
@@ -835,13 +898,30 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             };
             st.lookups += u64::from(f.lookups);
             st.null_collisions += u64::from(f.null_collisions);
+            if hero_nulls {
+                // Every wavelength's path PDF and throughput relative to the hero's: the
+                // flight's factors are the same for both (the albedo comes at the vertex).
+                let k = c0.null_scattering_ratio(&f);
+                for j in 0..N {
+                    beta[j] *= k[j];
+                    ratio[j] *= k[j];
+                }
+                // Both kept relative to the largest ratio: no underflow over many bounces.
+                let top = ratio.iter().fold(0.0f32, |m, &v| m.max(v));
+                if top > 0.0 {
+                    for j in 0..N {
+                        beta[j] /= top;
+                        ratio[j] /= top;
+                    }
+                }
+            }
             (f.t, f.depth)
         };
         // Chromatic extinction (one instance, regular tracking): every wavelength's
         // free-flight PDF and throughput relative to the hero's (the flight's density
         // integral gives them all). At a collision p_j ∝ σ_j T_j, f_j ∝ albedo_j σ_j T_j; on
         // escape both are T_j.
-        if c0.chromatic && spectral.is_none() {
+        if c0.chromatic && voxels.is_some() {
             let rel = c0.relative_transmittance(flight_depth);
             for j in 0..N {
                 let k = if hit.is_some() {
@@ -898,9 +978,9 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         let wi = dir.as_vec3();
         if let (Some(sun), Some(irr)) = (&s.sun, &sun_irradiance) {
             let d = sun.sample(rng.next_f32(), rng.next_f32());
-            let tr = media.shadow(p, d, f32::INFINITY, rng, st);
+            let lt = media.lit(&beta, &ratio, p, d, f32::INFINITY, rng, st);
             let f = phase.eval(wi, d.as_vec3());
-            add(&mut l, &std::array::from_fn(|j| thr[j] * f * tr[j]), irr);
+            add(&mut l, &lt.map(|v| v * f), irr);
         }
         // With equi-angular sampling, this vertex's share of the balance heuristic.
         let rho_here = if samplers.iter().any(Option::is_some) {
@@ -911,7 +991,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         };
         for ((light, spectrum), i) in s.lights.iter().zip(&light_spectra).zip(0..) {
             if let Some(ls) = light.sample(p, rng.next_f32(), rng.next_f32()) {
-                let tr = media.shadow(p, ls.dir, ls.distance as f32, rng, st);
+                let lt = media.lit(&beta, &ratio, p, ls.dir, ls.distance as f32, rng, st);
                 let mut f = phase.eval(wi, ls.dir.as_vec3()) * ls.weight;
                 if let Some(Some(ea)) = samplers.get(i) {
                     let a = c0.flight_pdf(&prefix_ratio, rho_here, flight_depth);
@@ -920,11 +1000,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                         f *= a / (a + b);
                     }
                 }
-                add(
-                    &mut l,
-                    &std::array::from_fn(|j| thr[j] * f * tr[j]),
-                    spectrum,
-                );
+                add(&mut l, &lt.map(|v| v * f), spectrum);
             }
         }
         if let Some(map) = s.env_map {
@@ -935,15 +1011,11 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 rng.next_f32(),
             ]);
             if pdf_l > 0.0 {
-                let tr = media.shadow(p, dir_l, f32::INFINITY, rng, st);
+                let lt = media.lit(&beta, &ratio, p, dir_l, f32::INFINITY, rng, st);
                 let f = phase.eval(wi, dir_l.as_vec3());
                 let wt = pdf_l as f32 / (pdf_l as f32 + f);
                 let k = f * wt / pdf_l as f32;
-                add(
-                    &mut l,
-                    &std::array::from_fn(|j| thr[j] * k * tr[j]),
-                    &map.radiance(dir_l, w),
-                );
+                add(&mut l, &lt.map(|v| v * k), &map.radiance(dir_l, w));
             }
         }
         if emits
@@ -959,7 +1031,16 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             break;
         }
         if depth >= settings.rr_depth {
-            let q = thr.iter().fold(0.0f32, |m, &v| m.max(v)).clamp(0.05, 0.95);
+            // The largest wavelength's throughput, or under hero-wavelength MIS with delta
+            // tracking the mean: there a deep path's one live wavelength carries up to N
+            // times its weight, and the largest kept such paths alive for more lookups
+            // than their error repaid (BENCHMARKS.md).
+            let q = if hero_nulls {
+                thr.iter().sum::<f32>() / N as f32
+            } else {
+                thr.iter().fold(0.0f32, |m, &v| m.max(v))
+            }
+            .clamp(0.05, 0.95);
             if rng.next_f32() >= q {
                 break;
             }

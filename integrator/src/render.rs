@@ -76,6 +76,19 @@ pub enum EmissionEstimator {
     LineFnee,
 }
 
+/// How delta tracking serves a chromatic medium (extinction varying with wavelength).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChromaticFlights {
+    /// Spectral tracking [KHLN17]: one flight against the largest wavelength's majorant,
+    /// events chosen with these probabilities, per-wavelength weights.
+    Spectral(EventProbabilities),
+    /// The hero wavelength's delta-tracking flight; every other wavelength weighted by its
+    /// null-scattering path PDF relative to the hero's (Miller, Georgiev & Jarosz 2019) and
+    /// the wavelengths combined by the balance heuristic, as regular tracking's hero MIS
+    /// does with its exact PDFs: the path costs one wavelength's flights and carries `N`.
+    HeroMis,
+}
+
 /// What is rendered.
 pub struct Scene<'a, W> {
     /// The volumes (at least one).
@@ -89,8 +102,8 @@ pub struct Scene<'a, W> {
     /// [`Tracking::DeltaRatio`] without emission gathering; with a chromatic medium, combined
     /// with spectral tracking.
     pub decomposition: bool,
-    /// Spectral tracking's event probabilities, for a chromatic medium under delta tracking.
-    pub spectral: EventProbabilities,
+    /// How a chromatic medium is tracked under delta tracking.
+    pub chromatic: ChromaticFlights,
     pub camera: Camera,
     pub environment: Environment,
     pub sun: Option<Sun>,
@@ -117,14 +130,20 @@ pub enum SceneError {
     MotionBlurUnsupported,
     #[error(
         "the extinction varies with wavelength (chromatic medium): spectral tracking and \
-         hero-wavelength MIS with regular tracking render one volume instance"
+         hero-wavelength MIS render one volume instance"
     )]
     ChromaticManyInstances,
     #[error(
-        "the extinction varies with wavelength and the medium emits: emission is gathered by \
-         delta tracking, which cannot serve a chromatic medium; use a grey sigma_t"
+        "the extinction varies with wavelength and the medium emits: the emission estimators \
+         carry no per-wavelength flight weights, so emitting media need a grey sigma_t"
     )]
     ChromaticEmission,
+    #[error(
+        "hero-wavelength MIS under delta tracking weighs each wavelength by its extinction \
+         over the hero's: sigma_t must be > 0 at every wavelength (360-830 nm); use spectral \
+         tracking (render.spectral = history) or regular tracking"
+    )]
+    HeroMisZeroExtinction,
     #[error("regular tracking needs the voxel walk (Instance::voxels)")]
     NoVoxelWalk,
     #[error(
@@ -193,6 +212,12 @@ impl<W> Scene<'_, W> {
                 }
                 if self.instances.len() > 1 {
                     return Err(SceneError::ChromaticManyInstances);
+                }
+                if self.chromatic == ChromaticFlights::HeroMis
+                    && self.tracking == Tracking::DeltaRatio
+                    && i.medium.sigma_t.range().0 <= 0.0
+                {
+                    return Err(SceneError::HeroMisZeroExtinction);
                 }
             }
         }

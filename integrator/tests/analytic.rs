@@ -9,10 +9,13 @@ use common::{
 };
 use glam::DVec3;
 use integrator::camera::Camera;
-use integrator::render::{render, Coefficient, Medium, Scene, Settings, Tracking};
+use integrator::render::{
+    render, ChromaticFlights, Coefficient, Medium, Scene, Settings, Tracking,
+};
 use integrator::rng::Pcg32;
 use integrator::track::{
-    delta_tracking, exact_transmittance, regular_tracking, Control, Extinction, Transmittance,
+    delta_tracking, exact_transmittance, hero_ratio_tracking_in, regular_tracking, Control,
+    EventProbabilities, Extinction, Transmittance,
 };
 use volume_core::bounds::CellBounds;
 use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
@@ -60,6 +63,41 @@ fn slab_transmittance_matches_exp_for_every_estimator_and_structure() {
                 s.kind()
             );
         }
+    }
+}
+
+#[test]
+fn hero_ratio_tracking_weighs_every_wavelength_to_its_own_slab_transmittance() {
+    // Hero-wavelength MIS's shadow rays under delta tracking: tentative collisions drawn
+    // at one hero's rate (chosen uniformly among four wavelengths, as hero rotation does),
+    // wavelength j's estimate `Π(1 − μ/μ̄) · q_j / mean_k q_k` with q the collisions' PDF
+    // ratios (the balance heuristic over the wavelengths). Each must average to its own
+    // exp(−σ_j ρ L), here ρ L = 0.5.
+    let v = cube(0.5, 1.0);
+    let cells = CellBounds::new(&v);
+    let kd = KdTree::build(&cells, KdParams::default());
+    let sigma = [1.0f32, 2.5, 5.0, 8.0];
+    let ray = WorldRay {
+        origin: DVec3::new(-1.0, 0.5, 0.5),
+        dir: DVec3::X,
+    };
+    let wr = v.walk_ray(&ray).expect("ray");
+    let mut rng = Pcg32::new(5, 7);
+    for j in 0..4 {
+        let truth = (-f64::from(sigma[j]) * 0.5).exp();
+        let (mean, se) = mean_and_error(40_000, || {
+            let h = ((rng.next_f32() * 4.0) as usize).min(3);
+            let ext = Extinction::new(&v, Mix::DENSITY, sigma[h]);
+            let m = integrator::track::SingleRay::new(&kd, &ext, &wr);
+            let (product, f) = hero_ratio_tracking_in(&m, 0.0, f32::INFINITY, &mut rng);
+            let q = f.pdf_ratios(&sigma, sigma[h]);
+            f64::from(product * q[j] / (q.iter().sum::<f32>() / 4.0))
+        });
+        assert!(
+            (mean - truth).abs() < 4.0 * se + 2e-4,
+            "wavelength {j} (σ {}): {mean} vs {truth} (σ̂ {se})",
+            sigma[j]
+        );
     }
 }
 
@@ -148,6 +186,7 @@ fn furnace(
     tracking: Tracking,
     sigma_t: Coefficient,
     shadow: Option<Transmittance>,
+    chromatic: ChromaticFlights,
 ) -> integrator::film::Film {
     let v = cube(1.0, 1.0);
     let cells = CellBounds::new(&v);
@@ -172,6 +211,7 @@ fn furnace(
         },
         &voxels,
     );
+    scene.chromatic = chromatic;
     if let Some(t) = shadow {
         scene.transmittance = t;
         scene.environment.intensity = 0.0;
@@ -231,14 +271,36 @@ fn white_furnace_returns_the_environment() {
         (Tracking::DeltaRatio, chromatic.clone(), None),
         (
             Tracking::DeltaRatio,
-            chromatic,
+            chromatic.clone(),
             Some(Transmittance::ResidualRatio(Control::Zero)),
         ),
     ];
-    for (tracking, sigma_t, shadow) in cases {
+    let spectral = ChromaticFlights::Spectral(EventProbabilities::History);
+    let cases = cases
+        .into_iter()
+        .map(|(t, s, sh)| (t, s, sh, spectral))
+        .chain([
+            // Delta tracking with hero-wavelength MIS over null-scattering PDFs: its flights,
+            // and its shadow rays towards the map.
+            (
+                Tracking::DeltaRatio,
+                chromatic.clone(),
+                None,
+                ChromaticFlights::HeroMis,
+            ),
+            (
+                Tracking::DeltaRatio,
+                chromatic,
+                Some(Transmittance::ResidualRatio(Control::Zero)),
+                ChromaticFlights::HeroMis,
+            ),
+        ]);
+    for (tracking, sigma_t, shadow, flights) in cases {
         for g in [0.0f32, 0.7] {
-            let what = format!("{tracking:?}, σ_t {sigma_t:?}, shadow rays {shadow:?}, g {g}");
-            let film = furnace(g, 2, tracking, sigma_t.clone(), shadow);
+            let what = format!(
+                "{tracking:?} ({flights:?}), σ_t {sigma_t:?}, shadow rays {shadow:?}, g {g}"
+            );
+            let film = furnace(g, 2, tracking, sigma_t.clone(), shadow, flights);
             // Every pixel's mean luminance is 1 (sRGB white at Y = 1): check the image mean
             // and each pixel against the spread of pixel means (6σ: the chromatic paths'
             // per-wavelength weights, bounded by N, skew the pixel distribution).
@@ -282,6 +344,7 @@ fn images_do_not_depend_on_the_thread_count() {
         Tracking::DeltaRatio,
         Coefficient::Constant(4.0),
         None,
+        ChromaticFlights::HeroMis,
     );
     let b = furnace(
         0.3,
@@ -289,6 +352,7 @@ fn images_do_not_depend_on_the_thread_count() {
         Tracking::DeltaRatio,
         Coefficient::Constant(4.0),
         None,
+        ChromaticFlights::HeroMis,
     );
     assert_eq!(a.xyz, b.xyz);
     assert_eq!(a.transmittance, b.transmittance);

@@ -1,6 +1,6 @@
-//! Chromatic extinction under regular tracking with hero-wavelength MIS: per-wavelength
-//! analytic transmittance through a slab, agreement with single-wavelength renders, and the
-//! rejection of null-collision trackers.
+//! Chromatic extinction: hero-wavelength MIS (under regular and delta tracking) and spectral
+//! tracking against per-wavelength analytic transmittance through a slab, single-wavelength
+//! renders and regular tracking's exact shadow rays, and the scenes they refuse.
 
 mod common;
 
@@ -116,9 +116,11 @@ fn hero_mis_agrees_with_single_wavelength_paths_in_a_scattering_chromatic_medium
 
 #[test]
 fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
-    // Delta tracking with spectral tracking (both event-probability choices): the
-    // absorbing slab's per-wavelength truth, and the scattering cube under a sun against
-    // regular tracking with hero-wavelength MIS.
+    // Delta tracking with spectral tracking (both event-probability choices) and with
+    // hero-wavelength MIS over null-scattering PDFs: the absorbing slab's per-wavelength
+    // truth, and the scattering cube under a sun against regular tracking with
+    // hero-wavelength MIS.
+    use integrator::render::ChromaticFlights::{HeroMis, Spectral};
     use integrator::track::EventProbabilities as P;
     let v = cube(1.0, 1.0);
     let (kd, voxels) = walks(&v);
@@ -127,10 +129,12 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
     // Also combined with decomposition tracking: in this homogeneous cube the control
     // carries nearly all of the extinction, so its lookup-free events are what is tested.
     for (choice, decompose) in [
-        (P::Max, false),
-        (P::History, false),
-        (P::History, true),
-        (P::Max, true),
+        (Spectral(P::Max), false),
+        (Spectral(P::History), false),
+        (Spectral(P::History), true),
+        (Spectral(P::Max), true),
+        (HeroMis, false),
+        (HeroMis, true),
     ] {
         let mut s = scene(
             &v,
@@ -142,7 +146,7 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
             along_x(),
             1.0,
         );
-        s.spectral = choice;
+        s.chromatic = choice;
         s.decomposition = decompose;
         let film = render::<_, 4>(&s, &settings(4, 4, 4096, 11, 0), &|| {})
             .expect("render")
@@ -176,9 +180,15 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
         ),
         1,
     ));
-    for (choice, decompose) in [(P::Max, false), (P::History, false), (P::History, true)] {
+    for (choice, decompose) in [
+        (Spectral(P::Max), false),
+        (Spectral(P::History), false),
+        (Spectral(P::History), true),
+        (HeroMis, false),
+        (HeroMis, true),
+    ] {
         let mut s = scene(&v, &kd, medium.clone(), camera, 0.3);
-        s.spectral = choice;
+        s.chromatic = choice;
         s.decomposition = decompose;
         assert_xyz_agree(
             &mean_xyz(&image(s, 2)),
@@ -186,4 +196,67 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
             &format!("{choice:?}, decomposition {decompose} vs hero MIS"),
         );
     }
+}
+
+#[test]
+fn every_chromatic_estimators_shadow_rays_agree_in_single_scattering() {
+    // One bounce (max depth 1) of sunlight through a chromatic cube seen along one ray, no
+    // sky: what reaches the camera is each wavelength's flight to the vertex and its shadow
+    // ray to the sun, so the shadow rays' per-wavelength weights (hero-wavelength MIS over
+    // null-scattering PDFs, spectral tracking's ratio tracking) are checked against regular
+    // tracking's exact transmittance, on a pixel spread that is Monte Carlo noise alone.
+    use integrator::render::ChromaticFlights::{HeroMis, Spectral};
+    use integrator::track::EventProbabilities as P;
+    let v = cube(1.0, 1.0);
+    let (kd, voxels) = walks(&v);
+    let medium = Medium {
+        sigma_t: Coefficient::table(&[400.0, 700.0], &[0.5, 5.0]).expect("table"),
+        albedo: Coefficient::reflectance([0.6, 0.6, 0.6]),
+        ..grey(1.0, 0.0, 0.0)
+    };
+    let image = |s: Scene<'_, volume_core::walk::KdTree>, seed| {
+        let s = Scene {
+            sun: integrator::light::Sun::new(DVec3::new(0.2, 0.3, 1.0), 5800.0, 3.0),
+            ..s
+        };
+        mean_xyz(
+            &render::<_, 4>(&s, &settings(4, 4, 8192, seed, 1), &|| {})
+                .expect("render")
+                .0,
+        )
+    };
+    let exact = image(
+        with_voxels(
+            Scene {
+                tracking: Tracking::Regular,
+                ..scene(&v, &kd, medium.clone(), along_x(), 0.0)
+            },
+            &voxels,
+        ),
+        1,
+    );
+    for flights in [HeroMis, Spectral(P::History)] {
+        let mut s = scene(&v, &kd, medium.clone(), along_x(), 0.0);
+        s.chromatic = flights;
+        assert_xyz_agree(&image(s, 2), &exact, &format!("{flights:?} vs regular"));
+    }
+}
+
+#[test]
+fn hero_mis_under_delta_tracking_refuses_an_extinction_that_vanishes_at_some_wavelength() {
+    // Its hero's flight would not see the medium another wavelength collides in: refused
+    // with its own error, while spectral tracking renders the same medium.
+    use integrator::render::{ChromaticFlights, SceneError};
+    let v = cube(1.0, 1.0);
+    let (kd, _) = walks(&v);
+    let medium = Medium {
+        sigma_t: Coefficient::table(&[400.0, 700.0], &[0.0, 3.0]).expect("table"),
+        ..grey(1.0, 0.5, 0.0)
+    };
+    let mut s = scene(&v, &kd, medium, along_x(), 1.0);
+    s.chromatic = ChromaticFlights::HeroMis;
+    let r = render::<_, 4>(&s, &settings(2, 2, 1, 1, 0), &|| {});
+    assert_eq!(r.err(), Some(SceneError::HeroMisZeroExtinction));
+    s.chromatic = ChromaticFlights::Spectral(integrator::track::EventProbabilities::History);
+    assert!(render::<_, 4>(&s, &settings(2, 2, 1, 1, 0), &|| {}).is_ok());
 }

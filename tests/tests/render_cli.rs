@@ -665,8 +665,9 @@ fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
 #[test]
 fn spectral_tracking_hero_mis_and_single_wavelengths_agree_on_a_chromatic_frame() {
     // The smoke frame with an extinction that rises from red to blue: spectral tracking
-    // (history-aware probabilities) under delta tracking, hero-wavelength MIS under regular
-    // tracking, and single-wavelength paths, six seeds each, per 12 × 12 block. (The max
+    // (history-aware probabilities) and hero-wavelength MIS over null-scattering PDFs under
+    // delta tracking, hero-wavelength MIS under regular tracking, and single-wavelength
+    // paths, six seeds each, per 12 × 12 block. (The max
     // probabilities are unbiased too but converge far too slowly in this dense smoke: a
     // wavelength the strongest absorber would kill survives only on rare, heavy paths;
     // integrator/tests/chromatic.rs checks them on a moderate medium.)
@@ -679,6 +680,7 @@ fn spectral_tracking_hero_mis_and_single_wavelengths_agree_on_a_chromatic_frame(
     let reference = block_stats(&dir, |seed| body(seed, "tracking = \"regular\""));
     for other in [
         "spectral = \"history\"",
+        "spectral = \"hero\"",
         "tracking = \"regular\"\nwavelengths = 1",
     ] {
         let r = block_stats(&dir, |seed| body(seed, other));

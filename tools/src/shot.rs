@@ -19,8 +19,8 @@
 //! albedo = 0.9        # single-scattering albedo
 //! # Either may be an RGB triple ([0.9, 0.6, 0.4], upsampled to a smooth spectrum) or a
 //! # table { nm = [400, 700], value = [0.2, 0.9] }; or give sigma_a and sigma_s instead.
-//! # A sigma_t that varies with wavelength: delta tracking uses spectral tracking
-//! # (render.spectral), regular tracking hero-wavelength MIS.
+//! # A sigma_t that varies with wavelength: delta tracking uses spectral tracking or
+//! # hero-wavelength MIS (render.spectral), regular tracking hero-wavelength MIS.
 //! g = 0.3             # Henyey–Greenstein mean cosine
 //! flame_density = 0.0 # weight of the flame channel in the density
 //! smoke_density = 1.0 # weight of the density (smoke) channel
@@ -47,7 +47,9 @@
 //! free_flight = "delta"  # or "decomposition" (delta tracking with the minorant as an
 //!                        # analytic control [KHLN17])
 //! spectral = "history"   # chromatic media under delta tracking: spectral tracking's event
-//!                        # probabilities, "history" or "max" [KHLN17]
+//!                        # probabilities, "history" or "max" [KHLN17], or "hero": the
+//!                        # hero's flight, every wavelength weighted by its null-scattering
+//!                        # path PDF (hero-wavelength MIS) [MGJ19]
 //! light_sampling = "nee" # or "equiangular" (with regular tracking): point and sphere
 //!                        # lights also sampled along each segment, MIS-combined
 //!
@@ -512,8 +514,9 @@ pub struct RenderSection {
     /// tracking [KHLN17] (the structure's minorant as an analytic control).
     #[serde(default = "default_free_flight")]
     pub free_flight: String,
-    /// Spectral tracking's event probabilities for a chromatic medium under delta tracking:
-    /// `history` (weighted by the path's throughput) or `max` [KHLN17].
+    /// A chromatic medium under delta tracking: spectral tracking's event probabilities,
+    /// `history` (weighted by the path's throughput) or `max` [KHLN17]; or `hero`, the hero
+    /// wavelength's flight with hero-wavelength MIS over null-scattering path PDFs.
     #[serde(default = "default_spectral")]
     pub spectral: String,
     /// Point and sphere lights by next-event estimation at collisions (`nee`), or also by
@@ -962,8 +965,8 @@ impl Shot {
                 return bad("motion_blur.time_per_frame must be a positive number");
             }
         }
-        if !["history", "max"].contains(&shot.render.spectral.as_str()) {
-            return bad("render.spectral must be history or max");
+        if !["history", "max", "hero"].contains(&shot.render.spectral.as_str()) {
+            return bad("render.spectral must be history, max or hero");
         }
         if !["nee", "equiangular"].contains(&shot.render.light_sampling.as_str()) {
             return bad("render.light_sampling must be nee or equiangular");

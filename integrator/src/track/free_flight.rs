@@ -18,6 +18,11 @@ pub struct Flight {
     /// or over the whole range when the ray left; what every other wavelength's
     /// transmittance along the flight follows from. 0 from null-collision trackers.
     pub depth: f32,
+    /// Null-collision trackers: `∫ μ̄ dt`, the majorant's optical depth from the start to the
+    /// collision, or over the whole range when the ray left. With the tentative collisions
+    /// drawn (`null_collisions`, plus one at a real collision) it is what the flight's PDF
+    /// under another extinction scale follows from ([`Flight::rescaled_log_pdf`]).
+    pub majorant_depth: f32,
 }
 
 impl Flight {
@@ -27,7 +32,38 @@ impl Flight {
         lookups: 0,
         null_collisions: 0,
         depth: 0.0,
+        majorant_depth: 0.0,
     };
+
+    /// `ln(p_s / p)`: the log-ratio of this null-collision flight's PDF had its medium's
+    /// extinction and majorant been `s` times what it sampled with, to its PDF as sampled —
+    /// the null-scattering path PDF of Miller, Georgiev & Jarosz 2019 (§4, eq. 13):
+    /// every tentative collision (null or real) has density `μ̄_λ T̄_λ` times its event
+    /// probability, and the event's coefficient (`μ_n = μ̄ − μ`, or `μ`) scales with the
+    /// majorant, so each contributes `ln s`, and `T̄_s / T̄ = exp(−(s − 1) ∫ μ̄)`. A
+    /// chromatic medium whose extinction is a density times `σ_t(λ)` samples the hero's
+    /// flight and weighs wavelength `λ` by `s = σ_t(λ) / σ_t(hero)`. Decomposition tracking's
+    /// flights have the same ratio: its control and residual majorants sum to `μ̄` and its
+    /// control collision is one more tentative collision.
+    pub fn rescaled_log_pdf(&self, s: f32) -> f32 {
+        let events = self.null_collisions + u32::from(self.t.is_some());
+        let collisions = if events > 0 {
+            events as f32 * s.ln()
+        } else {
+            0.0
+        };
+        collisions - (s - 1.0) * self.majorant_depth
+    }
+
+    /// [`Flight::rescaled_log_pdf`] as PDF ratios for extinctions `sigma` (a path's
+    /// wavelengths) of a flight sampled with extinction `hero`, up to one factor common to
+    /// all (which a balance heuristic over them cancels): the largest is 1, so nothing
+    /// overflows.
+    pub fn pdf_ratios<const N: usize>(&self, sigma: &[f32; N], hero: f32) -> [f32; N] {
+        let l = sigma.map(|s| self.rescaled_log_pdf(s / hero));
+        let top = l.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+        l.map(|v| (v - top).exp())
+    }
 }
 
 /// Tentative collisions along a ray: a Poisson process of rate `μ̄` piecewise constant
@@ -37,6 +73,8 @@ pub struct TentativeCollisions<I, F> {
     intervals: I,
     rate: F,
     current: Option<(Interval, f32, f32)>,
+    /// `∫ μ̄ dt` over the intervals left behind.
+    done: f32,
 }
 
 impl<I: Iterator<Item = Interval>, F: Fn(&Interval) -> f32> TentativeCollisions<I, F> {
@@ -46,6 +84,17 @@ impl<I: Iterator<Item = Interval>, F: Fn(&Interval) -> f32> TentativeCollisions<
             intervals,
             rate,
             current: None,
+            done: 0.0,
+        }
+    }
+
+    /// `∫ μ̄ dt` from the start up to the last collision drawn, or over every interval
+    /// once [`TentativeCollisions::next`] has returned `None`.
+    #[inline]
+    pub fn majorant_depth(&self) -> f32 {
+        match &self.current {
+            Some((iv, mu_bar, t)) => self.done + mu_bar * (t - iv.t0),
+            None => self.done,
         }
     }
 
@@ -59,6 +108,7 @@ impl<I: Iterator<Item = Interval>, F: Fn(&Interval) -> f32> TentativeCollisions<
                 if *t < iv.t1 {
                     return Some((*t, *mu_bar));
                 }
+                self.done += *mu_bar * (iv.t1 - iv.t0);
                 self.current = None;
             }
             let iv = self.intervals.next()?;
@@ -98,10 +148,12 @@ pub fn delta_tracking_in<M: RayMedium, R: Random + ?Sized>(
         f.lookups += 1;
         if rng.next_f32() * mu_bar < m.mu(t) {
             f.t = Some(t);
+            f.majorant_depth = tc.majorant_depth();
             return f;
         }
         f.null_collisions += 1;
     }
+    f.majorant_depth = tc.majorant_depth();
     f
 }
 
@@ -191,6 +243,7 @@ pub fn decomposition_tracking_in<M: RayMedium, R: Random + ?Sized>(
             t += exp(mu_r, rng);
             if tc < t.min(iv.t1) {
                 f.t = Some(tc);
+                f.majorant_depth += iv.majorant * (tc - iv.t0);
                 return f;
             }
             if t >= iv.t1 {
@@ -199,10 +252,12 @@ pub fn decomposition_tracking_in<M: RayMedium, R: Random + ?Sized>(
             f.lookups += 1;
             if rng.next_f32() * mu_r < m.mu(t) - mu_c {
                 f.t = Some(t);
+                f.majorant_depth += iv.majorant * (t - iv.t0);
                 return f;
             }
             f.null_collisions += 1;
         }
+        f.majorant_depth += iv.majorant * (iv.t1 - iv.t0);
     }
     f
 }

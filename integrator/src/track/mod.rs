@@ -20,6 +20,7 @@ pub use spectral::{
     EventProbabilities, SpectralEvent,
 };
 pub use transmittance::{
-    exact_transmittance, optical_depth, ratio_tracking, residual_ratio_tracking,
-    residual_ratio_tracking_in, track_length_in, Control, Estimate, Extinction, Transmittance,
+    exact_transmittance, hero_ratio_tracking_in, optical_depth, ratio_tracking,
+    residual_ratio_tracking, residual_ratio_tracking_in, track_length_in, Control, Estimate,
+    Extinction, Transmittance,
 };

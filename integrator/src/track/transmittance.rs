@@ -5,6 +5,7 @@ use volume_core::temporal::TemporalSet;
 use volume_core::walk::{MajorantWalk, VoxelGrid};
 use volume_core::{Mix, Volume};
 
+use super::free_flight::{Flight, TentativeCollisions};
 use super::ray_medium::{RayMedium, SingleRay};
 use crate::rng::{Pcg32, Random};
 
@@ -152,6 +153,39 @@ pub fn residual_ratio_tracking_in<M: RayMedium, R: Random + ?Sized>(
         }
     }
     e
+}
+
+/// Ratio tracking at the hero wavelength's majorant for hero-wavelength MIS under delta
+/// tracking (Miller, Georgiev & Jarosz 2019, §5; pbrt-v4's shadow rays in chromatic
+/// media): the shadow ray's tentative collisions are drawn at the hero's rate, and for
+/// wavelength `λ` with extinction `s` times the hero's, its throughput over the hero's
+/// PDF of them is `Π (1 − μ/μ̄) · p_λ / p_h`: one product shared by every wavelength, times
+/// the PDF ratio that [`Flight::rescaled_log_pdf`] gives of the returned tentative
+/// collisions (their count and `∫ μ̄`; none is real). The caller divides by the balance
+/// heuristic's mean PDF over the wavelengths. Returns the product (with ratio tracking's
+/// Russian roulette on small products) and the collisions, whose `lookups` it counts.
+pub fn hero_ratio_tracking_in<M: RayMedium, R: Random + ?Sized>(
+    m: &M,
+    t_min: f32,
+    t_max: f32,
+    rng: &mut R,
+) -> (f32, Flight) {
+    let mut f = Flight::START;
+    let mut product = 1.0f32;
+    let mut tc = TentativeCollisions::new(m.intervals(t_min, t_max), |iv| iv.majorant);
+    while let Some((t, mu_bar)) = tc.next(rng) {
+        f.lookups += 1;
+        f.null_collisions += 1;
+        product *= 1.0 - m.mu(t) / mu_bar;
+        if product < ROULETTE_BELOW {
+            if rng.next_f32() < 0.5 {
+                return (0.0, f);
+            }
+            product *= 2.0;
+        }
+    }
+    f.majorant_depth = tc.majorant_depth();
+    (product, f)
 }
 
 /// Track-length transmittance (the course's "track-length estimator") through any

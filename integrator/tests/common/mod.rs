@@ -96,7 +96,9 @@ pub fn scene<'a>(
         lights: Vec::new(),
         equiangular: false,
         emission: integrator::render::EmissionEstimator::Collision,
-        spectral: integrator::track::EventProbabilities::History,
+        chromatic: integrator::render::ChromaticFlights::Spectral(
+            integrator::track::EventProbabilities::History,
+        ),
         decomposition: false,
         env_map: None,
     }

@@ -11,8 +11,8 @@ use integrator::light::{Environment, PointLight, Sun};
 use integrator::motion::Motion;
 use integrator::phase::HenyeyGreenstein;
 use integrator::render::{
-    render, render_for, Emission, EmissionEstimator, EmissionWeight, Filter, Instance, Medium,
-    Scene, Settings, Stats, Temperature, Tracking,
+    render, render_for, ChromaticFlights, Emission, EmissionEstimator, EmissionWeight, Filter,
+    Instance, Medium, Scene, Settings, Stats, Temperature, Tracking,
 };
 use integrator::track::{Control, EventProbabilities, Transmittance};
 use volume_core::bounds::CellBounds;
@@ -687,10 +687,10 @@ pub fn render_film_with(
         tracking,
         emission: estimator,
         decomposition: shot.render.free_flight == "decomposition",
-        spectral: if shot.render.spectral == "max" {
-            EventProbabilities::Max
-        } else {
-            EventProbabilities::History
+        chromatic: match shot.render.spectral.as_str() {
+            "max" => ChromaticFlights::Spectral(EventProbabilities::Max),
+            "hero" => ChromaticFlights::HeroMis,
+            _ => ChromaticFlights::Spectral(EventProbabilities::History),
         },
         transmittance: match shot.render.transmittance.as_str() {
             "residual_minorant" => Transmittance::ResidualRatio(Control::Minorant),

@@ -194,12 +194,16 @@ pub(super) fn wavelengths(
     Ok(ExitCode::SUCCESS)
 }
 
+/// How many interleaved slices an equal-time comparison renders each configuration in.
+const EQUAL_TIME_ROUNDS: u32 = 4;
+
 /// A named edit of a shot: one configuration of an equal-time comparison.
 type Config<'a> = (&'a str, &'a dyn Fn(&mut plume_cli::shot::Shot));
 
 /// Renders `shot` progressively for `seconds` under each configuration (a name and an
-/// edit of the shot) and prints its RMSE against `reference` (rendered from `reference_of`)
-/// with firefly statistics, relative to the first configuration at equal time.
+/// edit of the shot), in [`EQUAL_TIME_ROUNDS`] interleaved slices, and prints its RMSE
+/// against `reference` (rendered from `reference_of`) with firefly statistics, relative to
+/// the first configuration at equal time.
 fn equal_time(
     path: &std::path::Path,
     shot: &plume_cli::shot::Shot,
@@ -229,15 +233,29 @@ fn equal_time(
         "configuration", "seconds", "spp", "RMSE", "MSE gain", "p99.9/mean", "max/mean"
     );
     let lum = |p: &[f32; 3]| f64::from(0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]);
+    // Each configuration renders in interleaved slices, so that the shared machine's slow
+    // spells hit every row alike; the slices' films add up (distinct seeds).
+    let mut acc: Vec<Option<(integrator::film::Film, f64)>> = vec![None; configs.len()];
+    for round in 0..EQUAL_TIME_ROUNDS {
+        for ((_, edit), acc) in configs.iter().zip(&mut acc) {
+            let mut s = shot.clone();
+            edit(&mut s);
+            s.render.time_limit = Some(seconds / f64::from(EQUAL_TIME_ROUNDS));
+            s.render.spp = 1;
+            s.render.seed = 1 + u64::from(round);
+            let r = render_film(path, &s, false)?;
+            match acc {
+                Some((film, secs)) => {
+                    film.add(&r.film);
+                    *secs += r.secs;
+                }
+                None => *acc = Some((r.film, r.secs)),
+            }
+        }
+    }
     let mut base = None;
-    for (name, edit) in configs {
-        let mut s = shot.clone();
-        edit(&mut s);
-        s.render.time_limit = Some(seconds);
-        s.render.spp = 1;
-        s.render.seed = 1;
-        let r = render_film(path, &s, false)?;
-        let img = super::film_rgb(&r);
+    for ((name, _), (film, secs)) in configs.iter().zip(acc.into_iter().flatten()) {
+        let img: Vec<[f32; 3]> = (0..film.xyz.len()).map(|i| film.rgb(i)).collect();
         let e = super::rmse(&img, &ref_rgb);
         let b = *base.get_or_insert(e * e);
         let mut l: Vec<f64> = img.iter().map(lum).collect();
@@ -247,8 +265,8 @@ fn equal_time(
         println!(
             "  {:<28} {:>8.2} {:>6} {:>10.5} {:>11.2}x {:>10.2} {:>10.2}",
             name,
-            r.secs,
-            r.film.samples.first().copied().unwrap_or(0),
+            secs,
+            film.samples.first().copied().unwrap_or(0),
             e,
             b / (e * e),
             p999 / mean,
@@ -325,12 +343,16 @@ pub(super) fn chromatic(
             s.render.free_flight = flight.into();
         }
     };
-    let (single, single_dec, history, history_dec, max, hero) = (
+    let (single, single_dec, history, history_dec, max) = (
         with("delta", "history", 1, "delta"),
         with("delta", "history", 1, "decomposition"),
         with("delta", "history", 4, "delta"),
         with("delta", "history", 4, "decomposition"),
         with("delta", "max", 4, "delta"),
+    );
+    let (hero_delta, hero_dec, hero) = (
+        with("delta", "hero", 4, "delta"),
+        with("delta", "hero", 4, "decomposition"),
         with("regular", "history", 4, "delta"),
     );
     equal_time(
@@ -345,6 +367,8 @@ pub(super) fn chromatic(
             ("spectral tracking, history", &history),
             ("spectral + decomposition", &history_dec),
             ("spectral tracking, max", &max),
+            ("hero MIS, delta tracking", &hero_delta),
+            ("hero MIS, decomposition", &hero_dec),
             ("hero MIS, regular tracking", &hero),
         ],
     )?;
