@@ -692,11 +692,14 @@ pub enum ShotError {
 
 impl Shot {
     /// The kd-tree this shot renders `section`'s (placed) `volume` with (and `plume convert
-    /// --kd-shot` stores), built for what its free flights track: per voxel, the strongest
-    /// wavelength's σ_t times the smoke and flame densities (times the section's density
-    /// scale), plus the emission's sampling rate on the flame — rather than the defaults'
-    /// plain sum of the channels at one collision per voxel at the peak. A shot whose
-    /// coefficients do not parse keeps the defaults (the medium's own check reports it).
+    /// --kd-shot` stores), built for what its free flights track: per voxel, σ_t times the
+    /// smoke and flame densities (times the section's density scale), plus the emission's
+    /// sampling rate on the flame — rather than the defaults' plain sum of the channels at
+    /// [`volume_core::walk::DEFAULT_PEAK_COLLISIONS`] per voxel at the peak. σ_t is the
+    /// strongest wavelength's, which spectral tracking's common majorant runs at, or under
+    /// hero-wavelength MIS (`render.spectral = "hero"`) its mean over 360–830 nm, the hero's
+    /// on average. A shot whose coefficients do not parse keeps the defaults (the medium's
+    /// own check reports it).
     pub fn kd_params(
         &self,
         section: &VolumeSection,
@@ -711,7 +714,13 @@ impl Shot {
         ) else {
             return volume_core::walk::KdParams::default();
         };
-        let sigma = sigma_t.range().1 * section.density_scale;
+        let hero = self.render.spectral == "hero" && self.render.tracking == "delta";
+        let sigma_t = if hero {
+            (0..=470).map(|i| sigma_t.at(360.0 + i as f32)).sum::<f32>() / 471.0
+        } else {
+            sigma_t.range().1
+        };
+        let sigma = sigma_t * section.density_scale;
         let rate = self.emission.as_ref().map_or(0.0, |e| e.sampling_rate);
         let weights = [
             sigma * m.smoke_density * edge,

@@ -29,8 +29,8 @@ pub struct KdParams {
     /// Cost of one tentative collision (a density lookup and its arithmetic).
     pub cost_collision: f32,
     /// Expected collisions per cell length per density unit: the σ_t the tree is built for,
-    /// times the voxel size. `None` picks `1 / max`: a cell at the volume's peak mixed
-    /// density holds one expected collision (optical depth 1 per voxel at the peak).
+    /// times the voxel size. `None` picks [`DEFAULT_PEAK_COLLISIONS`]` / max`: a cell at the
+    /// volume's peak mixed density holds that many expected collisions.
     pub sigma: Option<f32>,
     /// The mix whose majorant the topology is optimised for (bounds are stored per channel).
     pub mix: Mix,
@@ -98,6 +98,17 @@ impl Default for KdParams {
         }
     }
 }
+
+/// Expected collisions per voxel at the peak mixed density that a tree built without a σ
+/// ([`KdParams::sigma`] `None`) is optimised for. The shipped shots see more (the smoke 4.5,
+/// the fire about 6 at the flame's peak, the explosion about 3, the fire_hr core 3.2), and
+/// at 4 the cost-optimal tree with `min_leaf` 1 comes within 5–13% of the per-voxel limit on
+/// every frame; but on fire_hr the default `min_leaf` 2 tree then has 46–59 k leaves, which
+/// outgrow the cache and walk at 130–190 ns an interval, and only ties the 4³ grid's cost
+/// (BENCHMARKS.md). Renders and `plume convert
+/// --kd-shot` build for the shot's own rate instead; this default serves assets converted
+/// without a shot and the C ABI.
+pub const DEFAULT_PEAK_COLLISIONS: f32 = 1.0;
 
 pub(crate) const LEAF: u32 = 3;
 pub(crate) const EMPTY_LEAF: u32 = (1 << 30) - 1;
@@ -344,9 +355,11 @@ impl KdTree {
         let extent = cells.tight_box(Mix::SUM);
         let m = cells.mixed_max(params.mix);
         let peak = m.iter().copied().fold(0.0f32, f32::max);
-        let sigma = params
-            .sigma
-            .unwrap_or(if peak > 0.0 { 1.0 / peak } else { 1.0 });
+        let sigma = params.sigma.unwrap_or(if peak > 0.0 {
+            DEFAULT_PEAK_COLLISIONS / peak
+        } else {
+            1.0
+        });
         let w = match params.camera {
             Some(cam) => {
                 let all = cells.cells();

@@ -19,7 +19,7 @@ mod voxel;
 
 pub use dda::GridDda;
 pub use global::GlobalBound;
-pub use kdtree::{CameraFocus, KdParams, KdTree};
+pub use kdtree::{CameraFocus, KdParams, KdTree, DEFAULT_PEAK_COLLISIONS};
 pub use supervoxel::SuperVoxelGrid;
 pub use voxel::{CellSegment, VoxelGrid, VoxelWalk};
 

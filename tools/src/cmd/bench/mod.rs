@@ -197,9 +197,13 @@ pub struct StructuresArgs {
     #[arg(long, value_delimiter = ',', default_value = "1,2,4,8")]
     kd_min_leaf: Vec<i32>,
     /// kd-tree σ values (collisions per cell length per density unit) to compare;
-    /// 0 = auto (1 / peak density).
+    /// 0 = auto (`--peak-collisions` / peak density).
     #[arg(long, value_delimiter = ',', default_value = "0")]
     kd_sigma: Vec<f32>,
+    /// Expected collisions per voxel at the peak density that the cost model prices every
+    /// row at and the auto σ builds for (the kd-tree's default is 1).
+    #[arg(long, default_value_t = volume_core::walk::DEFAULT_PEAK_COLLISIONS)]
+    peak_collisions: f32,
     /// kd-tree collision costs (relative to an interval step) to compare.
     #[arg(long, value_delimiter = ',', default_value = "2")]
     kd_cost_collision: Vec<f32>,

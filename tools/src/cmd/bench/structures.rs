@@ -13,6 +13,9 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
     use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
     use volume_core::{Lookup, Mix};
 
+    if !(a.peak_collisions.is_finite() && a.peak_collisions > 0.0) {
+        return Err("--peak-collisions must be a positive number".into());
+    }
     let lookup = match a.lookup.as_str() {
         "nearest" => Lookup::Nearest,
         "trilinear" => Lookup::Trilinear,
@@ -50,16 +53,19 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
             lines.len(),
             limit
         );
-        // σ of the cost model: the kd-tree's auto choice (1 / peak), so that every row is
-        // priced with the constants the tree was built for.
-        let sigma = KdTree::build(
+        // σ of the cost model: the kd-tree's auto choice (`--peak-collisions` / peak), so
+        // that every row is priced with the constants the tree was built for.
+        let peak = a.peak_collisions / volume_core::walk::DEFAULT_PEAK_COLLISIONS;
+        let auto = KdTree::build(
             &cells,
             KdParams {
                 min_leaf: 64,
                 ..KdParams::default()
             },
         )
-        .sigma() as f64;
+        .sigma()
+            * peak;
+        let sigma = f64::from(auto);
         // Every structure first, then their walks and the collision cost timed in rounds,
         // each round running all of them, best of the rounds: a shared machine's slow
         // spells then hit every row alike instead of whichever ran during one. Each walk is
@@ -90,7 +96,7 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
                     let t = Instant::now();
                     let p = KdParams {
                         min_leaf: m,
-                        sigma: (sigma > 0.0).then_some(sigma),
+                        sigma: Some(if sigma > 0.0 { sigma } else { auto }),
                         cost_collision: cc,
                         ..KdParams::default()
                     };
