@@ -603,6 +603,54 @@ PlumeStatus plume_free_flight(const PlumeVolume *volume,
                               PlumeFlight *out_flight);
 
 /**
+ * Hero-wavelength MIS for a host's chromatic medium, whose extinction is the density times
+ * σ_t(λ) (the null-scattering path integral, Miller, Georgiev & Jarosz 2019): samples a
+ * free flight as `plume_free_flight` does, with `medium->sigma_t` the hero wavelength's
+ * σ_t, and writes to `out_ratios[j]`, for each of the `count` (1–64) extinction scales
+ * `scales[j]` = σ_t(λ_j) / σ_t(hero) (finite, positive), the flight's PDF had the
+ * extinction and majorants been `scales[j]` times the hero's over its PDF as sampled, up
+ * to one factor common to all of them (the largest is 1), which a balance heuristic over
+ * the wavelengths cancels. Multiply a path's throughput and PDF ratio of wavelength j by
+ * `out_ratios[j]` alike (and the throughput by the albedo at a collision); a light then
+ * adds throughput_j · L_j / mean_k ratio_k.
+ *
+ * # Safety
+ * As `plume_free_flight`; `scales` and `out_ratios` are NULL or hold `count` floats.
+ */
+PlumeStatus plume_free_flight_spectral(const PlumeVolume *volume,
+                                       uint32_t structure,
+                                       uint32_t tracker,
+                                       const PlumeMedium *medium,
+                                       const PlumeRay *ray,
+                                       PlumeRandom *random,
+                                       const float *scales,
+                                       uint32_t count,
+                                       PlumeFlight *out_flight,
+                                       float *out_ratios);
+
+/**
+ * The shadow rays of `plume_free_flight_spectral`'s hero-wavelength MIS: ratio tracking at
+ * the hero's rate (`medium->sigma_t`) along `ray` over `[t_min, t_max]`. Writes the hero's
+ * ratio-tracking product Π(1 − μ/μ̄) to `out_product` and, as `plume_free_flight_spectral`
+ * does, its tentative collisions' PDF ratios for the `count` scales to `out_ratios`.
+ * Wavelength j's light through the ray is throughput_j · product · ratios[j] · L_j over
+ * mean_k (path ratio_k · ratios[k]): the path and its shadow ray are one sample of the
+ * balance heuristic.
+ *
+ * # Safety
+ * As `plume_free_flight_spectral`; `out_product` is NULL or valid.
+ */
+PlumeStatus plume_transmittance_spectral(const PlumeVolume *volume,
+                                         uint32_t structure,
+                                         const PlumeMedium *medium,
+                                         const PlumeRay *ray,
+                                         PlumeRandom *random,
+                                         const float *scales,
+                                         uint32_t count,
+                                         float *out_product,
+                                         float *out_ratios);
+
+/**
  * Estimates the transmittance along `ray` over `[t_min, t_max]` with `estimator` (a
  * `PlumeEstimator`) over `structure`'s majorants; unbiased.
  *

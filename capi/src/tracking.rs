@@ -4,8 +4,8 @@
 
 use integrator::rng::{Pcg32, Random};
 use integrator::track::{
-    decomposition_tracking_in, delta_tracking_in, residual_ratio_tracking_in, track_length_in,
-    Control, Extinction, SingleRay,
+    decomposition_tracking_in, delta_tracking_in, hero_ratio_tracking_in,
+    residual_ratio_tracking_in, track_length_in, Control, Extinction, Flight, SingleRay,
 };
 
 use volume_core::walk::Structure;
@@ -258,23 +258,144 @@ pub unsafe extern "C" fn plume_free_flight(
 ) -> PlumeStatus {
     guard("plume_free_flight", || {
         let o = out(out_flight, "out_flight")?;
-        *o = with_ray_medium(volume, structure, medium, ray, random, |rm, r, src| {
-            let f = match tracker {
-                0 => delta_tracking_in(rm, r.t_min, r.t_max, src),
-                1 => decomposition_tracking_in(rm, r.t_min, r.t_max, src),
-                t => {
-                    return Err(Error::invalid(format!(
-                        "tracker: no tracker {t} (0 delta, 1 decomposition)"
-                    )))
-                }
-            };
-            Ok(PlumeFlight {
-                collided: f.t.is_some() as u32,
-                t: f.t.unwrap_or(r.t_max),
-                lookups: f.lookups,
-                null_collisions: f.null_collisions,
-            })
-        })?;
+        *o = sample_flight(volume, structure, tracker, medium, ray, random)?.1;
+        Ok(())
+    })
+}
+
+/// `plume_free_flight`'s flight, and as the ABI reports it.
+///
+/// # Safety
+/// As `plume_free_flight`.
+unsafe fn sample_flight(
+    volume: *const PlumeVolume,
+    structure: u32,
+    tracker: u32,
+    medium: *const PlumeMedium,
+    ray: *const PlumeRay,
+    random: *mut PlumeRandom,
+) -> Result<(Flight, PlumeFlight)> {
+    with_ray_medium(volume, structure, medium, ray, random, |rm, r, src| {
+        let f = match tracker {
+            0 => delta_tracking_in(rm, r.t_min, r.t_max, src),
+            1 => decomposition_tracking_in(rm, r.t_min, r.t_max, src),
+            t => {
+                return Err(Error::invalid(format!(
+                    "tracker: no tracker {t} (0 delta, 1 decomposition)"
+                )))
+            }
+        };
+        let reported = PlumeFlight {
+            collided: f.t.is_some() as u32,
+            t: f.t.unwrap_or(r.t_max),
+            lookups: f.lookups,
+            null_collisions: f.null_collisions,
+        };
+        Ok((f, reported))
+    })
+}
+
+/// The wavelengths' extinction scales of a spectral call: `count` values at `scales`, each
+/// finite and positive, and the `count` outputs at `out_ratios`.
+///
+/// # Safety
+/// `scales` and `out_ratios` are NULL or hold `count` floats.
+unsafe fn spectral_args<'a>(
+    scales: *const f32,
+    count: u32,
+    out_ratios: *mut f32,
+) -> Result<(&'a [f32], &'a mut [f32])> {
+    if scales.is_null() {
+        return Err(Error::null("scales"));
+    }
+    if out_ratios.is_null() {
+        return Err(Error::null("out_ratios"));
+    }
+    if count == 0 || count > 64 {
+        return Err(Error::invalid(format!("count = {count} must be 1 to 64")));
+    }
+    let s = std::slice::from_raw_parts(scales, count as usize);
+    if let Some(i) = s.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
+        return Err(Error::invalid(format!(
+            "scales[{i}] = {} must be finite and positive",
+            s[i]
+        )));
+    }
+    Ok((
+        s,
+        std::slice::from_raw_parts_mut(out_ratios, count as usize),
+    ))
+}
+
+/// Hero-wavelength MIS for a host's chromatic medium, whose extinction is the density times
+/// σ_t(λ) (the null-scattering path integral, Miller, Georgiev & Jarosz 2019): samples a
+/// free flight as `plume_free_flight` does, with `medium->sigma_t` the hero wavelength's
+/// σ_t, and writes to `out_ratios[j]`, for each of the `count` (1–64) extinction scales
+/// `scales[j]` = σ_t(λ_j) / σ_t(hero) (finite, positive), the flight's PDF had the
+/// extinction and majorants been `scales[j]` times the hero's over its PDF as sampled, up
+/// to one factor common to all of them (the largest is 1), which a balance heuristic over
+/// the wavelengths cancels. Multiply a path's throughput and PDF ratio of wavelength j by
+/// `out_ratios[j]` alike (and the throughput by the albedo at a collision); a light then
+/// adds throughput_j · L_j / mean_k ratio_k.
+///
+/// # Safety
+/// As `plume_free_flight`; `scales` and `out_ratios` are NULL or hold `count` floats.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn plume_free_flight_spectral(
+    volume: *const PlumeVolume,
+    structure: u32,
+    tracker: u32,
+    medium: *const PlumeMedium,
+    ray: *const PlumeRay,
+    random: *mut PlumeRandom,
+    scales: *const f32,
+    count: u32,
+    out_flight: *mut PlumeFlight,
+    out_ratios: *mut f32,
+) -> PlumeStatus {
+    guard("plume_free_flight_spectral", || {
+        let o = out(out_flight, "out_flight")?;
+        let (scales, ratios) = spectral_args(scales, count, out_ratios)?;
+        let (f, reported) = sample_flight(volume, structure, tracker, medium, ray, random)?;
+        f.rescaled_pdf_ratios(scales, ratios);
+        *o = reported;
+        Ok(())
+    })
+}
+
+/// The shadow rays of `plume_free_flight_spectral`'s hero-wavelength MIS: ratio tracking at
+/// the hero's rate (`medium->sigma_t`) along `ray` over `[t_min, t_max]`. Writes the hero's
+/// ratio-tracking product Π(1 − μ/μ̄) to `out_product` and, as `plume_free_flight_spectral`
+/// does, its tentative collisions' PDF ratios for the `count` scales to `out_ratios`.
+/// Wavelength j's light through the ray is throughput_j · product · ratios[j] · L_j over
+/// mean_k (path ratio_k · ratios[k]): the path and its shadow ray are one sample of the
+/// balance heuristic.
+///
+/// # Safety
+/// As `plume_free_flight_spectral`; `out_product` is NULL or valid.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn plume_transmittance_spectral(
+    volume: *const PlumeVolume,
+    structure: u32,
+    medium: *const PlumeMedium,
+    ray: *const PlumeRay,
+    random: *mut PlumeRandom,
+    scales: *const f32,
+    count: u32,
+    out_product: *mut f32,
+    out_ratios: *mut f32,
+) -> PlumeStatus {
+    guard("plume_transmittance_spectral", || {
+        let o = out(out_product, "out_product")?;
+        let (scales, ratios) = spectral_args(scales, count, out_ratios)?;
+        let (product, f): (f32, Flight) =
+            with_ray_medium(volume, structure, medium, ray, random, |rm, r, src| {
+                Ok(hero_ratio_tracking_in(rm, r.t_min, r.t_max, src))
+            })?;
+        f.rescaled_pdf_ratios(scales, ratios);
+        *o = product;
         Ok(())
     })
 }

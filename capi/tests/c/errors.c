@@ -130,6 +130,29 @@ int main(int argc, char **argv) {
     EXPECT(plume_free_flight(v, 2, 0, &medium, &ray, NULL, &f), PLUME_STATUS_NULL_ARGUMENT, "random");
     EXPECT(plume_transmittance(v, 2, 9, &medium, &ray, &rng, &e), PLUME_STATUS_INVALID_ARGUMENT, "estimator");
     EXPECT(plume_transmittance(v, 2, 0, &medium, &nan_ray, &rng, &e), PLUME_STATUS_INVALID_ARGUMENT, "ray");
+    /* Hero-wavelength MIS: the scales and their outputs. */
+    float scales[3] = {1.0f, 0.5f, 2.0f}, bad_scales[3] = {1.0f, 0.0f, 2.0f}, ratios[3], product;
+    EXPECT(plume_free_flight_spectral(v, 2, 0, &medium, &ray, &rng, NULL, 3, &f, ratios), PLUME_STATUS_NULL_ARGUMENT,
+           "scales");
+    EXPECT(plume_free_flight_spectral(v, 2, 0, &medium, &ray, &rng, scales, 3, &f, NULL), PLUME_STATUS_NULL_ARGUMENT,
+           "out_ratios");
+    EXPECT(plume_free_flight_spectral(v, 2, 0, &medium, &ray, &rng, scales, 0, &f, ratios),
+           PLUME_STATUS_INVALID_ARGUMENT, "count");
+    EXPECT(plume_free_flight_spectral(v, 2, 0, &medium, &ray, &rng, bad_scales, 3, &f, ratios),
+           PLUME_STATUS_INVALID_ARGUMENT, "scales[1]");
+    EXPECT(plume_free_flight_spectral(v, 2, 7, &medium, &ray, &rng, scales, 3, &f, ratios),
+           PLUME_STATUS_INVALID_ARGUMENT, "tracker");
+    EXPECT(plume_transmittance_spectral(v, 2, &medium, &ray, &rng, scales, 3, NULL, ratios),
+           PLUME_STATUS_NULL_ARGUMENT, "out_product");
+    EXPECT(plume_transmittance_spectral(v, 2, &medium, &nan_ray, &rng, scales, 3, &product, ratios),
+           PLUME_STATUS_INVALID_ARGUMENT, "ray");
+    EXPECT(plume_free_flight_spectral(v, 2, 0, &medium, &ray, &rng, scales, 3, &f, ratios), PLUME_STATUS_OK, NULL);
+    EXPECT(plume_transmittance_spectral(v, 2, &medium, &ray, &rng, scales, 3, &product, ratios), PLUME_STATUS_OK,
+           NULL);
+    if (!(product >= 0.0f && product <= 1.0f) || !(ratios[0] > 0.0f && ratios[0] <= 1.0f)) {
+        fprintf(stderr, "errors: spectral transmittance %g, ratio %g\n", product, ratios[0]);
+        ++g_failures;
+    }
     unsigned draws = 0;
     PlumeRandom host = {bad_random, &draws, 0, 0};
     EXPECT(plume_transmittance(v, 2, 0, &medium, &ray, &host, &e), PLUME_STATUS_OK, NULL);

@@ -60,9 +60,21 @@ impl Flight {
     /// all (which a balance heuristic over them cancels): the largest is 1, so nothing
     /// overflows.
     pub fn pdf_ratios<const N: usize>(&self, sigma: &[f32; N], hero: f32) -> [f32; N] {
-        let l = sigma.map(|s| self.rescaled_log_pdf(s / hero));
-        let top = l.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
-        l.map(|v| (v - top).exp())
+        let mut out = [0.0; N];
+        self.rescaled_pdf_ratios(&sigma.map(|s| s / hero), &mut out);
+        out
+    }
+
+    /// [`Flight::pdf_ratios`] for extinction scales `scales` (each wavelength's σ_t over the
+    /// one sampled with), written to `out` (as many as both hold).
+    pub fn rescaled_pdf_ratios(&self, scales: &[f32], out: &mut [f32]) {
+        for (o, &s) in out.iter_mut().zip(scales) {
+            *o = self.rescaled_log_pdf(s);
+        }
+        let top = out.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+        for o in out.iter_mut() {
+            *o = (*o - top).exp();
+        }
     }
 }
 
