@@ -89,10 +89,20 @@ impl Coefficient {
 
     /// The smallest and largest value it takes over 360–830 nm.
     pub fn range(&self) -> (f32, f32) {
-        (0..=470).fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), i| {
-            let v = self.at(360.0 + i as f32);
-            (lo.min(v), hi.max(v))
-        })
+        self.samples()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    }
+
+    /// Its mean over 360–830 nm, the range hero wavelengths are drawn from.
+    pub fn mean(&self) -> f32 {
+        self.samples().sum::<f32>() / 471.0
+    }
+
+    /// Its values at every nanometre of 360–830 nm.
+    fn samples(&self) -> impl Iterator<Item = f32> + '_ {
+        (0..=470).map(|i| self.at(360.0 + i as f32))
     }
 }
 

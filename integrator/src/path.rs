@@ -499,7 +499,9 @@ impl<const N: usize> Coefficients<N> {
     /// over the hero's, `p_j / p_h`, up to one factor common to all (which the estimator's
     /// `β_j / mean_k r_k` cancels).
     fn null_scattering_ratio(&self, f: &Flight) -> Spectrum<N> {
-        f.pdf_ratios(&self.sigma_t, self.sigma_t[0])
+        let mut q = [0.0; N];
+        f.rescaled_pdf_ratios(&self.sigma_t.map(|s| s / self.sigma_t[0]), &mut q);
+        q
     }
 }
 
@@ -1033,8 +1035,8 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         if depth >= settings.rr_depth {
             // The largest wavelength's throughput, or under hero-wavelength MIS with delta
             // tracking the mean: there a deep path's one live wavelength carries up to N
-            // times its weight, and the largest kept such paths alive for more lookups
-            // than their error repaid (BENCHMARKS.md).
+            // times its weight, and the largest kept such paths alive for 18% more lookups
+            // and 4% lower error per sample, no gain at equal time (BENCHMARKS.md).
             let q = if hero_nulls {
                 thr.iter().sum::<f32>() / N as f32
             } else {

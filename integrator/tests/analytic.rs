@@ -90,7 +90,8 @@ fn hero_ratio_tracking_weighs_every_wavelength_to_its_own_slab_transmittance() {
             let ext = Extinction::new(&v, Mix::DENSITY, sigma[h]);
             let m = integrator::track::SingleRay::new(&kd, &ext, &wr);
             let (product, f) = hero_ratio_tracking_in(&m, 0.0, f32::INFINITY, &mut rng);
-            let q = f.pdf_ratios(&sigma, sigma[h]);
+            let mut q = [0.0f32; 4];
+            f.rescaled_pdf_ratios(&sigma.map(|s| s / sigma[h]), &mut q);
             f64::from(product * q[j] / (q.iter().sum::<f32>() / 4.0))
         });
         assert!(

@@ -128,6 +128,48 @@ fn a_kd_tree_converted_for_a_shot_is_fitted_to_its_look() {
             && num(&f["majorant_overhead"]) < num(&p["majorant_overhead"]),
         "fitted {f}, plain {p}"
     );
+    // A chromatic shot: spectral tracking's flights run at the strongest wavelength's σ_t
+    // (140 m⁻¹), hero-wavelength MIS's at the hero's, on average the mean over 360–830 nm
+    // of the table (constant beyond its ends): the tree is fitted to that rate.
+    let table = [
+        (400.0, 140.0),
+        (450.0, 110.0),
+        (500.0, 80.0),
+        (550.0, 50.0),
+        (600.0, 28.0),
+        (650.0, 18.0),
+        (700.0, 12.0),
+    ];
+    let inner: f64 = table
+        .windows(2)
+        .map(|w| (w[1].0 - w[0].0) * (w[0].1 + w[1].1) / 2.0)
+        .sum();
+    let mean = (40.0 * 140.0 + inner + 130.0 * 12.0) / 470.0;
+    let chromatic = std::fs::read_to_string(data().join("shots/chromatic.toml"))
+        .expect("chromatic shot")
+        .replace("../smoke/", &format!("{}/", data().join("smoke").display()));
+    assert!(chromatic.contains("spectral = \"hero\""), "{chromatic}");
+    for (spectral, sigma) in [("hero", mean), ("history", 140.0)] {
+        let shot = dir.join(format!("chromatic_{spectral}.toml"));
+        std::fs::write(
+            &shot,
+            chromatic.replace("spectral = \"hero\"", &format!("spectral = \"{spectral}\"")),
+        )
+        .expect("shot");
+        let out = dir.join(format!("chromatic_{spectral}.plume"));
+        let r = convert(
+            "smoke/fluid_data_0020.vdb",
+            &out,
+            &["--kd-shot", shot.to_str().expect("utf-8")],
+        );
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let got = num(&kd(&stats_json(&out))["kd"]["mix"][0]);
+        let want = sigma * 0.078125;
+        assert!(
+            (got - want).abs() < 2e-3 * want,
+            "{spectral}: density weight {got}, want {want}"
+        );
+    }
     // Bad uses name the option.
     let r = convert(
         "fire/fluid_data_0024.vdb",

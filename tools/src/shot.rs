@@ -716,7 +716,7 @@ impl Shot {
         };
         let hero = self.render.spectral == "hero" && self.render.tracking == "delta";
         let sigma_t = if hero {
-            (0..=470).map(|i| sigma_t.at(360.0 + i as f32)).sum::<f32>() / 471.0
+            sigma_t.mean()
         } else {
             sigma_t.range().1
         };

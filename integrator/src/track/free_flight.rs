@@ -55,18 +55,10 @@ impl Flight {
         collisions - (s - 1.0) * self.majorant_depth
     }
 
-    /// [`Flight::rescaled_log_pdf`] as PDF ratios for extinctions `sigma` (a path's
-    /// wavelengths) of a flight sampled with extinction `hero`, up to one factor common to
-    /// all (which a balance heuristic over them cancels): the largest is 1, so nothing
-    /// overflows.
-    pub fn pdf_ratios<const N: usize>(&self, sigma: &[f32; N], hero: f32) -> [f32; N] {
-        let mut out = [0.0; N];
-        self.rescaled_pdf_ratios(&sigma.map(|s| s / hero), &mut out);
-        out
-    }
-
-    /// [`Flight::pdf_ratios`] for extinction scales `scales` (each wavelength's σ_t over the
-    /// one sampled with), written to `out` (as many as both hold).
+    /// [`Flight::rescaled_log_pdf`] as PDF ratios for extinction scales `scales` (each
+    /// wavelength's σ_t over the one sampled with), written to `out` (as many as both hold),
+    /// up to one factor common to all (which a balance heuristic over them cancels): the
+    /// largest is 1, so nothing overflows.
     pub fn rescaled_pdf_ratios(&self, scales: &[f32], out: &mut [f32]) {
         for (o, &s) in out.iter_mut().zip(scales) {
             *o = self.rescaled_log_pdf(s);

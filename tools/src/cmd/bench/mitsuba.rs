@@ -241,7 +241,7 @@ pub(super) fn mitsuba(a: &MitsubaArgs<'_>) -> Result<ExitCode, CmdError> {
         false,
         Some(volume.clone()),
     )?;
-    let ref_rgb = film_rgb(&reference);
+    let ref_rgb = film_rgb(&reference.film);
     println!(
         "  reference: {:.1} s, {:.1} CPU s",
         reference.secs, reference.cpu_secs
@@ -273,7 +273,7 @@ pub(super) fn mitsuba(a: &MitsubaArgs<'_>) -> Result<ExitCode, CmdError> {
             false,
             Some(volume.clone()),
         )?;
-        let img = film_rgb(&r);
+        let img = film_rgb(&r.film);
         let e = rmse(&img, &ref_rgb);
         let score = e * r.cpu_secs.sqrt();
         println!(
@@ -296,12 +296,15 @@ pub(super) fn mitsuba(a: &MitsubaArgs<'_>) -> Result<ExitCode, CmdError> {
     // Agreement: Mitsuba's mean over two seeds against the reference, per 16×16 block, with
     // the noise of both estimated from second renders with other seeds.
     let (m2, _) = run_mitsuba(a, &scene_path, 2)?;
-    let p2 = film_rgb(&render_film_with(
-        a.shot,
-        &with("delta", "kdtree", a.spp, 2),
-        false,
-        Some(volume.clone()),
-    )?);
+    let p2 = film_rgb(
+        &render_film_with(
+            a.shot,
+            &with("delta", "kdtree", a.spp, 2),
+            false,
+            Some(volume.clone()),
+        )?
+        .film,
+    );
     let p1 = &plume_runs[1].0;
     let (w, h) = (c.width as usize, c.height as usize);
     let ref_scale = f64::from(a.spp) / f64::from(a.reference_spp);

@@ -233,8 +233,8 @@ fn colour_rmse(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
 }
 
 /// A render's pixels in linear sRGB.
-fn film_rgb(r: &crate::cmd::render::Rendered) -> Vec<[f32; 3]> {
-    (0..r.film.xyz.len()).map(|i| r.film.rgb(i)).collect()
+fn film_rgb(film: &integrator::film::Film) -> Vec<[f32; 3]> {
+    (0..film.xyz.len()).map(|i| film.rgb(i)).collect()
 }
 
 pub fn run(b: &Bench) -> Result<ExitCode, CmdError> {

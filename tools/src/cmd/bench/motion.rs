@@ -90,7 +90,7 @@ pub(super) fn motion(
             s.render.spp = (truth_spp / truth_states).max(1);
             s.render.seed = 1000 + u64::from(k);
             let r = render_film_with(path, &s, false, Some(v))?;
-            let img = super::film_rgb(&r);
+            let img = super::film_rgb(&r.film);
             let acc = truth.get_or_insert_with(|| vec![[0.0; 3]; img.len()]);
             for (a, p) in acc.iter_mut().zip(&img) {
                 for c in 0..3 {
@@ -117,7 +117,7 @@ pub(super) fn motion(
                 }
             }
             let r = render_film(path, &s, false)?;
-            Ok((r.secs, super::rmse(&super::film_rgb(&r), &truth)))
+            Ok((r.secs, super::rmse(&super::film_rgb(&r.film), &truth)))
         };
         let (ts, es) = run(None)?;
         let (te, ee) = run(Some("eulerian"))?;

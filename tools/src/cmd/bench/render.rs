@@ -34,7 +34,7 @@ pub(super) fn render_efficiency(
         s
     };
     let reference = render_film(path, &with("delta", "kdtree", reference_spp, 1000), false)?;
-    let ref_rgb = super::film_rgb(&reference);
+    let ref_rgb = super::film_rgb(&reference.film);
     println!(
         "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (delta, kd-tree; {:.1} s); {} threads",
         path.display(),
@@ -59,7 +59,7 @@ pub(super) fn render_efficiency(
             continue; // emission is gathered by delta tracking only
         }
         let r = render_film(path, &with(tracking, structure, spp, 1), false)?;
-        let rmse = super::rmse(&super::film_rgb(&r), &ref_rgb);
+        let rmse = super::rmse(&super::film_rgb(&r.film), &ref_rgb);
         let score = rmse * r.secs.sqrt();
         let b = *base.get_or_insert(score);
         let paths = r.stats.paths.max(1) as f64;
@@ -156,7 +156,7 @@ pub(super) fn wavelengths(
         s
     };
     let reference = render_film(path, &with(8, reference_spp, 1000), false)?;
-    let ref_rgb = super::film_rgb(&reference);
+    let ref_rgb = super::film_rgb(&reference.film);
     println!(
         "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (N = 8); {} threads, fastest of {repeat}",
         path.display(),
@@ -178,7 +178,7 @@ pub(super) fn wavelengths(
             }
         }
         let r = best.ok_or("no render")?;
-        let img = super::film_rgb(&r);
+        let img = super::film_rgb(&r.film);
         let b = *base.get_or_insert(r.cpu_secs);
         let e = super::rmse(&img, &ref_rgb);
         println!(
@@ -219,7 +219,7 @@ fn equal_time(
     r.render.seed = 1000;
     r.render.time_limit = None;
     let reference = render_film(path, &r, false)?;
-    let ref_rgb = super::film_rgb(&reference);
+    let ref_rgb = super::film_rgb(&reference.film);
     println!(
         "{}: {}x{}, {seconds} s each against a {reference_spp}-spp reference ({:.1} s); {} threads",
         path.display(),
@@ -255,7 +255,7 @@ fn equal_time(
     }
     let mut base = None;
     for ((name, _), (film, secs)) in configs.iter().zip(acc.into_iter().flatten()) {
-        let img: Vec<[f32; 3]> = (0..film.xyz.len()).map(|i| film.rgb(i)).collect();
+        let img = super::film_rgb(&film);
         let e = super::rmse(&img, &ref_rgb);
         let b = *base.get_or_insert(e * e);
         let mut l: Vec<f64> = img.iter().map(lum).collect();

@@ -55,7 +55,7 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
         );
         // σ of the cost model: the kd-tree's auto choice (`--peak-collisions` / peak), so
         // that every row is priced with the constants the tree was built for.
-        let peak = a.peak_collisions / volume_core::walk::DEFAULT_PEAK_COLLISIONS;
+        let scale = a.peak_collisions / volume_core::walk::DEFAULT_PEAK_COLLISIONS;
         let auto = KdTree::build(
             &cells,
             KdParams {
@@ -64,7 +64,7 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
             },
         )
         .sigma()
-            * peak;
+            * scale;
         let sigma = f64::from(auto);
         // Every structure first, then their walks and the collision cost timed in rounds,
         // each round running all of them, best of the rounds: a shared machine's slow
