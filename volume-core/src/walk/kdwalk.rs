@@ -21,7 +21,7 @@
 //! half-open cells have it). Each step enters a leaf beyond a face crossed forward, so a
 //! walk ends; rounding can only make a leaf's interval empty, never repeat it.
 
-use crate::bounds::{mixed, mixed_mean, Bounds};
+use crate::bounds::Bounds;
 use crate::space::{CellBox, WalkRay};
 use crate::volume::Mix;
 
@@ -39,16 +39,26 @@ struct WalkNode {
     meta: u32,
 }
 
-/// One leaf (empty ones included: the walk crosses them) with its box and face links.
+/// A link whose target is a leaf: the rope-leaf index, tagged, so that the walk goes
+/// straight to it without reading the node (one dependent load less a step).
+const LEAF_LINK: u32 = 1 << 31;
+
+/// One leaf (empty ones included: the walk crosses them) with its box and face links:
+/// exactly one cache line, so a step of the walk touches one line of leaf data (the
+/// leaf's means, read only for intervals handed out, live apart in [`Ropes::means`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
 struct RopeLeaf {
-    /// The leaf's bounds (zero for an empty leaf).
-    bounds: Bounds,
-    /// Per axis and side (`2·axis + 1` for the upper face): the node beyond, or `NONE`.
+    /// Per axis and side (`2·axis + 1` for the upper face): the node beyond (or, tagged
+    /// with [`LEAF_LINK`], the leaf), or `NONE`.
     next: [u32; 6],
     /// Box faces relative to the extent's minimum: `faces[0]` the minimum corner,
     /// `faces[1]` the maximum, in cells.
     faces: [[f32; 3]; 2],
+    /// Per channel, the leaf's majorant (zero for an empty leaf).
+    max: [f32; 2],
+    /// Per channel, the leaf's minorant.
+    min: [f32; 2],
 }
 
 /// The kd-tree's traversal links, derived from its nodes (never stored in an asset).
@@ -58,6 +68,8 @@ pub(crate) struct Ropes {
     origin: glam::Vec3,
     nodes: Vec<WalkNode>,
     leaves: Vec<RopeLeaf>,
+    /// Per rope leaf, each channel's mean (the control residual ratio tracking uses).
+    means: Vec<[f32; 2]>,
     /// Where a walk starts its first descent: per block of `ENTRY`³ cells of the extent,
     /// the deepest node holding the block grown by one cell on every side, so that the
     /// start point, however it rounds, lies inside it. Tracking restarts a walk at every
@@ -83,6 +95,7 @@ impl Ropes {
             nodes.len()
         ];
         let mut leaves = Vec::new();
+        let mut means = Vec::new();
         // Per rope leaf, its box relative to the extent (for the links below).
         let mut boxes = Vec::new();
         let rel = |b: CellBox| CellBox {
@@ -100,8 +113,10 @@ impl Ropes {
                 leaves.push(RopeLeaf {
                     faces: [b.min.as_vec3().to_array(), b.max.as_vec3().to_array()],
                     next: [NONE; 6],
-                    bounds,
+                    max: [bounds[0].max, bounds[1].max],
+                    min: [bounds[0].min, bounds[1].min],
                 });
+                means.push([bounds[0].mean, bounds[1].mean]);
                 boxes.push(b);
                 WalkNode {
                     split: 0.0,
@@ -120,6 +135,7 @@ impl Ropes {
             origin: origin.as_vec3(),
             nodes: walk_nodes,
             leaves,
+            means,
             entry: Vec::new(),
             entry_dims: entry_dims.max(glam::IVec3::ZERO),
         };
@@ -157,7 +173,8 @@ impl Ropes {
                         region.max[a] = b.min[a];
                         region.min[a] = b.min[a] - 1;
                     }
-                    ropes.leaves[i].next[2 * a + usize::from(upper)] = ropes.deepest(&region);
+                    ropes.leaves[i].next[2 * a + usize::from(upper)] =
+                        ropes.link(ropes.deepest(&region));
                 }
             }
         }
@@ -177,6 +194,14 @@ impl Ropes {
             .get(((c.x * d.y + c.y) * d.z + c.z) as usize)
             .copied()
             .unwrap_or(0)
+    }
+
+    /// The link to node `n`: the leaf itself, tagged, when `n` is a leaf.
+    fn link(&self, n: u32) -> u32 {
+        match self.nodes.get(n as usize) {
+            Some(node) if node.meta & 3 == LEAF => LEAF_LINK | (node.meta >> 2),
+            _ => n,
+        }
     }
 
     /// The deepest node whose box holds all of `region` (relative to the extent).
@@ -233,6 +258,9 @@ impl KdWalk<'_> {
     /// [`Iterator::next`] checks every leaf this picks.
     #[inline(always)]
     fn locate(&self, mut node: u32, t: f32) -> u32 {
+        if node & LEAF_LINK != 0 {
+            return node & !LEAF_LINK;
+        }
         let p = self.point(t).to_array();
         loop {
             let Some(n) = self.ropes.nodes.get(node as usize) else {
@@ -317,14 +345,21 @@ impl Iterator for KdWalk<'_> {
                 l.next[2 * axis + usize::from(self.up[axis])]
             };
             if t1 > t0 {
-                let (majorant, minorant) = mixed(&l.bounds, self.mix);
+                let w = self.mix.weights;
+                let majorant = w[0] * l.max[0] + w[1] * l.max[1];
                 if majorant > 0.0 {
+                    let mean = self
+                        .ropes
+                        .means
+                        .get(leaf as usize)
+                        .copied()
+                        .unwrap_or([0.0; 2]);
                     return Some(Interval {
                         t0,
                         t1,
                         majorant,
-                        minorant,
-                        mean: mixed_mean(&l.bounds, self.mix),
+                        minorant: w[0] * l.min[0] + w[1] * l.min[1],
+                        mean: w[0] * mean[0] + w[1] * mean[1],
                     });
                 }
             }
