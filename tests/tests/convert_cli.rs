@@ -98,8 +98,8 @@ fn a_kd_tree_converted_for_a_shot_is_fitted_to_its_look() {
     // voxel, as `plume render` builds it from a .vdb: smoke σ_t 150 m⁻¹ × density 1 × the
     // 0.078125 m voxel = 11.72 per density unit, flame 0 × 150 + the emission's sampling
     // rate 80 → 6.25 per flame unit, σ 1 (stats reports it). Without it, the defaults:
-    // mix 1, 1 and σ = 1 / peak. The fitted tree is another tree, and tighter (the shot's
-    // smoke is thicker than one collision per voxel at the peak).
+    // mix 1, 1 and σ = 3 / peak. The fitted tree is another tree, and tighter (the shot's
+    // smoke is thicker than three collisions per voxel at the peak).
     let dir = tmp("kdshot");
     let (plain, fitted) = (dir.join("plain.plume"), dir.join("fitted.plume"));
     let shot = data().join("shots/fire.toml");

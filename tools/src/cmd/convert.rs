@@ -63,7 +63,8 @@ pub struct Args {
     /// 1.3–2×; BENCHMARKS.md).
     #[arg(long, default_value_t = volume_core::walk::KdParams::default().cost_collision)]
     pub kd_cost_collision: f32,
-    /// kd-tree σ: collisions per cell per density unit; default 1 / peak density.
+    /// kd-tree σ: collisions per cell per density unit; default 3 / peak density
+    /// (`DEFAULT_PEAK_COLLISIONS`: three expected collisions per voxel at the peak).
     #[arg(long)]
     pub kd_sigma: Option<f32>,
     /// Fit the kd-tree to a shot's look, as `plume render` does for `.vdb` files: its

@@ -100,15 +100,17 @@ impl Default for KdParams {
 }
 
 /// Expected collisions per voxel at the peak mixed density that a tree built without a σ
-/// ([`KdParams::sigma`] `None`) is optimised for. The shipped shots see more (the smoke 4.5,
-/// the fire about 6 at the flame's peak, the explosion about 3, the fire_hr core 3.2), and
-/// at 4 the cost-optimal tree with `min_leaf` 1 comes within 5–13% of the per-voxel limit on
-/// every frame; but on fire_hr the default `min_leaf` 2 tree then has 46–59 k leaves, which
-/// outgrow the cache and walk at 130–190 ns an interval, and only ties the 4³ grid's cost
-/// (BENCHMARKS.md). Renders and `plume convert
-/// --kd-shot` build for the shot's own rate instead; this default serves assets converted
-/// without a shot and the C ABI.
-pub const DEFAULT_PEAK_COLLISIONS: f32 = 1.0;
+/// ([`KdParams::sigma`] `None`) is optimised for: the thin end of what the shipped shots
+/// see (the explosion about 3, the fire_hr core 3.2, the smoke 4.5, the fire about 6 at the
+/// flame's peak). At 3 the cost-optimal tree with `min_leaf` 1 comes within 7–20% of the
+/// per-voxel limit on every shipped frame, and the default tree is the cheapest structure
+/// on every frame by the cost model (measured constants × intervals and collisions) and on
+/// the small frames by 16–33% with timed walks; on fire_hr its 38–48 k leaves outgrow the
+/// 2 MB L2 and its timed cost ties the 4³ grid's on frame 28 (BENCHMARKS.md). At 1 (the
+/// value before) the tree was 28–50% above the limit and no cheaper on fire_hr. Renders and
+/// `plume convert --kd-shot` build for the shot's own rate instead; this default serves
+/// assets converted without a shot and the C ABI.
+pub const DEFAULT_PEAK_COLLISIONS: f32 = 3.0;
 
 pub(crate) const LEAF: u32 = 3;
 pub(crate) const EMPTY_LEAF: u32 = (1 << 30) - 1;

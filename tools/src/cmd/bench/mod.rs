@@ -201,7 +201,7 @@ pub struct StructuresArgs {
     #[arg(long, value_delimiter = ',', default_value = "0")]
     kd_sigma: Vec<f32>,
     /// Expected collisions per voxel at the peak density that the cost model prices every
-    /// row at and the auto σ builds for (the kd-tree's default is 1).
+    /// row at and the auto σ builds for (the kd-tree's default).
     #[arg(long, default_value_t = volume_core::walk::DEFAULT_PEAK_COLLISIONS)]
     peak_collisions: f32,
     /// kd-tree collision costs (relative to an interval step) to compare.

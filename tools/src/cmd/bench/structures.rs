@@ -133,7 +133,7 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
             c_col * 1e9
         );
         println!(
-            "  {:<24} {:>7} {:>9} {:>9} {:>8} {:>9} {:>9} {:>8}",
+            "  {:<24} {:>7} {:>9} {:>9} {:>8} {:>9} {:>9} {:>9} {:>8}",
             "structure",
             "leaves",
             "overhead",
@@ -141,15 +141,22 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
             "control",
             "walk ns",
             "cost ns",
+            "model ns",
             "build s"
         );
         for ((name, leaves, s, secs), w) in rows.iter().zip(&walk) {
             let st = walk_stats(s, &lines, &depths, mix);
             // Expected cost per ray: this structure's own measured walk (all its intervals,
             // no lookups) plus tentative collisions σ ∫ majorant at the measured cost each.
-            let cost = w + c_col * sigma * st.majorant_overhead * tau_real;
+            let collisions = c_col * sigma * st.majorant_overhead * tau_real;
+            let cost = w + collisions;
+            // The issue's own measure: one measured price per interval (a 4³ grid step),
+            // whatever structure hands it out, plus the same collisions. It is what the
+            // kd-tree's builder minimises; `cost` differs from it by how much dearer each
+            // structure's own steps are (the tree's grow with its size: cache misses).
+            let model = c_int * st.intervals_per_ray + collisions;
             println!(
-                "  {:<24} {:>7} {:>9.3} {:>9.2} {:>8.3} {:>9.1} {:>9.1} {:>8.4}",
+                "  {:<24} {:>7} {:>9.3} {:>9.2} {:>8.3} {:>9.1} {:>9.1} {:>9.1} {:>8.4}",
                 name,
                 leaves,
                 st.majorant_overhead,
@@ -157,6 +164,7 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
                 st.minorant_share,
                 w * 1e9,
                 cost * 1e9,
+                model * 1e9,
                 secs
             );
         }

@@ -1,0 +1,130 @@
+//! `plume bench structures` as users run it: its figures (not its timings) obey the
+//! orderings the structures guarantee, and `--peak-collisions` builds and prices for the
+//! thickness asked for.
+
+use plume_tests::{data, plume};
+
+/// One structure's row: name, leaves, overhead, intervals per line.
+struct Row {
+    name: String,
+    leaves: u64,
+    overhead: f64,
+}
+
+/// The per-voxel limit, the cost model's σ and the rows of one frame's report.
+fn bench(extra: &[&str]) -> (f64, f64, Vec<Row>) {
+    let frame = data().join("smoke/fluid_data_0020.vdb");
+    let mut args = vec![
+        "bench",
+        "structures",
+        frame.to_str().expect("utf-8"),
+        "--lines",
+        "300",
+        "--kd-min-leaf",
+        "1,2",
+    ];
+    args.extend_from_slice(extra);
+    let r = plume(&args);
+    let out = String::from_utf8_lossy(&r.stdout).to_string();
+    assert!(
+        r.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let after = |key: &str| -> f64 {
+        let rest = &out[out.find(key).unwrap_or_else(|| panic!("{key} in {out}")) + key.len()..];
+        rest.split_whitespace()
+            .next()
+            .and_then(|v| v.trim_end_matches(';').parse().ok())
+            .unwrap_or_else(|| panic!("a number after {key} in {out}"))
+    };
+    let limit = after("per-voxel limit ");
+    let sigma = after("cost model: σ ");
+    let rows = out
+        .lines()
+        .filter(|l| l.starts_with("  global") || l.starts_with("  super") || l.starts_with("  kd"))
+        .map(|l| {
+            // The name is everything before the leaves column: split from the right.
+            let cols: Vec<&str> = l.split_whitespace().collect();
+            let n = cols.len();
+            assert!(n >= 10, "row {l}");
+            Row {
+                name: cols[..n - 8].join(" "),
+                leaves: cols[n - 8].parse().expect("leaves"),
+                overhead: cols[n - 7].parse().expect("overhead"),
+            }
+        })
+        .collect();
+    (limit, sigma, rows)
+}
+
+fn row<'a>(rows: &'a [Row], name: &str) -> &'a Row {
+    rows.iter()
+        .find(|r| r.name.starts_with(name))
+        .unwrap_or_else(|| panic!("row {name}"))
+}
+
+#[test]
+fn every_structure_lies_between_the_per_voxel_limit_and_the_global_bound() {
+    let (limit, _, rows) = bench(&[]);
+    assert!((1.0..3.0).contains(&limit), "trilinear limit {limit}");
+    let global = row(&rows, "global").overhead;
+    assert!(global > 5.0, "global bound overhead {global}");
+    for r in &rows {
+        // The same lines for every row: no voxel-aligned bound is below each cell's own.
+        assert!(
+            r.overhead >= limit * (1.0 - 1e-4) && r.overhead <= global * (1.0 + 1e-4),
+            "{}: {} outside [{limit}, {global}]",
+            r.name,
+            r.overhead
+        );
+    }
+    // Finer grids bound tighter.
+    let sv: Vec<f64> = ["super voxels 4^3", "super voxels 8^3", "super voxels 16^3"]
+        .iter()
+        .map(|n| row(&rows, n).overhead)
+        .collect();
+    assert!(sv[0] < sv[1] && sv[1] < sv[2], "grids {sv:?}");
+    // The tree at its default is tighter than the 8³ grid (the target).
+    assert!(row(&rows, "kd min 2").overhead < sv[1]);
+}
+
+#[test]
+fn peak_collisions_builds_and_prices_for_a_thicker_medium() {
+    let (_, sigma1, rows1) = bench(&["--peak-collisions", "1"]);
+    let (_, sigma4, rows4) = bench(&["--peak-collisions", "4"]);
+    assert!(
+        (sigma4 / sigma1 - 4.0).abs() < 0.02,
+        "priced at σ {sigma1} and {sigma4}"
+    );
+    // Collisions dearer, so the tree refines: more leaves, lower overhead.
+    let (a, b) = (row(&rows1, "kd min 1"), row(&rows4, "kd min 1"));
+    assert!(
+        b.leaves > a.leaves && b.overhead < a.overhead,
+        "K 1: {} leaves, {}; K 4: {} leaves, {}",
+        a.leaves,
+        a.overhead,
+        b.leaves,
+        b.overhead
+    );
+    // The grids do not depend on σ.
+    assert_eq!(
+        row(&rows1, "super voxels 4^3").overhead,
+        row(&rows4, "super voxels 4^3").overhead
+    );
+}
+
+#[test]
+fn a_bad_peak_collisions_is_refused_by_name() {
+    let frame = data().join("smoke/fluid_data_0020.vdb");
+    for bad in ["0", "-1", "nan"] {
+        let flag = format!("--peak-collisions={bad}");
+        let r = plume(&["bench", "structures", frame.to_str().expect("utf-8"), &flag]);
+        assert!(!r.status.success(), "--peak-collisions {bad} accepted");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            err.contains("--peak-collisions must be a positive number"),
+            "{bad}: {err}"
+        );
+    }
+}
