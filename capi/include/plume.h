@@ -196,8 +196,9 @@ typedef struct PlumeSampler PlumeSampler;
 
 /**
  * An open volume: channels, their lookup and the majorant structures. Opaque;
- * reference-counted (`plume_volume_retain` / `plume_volume_release`); immutable, so every
- * query may run on many threads at once.
+ * reference-counted (`plume_volume_retain` / `plume_volume_release`); immutable once
+ * queried (only `plume_volume_fit_kdtree`, before the kd-tree's first use, changes it), so
+ * every query may run on many threads at once.
  */
 typedef struct PlumeVolume PlumeVolume;
 
@@ -704,6 +705,25 @@ PlumeStatus plume_volume_open_vdb(const char *path,
                                   uint32_t filter,
                                   uint32_t cell_centered,
                                   PlumeVolume **out_volume);
+
+/**
+ * Fits `volume`'s kd-tree to the host's look before its first use, as `plume render` fits
+ * one to a shot: `density_rate` and `flame_rate` are the expected tentative collisions per
+ * world unit per unit of density and of flame that the host's free flights will see (σ_t
+ * times the channel's weight in its extinction, plus any emission-sampling rate). Without
+ * it the tree is built for three collisions per voxel at the peak of density plus flame.
+ * Only the topology changes: the leaves' per-channel bounds stay valid for any mix.
+ *
+ * `PLUME_STATUS_INVALID_ARGUMENT` when a rate is negative or not finite, both are 0, the
+ * volume has no channel to size a voxel by, or the kd-tree is already built (stored in the
+ * asset, or used by an earlier call on this volume).
+ *
+ * # Safety
+ * `volume` is NULL or a handle plume returned.
+ */
+PlumeStatus plume_volume_fit_kdtree(const PlumeVolume *volume,
+                                    float density_rate,
+                                    float flame_rate);
 
 /**
  * Adds a reference to `volume`.

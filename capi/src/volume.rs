@@ -4,7 +4,7 @@
 
 use std::ffi::{c_char, CStr};
 use std::path::Path;
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 
 use glam::{DVec3, IVec3};
 use volume_core::bounds::CellBounds;
@@ -16,8 +16,9 @@ use crate::handle::{Handle, Kind};
 use crate::status::{arg, guard, out, Error, PlumeStatus, Result};
 
 /// An open volume: channels, their lookup and the majorant structures. Opaque;
-/// reference-counted (`plume_volume_retain` / `plume_volume_release`); immutable, so every
-/// query may run on many threads at once.
+/// reference-counted (`plume_volume_retain` / `plume_volume_release`); immutable once
+/// queried (only `plume_volume_fit_kdtree`, before the kd-tree's first use, changes it), so
+/// every query may run on many threads at once.
 pub struct PlumeVolume {
     _private: [u8; 0],
 }
@@ -133,8 +134,18 @@ pub(crate) struct VolumeData {
     pub temporal: Option<TemporalSet>,
     /// Structures from the asset, by [`PlumeStructure`] index; the rest built on first use.
     structures: [OnceLock<Structure>; 3],
+    /// What the kd-tree is built with on first use, and whether that use has begun (or the
+    /// asset stored it): from then on `plume_volume_fit_kdtree` is refused.
+    kd: Mutex<KdBuild>,
     /// Per channel (by `PlumeChannel`): value min and max over active voxels.
     ranges: [Option<(f32, f32)>; 4],
+}
+
+/// The kd-tree's build settings until it is built.
+#[derive(Debug, Clone, Copy)]
+struct KdBuild {
+    params: KdParams,
+    frozen: bool,
 }
 
 impl Kind for VolumeData {
@@ -158,6 +169,7 @@ impl VolumeData {
         temporal: Option<TemporalSet>,
     ) -> VolumeData {
         let structures: [OnceLock<Structure>; 3] = Default::default();
+        let frozen = stored.iter().any(|s| matches!(s, Structure::KdTree(_)));
         for s in stored {
             let i = match s {
                 Structure::Global(_) => 0,
@@ -180,8 +192,24 @@ impl VolumeData {
             volume,
             temporal,
             structures,
+            kd: Mutex::new(KdBuild {
+                params: KdParams::default(),
+                frozen,
+            }),
             ranges,
         }
+    }
+
+    /// Fits the kd-tree, not yet built, to `params`.
+    fn fit_kdtree(&self, params: KdParams) -> Result<()> {
+        let mut kd = self.kd.lock().unwrap_or_else(|e| e.into_inner());
+        if kd.frozen {
+            return Err(Error::invalid(
+                "volume: its kd-tree is already built (stored in the asset, or used by an earlier call); fit it right after opening, or convert the asset with `plume convert --kd-shot`",
+            ));
+        }
+        kd.params = params;
+        Ok(())
     }
 
     /// The structure of kind `raw` (a `PlumeStructure`), built on first use.
@@ -204,7 +232,13 @@ impl VolumeData {
             match i {
                 0 => Structure::Global(GlobalBound::build(&cells)),
                 1 => Structure::SuperVoxel(SuperVoxelGrid::build(&cells, 8)),
-                _ => Structure::KdTree(KdTree::build(&cells, KdParams::default())),
+                _ => {
+                    // Held through the build, so that a fit racing this first use either
+                    // lands before it or is refused after it.
+                    let mut kd = self.kd.lock().unwrap_or_else(|e| e.into_inner());
+                    kd.frozen = true;
+                    Structure::KdTree(KdTree::build(&cells, kd.params))
+                }
             }
         }))
     }
@@ -393,6 +427,53 @@ fn open_vdb(path: &Path, _: &[Option<String>; 4], _: Lookup, _: VoxelCenter) -> 
             path.display()
         ),
     ))
+}
+
+/// Fits `volume`'s kd-tree to the host's look before its first use, as `plume render` fits
+/// one to a shot: `density_rate` and `flame_rate` are the expected tentative collisions per
+/// world unit per unit of density and of flame that the host's free flights will see (σ_t
+/// times the channel's weight in its extinction, plus any emission-sampling rate). Without
+/// it the tree is built for three collisions per voxel at the peak of density plus flame.
+/// Only the topology changes: the leaves' per-channel bounds stay valid for any mix.
+///
+/// `PLUME_STATUS_INVALID_ARGUMENT` when a rate is negative or not finite, both are 0, the
+/// volume has no channel to size a voxel by, or the kd-tree is already built (stored in the
+/// asset, or used by an earlier call on this volume).
+///
+/// # Safety
+/// `volume` is NULL or a handle plume returned.
+#[no_mangle]
+pub unsafe extern "C" fn plume_volume_fit_kdtree(
+    volume: *const PlumeVolume,
+    density_rate: f32,
+    flame_rate: f32,
+) -> PlumeStatus {
+    guard("plume_volume_fit_kdtree", || {
+        let v = self::volume(volume, "volume")?;
+        for (rate, name) in [(density_rate, "density_rate"), (flame_rate, "flame_rate")] {
+            if !(rate.is_finite() && rate >= 0.0) {
+                return Err(Error::invalid(format!(
+                    "{name}: {rate} is not a finite rate >= 0"
+                )));
+            }
+        }
+        if density_rate == 0.0 && flame_rate == 0.0 {
+            return Err(Error::invalid(
+                "density_rate, flame_rate: both 0 (no collisions to fit a tree to)",
+            ));
+        }
+        let edge = v
+            .volume
+            .reference()
+            .map(|c| c.transform().min_voxel_edge() as f32)
+            .ok_or_else(|| Error::invalid("volume: no channel to size a voxel by"))?;
+        let params = KdParams::for_rates([density_rate, flame_rate], edge).ok_or_else(|| {
+            Error::invalid(format!(
+                "density_rate, flame_rate: {density_rate}, {flame_rate} per world unit overflow at a voxel edge of {edge}"
+            ))
+        })?;
+        v.fit_kdtree(params)
+    })
 }
 
 /// Adds a reference to `volume`.

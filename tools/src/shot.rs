@@ -722,19 +722,8 @@ impl Shot {
         };
         let sigma = sigma_t * section.density_scale;
         let rate = self.emission.as_ref().map_or(0.0, |e| e.sampling_rate);
-        let weights = [
-            sigma * m.smoke_density * edge,
-            (sigma * m.flame_density + rate) * edge,
-        ];
-        if !weights.iter().all(|w| w.is_finite() && *w >= 0.0) || weights.iter().all(|&w| w == 0.0)
-        {
-            return volume_core::walk::KdParams::default();
-        }
-        volume_core::walk::KdParams {
-            sigma: Some(1.0),
-            mix: volume_core::Mix { weights },
-            ..volume_core::walk::KdParams::default()
-        }
+        let rates = [sigma * m.smoke_density, sigma * m.flame_density + rate];
+        volume_core::walk::KdParams::for_rates(rates, edge).unwrap_or_default()
     }
 
     /// Reads and checks a shot file; relative paths in it are resolved against its folder.

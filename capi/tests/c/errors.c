@@ -67,6 +67,13 @@ int main(int argc, char **argv) {
     EXPECT(plume_volume_info(v, &info), PLUME_STATUS_OK, NULL);
     static uint64_t junk[8] = {0x1234, 5, 6, 7};
     EXPECT(plume_volume_info((const PlumeVolume *)junk, &info), PLUME_STATUS_INVALID_HANDLE, "not a plume volume");
+    /* Fitting the kd-tree: bad rates by name; the asset stores its tree, so a good fit is
+     * refused too. */
+    EXPECT(plume_volume_fit_kdtree(NULL, 1.0f, 1.0f), PLUME_STATUS_NULL_ARGUMENT, "volume");
+    EXPECT(plume_volume_fit_kdtree(v, NAN, 1.0f), PLUME_STATUS_INVALID_ARGUMENT, "density_rate");
+    EXPECT(plume_volume_fit_kdtree(v, 1.0f, -1.0f), PLUME_STATUS_INVALID_ARGUMENT, "flame_rate");
+    EXPECT(plume_volume_fit_kdtree(v, 0.0f, 0.0f), PLUME_STATUS_INVALID_ARGUMENT, "both 0");
+    EXPECT(plume_volume_fit_kdtree(v, 10.0f, 0.0f), PLUME_STATUS_INVALID_ARGUMENT, "already built");
     PlumeSampler *s = NULL;
     EXPECT(plume_sampler_create(v, 7, PLUME_FILTER_NEAREST, &s), PLUME_STATUS_INVALID_ARGUMENT, "channel");
     EXPECT(plume_sampler_create(v, PLUME_CHANNEL_DENSITY, 5, &s), PLUME_STATUS_INVALID_ARGUMENT, "filter");

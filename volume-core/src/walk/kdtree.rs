@@ -82,6 +82,27 @@ impl CameraFocus {
     }
 }
 
+impl KdParams {
+    /// The defaults, with the topology fitted to a look whose free flights see `rates[0]`
+    /// expected tentative collisions per world unit per unit of density and `rates[1]` per
+    /// unit of flame (σ_t times the channel's weight, plus any emission-sampling rate),
+    /// on a volume whose walk space has cells `voxel_edge` world units long: the mix is the
+    /// rates per cell and σ is 1. `None` unless the rates are finite, ≥ 0 and not both 0,
+    /// and the edge finite and > 0.
+    pub fn for_rates(rates: [f32; 2], voxel_edge: f32) -> Option<KdParams> {
+        let weights = rates.map(|r| r * voxel_edge);
+        let valid = voxel_edge.is_finite()
+            && voxel_edge > 0.0
+            && weights.iter().all(|w| w.is_finite() && *w >= 0.0)
+            && weights.iter().any(|&w| w > 0.0);
+        valid.then(|| KdParams {
+            sigma: Some(1.0),
+            mix: Mix { weights },
+            ..KdParams::default()
+        })
+    }
+}
+
 impl Default for KdParams {
     fn default() -> KdParams {
         KdParams {
