@@ -124,11 +124,11 @@ impl Default for KdParams {
 /// ([`KdParams::sigma`] `None`) is optimised for: the thin end of what the shipped shots
 /// see (the explosion about 3, the fire_hr core 3.2, the smoke 4.5, the fire about 6 at the
 /// flame's peak). At 3 the cost-optimal tree with `min_leaf` 1 comes within 7–20% of the
-/// per-voxel limit on every shipped frame, and the default tree is the cheapest structure
-/// on every frame by the cost model (measured constants × intervals and collisions) and on
-/// the small frames by 16–33% with timed walks; on fire_hr its 38–48 k leaves outgrow the
-/// 2 MB L2 and its timed cost ties the 4³ grid's on frame 28 (BENCHMARKS.md). At 1 (the
-/// value before) the tree was 28–50% above the limit and no cheaper on fire_hr. Renders and
+/// per-voxel limit on every frame, and the default tree is the cheapest structure on every
+/// frame by the cost model (measured constants × intervals and collisions) and on the
+/// shipped frames by 16–32% with timed walks too; on fire_hr its 38–48 k leaves outgrow the
+/// 2 MB L2 and its timed cost ties the 4³ grid's (BENCHMARKS.md). At 1 (the value before)
+/// the tree was 28–50% above the limit and tied on fire_hr as well. Renders and
 /// `plume convert --kd-shot` build for the shot's own rate instead; this default serves
 /// assets converted without a shot and the C ABI.
 pub const DEFAULT_PEAK_COLLISIONS: f32 = 3.0;
