@@ -12,18 +12,10 @@ use volume_core::bounds::CellBounds;
 use volume_core::walk::{KdParams, KdTree, Structure, VoxelGrid};
 use volume_core::{Asset, Mix, WorldRay};
 
-/// The mean of `n` draws of `f` and its standard error.
-fn mean_and_error(n: usize, mut f: impl FnMut() -> f64) -> (f64, f64) {
-    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
-    for _ in 0..n {
-        let x = f();
-        sum += x;
-        sum2 += x * x;
-    }
-    let mean = sum / n as f64;
-    let var = (sum2 / n as f64 - mean * mean).max(0.0);
-    (mean, (var / n as f64).sqrt())
-}
+// The integrator's statistical test helpers (`mean_and_error`), shared rather than copied.
+#[path = "../../integrator/tests/common/mod.rs"]
+mod common;
+use common::mean_and_error;
 
 #[test]
 fn spectral_flights_and_shadow_rays_give_every_wavelength_its_transmittance() {
