@@ -78,19 +78,25 @@ pub fn stored(b: Bound) -> Bound {
     }
 }
 
+/// The per-channel values `v` (density, flame) combined under `mix`.
+#[inline(always)]
+pub fn weighted(v: [f32; 2], mix: Mix) -> f32 {
+    mix.weights[0] * v[0] + mix.weights[1] * v[1]
+}
+
 /// Combined (majorant, minorant) of `b` under `mix`.
 #[inline(always)]
 pub fn mixed(b: &Bounds, mix: Mix) -> (f32, f32) {
     (
-        mix.weights[0] * b[0].max + mix.weights[1] * b[1].max,
-        mix.weights[0] * b[0].min + mix.weights[1] * b[1].min,
+        weighted([b[0].max, b[1].max], mix),
+        weighted([b[0].min, b[1].min], mix),
     )
 }
 
 /// Combined mean of `b` under `mix`.
 #[inline(always)]
 pub fn mixed_mean(b: &Bounds, mix: Mix) -> f32 {
-    mix.weights[0] * b[0].mean + mix.weights[1] * b[1].mean
+    weighted([b[0].mean, b[1].mean], mix)
 }
 
 /// One channel's per-cell arrays.

@@ -21,7 +21,7 @@
 //! half-open cells have it). Each step enters a leaf beyond a face crossed forward, so a
 //! walk ends; rounding can only make a leaf's interval empty, never repeat it.
 
-use crate::bounds::Bounds;
+use crate::bounds::{weighted, Bounds};
 use crate::space::{CellBox, WalkRay};
 use crate::volume::Mix;
 
@@ -345,8 +345,7 @@ impl Iterator for KdWalk<'_> {
                 l.next[2 * axis + usize::from(self.up[axis])]
             };
             if t1 > t0 {
-                let w = self.mix.weights;
-                let majorant = w[0] * l.max[0] + w[1] * l.max[1];
+                let majorant = weighted(l.max, self.mix);
                 if majorant > 0.0 {
                     let mean = self
                         .ropes
@@ -358,8 +357,8 @@ impl Iterator for KdWalk<'_> {
                         t0,
                         t1,
                         majorant,
-                        minorant: w[0] * l.min[0] + w[1] * l.min[1],
-                        mean: w[0] * mean[0] + w[1] * mean[1],
+                        minorant: weighted(l.min, self.mix),
+                        mean: weighted(mean, self.mix),
                     });
                 }
             }
