@@ -26,13 +26,7 @@ fn bench(extra: &[&str]) -> (f64, f64, Vec<Row>) {
         "1,2",
     ];
     args.extend_from_slice(extra);
-    let r = plume(&args);
-    let out = String::from_utf8_lossy(&r.stdout).to_string();
-    assert!(
-        r.status.success(),
-        "{out}{}",
-        String::from_utf8_lossy(&r.stderr)
-    );
+    let out = stdout_of(&args);
     let after = |key: &str| -> f64 {
         let rest = &out[out.find(key).unwrap_or_else(|| panic!("{key} in {out}")) + key.len()..];
         rest.split_whitespace()
@@ -58,6 +52,36 @@ fn bench(extra: &[&str]) -> (f64, f64, Vec<Row>) {
         })
         .collect();
     (limit, sigma, rows)
+}
+
+/// Runs `plume` with `args`, asserts it succeeded, and returns its standard output.
+fn stdout_of(args: &[&str]) -> String {
+    let r = plume(args);
+    let out = String::from_utf8_lossy(&r.stdout).to_string();
+    assert!(
+        r.status.success(),
+        "{args:?}: {out}{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    out
+}
+
+/// `plume bench KIND data/shots/SHOT.toml ARGS…`'s standard output (asserting success).
+fn bench_shot(kind: &str, shot: &str, args: &[&str]) -> String {
+    let path = data().join(format!("shots/{shot}.toml"));
+    let mut all = vec!["bench", kind, path.to_str().expect("utf-8")];
+    all.extend_from_slice(args);
+    stdout_of(&all)
+}
+
+/// The number printed after `its own RMSE ` in a render bench's header: the reference's own
+/// noise, estimated from its two halves.
+fn reference_noise(out: &str) -> f64 {
+    out.split("its own RMSE ")
+        .nth(1)
+        .and_then(|r| r.split([')', ';']).next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no reference noise in {out}"))
 }
 
 fn row<'a>(rows: &'a [Row], name: &str) -> &'a Row {
@@ -141,23 +165,10 @@ fn bench_chromatic_renders_every_configuration_of_an_emissive_shot_against_the_h
         ("fire", 9, ["hero", "MIS,", "delta"]),
         ("fire_soot", 9, ["hero", "MIS,", "delta"]),
     ] {
-        let shot = data().join(format!("shots/{name}.toml"));
-        let r = plume(&[
-            "bench",
+        let out = bench_shot(
             "chromatic",
-            shot.to_str().expect("utf-8"),
-            "--seconds",
-            "0.4",
-            "--reference-spp",
-            "16",
-            "--width",
-            "24",
-        ]);
-        let out = String::from_utf8_lossy(&r.stdout).to_string();
-        assert!(
-            r.status.success(),
-            "{name}: {out}{}",
-            String::from_utf8_lossy(&r.stderr)
+            name,
+            &["--seconds", "0.4", "--reference-spp", "16", "--width", "24"],
         );
         let rows: Vec<Vec<&str>> = out
             .lines()
@@ -179,14 +190,66 @@ fn bench_chromatic_renders_every_configuration_of_an_emissive_shot_against_the_h
             assert!(lookups > 1.0 && lookups.is_finite(), "{name}: {out}");
         }
         // The reference's own noise, from its two halves, is named in the header.
-        let own: f64 = out
-            .split("its own RMSE ")
-            .nth(1)
-            .and_then(|r| r.split(')').next())
-            .and_then(|v| v.parse().ok())
-            .unwrap_or_else(|| panic!("{name}: no reference noise in {out}"));
+        let own = reference_noise(&out);
         assert!(own > 0.0 && own.is_finite(), "{name}: {out}");
     }
+}
+
+#[test]
+fn bench_render_and_wavelengths_measure_against_a_reference_whose_noise_they_print() {
+    // bench render: every tracker × structure of the grey smoke shot (four rows), of the
+    // emissive fire without regular tracking (three); efficiency is 1 for the first row.
+    // The reference has fewer samples than a real run, so its noise is a sizeable part of
+    // every row's error, and the rows' RMSEs against it must exceed it.
+    for (name, rows_expected) in [("smoke", 4), ("fire", 3)] {
+        let out = bench_shot(
+            "render",
+            name,
+            &["--spp", "2", "--reference-spp", "16", "--width", "24"],
+        );
+        let own = reference_noise(&out);
+        let rows: Vec<Vec<&str>> = out
+            .lines()
+            .filter(|l| l.starts_with("  delta") || l.starts_with("  regular"))
+            .map(|l| l.split_whitespace().collect())
+            .collect();
+        assert_eq!(rows.len(), rows_expected, "{name}: {out}");
+        assert_eq!(rows[0][7], "1.00x", "{name}: {out}");
+        for row in &rows {
+            let rmse: f64 = row[5].parse().expect("RMSE");
+            let efficiency: f64 = row[7].trim_end_matches('x').parse().expect("efficiency");
+            // 2 spp against 16: a row's own noise is about 8 times the reference's MSE.
+            assert!(rmse > own && own > 0.0, "{name}: {out}");
+            assert!(efficiency > 0.0 && efficiency.is_finite(), "{name}: {out}");
+        }
+    }
+    // bench wavelengths: N = 1, 4, 8 on the chromatic shot; 4 wavelengths carry less colour
+    // noise than 1 (the point of hero wavelengths).
+    let out = bench_shot(
+        "wavelengths",
+        "chromatic",
+        &[
+            "--spp",
+            "4",
+            "--reference-spp",
+            "16",
+            "--width",
+            "24",
+            "--repeat",
+            "1",
+        ],
+    );
+    assert!(reference_noise(&out) > 0.0, "{out}");
+    let colour: Vec<f64> = out
+        .lines()
+        .filter_map(|l| {
+            let c: Vec<&str> = l.split_whitespace().collect();
+            (c.len() == 6 && ["1", "4", "8"].contains(&c[0]))
+                .then(|| c[4].parse().expect("colour RMSE"))
+        })
+        .collect();
+    assert_eq!(colour.len(), 3, "{out}");
+    assert!(colour[1] < colour[0], "colour RMSE N = 1, 4: {colour:?}");
 }
 
 #[test]

@@ -64,8 +64,8 @@ pub enum Bench {
         depth: f64,
     },
     /// Rendering efficiency of every tracker × structure on a shot: RMSE against a
-    /// high-sample reference, time, and RMSE·√time relative to delta tracking with the
-    /// global bound, in one run.
+    /// high-sample reference, time, and efficiency (1 / MSE·time, the MSE less the
+    /// reference's own noise) relative to delta tracking with the global bound, in one run.
     Render {
         /// The shot file.
         shot: PathBuf,
@@ -80,7 +80,7 @@ pub enum Bench {
         width: u32,
     },
     /// Hero wavelengths N = 1, 4 and 8 at equal samples: time (against N = 1), RMSE and
-    /// colour RMSE against a high-sample reference, in one run.
+    /// colour RMSE against a high-sample reference (whose own noise is printed), in one run.
     Wavelengths {
         shot: PathBuf,
         #[arg(long, default_value_t = 16)]
@@ -260,13 +260,30 @@ struct Reference {
     /// Mean linear sRGB per pixel.
     rgb: Vec<[f32; 3]>,
     /// The reference's own MSE against the truth, estimated from two independent halves
-    /// `a`, `b` (seeds 1000 and 1001, half the samples each): the full image is their
+    /// `a`, `b` ([`REFERENCE_SEEDS`], half the samples each): the full image is their
     /// mean, so its per-pixel variance is a quarter of `(a − b)²`'s expectation. A row's
     /// MSE against the reference is its MSE against the truth plus this, so a gain between
     /// rows is taken over MSEs less it.
     noise_mse: f64,
     secs: f64,
 }
+
+impl Reference {
+    /// An image's MSE against the truth from `mse`, its MSE against the reference: less the
+    /// reference's own, floored just above 0 so that ratios of it stay finite.
+    fn less_noise(&self, mse: f64) -> f64 {
+        (mse - self.noise_mse).max(1e-30)
+    }
+
+    /// The MSE of `img` against the reference.
+    fn mse(&self, img: &[[f32; 3]]) -> f64 {
+        rmse(img, &self.rgb).powi(2)
+    }
+}
+
+/// The seeds of a reference's two halves: in the top half of the seed range, which the rows
+/// a reference is compared with never use (see `render::round_seed`).
+const REFERENCE_SEEDS: [u64; 2] = [1 << 63, (1 << 63) + 1];
 
 /// Renders `shot` (its settings as given, `spp` samples, no time limit) as the reference
 /// of a benchmark, in two halves whose difference estimates its noise.
@@ -283,7 +300,7 @@ fn reference(
         s.render.time_limit = None;
         render_film(path, &s, false)
     };
-    let (a, b) = (half(1000)?, half(1001)?);
+    let (a, b) = (half(REFERENCE_SEEDS[0])?, half(REFERENCE_SEEDS[1])?);
     let mut film = a.film.clone();
     film.add(&b.film);
     Ok(Reference {

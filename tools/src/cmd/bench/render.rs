@@ -36,14 +36,18 @@ pub(super) fn render_efficiency(
         s.render.seed = seed;
         s
     };
-    let reference = render_film(path, &with("delta", "kdtree", reference_spp, 1000), false)?;
-    let ref_rgb = super::film_rgb(&reference.film);
+    let reference = super::reference(
+        path,
+        &with("delta", "kdtree", reference_spp, 0),
+        reference_spp,
+    )?;
     println!(
-        "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (delta, kd-tree; {:.1} s); {} threads",
+        "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (delta, kd-tree; {:.1} s; its own RMSE {:.5}); {} threads",
         path.display(),
         shot.camera.width,
         shot.camera.height,
         reference.secs,
+        reference.noise_mse.sqrt(),
         rayon::current_num_threads()
     );
     println!(
@@ -64,8 +68,9 @@ pub(super) fn render_efficiency(
             continue;
         }
         let r = render_film(path, &with(tracking, structure, spp, 1), false)?;
-        let rmse = super::rmse(&super::film_rgb(&r.film), &ref_rgb);
-        let score = rmse * r.secs.sqrt();
+        let raw = reference.mse(&super::film_rgb(&r.film));
+        // Efficiency from the MSE against the truth (less the reference's own) times time.
+        let score = reference.less_noise(raw) * r.secs;
         let b = *base.get_or_insert(score);
         let paths = r.stats.paths.max(1) as f64;
         println!(
@@ -75,11 +80,15 @@ pub(super) fn render_efficiency(
             r.secs,
             paths / r.secs / 1e6,
             r.stats.lookups as f64 / paths,
-            rmse,
-            score,
-            (b / score).powi(2)
+            raw.sqrt(),
+            raw.sqrt() * r.secs.sqrt(),
+            b / score
         );
     }
+    println!(
+        "  (RMSE: against the reference. efficiency: the first row's MSE·s over the row's, \
+         both MSEs less the reference's own; higher is better)"
+    );
     Ok(ExitCode::SUCCESS)
 }
 
@@ -162,13 +171,13 @@ pub(super) fn wavelengths(
         s.render.seed = seed;
         s
     };
-    let reference = render_film(path, &with(8, reference_spp, 1000), false)?;
-    let ref_rgb = super::film_rgb(&reference.film);
+    let reference = super::reference(path, &with(8, reference_spp, 0), reference_spp)?;
     println!(
-        "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (N = 8); {} threads, fastest of {repeat}",
+        "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (N = 8; its own RMSE {:.5}); {} threads, fastest of {repeat}",
         path.display(),
         shot.camera.width,
         shot.camera.height,
+        reference.noise_mse.sqrt(),
         rayon::current_num_threads()
     );
     println!(
@@ -187,14 +196,14 @@ pub(super) fn wavelengths(
         let r = best.ok_or("no render")?;
         let img = super::film_rgb(&r.film);
         let b = *base.get_or_insert(r.cpu_secs);
-        let e = super::rmse(&img, &ref_rgb);
+        let e = super::rmse(&img, &reference.rgb);
         println!(
             "  {:<3} {:>9.2} {:>9.3}x {:>10.5} {:>12.5} {:>13.5}",
             n,
             r.cpu_secs,
             r.cpu_secs / b,
             e,
-            super::colour_rmse(&img, &ref_rgb),
+            super::colour_rmse(&img, &reference.rgb),
             e * r.cpu_secs.sqrt()
         );
     }
@@ -221,11 +230,14 @@ fn jackknife_gain_se(n: usize, leave_out: impl Fn(usize) -> f64) -> f64 {
 /// The seed of round `round` of an equal-time comparison of a shot whose seed is
 /// `shot_seed`: rounds 1, 2, 3, 4 for seed 1 (the shots' default), the next four for seed
 /// 2, and so on, so `--set render.seed=N` repeats a comparison on other random streams.
+/// Always in the bottom half of the seed range, below the reference's seeds
+/// ([`super::REFERENCE_SEEDS`]).
 fn round_seed(shot_seed: u64, round: u32) -> u64 {
     shot_seed
         .saturating_sub(1)
         .wrapping_mul(u64::from(EQUAL_TIME_ROUNDS))
         .wrapping_add(1 + u64::from(round))
+        & (u64::MAX >> 1)
 }
 
 /// A named edit of a shot: one configuration of an equal-time comparison.
@@ -248,7 +260,6 @@ fn equal_time(
     let mut r = shot.clone();
     reference_of(&mut r);
     let reference = super::reference(path, &r, reference_spp)?;
-    let ref_rgb = &reference.rgb;
     println!(
         "{}: {}x{}, {seconds} s each against a {reference_spp}-spp reference ({:.1} s; its own RMSE {:.5}); {} threads",
         path.display(),
@@ -303,9 +314,9 @@ fn equal_time(
         }
         sum
     };
-    let mse = |film: &integrator::film::Film| super::rmse(&super::film_rgb(film), ref_rgb).powi(2);
+    let mse = |film: &integrator::film::Film| reference.mse(&super::film_rgb(film));
     // A row's MSE against the truth: against the reference, less the reference's own.
-    let less_noise = |mse: f64| (mse - reference.noise_mse).max(1e-30);
+    let less_noise = |mse: f64| reference.less_noise(mse);
     let true_mse =
         |film: Option<integrator::film::Film>| film.map_or(f64::NAN, |f| less_noise(mse(&f)));
     let Some(base) = rounds.first().and_then(|f| summed(f, None)) else {
@@ -501,6 +512,23 @@ mod tests {
         for shot in 1..=5 {
             for r in 0..EQUAL_TIME_ROUNDS {
                 assert!(seen.insert(round_seed(shot, r)), "seed {shot}, round {r}");
+            }
+        }
+    }
+
+    #[test]
+    fn round_seeds_never_meet_the_references_seeds() {
+        use super::super::REFERENCE_SEEDS;
+        use super::{round_seed, EQUAL_TIME_ROUNDS};
+        // 250 and 251 gave rounds 997-1004, which met the reference's old seeds 1000 and 1001.
+        let ends = [0, 1, 250, 251, 1 << 61, 1 << 62, (1 << 63) + 1, u64::MAX];
+        for shot in ends.into_iter().chain(1000..1100) {
+            for r in 0..EQUAL_TIME_ROUNDS {
+                let s = round_seed(shot, r);
+                assert!(
+                    !REFERENCE_SEEDS.contains(&s),
+                    "shot seed {shot}, round {r}: {s}"
+                );
             }
         }
     }
