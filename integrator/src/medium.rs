@@ -270,32 +270,32 @@ impl Emission {
     }
 
     /// `ε(x, λ)` from the values at `x`: `flame`, the temperature channel's `heat`, and
-    /// `sigma_a` (the absorption coefficient per wavelength there, for that weight).
+    /// `sigma_a` (the absorption coefficient per wavelength there, for that weight), at the
+    /// wavelengths of `planck`.
+    #[inline]
     pub(crate) fn radiance<const N: usize>(
         &self,
         flame: f32,
         heat: f32,
         sigma_a: &Spectrum<N>,
-        w: &Wavelengths<N>,
+        planck: &crate::spectrum::PlanckAt<N>,
     ) -> Spectrum<N> {
-        if self.kelvin(flame, heat).is_none() {
+        let Some(t) = self.kelvin(flame, heat) else {
             return [0.0; N];
+        };
+        let k = self.intensity * self.norm;
+        let b = planck.radiance(t);
+        match self.weight {
+            EmissionWeight::Flame => b.map(|b| flame.max(0.0) * k * b),
+            EmissionWeight::Absorption => std::array::from_fn(|j| sigma_a[j].max(0.0) * k * b[j]),
         }
-        std::array::from_fn(|j| self.radiance_at(flame, heat, sigma_a[j], w.nm[j]))
     }
 
     /// `ε(x, λ)` at one wavelength `nm` from the values at `x` (see [`Emission::radiance`];
     /// `sigma_a` matters only under [`EmissionWeight::Absorption`]).
-    #[inline]
     pub fn radiance_at(&self, flame: f32, heat: f32, sigma_a: f32, nm: f32) -> f32 {
-        let Some(t) = self.kelvin(flame, heat) else {
-            return 0.0;
-        };
-        let w = match self.weight {
-            EmissionWeight::Flame => flame.max(0.0),
-            EmissionWeight::Absorption => sigma_a.max(0.0),
-        };
-        w * (self.intensity * self.norm) * crate::spectrum::planck(nm, t)
+        let planck = crate::spectrum::PlanckAt::new(&[nm]);
+        self.radiance(flame, heat, &[sigma_a], &planck)[0]
     }
 
     /// Whether `ε` needs the temperature channel.

@@ -437,7 +437,7 @@ fn emission_at<W, const N: usize>(
             std::array::from_fn(|j| (1.0 - c.albedo[j]) * c.sigma_t[j] * rho)
         }
     };
-    em.radiance(flame, heat, &sigma_a, w)
+    em.radiance(flame, heat, &sigma_a, &w.planck)
 }
 
 /// The MIS weight of line emission along one flight: 1 on camera rays and without a

@@ -20,6 +20,8 @@ pub struct Wavelengths<const N: usize> {
     pub nm: [f32; N],
     /// Each wavelength's density ([`visible_pdf`]), nm⁻¹.
     pub pdf: [f32; N],
+    /// Planck's law at these wavelengths, for emission.
+    pub planck: PlanckAt<N>,
 }
 
 impl<const N: usize> Wavelengths<N> {
@@ -37,7 +39,11 @@ impl<const N: usize> Wavelengths<N> {
             nm[i] = from_visible_z(z);
             pdf[i] = VISIBLE_PDF_PEAK * (1.0 - z * z);
         }
-        Wavelengths { nm, pdf }
+        Wavelengths {
+            nm,
+            pdf,
+            planck: PlanckAt::new(&nm),
+        }
     }
 
     /// The density of wavelength `i`, nm⁻¹.
@@ -162,18 +168,42 @@ pub fn d65(nm: f32, y: f32) -> f32 {
 /// `c1 / λ⁵ / (exp(c2 / (λ T)) − 1)` with λ in nm, so that every term stays inside f32's
 /// range over 360–830 nm (λ⁵ ≤ 4e14): the emission estimators call it at every
 /// tentative collision in a flame, where f64 arithmetic and `exp` cost several per cent of
-/// a fire render.
+/// a fire render. See [`PlanckAt`] for a path's fixed wavelengths.
 pub fn planck(nm: f32, kelvin: f32) -> f32 {
-    // 2hc² (W·m²·sr⁻¹) × 10⁴⁵ (m⁵ → nm⁵) × 10⁻⁹ (per m → per nm).
-    const C1: f32 = 1.191_042_9e20;
-    // hc/k in nm·K.
-    const C2: f32 = 1.438_776_9e7;
-    let t = kelvin.max(1.0);
-    let n2 = nm * nm;
-    // exp − 1 cancels where x = c2/(λT) is small, by f32's ε/x relative: under 1e-5 down to
-    // x = 0.017 (10⁶ K at 830 nm), far beyond any flame. Where exp(x) overflows the radiance
-    // is 0.
-    C1 / (n2 * n2 * nm) / ((C2 / (nm * t)).exp() - 1.0)
+    PlanckAt::new(&[nm]).radiance(kelvin)[0]
+}
+
+/// Planck's law at `N` fixed wavelengths (a path's): the factors that depend on λ alone,
+/// `c1 / λ⁵` and `c2 / λ`, computed once, so that each temperature costs one division and
+/// then one `exp` and one division per wavelength.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanckAt<const N: usize> {
+    c1_l5: [f32; N],
+    c2_l: [f32; N],
+}
+
+impl<const N: usize> PlanckAt<N> {
+    /// The factors at wavelengths `nm`.
+    pub fn new(nm: &[f32; N]) -> PlanckAt<N> {
+        // 2hc² (W·m²·sr⁻¹) × 10⁴⁵ (m⁵ → nm⁵) × 10⁻⁹ (per m → per nm).
+        const C1: f32 = 1.191_042_9e20;
+        // hc/k in nm·K.
+        const C2: f32 = 1.438_776_9e7;
+        PlanckAt {
+            c1_l5: nm.map(|l| C1 / (l * l * l * l * l)),
+            c2_l: nm.map(|l| C2 / l),
+        }
+    }
+
+    /// The blackbody radiance at `kelvin` at every wavelength (0 below 1 K).
+    #[inline]
+    pub fn radiance(&self, kelvin: f32) -> Spectrum<N> {
+        let inv_t = 1.0 / kelvin.max(1.0);
+        // exp − 1 cancels where x = c2/(λT) is small, by f32's ε/x relative: under 1e-5
+        // down to x = 0.017 (10⁶ K at 830 nm), far beyond any flame. Where exp(x) overflows
+        // the radiance is 0.
+        std::array::from_fn(|j| self.c1_l5[j] / ((self.c2_l[j] * inv_t).exp() - 1.0))
+    }
 }
 
 /// A blackbody at a temperature, scaled to a luminance.
@@ -445,6 +475,16 @@ mod tests {
         }
         assert_eq!(planck(550.0, 1.0), 0.0);
         assert_eq!(planck(550.0, 0.0), 0.0);
+        // A path's wavelengths at once: each within the same bound.
+        let w = Wavelengths::<4>::sample(0.37);
+        for t in [800.0f32, 1500.0, 3000.0] {
+            let peak = exact(2.898e6 / f64::from(t), f64::from(t));
+            for (a, nm) in w.planck.radiance(t).into_iter().zip(w.nm) {
+                let b = exact(f64::from(nm), f64::from(t));
+                let err = (f64::from(a) - b).abs();
+                assert!(err <= 1e-5 * b + 1e-35 * peak, "{nm} nm {t} K: {a} vs {b}");
+            }
+        }
     }
 
     #[test]
