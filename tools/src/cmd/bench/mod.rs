@@ -298,7 +298,9 @@ fn reference(
         s.render.spp = (spp / 2).max(1);
         s.render.seed = seed;
         s.render.time_limit = None;
-        render_film(path, &s, false)
+        // The reference is the long part of a bench: a progress bar on a terminal (stderr;
+        // hidden when piped, so the tables on stdout stay clean).
+        render_film(path, &s, true)
     };
     let (a, b) = (half(REFERENCE_SEEDS[0])?, half(REFERENCE_SEEDS[1])?);
     let mut film = a.film.clone();
