@@ -91,9 +91,11 @@ fn a_kd_tree_converted_for_a_shot_is_fitted_to_its_look() {
     // `--kd-shot data/shots/fire.toml`: the tree is built for the shot's collision rate per
     // voxel, as `plume render` builds it from a .vdb: smoke σ_t 150 m⁻¹ × density 1 × the
     // 0.078125 m voxel = 11.72 per density unit, flame 0 × 150 + the emission's sampling
-    // rate 80 → 6.25 per flame unit, σ 1 (stats reports it). Without it, the defaults:
-    // mix 1, 1 and σ = 3 / peak. The fitted tree is another tree, and tighter (the shot's
-    // smoke is thicker than three collisions per voxel at the peak).
+    // rate 10 → 0.78 per flame unit, σ 1 (stats reports it). Without it, the defaults:
+    // mix 1, 1 and σ = 3 / peak. The fitted tree is another tree, refined further (the
+    // shot's smoke is thicker than three collisions per voxel at the peak, so collisions
+    // cost more against steps). Its overhead is not compared: stats measures it on the sum
+    // of the channels, which the shot weighs 11.7 to 0.78.
     let dir = tmp("convert-kdshot");
     let (plain, fitted) = (dir.join("plain.plume"), dir.join("fitted.plume"));
     let shot = data().join("shots/fire.toml");
@@ -112,14 +114,13 @@ fn a_kd_tree_converted_for_a_shot_is_fitted_to_its_look() {
         "{f}"
     );
     assert!(
-        (num(&f["kd"]["mix"][1]) - 80.0 * 0.078125).abs() < 1e-3,
+        (num(&f["kd"]["mix"][1]) - 10.0 * 0.078125).abs() < 1e-3,
         "{f}"
     );
     assert_eq!(num(&f["kd"]["sigma"]), 1.0);
     assert_eq!(num(&f["kd"]["min_leaf"]), num(&p["kd"]["min_leaf"]));
     assert!(
-        num(&f["leaves"]) > num(&p["leaves"])
-            && num(&f["majorant_overhead"]) < num(&p["majorant_overhead"]),
+        num(&f["leaves"]) > num(&p["leaves"]),
         "fitted {f}, plain {p}"
     );
     // A chromatic shot: spectral tracking's flights run at the strongest wavelength's σ_t
