@@ -81,7 +81,7 @@
 //! temperature_min = 1500.0  temperature_max = 3000.0  flame_cutoff = 0.01   # mantaflow
 //! # temperature_offset = 0.0  temperature_scale = 1000.0  temperature_cutoff = 0.0
 //! # normalize_at = 1500.0    # physical: kelvin of unit luminance (0: absolute Planck)
-//! sampling_rate = 20.0 # collision/nee: extra tentative collisions per metre per flame unit
+//! sampling_rate = 10.0 # collision/nee: extra tentative collisions per metre per flame unit
 //! estimator = "collision" # collision | nee (delta tracking); line | line_nee | line_fnee
 //!                         # (regular tracking)
 //! near_field = 1.0    # nee: voxel edges from a vertex within which emission is gathered
@@ -260,7 +260,9 @@ fn default_t_max() -> f32 {
     3000.0
 }
 fn default_sampling_rate() -> f32 {
-    20.0
+    // The shipped shots' rate: best or within noise of the best at equal time on every
+    // emissive frame measured (BENCHMARKS.md, "The emission's sampling rate").
+    10.0
 }
 
 /// A volume instance: `[volume]`, and any further `[[instance]]` tables, which may overlap.
