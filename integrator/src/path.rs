@@ -31,7 +31,7 @@ use crate::render::{
     ChromaticFlights, EmissionEstimator, Instance, Scene, Settings, Stats, Tracking,
 };
 use crate::rng::Pcg32;
-use crate::spectrum::{Spectrum, Wavelengths};
+use crate::spectrum::{PlanckAt, Spectrum, Wavelengths};
 use crate::track::ray_medium::{Merge, Scaled};
 use crate::track::{
     decomposition_tracking_in, delta_tracking_in, drop_wavelengths, hero_ratio_tracking_in,
@@ -169,7 +169,6 @@ struct EmissiveRays<'r, 'a, W> {
 struct Gather<'a, const N: usize> {
     beta: Spectrum<N>,
     ratio: Option<Spectrum<N>>,
-    w: &'a Wavelengths<N>,
     l: &'a mut Spectrum<N>,
 }
 
@@ -292,7 +291,7 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
         sampling,
         real,
     } = *rays;
-    let Gather { beta, ratio, w, l } = path;
+    let Gather { beta, ratio, l } = path;
     let (s, coeff, time) = (media.s, &media.coeff, media.time);
     let t_max = if near_only {
         coeff.iter().map(|c| c.near_field).fold(0.0, f32::max)
@@ -313,7 +312,7 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
                 continue;
             }
             let p = Probe::along(inst.volume, inst.motion, &part.ray, world, t, time);
-            let e = emission_at(inst, em, c, &p, w, st);
+            let e = emission_at(inst, em, c, &p, st);
             if e.iter().any(|&v| v != 0.0) {
                 // Each wavelength's share of this collision's emission: 1/μ̄, or under hero
                 // MIS q_j / (s_j μ̄ mean_k r_k q_k), this collision ending the flight so far.
@@ -374,7 +373,7 @@ fn spectral_tracking_emissive<W: MajorantWalk, const N: usize>(
         sampling,
         real,
     } = *rays;
-    let Gather { mut beta, w, l, .. } = path;
+    let Gather { mut beta, l, .. } = path;
     let (inst, c) = (&media.s.instances[0], &media.coeff[0]);
     let t_max = if near_only {
         c.near_field
@@ -393,7 +392,7 @@ fn spectral_tracking_emissive<W: MajorantWalk, const N: usize>(
                 t,
                 media.time,
             );
-            let e = emission_at(inst, em, c, &p, w, st);
+            let e = emission_at(inst, em, c, &p, st);
             for ((a, v), b) in l.iter_mut().zip(e).zip(&beta) {
                 *a += b * v / mu_bar;
             }
@@ -418,7 +417,6 @@ fn emission_at<W, const N: usize>(
     em: &Emission,
     c: &Coefficients<N>,
     p: &Probe<'_>,
-    w: &Wavelengths<N>,
     st: &mut Stats,
 ) -> Spectrum<N> {
     let flame = p.value(ChannelKind::Flame);
@@ -437,7 +435,10 @@ fn emission_at<W, const N: usize>(
             std::array::from_fn(|j| (1.0 - c.albedo[j]) * c.sigma_t[j] * rho)
         }
     };
-    em.radiance(flame, heat, &sigma_a, &w.planck)
+    // `planck` is set exactly for the instances that emit, so `None` is unreachable here.
+    c.planck.as_ref().map_or([0.0; N], |planck| {
+        em.radiance(flame, heat, &sigma_a, planck)
+    })
 }
 
 /// The MIS weight of line emission along one flight: 1 on camera rays and without a
@@ -485,7 +486,6 @@ fn line_flight<W: MajorantWalk, const N: usize>(
     wr: &volume_core::WalkRay,
     weight: &LineWeight,
     path: &PathWeights<N>,
-    w: &Wavelengths<N>,
     le: &mut Spectrum<N>,
     rng: &mut Pcg32,
     st: &mut Stats,
@@ -524,7 +524,7 @@ fn line_flight<W: MajorantWalk, const N: usize>(
             }
             let t = t0 + (t1 - t0) * rng.next_f32();
             let p = Probe::along(inst.volume, inst.motion, wr, world, t, media.time);
-            let e = emission_at(inst, em, c0, &p, w, st);
+            let e = emission_at(inst, em, c0, &p, st);
             if e.iter().all(|&v| v == 0.0) {
                 return;
             }
@@ -564,7 +564,6 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
     wi: glam::Vec3,
     phase: crate::phase::HenyeyGreenstein,
     path: &PathWeights<N>,
-    w: &Wavelengths<N>,
     le: &mut Spectrum<N>,
     rng: &mut Pcg32,
     st: &mut Stats,
@@ -608,7 +607,6 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
                     &wr,
                     &LineWeight::One,
                     &path.scaled(f * wt / pd),
-                    w,
                     le,
                     rng,
                     st,
@@ -620,7 +618,7 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
                     continue; // the near field is gathered along the next flight
                 }
                 let at = Probe::along(inst.volume, inst.motion, &wr, &world, r32, media.time);
-                let e = emission_at(inst, em, &media.coeff[k], &at, w, st);
+                let e = emission_at(inst, em, &media.coeff[k], &at, st);
                 if e.iter().all(|&x| x == 0.0) {
                     continue;
                 }
@@ -674,6 +672,9 @@ struct Coefficients<const N: usize> {
     chromatic: bool,
     /// [`near_field`] of the instance.
     near_field: f32,
+    /// Planck's law at the path's wavelengths, for an instance that emits (computed once a
+    /// path, not at every collision in a flame; `None` for the others).
+    planck: Option<PlanckAt<N>>,
 }
 
 impl<const N: usize> Coefficients<N> {
@@ -775,7 +776,6 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         &self,
         beta: &Spectrum<N>,
         ratio: &Spectrum<N>,
-        w: &'g Wavelengths<N>,
         l: &'g mut Spectrum<N>,
     ) -> Gather<'g, N> {
         let (beta, ratio) = if self.hero {
@@ -783,7 +783,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         } else {
             (throughput(beta, ratio), None)
         };
-        Gather { beta, ratio, w, l }
+        Gather { beta, ratio, l }
     }
 
     /// The largest extinction of the first instance over the wavelengths the path carries:
@@ -1012,6 +1012,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 albedo: i.medium.albedo.eval(w),
                 chromatic: i.medium.chromatic(),
                 near_field: near_field(i),
+                planck: i.medium.emission.as_ref().map(|_| PlanckAt::new(&w.nm)),
             })
             .collect(),
         time,
@@ -1103,7 +1104,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             // gathered along this (phase-sampled) direction up to `near` by a walk of its
             // own, whose collision is not used.
             if let Some(sr) = media.sampling_rays(&world) {
-                let gather = media.gather(&beta, &ratio, w, &mut le);
+                let gather = media.gather(&beta, &ratio, &mut le);
                 match spectral {
                     Some(choice) => {
                         let real = media.max_ray(&world, wr);
@@ -1138,7 +1139,6 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             let gather = Gather {
                 beta,
                 ratio: None,
-                w,
                 l: &mut le,
             };
             let real = media.max_ray(&world, wr);
@@ -1160,7 +1160,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 SpectralEvent::Escape => (None, 0.0),
             }
         } else if gathers {
-            let gather = media.gather(&beta, &ratio, w, &mut le);
+            let gather = media.gather(&beta, &ratio, &mut le);
             let f = media.sampling_rays(&world).map(|sr| {
                 let along = EmissiveRays {
                     world: &world,
@@ -1177,9 +1177,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             // Line emission along the flight, MIS-weighted against the vertex's (F)NEE.
             let path = PathWeights::new(beta, ratio);
             let weight = LineWeight::new(s, &media, depth, phase_pdf, &world);
-            let f = line_flight(
-                s, &media, g, &world, &wr, &weight, &path, w, &mut le, rng, st,
-            );
+            let f = line_flight(s, &media, g, &world, &wr, &weight, &path, &mut le, rng, st);
             (f.t, f.depth)
         } else if let Some(choice) = spectral {
             // Chromatic medium, delta tracking: one spectral-tracking flight for all
@@ -1341,7 +1339,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             )
         {
             let path = PathWeights::new(beta, ratio);
-            emission_nee(s, &media, voxels, p, wi, phase, &path, w, &mut le, rng, st);
+            emission_nee(s, &media, voxels, p, wi, phase, &path, &mut le, rng, st);
         }
         depth += 1;
         if settings.max_depth > 0 && depth >= settings.max_depth {

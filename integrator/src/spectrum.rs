@@ -20,8 +20,6 @@ pub struct Wavelengths<const N: usize> {
     pub nm: [f32; N],
     /// Each wavelength's density ([`visible_pdf`]), nm⁻¹.
     pub pdf: [f32; N],
-    /// Planck's law at these wavelengths, for emission.
-    pub planck: PlanckAt<N>,
 }
 
 impl<const N: usize> Wavelengths<N> {
@@ -39,11 +37,7 @@ impl<const N: usize> Wavelengths<N> {
             nm[i] = from_visible_z(z);
             pdf[i] = VISIBLE_PDF_PEAK * (1.0 - z * z);
         }
-        Wavelengths {
-            nm,
-            pdf,
-            planck: PlanckAt::new(&nm),
-        }
+        Wavelengths { nm, pdf }
     }
 
     /// The density of wavelength `i`, nm⁻¹.
@@ -479,7 +473,7 @@ mod tests {
         let w = Wavelengths::<4>::sample(0.37);
         for t in [800.0f32, 1500.0, 3000.0] {
             let peak = exact(2.898e6 / f64::from(t), f64::from(t));
-            for (a, nm) in w.planck.radiance(t).into_iter().zip(w.nm) {
+            for (a, nm) in PlanckAt::new(&w.nm).radiance(t).into_iter().zip(w.nm) {
                 let b = exact(f64::from(nm), f64::from(t));
                 let err = (f64::from(a) - b).abs();
                 assert!(err <= 1e-5 * b + 1e-35 * peak, "{nm} nm {t} K: {a} vs {b}");
