@@ -224,6 +224,13 @@ impl EmissionSampler {
     /// sampling a point and looking at it gives, per steradian: `∫ pdf(x + s ω) s² ds`
     /// over the blocks the ray crosses (exact: the density is constant per block).
     pub fn direction_pdf(&self, ray: &volume_core::WalkRay) -> f32 {
+        self.direction_pdf_reach(ray).0
+    }
+
+    /// [`EmissionSampler::direction_pdf`] and the distance along `ray` past which it meets
+    /// no block of positive density — where the emission ends along it (0 where it meets
+    /// none).
+    pub fn direction_pdf_reach(&self, ray: &volume_core::WalkRay) -> (f32, f32) {
         let dda = volume_core::walk::GridDda::new(
             self.grid_origin * BLOCK,
             BLOCK,
@@ -232,15 +239,16 @@ impl EmissionSampler {
             0.0,
             f32::INFINITY,
         );
-        let mut sum = 0.0f64;
+        let (mut sum, mut reach) = (0.0f64, 0.0f32);
         for (c, t0, t1) in dda {
             let p = self.grid[((c.x * self.grid_dims.y + c.y) * self.grid_dims.z + c.z) as usize];
             if p > 0.0 {
                 let (a, b) = (f64::from(t0.max(0.0)), f64::from(t1.max(0.0)));
                 sum += f64::from(p) * (b * b * b - a * a * a) / 3.0;
+                reach = reach.max(t1);
             }
         }
-        sum as f32
+        (sum as f32, reach)
     }
 
     /// Blocks with emission.

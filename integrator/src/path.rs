@@ -170,6 +170,65 @@ struct Gather<'a, const N: usize> {
     beta: Spectrum<N>,
     ratio: Option<Spectrum<N>>,
     l: &'a mut Spectrum<N>,
+    /// How the flight's direction shares emission with forward next-event estimation.
+    mis: DirectionMis,
+}
+
+/// How the emission a delta-tracking flight gathers is weighted against forward
+/// next-event estimation's directions ([`EmissionEstimator::Fnee`]): the balance heuristic
+/// over directions, whose densities per steradian both strategies know — the phase
+/// function's and the emitter's `p_k(ω) = ∫ p_V(x + sω) s² ds` — whatever the flight's
+/// distance sampling, since each flight's gathering is an unbiased estimate of `∫ T ε ds`
+/// along its direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum DirectionMis {
+    /// Weight 1: camera rays, and the estimators without FNEE.
+    None,
+    /// A phase-sampled direction of density `p_phase`: instance `k`'s emission weighted by
+    /// `p_phase / (p_phase + p_k(ω))`.
+    Phase(f32),
+    /// The direction of a point drawn from instance `k`'s emitter: that instance's emission
+    /// only (its weight `f / (p_k + p_phase)` is in the flight's `beta`).
+    Only(usize),
+}
+
+/// [`DirectionMis`]'s weight of each instance's emission along one flight, its emitter's
+/// direction density found (one walk of its block grid) the first time the instance's
+/// emission is non-zero on the flight.
+struct DirectionWeights {
+    mis: DirectionMis,
+    /// The first instances' weights once found (NaN before).
+    found: [f32; 4],
+}
+
+impl DirectionWeights {
+    fn new(mis: DirectionMis) -> Self {
+        DirectionWeights {
+            mis,
+            found: [f32::NAN; 4],
+        }
+    }
+
+    /// Whether the flight gathers instance `k`'s emission at all.
+    fn gathers(&self, k: usize) -> bool {
+        !matches!(self.mis, DirectionMis::Only(j) if j != k)
+    }
+
+    /// Instance `k`'s weight; `pdf` gives its emitter's direction density.
+    fn of(&mut self, k: usize, pdf: impl FnOnce() -> f32) -> f32 {
+        let DirectionMis::Phase(pp) = self.mis else {
+            return 1.0;
+        };
+        if let Some(w) = self.found.get(k).filter(|w| !w.is_nan()) {
+            return *w;
+        }
+        let sum = pp + pdf();
+        let w = if sum > 0.0 { pp / sum } else { 0.0 };
+        if let Some(slot) = self.found.get_mut(k) {
+            *slot = w;
+        }
+        w
+    }
 }
 
 /// A path's hero-wavelength MIS state at the origin of a flight along which a line
@@ -259,13 +318,36 @@ impl<const N: usize> Reach<N> {
     }
 }
 
+/// How far a flight that gathers emission runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Span {
+    /// To its collision.
+    Whole,
+    /// Within the largest near field, each instance's emission gathered within its own
+    /// only (what point NEE leaves out).
+    NearField,
+    /// To its collision or distance `t`, whichever comes first (past `t` nothing it
+    /// gathers emits).
+    Until(f32),
+}
+
+impl Span {
+    /// The flight's farthest distance, for instances `coeff`.
+    fn t_max<const N: usize>(self, coeff: &[Coefficients<N>]) -> f32 {
+        match self {
+            Span::Whole => f32::INFINITY,
+            Span::NearField => coeff.iter().map(|c| c.near_field).fold(0.0, f32::max),
+            Span::Until(t) => t,
+        }
+    }
+}
+
 /// Delta tracking that also gathers emission: tentative collisions at rate
 /// `μ̄ = majorant(sigma·mix + sampling_rate·flame)` summed over the instances (≥ the real
 /// extinction), each adding `beta · ε(x) / μ̄` to `l` before the real-or-null choice. The sum
 /// over the tentative collisions a path reaches is an unbiased estimate of `∫ T ε dt` up to
-/// its collision: a tentative collision at `t` occurs at rate μ̄ and is reached with
-/// probability `T(t)`. With `near_only`, tracks up to the largest near field and gathers
-/// each instance's emission only within its own (what point NEE leaves out).
+/// its collision (or the end of `span`): a tentative collision at `t` occurs at rate μ̄ and
+/// is reached with probability `T(t)`.
 ///
 /// Under hero-wavelength MIS (a chromatic medium, `path.ratio` set) the flight is the
 /// hero's, and its sampling majorant is `s_j` times wavelength `j`'s (the emission-sampling
@@ -282,7 +364,7 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     media: &PathMedia<'_, '_, W, N>,
     rays: &EmissiveRays<'_, '_, W>,
     path: Gather<'_, N>,
-    near_only: bool,
+    span: Span,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> Flight {
@@ -291,24 +373,26 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
         sampling,
         real,
     } = *rays;
-    let Gather { beta, ratio, l } = path;
+    let Gather {
+        beta,
+        ratio,
+        l,
+        mis,
+    } = path;
+    let mut weights = DirectionWeights::new(mis);
     let (s, coeff, time) = (media.s, &media.coeff, media.time);
-    let t_max = if near_only {
-        coeff.iter().map(|c| c.near_field).fold(0.0, f32::max)
-    } else {
-        f32::INFINITY
-    };
+    let t_max = span.t_max(coeff);
     let mut flight = Flight::START;
     let mut tc = TentativeCollisions::new(sampling.intervals(0.0, t_max), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
         // The last emitting instance's probe: a volume under Eulerian blur (always alone) reads its
         // extinction there too instead of back-advecting the point again.
         let mut probe = None;
-        for ((inst, part), c) in s.instances.iter().zip(real.parts()).zip(coeff) {
+        for (k, ((inst, part), c)) in s.instances.iter().zip(real.parts()).zip(coeff).enumerate() {
             let Some(em) = &inst.medium.emission else {
                 continue;
             };
-            if near_only && t >= c.near_field {
+            if (span == Span::NearField && t >= c.near_field) || !weights.gathers(k) {
                 continue;
             }
             let p = Probe::along(inst.volume, inst.motion, &part.ray, world, t, time);
@@ -327,8 +411,9 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
                         c.balance_share(r, &ended, mu_bar)
                     }
                 };
+                let wk = weights.of(k, || media.direction_pdf(k, world));
                 for j in 0..N {
-                    l[j] += beta[j] * e[j] * share[j];
+                    l[j] += beta[j] * e[j] * share[j] * wk;
                 }
             }
             probe = Some(p);
@@ -357,14 +442,13 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
 /// estimator does — before its event is chosen from `μ_a(λ)`, `μ_s(λ)` and
 /// `μ_n(λ) = μ̄ − μ_t(λ)` with `choice`'s probabilities and `β` weighted by
 /// `μ_e(λ) / (μ̄ P_e)` in place (Alg. 2). An absorption ends the path with nothing more to
-/// add. `real` is the medium scaled by `sigma_max`. With `near_only`, tracks up to the near
-/// field and gathers within it (what point NEE leaves out).
+/// add. `real` is the medium scaled by `sigma_max`. It runs as far as `span` says.
 fn spectral_tracking_emissive<W: MajorantWalk, const N: usize>(
     media: &PathMedia<'_, '_, W, N>,
     rays: &EmissiveRays<'_, '_, W>,
     choice: crate::track::EventProbabilities,
     path: Gather<'_, N>,
-    near_only: bool,
+    span: Span,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> (SpectralEvent, Spectrum<N>) {
@@ -373,13 +457,12 @@ fn spectral_tracking_emissive<W: MajorantWalk, const N: usize>(
         sampling,
         real,
     } = *rays;
-    let Gather { mut beta, l, .. } = path;
+    let Gather {
+        mut beta, l, mis, ..
+    } = path;
+    let mut weights = DirectionWeights::new(mis);
     let (inst, c) = (&media.s.instances[0], &media.coeff[0]);
-    let t_max = if near_only {
-        c.near_field
-    } else {
-        f32::INFINITY
-    };
+    let t_max = span.t_max(std::slice::from_ref(c));
     let sigma_max = media.sigma_max();
     let mut tc = TentativeCollisions::new(sampling.intervals(0.0, t_max), |iv| iv.majorant);
     while let Some((t, mu_bar)) = tc.next(rng) {
@@ -393,8 +476,11 @@ fn spectral_tracking_emissive<W: MajorantWalk, const N: usize>(
                 media.time,
             );
             let e = emission_at(inst, em, c, &p, st);
-            for ((a, v), b) in l.iter_mut().zip(e).zip(&beta) {
-                *a += b * v / mu_bar;
+            if e.iter().any(|&v| v != 0.0) {
+                let wk = weights.of(0, || media.direction_pdf(0, world)) / mu_bar;
+                for ((a, v), b) in l.iter_mut().zip(e).zip(&beta) {
+                    *a += b * v * wk;
+                }
             }
         }
         st.lookups += 1;
@@ -466,7 +552,7 @@ impl LineWeight {
         match s.emission {
             EmissionEstimator::LineNee => LineWeight::PerPoint { phase_pdf: pp },
             EmissionEstimator::LineFnee => {
-                let pd = media.direction_pdf(world);
+                let pd = media.direction_pdf(0, world);
                 LineWeight::PerDirection(pp / (pp + pd))
             }
             _ => LineWeight::One,
@@ -573,25 +659,11 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
         let (Some(em), Some(sampler)) = (&inst.medium.emission, inst.emitter) else {
             continue;
         };
-        let (u, v) = (
-            rng.next_f32(),
-            [rng.next_f32(), rng.next_f32(), rng.next_f32()],
-        );
-        let (h, pv) = sampler.sample(u, v);
-        let Some(y) = inst.volume.walk_to_world(h) else {
+        let Some(EmitterDraw { world, wr, r, pv }) = EmitterDraw::new(inst, sampler, p, rng) else {
             continue;
         };
-        let d = y - p;
-        let r = d.length();
-        if r.is_nan() || r <= 1e-9 || pv <= 0.0 {
-            continue;
-        }
-        let dir = d / r;
-        let world = WorldRay { origin: p, dir };
+        let dir = world.dir;
         let f = phase.eval(wi, dir.as_vec3());
-        let Some(wr) = inst.volume.walk_ray(&world) else {
-            continue;
-        };
         match (s.emission, voxels) {
             (EmissionEstimator::LineFnee, Some(g)) => {
                 let pd = sampler.direction_pdf(&wr);
@@ -639,6 +711,130 @@ fn emission_nee<W: MajorantWalk, const N: usize>(
                     le[j] += thr[j] * kf * tr[j] * e[j];
                 }
             }
+        }
+    }
+}
+
+/// A point drawn from an instance's emitter in proportion to emitted power, seen from a
+/// vertex: the world ray towards it, that ray in the instance's walk space, its distance
+/// and its density per unit world volume.
+struct EmitterDraw {
+    world: WorldRay,
+    wr: volume_core::WalkRay,
+    r: f64,
+    pv: f32,
+}
+
+impl EmitterDraw {
+    /// A draw from `sampler`, instance `inst`'s emitter, seen from `p`; `None` where it
+    /// gives no direction (the vertex on the point, a point outside the walk).
+    fn new<W>(
+        inst: &Instance<'_, W>,
+        sampler: &crate::emitters::EmissionSampler,
+        p: DVec3,
+        rng: &mut Pcg32,
+    ) -> Option<Self> {
+        let (u, v) = (
+            rng.next_f32(),
+            [rng.next_f32(), rng.next_f32(), rng.next_f32()],
+        );
+        let (h, pv) = sampler.sample(u, v);
+        let d = inst.volume.walk_to_world(h)? - p;
+        let r = d.length();
+        if r.is_nan() || r <= 1e-9 || pv.is_nan() || pv <= 0.0 {
+            return None;
+        }
+        let world = WorldRay {
+            origin: p,
+            dir: d / r,
+        };
+        let wr = inst.volume.walk_ray(&world)?;
+        Some(EmitterDraw { world, wr, r, pv })
+    }
+}
+
+/// A scattering vertex: where, the direction the path arrived along, and its phase function.
+struct Vertex {
+    p: DVec3,
+    wi: glam::Vec3,
+    phase: crate::phase::HenyeyGreenstein,
+}
+
+/// Forward next-event estimation of emission under delta tracking ([`EmissionEstimator::Fnee`],
+/// after Simon et al. 2017 [SHZD17], whose line integral along the direction this replaces
+/// with the collision estimator): for each emissive instance `k`, a point drawn in proportion
+/// to its emitted power gives a direction `ω` of density `p_k(ω)` per steradian, along which
+/// a delta-tracking (or, in a chromatic medium, spectral-tracking) flight of its own gathers
+/// `k`'s emission at its tentative collisions up to its collision, weighted by
+/// `f(ω) / (p_k(ω) + p_phase(ω))` — `f / p_k` times the balance heuristic against the
+/// phase-sampled flight ([`DirectionMis`]). The flight's collision is not used. `beta` and
+/// `ratio` are the path's after the vertex's albedo (and spectral weights).
+fn fnee_flights<W: MajorantWalk, const N: usize>(
+    media: &PathMedia<'_, '_, W, N>,
+    v: &Vertex,
+    beta: &Spectrum<N>,
+    ratio: &Spectrum<N>,
+    le: &mut Spectrum<N>,
+    rng: &mut Pcg32,
+    st: &mut Stats,
+) {
+    for (k, inst) in media.s.instances.iter().enumerate() {
+        let (Some(_), Some(sampler)) = (&inst.medium.emission, inst.emitter) else {
+            continue;
+        };
+        let Some(EmitterDraw { world, wr, .. }) = EmitterDraw::new(inst, sampler, v.p, rng) else {
+            continue;
+        };
+        // Past `reach` the instance emits nothing along the direction: the flight stops there.
+        let (pd, reach) = sampler.direction_pdf_reach(&wr);
+        let f = v.phase.eval(v.wi, world.dir.as_vec3());
+        if pd.is_nan() || pd <= 0.0 || f.is_nan() {
+            continue;
+        }
+        let scale = f / (pd + f);
+        let Some(rays) = media.rays(&world) else {
+            continue;
+        };
+        let mut gather = media.gather(beta, ratio, le, DirectionMis::Only(k));
+        gather.beta = gather.beta.map(|b| b * scale);
+        gathering_walk(media, &world, &rays, gather, Span::Until(reach), rng, st);
+    }
+}
+
+/// A flight along `world` (the instances' extinction along it: `rays`) that gathers
+/// emission into `gather` as far as `span` says, and whose collision is not used: the
+/// near-field walk of `Nee`, the flights of `Fnee`. Spectral tracking in a chromatic
+/// medium that uses it, delta tracking otherwise.
+fn gathering_walk<W: MajorantWalk, const N: usize>(
+    media: &PathMedia<'_, '_, W, N>,
+    world: &WorldRay,
+    rays: &Rays<'_, W>,
+    gather: Gather<'_, N>,
+    span: Span,
+    rng: &mut Pcg32,
+    st: &mut Stats,
+) {
+    let Some(sampling) = media.sampling_rays(world) else {
+        return;
+    };
+    match media.spectral {
+        Some(choice) => {
+            // A chromatic medium is the scene's one instance.
+            let real = media.max_ray(world, rays.parts()[0].ray);
+            let along = EmissiveRays {
+                world,
+                sampling: &sampling,
+                real: &real,
+            };
+            spectral_tracking_emissive(media, &along, choice, gather, span, rng, st);
+        }
+        None => {
+            let along = EmissiveRays {
+                world,
+                sampling: &sampling,
+                real: rays,
+            };
+            delta_tracking_emissive(media, &along, gather, span, rng, st);
         }
     }
 }
@@ -749,6 +945,9 @@ struct PathMedia<'s, 'a, W, const N: usize> {
     /// Hero-wavelength MIS under delta tracking (a chromatic medium): shadow rays are
     /// tracked for the hero and weighted into the path's PDFs ([`PathMedia::lit`]).
     hero: bool,
+    /// Spectral tracking's event probabilities, for a chromatic medium under delta tracking
+    /// that uses it (`None` otherwise).
+    spectral: Option<crate::track::EventProbabilities>,
     /// The wavelengths spectral tracking still carries ([`drop_wavelengths`]): its common
     /// majorant is over these.
     carried: Cell<[bool; N]>,
@@ -777,13 +976,19 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         beta: &Spectrum<N>,
         ratio: &Spectrum<N>,
         l: &'g mut Spectrum<N>,
+        mis: DirectionMis,
     ) -> Gather<'g, N> {
         let (beta, ratio) = if self.hero {
             (*beta, Some(*ratio))
         } else {
             (throughput(beta, ratio), None)
         };
-        Gather { beta, ratio, l }
+        Gather {
+            beta,
+            ratio,
+            l,
+            mis,
+        }
     }
 
     /// The largest extinction of the first instance over the wavelengths the path carries:
@@ -813,9 +1018,10 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         Rays::single(i, one, world, self.time)
     }
 
-    /// FNEE's direction density of `world`'s direction from its origin (first instance).
-    fn direction_pdf(&self, world: &WorldRay) -> f32 {
-        let i = &self.s.instances[0];
+    /// FNEE's direction density of `world`'s direction from its origin, for instance `k`'s
+    /// emitter (0 without one).
+    fn direction_pdf(&self, k: usize, world: &WorldRay) -> f32 {
+        let i = &self.s.instances[k];
         match (i.emitter, i.volume.walk_ray(world)) {
             (Some(e), Some(wr)) => e.direction_pdf(&wr),
             _ => 0.0,
@@ -1017,6 +1223,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             .collect(),
         time,
         hero: hero_nulls,
+        spectral,
         carried: Cell::new([true; N]),
     };
     let emits = s.instances.iter().any(|i| i.medium.emission.is_some());
@@ -1103,35 +1310,20 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             // The near field of the last vertex's emission, which its NEE leaves out:
             // gathered along this (phase-sampled) direction up to `near` by a walk of its
             // own, whose collision is not used.
-            if let Some(sr) = media.sampling_rays(&world) {
-                let gather = media.gather(&beta, &ratio, &mut le);
-                match spectral {
-                    Some(choice) => {
-                        let real = media.max_ray(&world, wr);
-                        let along = EmissiveRays {
-                            world: &world,
-                            sampling: &sr,
-                            real: &real,
-                        };
-                        spectral_tracking_emissive(&media, &along, choice, gather, true, rng, st);
-                    }
-                    None => {
-                        let along = EmissiveRays {
-                            world: &world,
-                            sampling: &sr,
-                            real: &rays,
-                        };
-                        delta_tracking_emissive(&media, &along, gather, true, rng, st);
-                    }
-                }
-            }
+            let gather = media.gather(&beta, &ratio, &mut le, DirectionMis::None);
+            gathering_walk(&media, &world, &rays, gather, Span::NearField, rng, st);
         }
         let gathers = emits
             && match s.emission {
-                EmissionEstimator::Collision => true,
+                EmissionEstimator::Collision | EmissionEstimator::Fnee => true,
                 EmissionEstimator::Nee => depth == 0,
                 _ => false,
             };
+        // Under FNEE a phase-sampled flight's emission is balance-weighted over directions.
+        let mis = match (s.emission, phase_pdf) {
+            (EmissionEstimator::Fnee, Some(pp)) if depth > 0 => DirectionMis::Phase(pp),
+            _ => DirectionMis::None,
+        };
         let line = emits && voxels.is_some();
         let (hit, flight_depth) = if let (true, Some(choice)) = (gathers, spectral) {
             // Chromatic medium, delta tracking: one spectral-tracking flight that gathers
@@ -1140,6 +1332,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 beta,
                 ratio: None,
                 l: &mut le,
+                mis,
             };
             let real = media.max_ray(&world, wr);
             let (event, weighted) = match media.sampling_rays(&world) {
@@ -1149,7 +1342,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                         sampling: &sr,
                         real: &real,
                     };
-                    spectral_tracking_emissive(&media, &along, choice, gather, false, rng, st)
+                    spectral_tracking_emissive(&media, &along, choice, gather, Span::Whole, rng, st)
                 }
                 None => (SpectralEvent::Escape, beta),
             };
@@ -1160,14 +1353,14 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 SpectralEvent::Escape => (None, 0.0),
             }
         } else if gathers {
-            let gather = media.gather(&beta, &ratio, &mut le);
+            let gather = media.gather(&beta, &ratio, &mut le, mis);
             let f = media.sampling_rays(&world).map(|sr| {
                 let along = EmissiveRays {
                     world: &world,
                     sampling: &sr,
                     real: &rays,
                 };
-                delta_tracking_emissive(&media, &along, gather, false, rng, st)
+                delta_tracking_emissive(&media, &along, gather, Span::Whole, rng, st)
             });
             if let (true, Some(f)) = (hero_nulls, &f) {
                 c0.after_hero_flight(f, &mut beta, &mut ratio);
@@ -1340,6 +1533,10 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         {
             let path = PathWeights::new(beta, ratio);
             emission_nee(s, &media, voxels, p, wi, phase, &path, &mut le, rng, st);
+        }
+        if emits && s.emission == EmissionEstimator::Fnee {
+            let vertex = Vertex { p, wi, phase };
+            fnee_flights(&media, &vertex, &beta, &ratio, &mut le, rng, st);
         }
         depth += 1;
         if settings.max_depth > 0 && depth >= settings.max_depth {

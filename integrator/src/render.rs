@@ -74,6 +74,13 @@ pub enum EmissionEstimator {
     /// point gives a direction, along which emission is line-integrated up to a
     /// distance-sampled collision; MIS with the phase-sampled line over directions.
     LineFnee,
+    /// Delta tracking and forward next-event estimation [SHZD17]: emission gathered at the
+    /// tentative collisions of every flight, as [`EmissionEstimator::Collision`] does; from
+    /// every scattering vertex, a point drawn in proportion to emitted power gives a
+    /// direction along which a flight of its own gathers it too. The two directions are
+    /// combined by the balance heuristic over directions, whose densities (the phase
+    /// function's, the emitter's per steradian) need no PDF of the flights.
+    Fnee,
 }
 
 /// How delta tracking serves a chromatic medium (extinction varying with wavelength).
@@ -169,8 +176,9 @@ pub enum SceneError {
     )]
     EquiAngularNeedsRegular,
     #[error(
-        "the collision and nee emission estimators gather emission by delta tracking: use \
-         tracking = delta, or a line estimator (line, line_nee, line_fnee) with regular tracking"
+        "the collision, nee and fnee emission estimators gather emission by delta tracking: \
+         use tracking = delta, or a line estimator (line, line_nee, line_fnee) with regular \
+         tracking"
     )]
     EmissionNeedsDelta,
     #[error(
@@ -207,7 +215,7 @@ impl<W> Scene<'_, W> {
             use EmissionEstimator::*;
             let regular = self.tracking == Tracking::Regular;
             match self.emission {
-                Collision | Nee if regular => return Err(SceneError::EmissionNeedsDelta),
+                Collision | Nee | Fnee if regular => return Err(SceneError::EmissionNeedsDelta),
                 Line | LineNee | LineFnee if !regular => {
                     return Err(SceneError::LineEmissionNeedsRegular)
                 }

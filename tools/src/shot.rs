@@ -81,8 +81,8 @@
 //! temperature_min = 1500.0  temperature_max = 3000.0  flame_cutoff = 0.01   # mantaflow
 //! # temperature_offset = 0.0  temperature_scale = 1000.0  temperature_cutoff = 0.0
 //! # normalize_at = 1500.0    # physical: kelvin of unit luminance (0: absolute Planck)
-//! sampling_rate = 10.0 # collision/nee: extra tentative collisions per metre per flame unit
-//! estimator = "collision" # collision | nee (delta tracking); line | line_nee | line_fnee
+//! sampling_rate = 10.0 # collision/nee/fnee: extra tentative collisions per metre per flame unit
+//! estimator = "collision" # collision | nee | fnee (delta tracking); line | line_nee | line_fnee
 //!                         # (regular tracking)
 //! near_field = 1.0    # nee: voxel edges from a vertex within which emission is gathered
 //!                     # along the next flight (0: NEE everywhere, infinite variance inside
@@ -223,8 +223,8 @@ pub struct EmissionSection {
     /// Extra tentative collisions per world unit per flame unit.
     #[serde(default = "default_sampling_rate")]
     pub sampling_rate: f32,
-    /// How emission is estimated: `collision` or `nee` (delta tracking), `line`, `line_nee`
-    /// or `line_fnee` (regular tracking).
+    /// How emission is estimated: `collision`, `nee` or `fnee` (delta tracking), `line`,
+    /// `line_nee` or `line_fnee` (regular tracking).
     #[serde(default = "default_emission_estimator")]
     pub estimator: String,
     /// With `nee`: the distance from a vertex, in voxel edges, within which emission is
@@ -955,18 +955,18 @@ impl Shot {
                 ));
             }
             let line = e.estimator.starts_with("line");
-            if !["collision", "nee", "line", "line_nee", "line_fnee"]
+            if !["collision", "nee", "fnee", "line", "line_nee", "line_fnee"]
                 .contains(&e.estimator.as_str())
             {
                 return bad(
-                    "emission.estimator must be collision, nee, line, line_nee or line_fnee",
+                    "emission.estimator must be collision, nee, fnee, line, line_nee or line_fnee",
                 );
             }
             if line != (shot.render.tracking == "regular") {
                 return bad(if line {
                     "emission.estimator line, line_nee and line_fnee integrate along regular tracking's flights: set render.tracking = \"regular\""
                 } else {
-                    "emission.estimator collision and nee gather emission by delta tracking: set render.tracking = \"delta\" (or use line, line_nee, line_fnee)"
+                    "emission.estimator collision, nee and fnee gather emission by delta tracking: set render.tracking = \"delta\" (or use line, line_nee, line_fnee)"
                 });
             }
         }

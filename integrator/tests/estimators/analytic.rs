@@ -672,8 +672,9 @@ fn a_small_sun_disc_lights_like_the_delta_sun_and_a_wide_one_softens_shadows() {
 #[test]
 fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
     // Flame 0.5 and heat 2 in a unit cube of density 1, albedo 0.8, σ_t 2, g 0.3, no other
-    // light: emission lights the medium that scatters it. The five estimators against the
-    // collision estimator, image means within 4σ̂ of both.
+    // light: emission lights the medium that scatters it. The other five estimators against
+    // the collision estimator, image means within 4σ̂ of both (collision + FNEE's balance
+    // heuristic over directions included: a wrong weight biases the scattered glow).
     use integrator::render::EmissionEstimator as E;
     let v = Volume::new(
         vec![
@@ -709,7 +710,7 @@ fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
     let reference = image(E::Collision);
     let m0 = reference.iter().sum::<f64>() / 64.0;
     assert!(m0 > 0.01, "the cube should glow: {m0}");
-    for est in [E::Nee, E::Line, E::LineNee, E::LineFnee] {
+    for est in [E::Nee, E::Fnee, E::Line, E::LineNee, E::LineFnee] {
         let d: Vec<f64> = image(est)
             .iter()
             .zip(&reference)

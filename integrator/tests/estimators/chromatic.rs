@@ -381,7 +381,7 @@ fn every_emission_estimator_agrees_with_single_wavelength_paths_in_a_scattering_
     // Multiple scattering of the cube's own glow (albedo 0.9/0.7/0.5, σ 1 at 400 nm to 6 at
     // 700 nm, g 0.3, trilinear, no other light): every line estimator with hero-wavelength
     // MIS (N 4: each point's weight over every wavelength's density of reaching it, against
-    // NEE's) and the collision and NEE estimators with spectral tracking and with
+    // NEE's) and the collision, NEE and collision + FNEE estimators with spectral tracking and with
     // hero-wavelength MIS under delta tracking, against regular tracking's line estimator
     // with N 1, where each wavelength follows its own flights and no weight spans
     // wavelengths.
@@ -439,6 +439,8 @@ fn every_emission_estimator_agrees_with_single_wavelength_paths_in_a_scattering_
         (E::Nee, spectral),
         (E::Collision, hero),
         (E::Nee, hero),
+        (E::Fnee, spectral),
+        (E::Fnee, hero),
     ] {
         assert_xyz_agree(
             &image(est, flights, 4, 2),

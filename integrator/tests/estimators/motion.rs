@@ -314,6 +314,8 @@ fn next_event_estimation_of_a_moving_flame_agrees_with_collision_gathering() {
     let collision = estimate(&mut s, EmissionEstimator::Collision);
     let nee = estimate(&mut s, EmissionEstimator::Nee);
     common::assert_xyz_agree(&collision, &nee, "time-resolved voxels");
+    let fnee = estimate(&mut s, EmissionEstimator::Fnee);
+    common::assert_xyz_agree(&collision, &fnee, "time-resolved voxels, FNEE");
     // Eulerian blur of the same cube, flame included.
     let mut channels = vec![common::filled(ChannelKind::Flame, 1.0)];
     channels.extend(moving_cube().channels().iter().cloned());
@@ -330,6 +332,8 @@ fn next_event_estimation_of_a_moving_flame_agrees_with_collision_gathering() {
     let collision = estimate(&mut s, EmissionEstimator::Collision);
     let nee = estimate(&mut s, EmissionEstimator::Nee);
     common::assert_xyz_agree(&collision, &nee, "Eulerian blur");
+    let fnee = estimate(&mut s, EmissionEstimator::Fnee);
+    common::assert_xyz_agree(&collision, &fnee, "Eulerian blur, FNEE");
 }
 
 #[test]

@@ -635,6 +635,7 @@ pub fn render_film_with(
         Some("line") => EmissionEstimator::Line,
         Some("line_nee") => EmissionEstimator::LineNee,
         Some("line_fnee") => EmissionEstimator::LineFnee,
+        Some("fnee") => EmissionEstimator::Fnee,
         _ => EmissionEstimator::Collision,
     };
     // Eulerian motion blur of the (one) volume over the camera's shutter.

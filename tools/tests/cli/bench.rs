@@ -161,38 +161,65 @@ fn bench_chromatic_renders_every_configuration_of_an_emissive_shot_against_the_h
     // tracking: the bench must switch those rows (and its reference) to a line estimator
     // instead of failing, and measure every row against the first, hero MIS (on the fire in
     // chromatic soot too: hero MIS under delta tracking gathers its emission).
-    for (name, rows_expected, first) in [
-        ("fire", 9, ["hero", "MIS,", "delta"]),
-        ("fire_soot", 9, ["hero", "MIS,", "delta"]),
-    ] {
+    for name in ["fire", "fire_soot"] {
         let out = bench_shot(
             "chromatic",
             name,
             &["--seconds", "0.4", "--reference-spp", "16", "--width", "24"],
         );
-        let rows: Vec<Vec<&str>> = out
-            .lines()
-            .filter(|l| l.ends_with(|c: char| c.is_ascii_digit()) && l.contains('x'))
-            .map(|l| l.split_whitespace().collect())
-            .collect();
-        assert_eq!(rows.len(), rows_expected, "{name}: {out}");
-        assert!(rows[0].starts_with(&first), "{name}: {out}");
-        assert_eq!(rows[0][rows[0].len() - 5], "1.00x", "{name}: {out}");
-        // The baseline's gain over itself is 1 in every round: its standard error is 0.
-        assert_eq!(rows[0][rows[0].len() - 4], "0.00", "{name}: {out}");
-        for row in &rows {
-            let n = row.len();
-            let rmse: f64 = row[n - 6].parse().expect("RMSE");
-            let se: f64 = row[n - 4].parse().expect("standard error");
-            let lookups: f64 = row[n - 1].parse().expect("lookups per path");
-            assert!(rmse > 0.0 && rmse.is_finite(), "{name}: {out}");
-            assert!(se >= 0.0 && se.is_finite(), "{name}: {out}");
-            assert!(lookups > 1.0 && lookups.is_finite(), "{name}: {out}");
-        }
-        // The reference's own noise, from its two halves, is named in the header.
-        let own = reference_noise(&out);
-        assert!(own > 0.0 && own.is_finite(), "{name}: {out}");
+        check_equal_time(name, &out, 9, &["hero", "MIS,", "delta"]);
     }
+}
+
+#[test]
+fn bench_emission_renders_every_estimator_of_the_fire_against_collision_gathering() {
+    // The shipped estimator first, then collision + FNEE, point + NEE and its near field
+    // (delta tracking), and the three line estimators (regular tracking).
+    let out = bench_shot(
+        "emission",
+        "fire",
+        &["--seconds", "0.4", "--reference-spp", "16", "--width", "24"],
+    );
+    check_equal_time("fire", &out, 7, &["collision"]);
+    assert!(out.contains("  collision + FNEE "), "{out}");
+}
+
+/// An equal-time bench's table: `rows_expected` rows, the first starting with `first`,
+/// every figure finite, the baseline's gains 1 with standard error 0, and the reference's
+/// own noise named in the header.
+fn check_equal_time(name: &str, out: &str, rows_expected: usize, first: &[&str]) {
+    let rows: Vec<Vec<&str>> = out
+        .lines()
+        .filter(|l| l.ends_with(|c: char| c.is_ascii_digit()) && l.contains('x'))
+        .map(|l| l.split_whitespace().collect())
+        .collect();
+    assert_eq!(rows.len(), rows_expected, "{name}: {out}");
+    assert!(rows[0].starts_with(first), "{name}: {out}");
+    // The baseline's gains over itself (MSE and relMSE) are 1 in every round: their
+    // standard errors are 0.
+    let n0 = rows[0].len();
+    assert_eq!(rows[0][n0 - 7], "1.00x", "{name}: {out}");
+    assert_eq!(rows[0][n0 - 6], "0.00", "{name}: {out}");
+    assert_eq!(rows[0][n0 - 5], "1.00x", "{name}: {out}");
+    assert_eq!(rows[0][n0 - 4], "0.00", "{name}: {out}");
+    for row in &rows {
+        let n = row.len();
+        let rmse: f64 = row[n - 8].parse().expect("RMSE");
+        let se: f64 = row[n - 6].parse().expect("standard error");
+        let rel_gain: f64 = row[n - 5]
+            .trim_end_matches('x')
+            .parse()
+            .expect("relMSE gain");
+        let rel_se: f64 = row[n - 4].parse().expect("relMSE standard error");
+        let lookups: f64 = row[n - 1].parse().expect("lookups per path");
+        assert!(rmse > 0.0 && rmse.is_finite(), "{name}: {out}");
+        assert!(se >= 0.0 && se.is_finite(), "{name}: {out}");
+        assert!(rel_gain > 0.0 && rel_gain.is_finite(), "{name}: {out}");
+        assert!(rel_se >= 0.0 && rel_se.is_finite(), "{name}: {out}");
+        assert!(lookups > 1.0 && lookups.is_finite(), "{name}: {out}");
+    }
+    let own = reference_noise(out);
+    assert!(own > 0.0 && own.is_finite(), "{name}: {out}");
 }
 
 #[test]

@@ -609,8 +609,8 @@ fn a_burning_frame_blurred_over_a_shutter_agrees_between_emission_estimators() {
 
 #[test]
 fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
-    // The fire frame lit by its own flames (and a dim sky): collision, nee, line, line_nee
-    // and line_fnee, six seeds each, per 12 × 12 block.
+    // The fire frame lit by its own flames (and a dim sky): collision, nee, fnee, line,
+    // line_nee and line_fnee, six seeds each, per 12 × 12 block.
     let dir = tmp("emission");
     let body =
         |seed: u64, tracking: &str, estimator: &str| fire_body(&dir, seed, tracking, estimator);
@@ -622,6 +622,7 @@ fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
     );
     for (tracking, estimator) in [
         ("delta", "nee"),
+        ("delta", "fnee"),
         ("regular", "line"),
         ("regular", "line_nee"),
         ("regular", "line_fnee"),

@@ -93,8 +93,10 @@ pub enum Bench {
         #[arg(long, default_value_t = 3)]
         repeat: u32,
     },
-    /// Emission estimators at equal time on an emissive shot: collision, point + NEE
-    /// (delta tracking), line, line + NEE and line + FNEE (regular tracking), each rendered
+    /// Emission estimators at equal time on an emissive shot: collision (the shipped
+    /// shots' estimator, the baseline), collision + FNEE, point + NEE and NEE with its near
+    /// field (delta tracking), line, line + NEE and line + FNEE (regular tracking), each
+    /// rendered
     /// progressively for the same seconds; RMSE against a high-sample reference and firefly
     /// statistics (99.9th percentile and maximum pixel luminance over the mean). MSE gains
     /// are taken less the reference's own noise and carry jackknife standard errors over
@@ -229,12 +231,39 @@ pub struct StructuresArgs {
 
 /// RMSE between two linear RGB images, over all pixels and channels.
 fn rmse(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    weighted_mse(a, b, None).sqrt()
+}
+
+/// The mean over pixels and channels of `w (a − b)²`, `w` 1 without `weights`.
+fn weighted_mse(a: &[[f32; 3]], b: &[[f32; 3]], weights: Option<&[[f32; 3]]>) -> f64 {
     let se: f64 = a
         .iter()
         .zip(b)
-        .map(|(p, q)| (0..3).map(|k| f64::from(p[k] - q[k]).powi(2)).sum::<f64>())
+        .enumerate()
+        .map(|(i, (p, q))| {
+            (0..3)
+                .map(|k| {
+                    let w = weights.map_or(1.0, |w| f64::from(w[i][k]));
+                    w * f64::from(p[k] - q[k]).powi(2)
+                })
+                .sum::<f64>()
+        })
         .sum();
-    (se / (3 * a.len()) as f64).sqrt()
+    se / (3 * a.len()) as f64
+}
+
+/// relMSE's `ε`: `(x − r)² / (r² + ε)` (Rousselle, Knaus & Zwicker 2011), so that dark
+/// pixels do not dominate.
+const REL_MSE_EPSILON: f32 = 0.01;
+
+/// An error metric of the equal-time benches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Metric {
+    /// Mean squared error in linear RGB: the bright parts of an image dominate it.
+    Mse,
+    /// Relative MSE, `(x − r)² / (r² + ε)`: noise where the image is dim (scattered light
+    /// in thin smoke) counts as much as where it is bright, as the eye sees it.
+    RelMse,
 }
 
 /// RMSE of the colour alone: of `R − G` and `B − G` (grey noise cancels).
@@ -265,6 +294,10 @@ struct Reference {
     /// MSE against the reference is its MSE against the truth plus this, so a gain between
     /// rows is taken over MSEs less it.
     noise_mse: f64,
+    /// relMSE's weight `1 / (r² + ε)` per pixel and channel.
+    rel_weights: Vec<[f32; 3]>,
+    /// The reference's own relMSE, estimated as `noise_mse` is.
+    noise_rel: f64,
     secs: f64,
 }
 
@@ -272,12 +305,29 @@ impl Reference {
     /// An image's MSE against the truth from `mse`, its MSE against the reference: less the
     /// reference's own, floored just above 0 so that ratios of it stay finite.
     fn less_noise(&self, mse: f64) -> f64 {
-        (mse - self.noise_mse).max(1e-30)
+        self.less_noise_of(Metric::Mse, mse)
+    }
+
+    /// [`Reference::less_noise`] for `metric`.
+    fn less_noise_of(&self, metric: Metric, error: f64) -> f64 {
+        let own = match metric {
+            Metric::Mse => self.noise_mse,
+            Metric::RelMse => self.noise_rel,
+        };
+        (error - own).max(1e-30)
     }
 
     /// The MSE of `img` against the reference.
     fn mse(&self, img: &[[f32; 3]]) -> f64 {
-        rmse(img, &self.rgb).powi(2)
+        self.error(Metric::Mse, img)
+    }
+
+    /// `metric`'s error of `img` against the reference.
+    fn error(&self, metric: Metric, img: &[[f32; 3]]) -> f64 {
+        match metric {
+            Metric::Mse => weighted_mse(img, &self.rgb, None),
+            Metric::RelMse => weighted_mse(img, &self.rgb, Some(&self.rel_weights)),
+        }
     }
 }
 
@@ -305,9 +355,17 @@ fn reference(
     let (a, b) = (half(REFERENCE_SEEDS[0])?, half(REFERENCE_SEEDS[1])?);
     let mut film = a.film.clone();
     film.add(&b.film);
+    let rgb = film_rgb(&film);
+    let rel_weights: Vec<[f32; 3]> = rgb
+        .iter()
+        .map(|p| p.map(|v| 1.0 / (v * v + REL_MSE_EPSILON)))
+        .collect();
+    let (ha, hb) = (film_rgb(&a.film), film_rgb(&b.film));
     Ok(Reference {
-        rgb: film_rgb(&film),
-        noise_mse: noise_of_mean(&film_rgb(&a.film), &film_rgb(&b.film)),
+        noise_mse: noise_of_mean(&ha, &hb),
+        noise_rel: weighted_mse(&ha, &hb, Some(&rel_weights)) / 4.0,
+        rgb,
+        rel_weights,
         secs: a.secs + b.secs,
     })
 }

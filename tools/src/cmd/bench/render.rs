@@ -270,12 +270,14 @@ fn equal_time(
         rayon::current_num_threads()
     );
     println!(
-        "  {:<28} {:>8} {:>6} {:>10} {:>12} {:>7} {:>10} {:>10} {:>12}",
+        "  {:<28} {:>8} {:>6} {:>10} {:>12} {:>7} {:>12} {:>7} {:>10} {:>10} {:>12}",
         "configuration",
         "seconds",
         "spp",
         "RMSE",
         "MSE gain",
+        "± se",
+        "relMSE gain",
         "± se",
         "p99.9/mean",
         "max/mean",
@@ -314,20 +316,25 @@ fn equal_time(
         }
         sum
     };
-    let mse = |film: &integrator::film::Film| reference.mse(&super::film_rgb(film));
-    // A row's MSE against the truth: against the reference, less the reference's own.
-    let less_noise = |mse: f64| reference.less_noise(mse);
-    let true_mse =
-        |film: Option<integrator::film::Film>| film.map_or(f64::NAN, |f| less_noise(mse(&f)));
+    use super::Metric;
+    let error =
+        |m: Metric, film: &integrator::film::Film| reference.error(m, &super::film_rgb(film));
+    // A row's error against the truth: against the reference, less the reference's own.
+    let true_error = |m: Metric, film: Option<integrator::film::Film>| {
+        film.map_or(f64::NAN, |f| reference.less_noise_of(m, error(m, &f)))
+    };
     let Some(base) = rounds.first().and_then(|f| summed(f, None)) else {
         return Ok(());
     };
-    let base_raw = mse(&base);
-    let base_mse = less_noise(base_raw);
-    // The baseline's MSE without each round, for every row's jackknife.
-    let base_left_out: Vec<f64> = (0..rounds[0].len())
-        .map(|k| true_mse(summed(&rounds[0], Some(k))))
-        .collect();
+    let base_raw = error(Metric::Mse, &base);
+    // Per metric: the baseline's error, and without each round (every row's jackknife).
+    let metrics = [Metric::Mse, Metric::RelMse];
+    let base_error = metrics.map(|m| true_error(m, Some(base.clone())));
+    let base_left_out = metrics.map(|m| {
+        (0..rounds[0].len())
+            .map(|k| true_error(m, summed(&rounds[0], Some(k))))
+            .collect::<Vec<f64>>()
+    });
     let share = reference.noise_mse / base_raw.max(1e-30);
     if share > 0.5 {
         println!(
@@ -341,22 +348,30 @@ fn equal_time(
             continue;
         };
         let img = super::film_rgb(&film);
-        let raw = mse(&film);
-        let se = jackknife_gain_se(base_left_out.len(), |k| {
-            base_left_out[k] / true_mse(summed(films, Some(k)))
-        });
+        let raw = error(Metric::Mse, &film);
+        // Each metric's gain at equal time over the baseline, and its standard error.
+        let gain = |i: usize| {
+            let m = metrics[i];
+            let se = jackknife_gain_se(base_left_out[i].len(), |k| {
+                base_left_out[i][k] / true_error(m, summed(films, Some(k)))
+            });
+            (base_error[i] / true_error(m, Some(film.clone())), se)
+        };
+        let ((mse_gain, se), (rel_gain, rel_se)) = (gain(0), gain(1));
         let mut l: Vec<f64> = img.iter().map(lum).collect();
         let mean = l.iter().sum::<f64>() / l.len() as f64;
         l.sort_by(f64::total_cmp);
         let p999 = l[((l.len() as f64 * 0.999) as usize).min(l.len() - 1)];
         println!(
-            "  {:<28} {:>8.2} {:>6} {:>10.5} {:>11.2}x {:>7.2} {:>10.2} {:>10.2} {:>12.1}",
+            "  {:<28} {:>8.2} {:>6} {:>10.5} {:>11.2}x {:>7.2} {:>11.2}x {:>7.2} {:>10.2} {:>10.2} {:>12.1}",
             name,
             secs,
             film.samples.first().copied().unwrap_or(0),
             raw.sqrt(),
-            base_mse / less_noise(raw),
+            mse_gain,
             se,
+            rel_gain,
+            rel_se,
             p999 / mean,
             l[l.len() - 1] / mean,
             stats.lookups as f64 / stats.paths.max(1) as f64
@@ -364,8 +379,9 @@ fn equal_time(
     }
     println!(
         "  (RMSE: against the reference. MSE gain: the first row's MSE over the row's, at equal \
-         time, both less the reference's own; higher is better. ± se: its jackknife standard \
-         error over the {EQUAL_TIME_ROUNDS} rounds)"
+         time, both less the reference's own; higher is better. relMSE gain: the same for the \
+         relative MSE (x − r)² / (r² + 0.01), which weighs dim regions as the bright. ± se: \
+         each gain's jackknife standard error over the {EQUAL_TIME_ROUNDS} rounds)"
     );
     Ok(())
 }
@@ -390,18 +406,21 @@ pub(super) fn emission(
             }
         }
     };
-    let (nee, nee_near, col, line, line_nee, fnee) = (
+    let (nee, nee_near, col, col_fnee, line, line_nee, fnee) = (
         with("delta", "nee", 0.0),
         with("delta", "nee", 1.0),
         with("delta", "collision", 1.0),
+        with("delta", "fnee", 1.0),
         with("regular", "line", 1.0),
         with("regular", "line_nee", 1.0),
         with("regular", "line_fnee", 1.0),
     );
+    // The shipped shots' estimator first: every gain is over it.
     let mut rows: Vec<Config<'_>> = vec![
+        ("collision", &col),
+        ("collision + FNEE", &col_fnee),
         ("point + NEE", &nee),
         ("NEE, near field 1", &nee_near),
-        ("collision", &col),
     ];
     // Eulerian blur works under delta tracking only: no line estimators, and the reference
     // is collision gathering.
