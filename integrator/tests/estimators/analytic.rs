@@ -701,27 +701,13 @@ fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
             s.tracking = integrator::render::Tracking::Regular;
         }
         let (film, _) = render::<_, 4>(&s, &settings(8, 8, 1024, 5, 0), &|| {}).expect("render");
-        (0..64)
-            .map(|i| film.xyz[i][1] / f64::from(film.samples[i]))
-            .collect::<Vec<f64>>()
+        common::pixel_luminance(&film)
     };
-    // Per-pixel differences carry only the two estimators' noise (the pixels' signal
-    // cancels): their mean must be 0 within 4 standard errors plus 0.3%.
     let reference = image(E::Collision);
     let m0 = reference.iter().sum::<f64>() / 64.0;
     assert!(m0 > 0.01, "the cube should glow: {m0}");
     for est in [E::Nee, E::Fnee, E::Line, E::LineNee, E::LineFnee] {
-        let d: Vec<f64> = image(est)
-            .iter()
-            .zip(&reference)
-            .map(|(a, b)| a - b)
-            .collect();
-        let md = d.iter().sum::<f64>() / 64.0;
-        let se = (d.iter().map(|x| (x - md).powi(2)).sum::<f64>() / 63.0 / 64.0).sqrt();
-        assert!(
-            md.abs() < 4.0 * se + 3e-3 * m0,
-            "{est:?}: mean difference {md} from the collision estimator's {m0} (σ̂ {se})"
-        );
+        common::assert_pixels_agree(&image(est), &reference, &format!("{est:?} vs collision"));
     }
 }
 

@@ -220,6 +220,30 @@ pub fn assert_xyz_agree(a: &([f64; 3], [f64; 3]), b: &([f64; 3], [f64; 3]), what
     }
 }
 
+/// Each pixel's mean luminance (CIE Y).
+pub fn pixel_luminance(film: &integrator::film::Film) -> Vec<f64> {
+    film.xyz
+        .iter()
+        .zip(&film.samples)
+        .map(|(xyz, &n)| xyz[1] / f64::from(n))
+        .collect()
+}
+
+/// Two images of one scene by independent estimators, compared pixel by pixel: the
+/// differences carry only the two estimators' noise (the pixels' signal cancels), so their
+/// mean must be 0 within 4 standard errors plus 0.3% of `reference`'s mean.
+pub fn assert_pixels_agree(image: &[f64], reference: &[f64], what: &str) {
+    let n = reference.len() as f64;
+    let m0 = reference.iter().sum::<f64>() / n;
+    let d: Vec<f64> = image.iter().zip(reference).map(|(a, b)| a - b).collect();
+    let md = d.iter().sum::<f64>() / n;
+    let se = (d.iter().map(|x| (x - md).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+    assert!(
+        md.abs() < 4.0 * se + 3e-3 * m0,
+        "{what}: mean difference {md} from the reference's {m0} (σ̂ {se})"
+    );
+}
+
 /// A pinhole camera at `eye` looking at `at`, z up, `fov` degrees, `width`×`height` pixels.
 pub fn camera(eye: [f64; 3], at: [f64; 3], fov: f64, width: u32, height: u32) -> Camera {
     Camera::look_at(

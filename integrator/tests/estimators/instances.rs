@@ -113,3 +113,54 @@ fn regular_tracking_takes_one_instance() {
         Some(integrator::render::SceneError::RegularManyInstances)
     );
 }
+
+#[test]
+fn a_small_flame_lights_another_instance_alike_for_every_delta_tracking_estimator() {
+    // Instance 0: a unit slab of density 1, σ_t 3, albedo 0.9, g 0.3, no emission. Instance
+    // 1: a flame block an eighth of a unit on a side (flame 1, density 0.5) beside it at
+    // x ∈ [1.125, 1.25). No other light: all the slab shows is the flame's light scattered.
+    // Collision gathering and collision + FNEE (whose direction weights are per instance,
+    // the flame's emitter being instance 1's) agree with point NEE pixel by pixel: mean
+    // difference within 4σ̂ (measured: 5% of the image's mean for FNEE, whose phase weight
+    // set to 1 reads twice the light).
+    use integrator::render::{Emission, EmissionEstimator as E, Medium};
+    let a = slab(0, 8, |_| 1.0);
+    let block = |kind, v: f32| tiles(kind, 9..10, 3..5, 3..5, |_| [v, 0.0, 0.0]);
+    let channels = vec![
+        block(ChannelKind::Density, 0.5),
+        block(ChannelKind::Flame, 1.0),
+    ];
+    let b = Volume::new(channels, Lookup::Nearest, VoxelCenter::Cell).expect("volume");
+    let (ka, kb) = (kd(&a), kd(&b));
+    let flame = Medium {
+        emission: Some(Emission::new(20.0, 1500.0, 3000.0, 5.0)),
+        ..grey(3.0, 0.5, 0.3)
+    };
+    let emitter = integrator::emitters::EmissionSampler::build(&b, &flame).expect("emitter");
+    let camera = camera([0.5, -2.0, 0.5], [0.5, 0.5, 0.5], 20.0, 8, 8);
+    // Per pixel luminance: the pixels see different depths of the slab, so the estimators
+    // are compared pixel by pixel (the differences carry their noise alone).
+    let image = |est: E, seed: u64| {
+        let mut s = scene(&a, &ka, grey(3.0, 0.9, 0.3), camera, 0.0);
+        s.instances.push(Instance {
+            volume: &b,
+            walk: &kb,
+            voxels: None,
+            medium: flame.clone(),
+            emitter: Some(&emitter),
+            motion: None,
+        });
+        s.emission = est;
+        let film = render::<_, 4>(&s, &settings(8, 8, 2048, seed, 0), &|| {})
+            .expect("render")
+            .0;
+        common::pixel_luminance(&film)
+    };
+    // Point NEE is the least noisy here (the flame is far from every vertex): the reference.
+    let nee = image(E::Nee, 1);
+    let m0 = nee.iter().sum::<f64>() / 64.0;
+    assert!(m0 > 1e-3, "the slab should be lit: {m0}");
+    for (est, seed) in [(E::Collision, 2), (E::Fnee, 3)] {
+        common::assert_pixels_agree(&image(est, seed), &nee, &format!("{est:?} vs point NEE"));
+    }
+}

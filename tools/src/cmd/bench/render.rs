@@ -422,13 +422,14 @@ pub(super) fn emission(
         ("point + NEE", &nee),
         ("NEE, near field 1", &nee_near),
     ];
-    // Eulerian blur works under delta tracking only: no line estimators, and the reference
-    // is collision gathering.
-    let eulerian = shot
-        .motion_blur
-        .as_ref()
-        .is_some_and(|mb| mb.mode == "eulerian");
-    if !eulerian {
+    // Eulerian blur and several volume instances work under delta tracking only: no line
+    // estimators, and the reference is collision gathering.
+    let delta_only = !shot.instances.is_empty()
+        || shot
+            .motion_blur
+            .as_ref()
+            .is_some_and(|mb| mb.mode == "eulerian");
+    if !delta_only {
         let regular: [Config<'_>; 3] = [
             ("line", &line),
             ("line + NEE", &line_nee),
@@ -436,7 +437,7 @@ pub(super) fn emission(
         ];
         rows.extend(regular);
     }
-    let reference: &dyn Fn(&mut plume_cli::shot::Shot) = if eulerian { &col } else { &fnee };
+    let reference: &dyn Fn(&mut plume_cli::shot::Shot) = if delta_only { &col } else { &fnee };
     equal_time(path, &shot, seconds, reference_spp, reference, &rows)?;
     Ok(ExitCode::SUCCESS)
 }
