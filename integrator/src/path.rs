@@ -342,6 +342,54 @@ impl Span {
     }
 }
 
+/// Forced first scattering's state along a camera ray ([`delta_tracking_emissive`] given
+/// one): the ray is ratio-tracked through — `w` is the product of `1 − μ/μ̄` over the
+/// tentative collisions so far, the transmittance estimate once the walk ends — and one
+/// tentative collision `x_i` is kept in proportion to `a_i = w_i μ(x_i)/μ̄(x_i)` (weighted
+/// reservoir sampling), the path's next vertex, with weight `Σ_i a_i`. Then
+/// `E[Σ_i a_i · L(x_i)] = ∫ T μ L dt` for the collision kept, and the background takes `w`:
+/// every camera sample both scatters and sees through, where delta tracking draws one or
+/// the other. `Σ_i a_i` telescopes to `1 − w` (before Russian roulette).
+struct Forced {
+    w: f32,
+    weight: f32,
+    chosen: Option<f32>,
+}
+
+impl Forced {
+    /// The ratio-tracking weight below which Russian roulette plays (unbiased: kept with
+    /// probability `w / FLOOR` at `FLOOR`).
+    const FLOOR: f32 = 0.05;
+
+    fn new() -> Self {
+        Forced {
+            w: 1.0,
+            weight: 0.0,
+            chosen: None,
+        }
+    }
+
+    /// A tentative collision at `t` where the extinction is `mu` under rate `mu_bar`;
+    /// `false` once the walk may stop (its weight rouletted to 0).
+    fn collide(&mut self, t: f32, mu: f32, mu_bar: f32, rng: &mut Pcg32) -> bool {
+        let a = self.w * (mu / mu_bar).clamp(0.0, 1.0);
+        self.weight += a;
+        if a > 0.0 && rng.next_f32() * self.weight < a {
+            self.chosen = Some(t);
+        }
+        self.w -= a;
+        if self.w < Self::FLOOR {
+            if rng.next_f32() * Self::FLOOR < self.w {
+                self.w = Self::FLOOR;
+            } else {
+                self.w = 0.0;
+                return false;
+            }
+        }
+        true
+    }
+}
+
 /// Delta tracking that also gathers emission: tentative collisions at rate
 /// `μ̄ = majorant(sigma·mix + sampling_rate·flame)` summed over the instances (≥ the real
 /// extinction), each adding `beta · ε(x) / μ̄` to `l` before the real-or-null choice. The sum
@@ -358,6 +406,10 @@ impl Span {
 /// `β_j q_j ε_j / (s_j μ̄) / mean_k r_k q_k` — `f_j / mean_k p_k`, where the path's `f_j`
 /// counts its null collisions and `p_k` every tentative one.
 ///
+/// With `forced` (a camera ray in a grey medium), the walk is forced first scattering's
+/// instead ([`Forced`]): emission is gathered with the ratio-tracking weight `w`, and no
+/// collision ends it.
+///
 /// Returns the flight: the real collision's `t` (or `None`), its null collisions and
 /// majorant depth, for the path's PDF ratios; its lookups are already counted in `st`.
 fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
@@ -365,6 +417,7 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     rays: &EmissiveRays<'_, '_, W>,
     path: Gather<'_, N>,
     span: Span,
+    mut forced: Option<&mut Forced>,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> Flight {
@@ -411,7 +464,8 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
                         c.balance_share(r, &ended, mu_bar)
                     }
                 };
-                let wk = weights.of(k, || media.direction_pdf(k, world));
+                let wk = weights.of(k, || media.direction_pdf(k, world))
+                    * forced.as_ref().map_or(1.0, |f| f.w);
                 for j in 0..N {
                     l[j] += beta[j] * e[j] * share[j] * wk;
                 }
@@ -423,6 +477,12 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
             (Rays::Eulerian(m, _), Some(p)) => m.mu_at(p),
             _ => real.mu(t),
         };
+        if let Some(f) = forced.as_deref_mut() {
+            if !f.collide(t, mu, mu_bar, rng) {
+                break;
+            }
+            continue;
+        }
         if rng.next_f32() * mu_bar < mu {
             flight.t = Some(t);
             break;
@@ -834,7 +894,7 @@ fn gathering_walk<W: MajorantWalk, const N: usize>(
                 sampling: &sampling,
                 real: rays,
             };
-            delta_tracking_emissive(media, &along, gather, span, rng, st);
+            delta_tracking_emissive(media, &along, gather, span, None, rng, st);
         }
     }
 }
@@ -1325,7 +1385,41 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             _ => DirectionMis::None,
         };
         let line = emits && voxels.is_some();
-        let (hit, flight_depth) = if let (true, Some(choice)) = (gathers, spectral) {
+        let forced = s.forced_first
+            && depth == 0
+            && spectral.is_none()
+            && !hero_nulls
+            && voxels.is_none()
+            && !c0.chromatic;
+        let (hit, flight_depth) = if forced {
+            // Forced first scattering: the camera ray ratio-tracked through (gathering its
+            // emission), the background weighted by the transmittance estimate, and the
+            // path's first vertex drawn among the tentative collisions.
+            let mut f = Forced::new();
+            let gather = media.gather(&beta, &ratio, &mut le, DirectionMis::None);
+            let sampling = if emits {
+                media.sampling_rays(&world)
+            } else {
+                None
+            };
+            let along = EmissiveRays {
+                world: &world,
+                sampling: sampling.as_ref().unwrap_or(&rays),
+                real: &rays,
+            };
+            delta_tracking_emissive(&media, &along, gather, Span::Whole, Some(&mut f), rng, st);
+            escaped_first = f.w;
+            let seen = beta.map(|b| b * f.w);
+            add(&mut l, &seen, &env);
+            if let Some(map) = s.env_map {
+                add(&mut l, &seen, &map.radiance(dir, w));
+            }
+            let Some(t) = f.chosen else {
+                break;
+            };
+            beta = beta.map(|b| b * f.weight);
+            (Some(t), 0.0)
+        } else if let (true, Some(choice)) = (gathers, spectral) {
             // Chromatic medium, delta tracking: one spectral-tracking flight that gathers
             // emission at its tentative collisions; its weights go into β.
             let gather = Gather {
@@ -1360,7 +1454,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                     sampling: &sr,
                     real: &rays,
                 };
-                delta_tracking_emissive(&media, &along, gather, Span::Whole, rng, st)
+                delta_tracking_emissive(&media, &along, gather, Span::Whole, None, rng, st)
             });
             if let (true, Some(f)) = (hero_nulls, &f) {
                 c0.after_hero_flight(f, &mut beta, &mut ratio);

@@ -45,6 +45,8 @@
 //! # time_limit = 30.0 # seconds: progressive passes of `spp` instead of one pass
 //! transmittance = "ratio" # shadow rays under delta tracking: ratio, residual_minorant,
 //!                         # residual_mean or track_length
+//! camera_rays = "analog" # or "forced": camera rays in grey media ratio-tracked through,
+//!                        # the first vertex drawn among their tentative collisions
 //! free_flight = "delta"  # or "decomposition" (delta tracking with the minorant as an
 //!                        # analytic control [KHLN17]; flights that gather emission do not)
 //! spectral = "history"   # chromatic media under delta tracking: spectral tracking's event
@@ -520,6 +522,12 @@ pub struct RenderSection {
     /// tracking [KHLN17] (the structure's minorant as an analytic control).
     #[serde(default = "default_free_flight")]
     pub free_flight: String,
+    /// Camera rays under `tracking = "delta"` in a grey medium: `analog` (delta tracking:
+    /// each sample scatters or sees through) or `forced` (ratio-tracked through, the
+    /// background weighted by the transmittance, the first vertex drawn among the
+    /// tentative collisions: every sample does both).
+    #[serde(default = "default_camera_rays")]
+    pub camera_rays: String,
     /// A chromatic medium under delta tracking: spectral tracking's event probabilities,
     /// `history` (weighted by the path's throughput) or `max` [KHLN17]; or `hero`, the hero
     /// wavelength's flight with hero-wavelength MIS over null-scattering path PDFs.
@@ -539,6 +547,10 @@ pub struct RenderSection {
 
 fn default_free_flight() -> String {
     "delta".into()
+}
+
+fn default_camera_rays() -> String {
+    "analog".into()
 }
 
 fn default_true() -> bool {
@@ -585,6 +597,7 @@ impl Default for RenderSection {
             spectral: default_spectral(),
             wavelength_roulette: true,
             free_flight: default_free_flight(),
+            camera_rays: default_camera_rays(),
         }
     }
 }
@@ -984,6 +997,9 @@ impl Shot {
             return bad(
                 "render.transmittance must be ratio, residual_minorant, residual_mean or track_length",
             );
+        }
+        if !["analog", "forced"].contains(&shot.render.camera_rays.as_str()) {
+            return bad("render.camera_rays must be analog or forced");
         }
         if !["delta", "decomposition"].contains(&shot.render.free_flight.as_str()) {
             return bad("render.free_flight must be delta or decomposition");

@@ -180,7 +180,8 @@ fn delta_tracking_distances_follow_the_exponential_law() {
 }
 
 /// The white furnace: albedo 1 in a cube under a constant sky of luminance 1, with
-/// `tracking` and extinction `sigma_t` (per density unit; chromatic needs regular tracking).
+/// `tracking` and extinction `sigma_t` (per density unit; chromatic needs regular tracking),
+/// forced first scattering on camera rays with `forced`.
 fn furnace(
     g: f32,
     threads: usize,
@@ -188,6 +189,7 @@ fn furnace(
     sigma_t: Coefficient,
     shadow: Option<Transmittance>,
     chromatic: ChromaticFlights,
+    forced: bool,
 ) -> integrator::film::Film {
     let v = cube(1.0, 1.0);
     let cells = CellBounds::new(&v);
@@ -213,6 +215,7 @@ fn furnace(
         &voxels,
     );
     scene.chromatic = chromatic;
+    scene.forced_first = forced;
     if let Some(t) = shadow {
         scene.transmittance = t;
         scene.environment.intensity = 0.0;
@@ -279,7 +282,19 @@ fn white_furnace_returns_the_environment() {
     let spectral = ChromaticFlights::spectral(EventProbabilities::History);
     let cases = cases
         .into_iter()
-        .map(|(t, s, sh)| (t, s, sh, spectral))
+        .map(|(t, s, sh)| (t, s, sh, spectral, false))
+        .chain([
+            // Forced first scattering on the camera rays, with the sky reached by escape
+            // and by next-event estimation.
+            (Tracking::DeltaRatio, grey4.clone(), None, spectral, true),
+            (
+                Tracking::DeltaRatio,
+                grey4.clone(),
+                Some(Transmittance::ResidualRatio(Control::Zero)),
+                spectral,
+                true,
+            ),
+        ])
         .chain([
             // Delta tracking with hero-wavelength MIS over null-scattering PDFs: its flights,
             // and its shadow rays towards the map.
@@ -288,20 +303,22 @@ fn white_furnace_returns_the_environment() {
                 chromatic.clone(),
                 None,
                 ChromaticFlights::HeroMis,
+                false,
             ),
             (
                 Tracking::DeltaRatio,
                 chromatic,
                 Some(Transmittance::ResidualRatio(Control::Zero)),
                 ChromaticFlights::HeroMis,
+                false,
             ),
         ]);
-    for (tracking, sigma_t, shadow, flights) in cases {
+    for (tracking, sigma_t, shadow, flights, forced) in cases {
         for g in [0.0f32, 0.7] {
             let what = format!(
-                "{tracking:?} ({flights:?}), σ_t {sigma_t:?}, shadow rays {shadow:?}, g {g}"
+                "{tracking:?} ({flights:?}), σ_t {sigma_t:?}, shadow rays {shadow:?}, g {g}, forced {forced}"
             );
-            let film = furnace(g, 2, tracking, sigma_t.clone(), shadow, flights);
+            let film = furnace(g, 2, tracking, sigma_t.clone(), shadow, flights, forced);
             // Every pixel's mean luminance is 1 (sRGB white at Y = 1): check the image mean
             // and each pixel against the spread of pixel means (6σ: the chromatic paths'
             // per-wavelength weights, bounded by N, skew the pixel distribution).
@@ -346,6 +363,7 @@ fn images_do_not_depend_on_the_thread_count() {
         Coefficient::Constant(4.0),
         None,
         ChromaticFlights::HeroMis,
+        false,
     );
     let b = furnace(
         0.3,
@@ -354,6 +372,7 @@ fn images_do_not_depend_on_the_thread_count() {
         Coefficient::Constant(4.0),
         None,
         ChromaticFlights::HeroMis,
+        false,
     );
     assert_eq!(a.xyz, b.xyz);
     assert_eq!(a.transmittance, b.transmittance);
@@ -435,13 +454,22 @@ fn emission_through_an_absorbing_cube_matches_the_analytic_radiance() {
         ),
         ("physical", physical, f64::from(intensity)),
     ];
-    // Every estimator: the collision and NEE ones under delta tracking, the line ones
-    // under regular tracking (the emitter is there for the NEE variants; with albedo 0 no
-    // path scatters, so this checks each one's camera-ray emission).
+    // Every estimator: the collision and NEE ones under delta tracking (collision gathering
+    // also with forced first scattering: emission and the sky by ratio tracking through
+    // the cube), the line ones under regular tracking (the emitter is there for the NEE
+    // variants; with albedo 0 no path scatters, so this checks each one's camera-ray
+    // emission).
     use integrator::render::EmissionEstimator as E;
     let grid = VoxelGrid::build(&cells);
     for (what, emission, scale) in cases {
-        for est in [E::Collision, E::Nee, E::Line, E::LineNee, E::LineFnee] {
+        for (est, forced) in [
+            (E::Collision, false),
+            (E::Collision, true),
+            (E::Nee, false),
+            (E::Line, false),
+            (E::LineNee, false),
+            (E::LineFnee, false),
+        ] {
             let medium = Medium {
                 emission: Some(emission),
                 ..grey(sigma_t, 0.0, 0.0)
@@ -449,6 +477,7 @@ fn emission_through_an_absorbing_cube_matches_the_analytic_radiance() {
             let emitter = integrator::emitters::EmissionSampler::build(&v, &medium);
             let mut scene = scene(&v, &kd, medium, along_x(), env);
             scene.emission = est;
+            scene.forced_first = forced;
             scene.instances[0].emitter = emitter.as_ref();
             if matches!(est, E::Line | E::LineNee | E::LineFnee) {
                 scene = with_voxels(scene, &grid);
@@ -460,7 +489,7 @@ fn emission_through_an_absorbing_cube_matches_the_analytic_radiance() {
             let truth = scale * (1.0 - (-mu).exp()) + f64::from(env) * (-mu).exp();
             assert!(
                 (mean - truth).abs() < 4.0 * sd / 4.0 + 2e-3 * truth,
-                "{what}, {est:?}: Y {mean} vs {truth} (pixel σ {sd})"
+                "{what}, {est:?}, forced {forced}: Y {mean} vs {truth} (pixel σ {sd})"
             );
         }
     }
@@ -672,9 +701,10 @@ fn a_small_sun_disc_lights_like_the_delta_sun_and_a_wide_one_softens_shadows() {
 #[test]
 fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
     // Flame 0.5 and heat 2 in a unit cube of density 1, albedo 0.8, σ_t 2, g 0.3, no other
-    // light: emission lights the medium that scatters it. The other five estimators against
-    // the collision estimator, image means within 4σ̂ of both (collision + FNEE's balance
-    // heuristic over directions included: a wrong weight biases the scattered glow).
+    // light: emission lights the medium that scatters it. The other five estimators, and
+    // collision gathering and FNEE with forced first scattering, against the collision
+    // estimator, pixel by pixel (collision + FNEE's balance heuristic over directions
+    // included: a wrong weight biases the scattered glow).
     use integrator::render::EmissionEstimator as E;
     let v = Volume::new(
         vec![
@@ -692,9 +722,10 @@ fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
     };
     let emitter = integrator::emitters::EmissionSampler::build(&v, &medium).expect("emitter");
     let camera = camera([0.5, -1.2, 0.5], [0.5, 0.5, 0.5], 50.0, 8, 8);
-    let image = |est: E| {
+    let image = |est: E, forced: bool| {
         let mut s = scene(&v, &kd, medium.clone(), camera, 0.0);
         s.emission = est;
+        s.forced_first = forced;
         s.instances[0].emitter = Some(&emitter);
         if matches!(est, E::Line | E::LineNee | E::LineFnee) {
             s = with_voxels(s, &grid);
@@ -703,11 +734,20 @@ fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
         let (film, _) = render::<_, 4>(&s, &settings(8, 8, 1024, 5, 0), &|| {}).expect("render");
         common::pixel_luminance(&film)
     };
-    let reference = image(E::Collision);
+    let reference = image(E::Collision, false);
     let m0 = reference.iter().sum::<f64>() / 64.0;
     assert!(m0 > 0.01, "the cube should glow: {m0}");
-    for est in [E::Nee, E::Fnee, E::Line, E::LineNee, E::LineFnee] {
-        common::assert_pixels_agree(&image(est), &reference, &format!("{est:?} vs collision"));
+    for (est, forced) in [
+        (E::Collision, true),
+        (E::Nee, false),
+        (E::Fnee, false),
+        (E::Fnee, true),
+        (E::Line, false),
+        (E::LineNee, false),
+        (E::LineFnee, false),
+    ] {
+        let what = format!("{est:?}, forced {forced}, vs collision");
+        common::assert_pixels_agree(&image(est, forced), &reference, &what);
     }
 }
 

@@ -100,6 +100,7 @@ pub fn scene<'a>(
             integrator::track::EventProbabilities::History,
         ),
         decomposition: false,
+        forced_first: false,
         env_map: None,
     }
 }

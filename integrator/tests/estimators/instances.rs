@@ -46,6 +46,14 @@ fn kd(v: &Volume) -> KdTree {
     KdTree::build(&CellBounds::new(v), KdParams::default())
 }
 
+/// `s` with forced first scattering on its camera rays.
+fn forced(s: Scene<'_, KdTree>) -> Scene<'_, KdTree> {
+    Scene {
+        forced_first: true,
+        ..s
+    }
+}
+
 #[test]
 fn overlapping_instances_render_like_their_summed_density() {
     // A: x ∈ [0, 1) density 1, albedo 0.9; B: x ∈ [0.5, 1.5) density 1, albedo 0.5. Their
@@ -69,15 +77,17 @@ fn overlapping_instances_render_like_their_summed_density() {
             .expect("render")
             .0
     };
-    for (what, merged, single) in [
+    for (what, merged, forced, single) in [
         (
             "partly overlapping, same albedo",
             two(&a, &ka, &b, &kb, (0.8, 0.8), camera),
+            forced(two(&a, &ka, &b, &kb, (0.8, 0.8), camera)),
             scene(&sum, &ks, grey(3.0, 0.8, 0.3), camera, 0.2),
         ),
         (
             "coincident, albedo 0.9 and 0.5",
             two(&a2, &ka2, &b2, &kb2, (0.9, 0.5), camera),
+            forced(two(&a2, &ka2, &b2, &kb2, (0.9, 0.5), camera)),
             scene(&sum2, &ks2, grey(3.0, 0.7, 0.3), camera, 0.2),
         ),
     ] {
@@ -86,6 +96,12 @@ fn overlapping_instances_render_like_their_summed_density() {
             &mean_xyz(&image(merged, 1)),
             &one,
             &format!("{what}: instances vs one volume"),
+        );
+        // Forced first scattering draws the instance of its vertex as delta tracking does.
+        assert_xyz_agree(
+            &mean_xyz(&image(forced, 3)),
+            &one,
+            &format!("{what}: instances, forced first scattering, vs one volume"),
         );
         assert!(one.0[1] > 0.01, "{what}: the image is dark ({:?})", one.0);
     }

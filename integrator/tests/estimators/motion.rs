@@ -300,6 +300,25 @@ fn next_event_estimation_of_a_moving_flame_agrees_with_collision_gathering() {
         let film = render::<_, 4>(s, &settings, &|| {}).expect("render").0;
         common::mean_xyz(&film)
     };
+    // NEE, collision + FNEE and collision gathering with forced first scattering against
+    // collision gathering.
+    let all_agree = |s: &mut integrator::render::Scene<'_, KdTree>, what: &str| {
+        let collision = estimate(s, EmissionEstimator::Collision);
+        for (e, forced, how) in [
+            (EmissionEstimator::Nee, false, "NEE"),
+            (EmissionEstimator::Fnee, false, "FNEE"),
+            (
+                EmissionEstimator::Collision,
+                true,
+                "forced first scattering",
+            ),
+        ] {
+            s.forced_first = forced;
+            let other = estimate(s, e);
+            s.forced_first = false;
+            common::assert_xyz_agree(&collision, &other, &format!("{what}, {how}"));
+        }
+    };
     let medium = burning(0.8, 3.0);
     // Time-resolved voxels.
     let (v, set) = resolved_emissive_cube();
@@ -311,11 +330,7 @@ fn next_event_estimation_of_a_moving_flame_agrees_with_collision_gathering() {
     let mut s = scene(&v, &kd, medium.clone(), side_camera(1.1), 0.0);
     s.instances[0].motion = moving;
     s.instances[0].emitter = Some(&emitter);
-    let collision = estimate(&mut s, EmissionEstimator::Collision);
-    let nee = estimate(&mut s, EmissionEstimator::Nee);
-    common::assert_xyz_agree(&collision, &nee, "time-resolved voxels");
-    let fnee = estimate(&mut s, EmissionEstimator::Fnee);
-    common::assert_xyz_agree(&collision, &fnee, "time-resolved voxels, FNEE");
+    all_agree(&mut s, "time-resolved voxels");
     // Eulerian blur of the same cube, flame included.
     let mut channels = vec![common::filled(ChannelKind::Flame, 1.0)];
     channels.extend(moving_cube().channels().iter().cloned());
@@ -329,11 +344,7 @@ fn next_event_estimation_of_a_moving_flame_agrees_with_collision_gathering() {
     let mut s = scene(&v, &kd, medium, side_camera(1.1), 0.0);
     s.instances[0].motion = moving;
     s.instances[0].emitter = Some(&emitter);
-    let collision = estimate(&mut s, EmissionEstimator::Collision);
-    let nee = estimate(&mut s, EmissionEstimator::Nee);
-    common::assert_xyz_agree(&collision, &nee, "Eulerian blur");
-    let fnee = estimate(&mut s, EmissionEstimator::Fnee);
-    common::assert_xyz_agree(&collision, &fnee, "Eulerian blur, FNEE");
+    all_agree(&mut s, "Eulerian blur");
 }
 
 #[test]

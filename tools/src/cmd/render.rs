@@ -694,6 +694,7 @@ pub fn render_film_with(
         tracking,
         emission: estimator,
         decomposition: shot.render.free_flight == "decomposition",
+        forced_first: shot.render.camera_rays == "forced",
         chromatic: match shot.render.spectral.as_str() {
             "hero" => ChromaticFlights::HeroMis,
             p => ChromaticFlights::Spectral {

@@ -173,15 +173,17 @@ fn bench_chromatic_renders_every_configuration_of_an_emissive_shot_against_the_h
 
 #[test]
 fn bench_emission_renders_every_estimator_of_the_fire_against_collision_gathering() {
-    // The shipped estimator first, then collision + FNEE, point + NEE and its near field
-    // (delta tracking), and the three line estimators (regular tracking).
+    // The shipped estimator first, then collision with forced first scattering, collision +
+    // FNEE, point + NEE and its near field (delta tracking), and the three line estimators
+    // (regular tracking).
     let out = bench_shot(
         "emission",
         "fire",
         &["--seconds", "0.4", "--reference-spp", "16", "--width", "24"],
     );
-    check_equal_time("fire", &out, 7, &["collision"]);
+    check_equal_time("fire", &out, 8, &["collision"]);
     assert!(out.contains("  collision + FNEE "), "{out}");
+    assert!(out.contains("  collision, forced camera "), "{out}");
 }
 
 /// An equal-time bench's table: `rows_expected` rows, the first starting with `first`,

@@ -93,11 +93,11 @@ pub enum Bench {
         #[arg(long, default_value_t = 3)]
         repeat: u32,
     },
-    /// Emission estimators at equal time on an emissive shot: collision (the shipped
-    /// shots' estimator, the baseline), collision + FNEE, point + NEE and NEE with its near
+    /// Emission estimators at equal time on an emissive shot: collision gathering with
+    /// analog camera rays (the baseline), with forced first scattering on camera rays (the
+    /// shipped fire and explosion), collision + FNEE, point + NEE and NEE with its near
     /// field (delta tracking), line, line + NEE and line + FNEE (regular tracking), each
-    /// rendered
-    /// progressively for the same seconds; RMSE against a high-sample reference and firefly
+    /// rendered progressively for the same seconds; RMSE against a high-sample reference and firefly
     /// statistics (99.9th percentile and maximum pixel luminance over the mean). MSE gains
     /// are taken less the reference's own noise and carry jackknife standard errors over
     /// four rounds; `--set render.seed=N` repeats the comparison on other random streams.

@@ -397,9 +397,11 @@ pub(super) fn emission(
     if shot.emission.is_none() {
         return Err(format!("{}: the shot has no [emission]", path.display()).into());
     }
+    // Every row's camera rays analog (what the shot sets aside) but the forced row's.
     let with = |tracking: &'static str, estimator: &'static str, near: f32| {
         move |s: &mut plume_cli::shot::Shot| {
             s.render.tracking = tracking.into();
+            s.render.camera_rays = "analog".into();
             if let Some(e) = &mut s.emission {
                 e.estimator = estimator.into();
                 e.near_field = near;
@@ -415,9 +417,14 @@ pub(super) fn emission(
         with("regular", "line_nee", 1.0),
         with("regular", "line_fnee", 1.0),
     );
-    // The shipped shots' estimator first: every gain is over it.
+    let col_forced = |s: &mut plume_cli::shot::Shot| {
+        col(s);
+        s.render.camera_rays = "forced".into();
+    };
+    // The shipped estimator first, with analog camera rays: every gain is over it.
     let mut rows: Vec<Config<'_>> = vec![
         ("collision", &col),
+        ("collision, forced camera", &col_forced),
         ("collision + FNEE", &col_fnee),
         ("point + NEE", &nee),
         ("NEE, near field 1", &nee_near),
