@@ -1385,12 +1385,9 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             _ => DirectionMis::None,
         };
         let line = emits && voxels.is_some();
-        let forced = s.forced_first
-            && depth == 0
-            && spectral.is_none()
-            && !hero_nulls
-            && voxels.is_none()
-            && !c0.chromatic;
+        // (A chromatic medium's flights carry per-wavelength weights the one reservoir
+        // does not; regular tracking has its own camera flights.)
+        let forced = s.forced_first && depth == 0 && voxels.is_none() && !c0.chromatic;
         let (hit, flight_depth) = if forced {
             // Forced first scattering: the camera ray ratio-tracked through (gathering its
             // emission), the background weighted by the transmittance estimate, and the

@@ -226,11 +226,12 @@ fn check_equal_time(name: &str, out: &str, rows_expected: usize, first: &[&str])
 
 #[test]
 fn bench_render_and_wavelengths_measure_against_a_reference_whose_noise_they_print() {
-    // bench render: every tracker × structure of the grey smoke shot (four rows), of the
-    // emissive fire without regular tracking (three); efficiency is 1 for the first row.
+    // bench render: every tracker × structure of the grey smoke shot and forced camera rays
+    // (five rows), of the emissive fire without regular tracking (four); efficiency is 1 for
+    // the first row.
     // The reference has fewer samples than a real run, so its noise is a sizeable part of
     // every row's error, and the rows' RMSEs against it must exceed it.
-    for (name, rows_expected) in [("smoke", 4), ("fire", 3)] {
+    for (name, rows_expected) in [("smoke", 5), ("fire", 4)] {
         let out = bench_shot(
             "render",
             name,
@@ -239,7 +240,11 @@ fn bench_render_and_wavelengths_measure_against_a_reference_whose_noise_they_pri
         let own = reference_noise(&out);
         let rows: Vec<Vec<&str>> = out
             .lines()
-            .filter(|l| l.starts_with("  delta") || l.starts_with("  regular"))
+            .filter(|l| {
+                ["  delta", "  forced", "  regular"]
+                    .iter()
+                    .any(|t| l.starts_with(t))
+            })
             .map(|l| l.split_whitespace().collect())
             .collect();
         assert_eq!(rows.len(), rows_expected, "{name}: {out}");

@@ -613,8 +613,14 @@ fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
     // line_nee and line_fnee, and collision with forced first scattering on the camera
     // rays, six seeds each, per 12 × 12 block.
     let dir = tmp("emission");
-    let body =
-        |seed: u64, tracking: &str, estimator: &str| fire_body(&dir, seed, tracking, estimator);
+    // `forced` in the tracking column: delta tracking with forced camera rays.
+    let body = |seed: u64, tracking: &str, estimator: &str| match tracking {
+        "forced" => fire_body(&dir, seed, "delta", estimator).replace(
+            "tracking = \"delta\"",
+            "tracking = \"delta\"\ncamera_rays = \"forced\"",
+        ),
+        _ => fire_body(&dir, seed, tracking, estimator),
+    };
     let reference = block_stats(&dir, |seed| body(seed, "delta", "collision"));
     assert!(
         reference[5].0 > 0.02,
@@ -627,8 +633,7 @@ fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
         ("regular", "line"),
         ("regular", "line_nee"),
         ("regular", "line_fnee"),
-        // (The tracking key's value closes its quote and sets the camera rays after it.)
-        ("delta\"\ncamera_rays = \"forced", "collision"),
+        ("forced", "collision"),
     ] {
         let r = block_stats(&dir, |seed| body(seed, tracking, estimator));
         assert_blocks_agree(&reference, &r, &format!("{estimator} ({tracking})"));

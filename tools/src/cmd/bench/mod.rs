@@ -63,8 +63,9 @@ pub enum Bench {
         #[arg(long, default_value_t = 2.0)]
         depth: f64,
     },
-    /// Rendering efficiency of every tracker × structure on a shot: RMSE against a
-    /// high-sample reference, time, and efficiency (1 / MSE·time, the MSE less the
+    /// Rendering efficiency of every tracker × structure on a shot (analog camera rays), and
+    /// of delta tracking over the kd-tree with forced first scattering on camera rays: RMSE
+    /// against a high-sample reference, time, and efficiency (1 / MSE·time, the MSE less the
     /// reference's own noise) relative to delta tracking with the global bound, in one run.
     Render {
         /// The shot file.

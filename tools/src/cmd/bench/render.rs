@@ -28,9 +28,13 @@ pub(super) fn render_efficiency(
 ) -> Result<ExitCode, CmdError> {
     use crate::cmd::render::render_film;
     let shot = load_resized(path, sets, width)?;
+    // `forced`: delta tracking over the structure with forced first scattering on camera
+    // rays; every other row's camera rays analog, whatever the shot sets.
     let with = |tracking: &str, structure: &str, spp: u32, seed: u64| {
         let mut s = shot.clone();
-        s.render.tracking = tracking.into();
+        let forced = tracking == "forced";
+        s.render.tracking = if forced { "delta" } else { tracking }.into();
+        s.render.camera_rays = if forced { "forced" } else { "analog" }.into();
         s.volume.structure = structure.into();
         s.render.spp = spp;
         s.render.seed = seed;
@@ -60,6 +64,7 @@ pub(super) fn render_efficiency(
         ("delta", "global"),
         ("delta", "supervoxel"),
         ("delta", "kdtree"),
+        ("forced", "kdtree"),
         ("regular", "kdtree"),
     ] {
         if emissive && tracking == "regular" {
@@ -457,9 +462,12 @@ pub(super) fn chromatic(
     width: u32,
 ) -> Result<ExitCode, CmdError> {
     let shot = load_resized(path, sets, width)?;
+    // Analog camera rays on every row, whatever the shot sets: the rows differ in their
+    // tracking alone.
     let with = |tracking: &'static str, spectral: &'static str, n: u32, flight: &'static str| {
         move |s: &mut plume_cli::shot::Shot| {
             s.render.tracking = tracking.into();
+            s.render.camera_rays = "analog".into();
             s.render.spectral = spectral.into();
             s.render.wavelengths = n;
             s.render.free_flight = flight.into();
