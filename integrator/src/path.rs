@@ -478,6 +478,9 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
             _ => real.mu(t),
         };
         if let Some(f) = forced.as_deref_mut() {
+            // Every tentative collision but the vertex kept is a null one of the walk's
+            // (counted once the walk ends).
+            flight.null_collisions += 1;
             if !f.collide(t, mu, mu_bar, rng) {
                 break;
             }
@@ -1404,7 +1407,9 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
                 sampling: sampling.as_ref().unwrap_or(&rays),
                 real: &rays,
             };
-            delta_tracking_emissive(&media, &along, gather, Span::Whole, Some(&mut f), rng, st);
+            let walk =
+                delta_tracking_emissive(&media, &along, gather, Span::Whole, Some(&mut f), rng, st);
+            st.null_collisions += u64::from(walk.null_collisions - u32::from(f.chosen.is_some()));
             escaped_first = f.w;
             let seen = beta.map(|b| b * f.w);
             add(&mut l, &seen, &env);

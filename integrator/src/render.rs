@@ -297,7 +297,11 @@ impl Filter {
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Stats {
     pub paths: u64,
+    /// Density lookups: flights, shadow rays and emission gathering alike.
     pub lookups: u64,
+    /// Null collisions of the paths' free flights (shadow rays' tentative collisions are
+    /// not counted). A forced camera ray counts every tentative collision of its walk but
+    /// the vertex it keeps.
     pub null_collisions: u64,
     /// Samples dropped because they were not finite (should stay 0).
     pub non_finite: u64,
