@@ -173,16 +173,17 @@ fn bench_chromatic_renders_every_configuration_of_an_emissive_shot_against_the_h
 
 #[test]
 fn bench_emission_renders_every_estimator_of_the_fire_against_collision_gathering() {
-    // The shipped estimator first, then collision with forced first scattering, collision +
-    // FNEE, point + NEE and its near field (delta tracking), and the three line estimators
-    // (regular tracking).
+    // Collision gathering with analog camera rays first, then with forced first scattering,
+    // collision + FNEE (analog, then forced: the shipped fire's), point + NEE and its near
+    // field (delta tracking), and the three line estimators (regular tracking).
     let out = bench_shot(
         "emission",
         "fire",
         &["--seconds", "0.4", "--reference-spp", "16", "--width", "24"],
     );
-    check_equal_time("fire", &out, 8, &["collision"]);
+    check_equal_time("fire", &out, 9, &["collision"]);
     assert!(out.contains("  collision + FNEE "), "{out}");
+    assert!(out.contains("  collision + FNEE, forced "), "{out}");
     assert!(out.contains("  collision, forced camera "), "{out}");
 }
 

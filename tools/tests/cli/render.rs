@@ -610,8 +610,8 @@ fn a_burning_frame_blurred_over_a_shutter_agrees_between_emission_estimators() {
 #[test]
 fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
     // The fire frame lit by its own flames (and a dim sky): collision, nee, fnee, line,
-    // line_nee and line_fnee, and collision with forced first scattering on the camera
-    // rays, six seeds each, per 12 × 12 block.
+    // line_nee and line_fnee, and collision and fnee (the shipped fire's) with forced
+    // first scattering on the camera rays, six seeds each, per 12 × 12 block.
     let dir = tmp("emission");
     // `forced` in the tracking column: delta tracking with forced camera rays.
     let body = |seed: u64, tracking: &str, estimator: &str| match tracking {
@@ -634,6 +634,7 @@ fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
         ("regular", "line_nee"),
         ("regular", "line_fnee"),
         ("forced", "collision"),
+        ("forced", "fnee"),
     ] {
         let r = block_stats(&dir, |seed| body(seed, tracking, estimator));
         assert_blocks_agree(&reference, &r, &format!("{estimator} ({tracking})"));

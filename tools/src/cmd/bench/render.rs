@@ -402,7 +402,7 @@ pub(super) fn emission(
     if shot.emission.is_none() {
         return Err(format!("{}: the shot has no [emission]", path.display()).into());
     }
-    // Every row's camera rays analog (what the shot sets aside) but the forced row's.
+    // Every row's camera rays analog (what the shot sets aside) but the forced rows'.
     let with = |tracking: &'static str, estimator: &'static str, near: f32| {
         move |s: &mut plume_cli::shot::Shot| {
             s.render.tracking = tracking.into();
@@ -422,15 +422,18 @@ pub(super) fn emission(
         with("regular", "line_nee", 1.0),
         with("regular", "line_fnee", 1.0),
     );
-    let col_forced = |s: &mut plume_cli::shot::Shot| {
-        col(s);
+    let forced = |base: &dyn Fn(&mut plume_cli::shot::Shot), s: &mut plume_cli::shot::Shot| {
+        base(s);
         s.render.camera_rays = "forced".into();
     };
+    let col_forced = |s: &mut plume_cli::shot::Shot| forced(&col, s);
+    let fnee_forced = |s: &mut plume_cli::shot::Shot| forced(&col_fnee, s);
     // The shipped estimator first, with analog camera rays: every gain is over it.
     let mut rows: Vec<Config<'_>> = vec![
         ("collision", &col),
         ("collision, forced camera", &col_forced),
         ("collision + FNEE", &col_fnee),
+        ("collision + FNEE, forced", &fnee_forced),
         ("point + NEE", &nee),
         ("NEE, near field 1", &nee_near),
     ];
