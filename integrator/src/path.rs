@@ -343,46 +343,61 @@ impl Span {
 }
 
 /// Forced first scattering's state along a camera ray ([`delta_tracking_emissive`] given
-/// one): the ray is ratio-tracked through — `w` is the product of `1 − μ/μ̄` over the
-/// tentative collisions so far, the transmittance estimate once the walk ends — and one
-/// tentative collision `x_i` is kept in proportion to `a_i = w_i μ(x_i)/μ̄(x_i)` (weighted
-/// reservoir sampling), the path's next vertex, with weight `Σ_i a_i`. Then
-/// `E[Σ_i a_i · L(x_i)] = ∫ T μ L dt` for the collision kept, and the background takes `w`:
-/// every camera sample both scatters and sees through, where delta tracking draws one or
-/// the other. `Σ_i a_i` telescopes to `1 − w` (before Russian roulette).
-struct Forced {
-    w: f32,
+/// one): the ray is ratio-tracked through — `w_j` is the product of `1 − μ_j/μ̄` over the
+/// tentative collisions so far at wavelength `j`, the transmittance estimate once the walk
+/// ends — and one tentative collision `x_i` is kept in proportion to `m_i = max_j a_ij`, where
+/// `a_ij = w_ij μ_j(x_i)/μ̄(x_i)` (weighted reservoir sampling), the path's next vertex, with
+/// weight `a_cj · Σ_i m_i / m_c` for the one kept, `c`. Then
+/// `E[a_cj Σ_i m_i / m_c · L_j(x_c)] = Σ_i a_ij L_j(x_i)`, whose expectation is
+/// `∫ T_j μ_j L_j dt`, and the background takes `w_j`: every camera sample both scatters and
+/// sees through, where delta tracking draws one or the other. In a grey medium `a_cj = m_c`
+/// and the weight `Σ_i m_i` telescopes to `1 − w` (before Russian roulette). In a chromatic
+/// one (a single instance) the tentative collisions come at the common majorant of every
+/// wavelength, as spectral tracking's [KHLN17]; the walk's sampling does not depend on the
+/// wavelength, so hero-wavelength MIS's PDF ratios stay 1 over it.
+struct Forced<const N: usize> {
+    w: Spectrum<N>,
+    /// `μ_j / μ` for the walk's extinction `μ` (all 1 in a grey medium).
+    scale: Spectrum<N>,
     weight: f32,
-    chosen: Option<f32>,
+    /// The vertex kept: its `t` and `a_cj / m_c`.
+    chosen: Option<(f32, Spectrum<N>)>,
 }
 
-impl Forced {
+impl<const N: usize> Forced<N> {
     /// The ratio-tracking weight below which Russian roulette plays (unbiased: kept with
-    /// probability `w / FLOOR` at `FLOOR`).
+    /// probability `max_j w_j / FLOOR`, every `w_j` scaled so that the largest is `FLOOR`).
     const FLOOR: f32 = 0.05;
 
-    fn new() -> Self {
+    fn new(scale: Spectrum<N>) -> Self {
         Forced {
-            w: 1.0,
+            w: [1.0; N],
+            scale,
             weight: 0.0,
             chosen: None,
         }
     }
 
-    /// A tentative collision at `t` where the extinction is `mu` under rate `mu_bar`;
-    /// `false` once the walk may stop (its weight rouletted to 0).
+    /// A tentative collision at `t` where the walk's extinction is `mu` under rate `mu_bar`;
+    /// `false` once the walk may stop (its weights rouletted to 0).
     fn collide(&mut self, t: f32, mu: f32, mu_bar: f32, rng: &mut Pcg32) -> bool {
-        let a = self.w * (mu / mu_bar).clamp(0.0, 1.0);
-        self.weight += a;
-        if a > 0.0 && rng.next_f32() * self.weight < a {
-            self.chosen = Some(t);
+        let a: Spectrum<N> =
+            std::array::from_fn(|j| self.w[j] * (mu * self.scale[j] / mu_bar).clamp(0.0, 1.0));
+        let m = a.iter().fold(0.0f32, |m, &v| m.max(v));
+        self.weight += m;
+        if m > 0.0 && rng.next_f32() * self.weight < m {
+            self.chosen = Some((t, a.map(|v| v / m)));
         }
-        self.w -= a;
-        if self.w < Self::FLOOR {
-            if rng.next_f32() * Self::FLOOR < self.w {
-                self.w = Self::FLOOR;
+        for (w, a) in self.w.iter_mut().zip(a) {
+            *w -= a;
+        }
+        let top = self.w.iter().fold(0.0f32, |m, &v| m.max(v));
+        if top < Self::FLOOR {
+            if rng.next_f32() * Self::FLOOR < top {
+                let k = Self::FLOOR / top;
+                self.w = self.w.map(|w| if w == top { Self::FLOOR } else { w * k });
             } else {
-                self.w = 0.0;
+                self.w = [0.0; N];
                 return false;
             }
         }
@@ -406,9 +421,10 @@ impl Forced {
 /// `β_j q_j ε_j / (s_j μ̄) / mean_k r_k q_k` — `f_j / mean_k p_k`, where the path's `f_j`
 /// counts its null collisions and `p_k` every tentative one.
 ///
-/// With `forced` (a camera ray in a grey medium), the walk is forced first scattering's
-/// instead ([`Forced`]): emission is gathered with the ratio-tracking weight `w`, and no
-/// collision ends it.
+/// With `forced` (a camera ray), the walk is forced first scattering's instead
+/// ([`Forced`]): emission is gathered with the ratio-tracking weights `w_j`, and no
+/// collision ends it. In a chromatic medium `path.ratio` is then `None`, and `rays` track the
+/// common majorant ([`PathMedia::forced_rays`]).
 ///
 /// Returns the flight: the real collision's `t` (or `None`), its null collisions and
 /// majorant depth, for the path's PDF ratios; its lookups are already counted in `st`.
@@ -417,7 +433,7 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     rays: &EmissiveRays<'_, '_, W>,
     path: Gather<'_, N>,
     span: Span,
-    mut forced: Option<&mut Forced>,
+    mut forced: Option<&mut Forced<N>>,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> Flight {
@@ -464,10 +480,10 @@ fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
                         c.balance_share(r, &ended, mu_bar)
                     }
                 };
-                let wk = weights.of(k, || media.direction_pdf(k, world))
-                    * forced.as_ref().map_or(1.0, |f| f.w);
+                let wk = weights.of(k, || media.direction_pdf(k, world));
+                let wk = forced.as_ref().map_or([wk; N], |f| f.w.map(|w| wk * w));
                 for j in 0..N {
-                    l[j] += beta[j] * e[j] * share[j] * wk;
+                    l[j] += beta[j] * e[j] * share[j] * wk[j];
                 }
             }
             probe = Some(p);
@@ -1081,6 +1097,31 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         Rays::single(i, one, world, self.time)
     }
 
+    /// A forced camera ray's [`Forced`] state, its extinction when not the instances'
+    /// `rays` (a chromatic medium's at the common majorant of every wavelength, spectral
+    /// tracking's, whatever the path's spectral mode; each wavelength's `μ_j` is then
+    /// `σ_j / σ_max` of it) and, when the scene emits, the rays its tentative collisions come
+    /// along.
+    fn forced_rays(
+        &self,
+        world: &WorldRay,
+        wr: volume_core::WalkRay,
+        emits: bool,
+    ) -> (Forced<N>, Option<Rays<'a, W>>, Option<Rays<'a, W>>) {
+        let c = &self.coeff[0];
+        // (Only a chromatic instance's sampling rays depend on `hero`.)
+        let sampling = emits
+            .then(|| self.sampling_rays_for(world, false))
+            .flatten();
+        if c.chromatic {
+            let sigma_max = self.sigma_max();
+            let scale = c.sigma_t.map(|s| s / sigma_max);
+            (Forced::new(scale), Some(self.max_ray(world, wr)), sampling)
+        } else {
+            (Forced::new([1.0; N]), None, sampling)
+        }
+    }
+
     /// FNEE's direction density of `world`'s direction from its origin, for instance `k`'s
     /// emitter (0 without one).
     fn direction_pdf(&self, k: usize, world: &WorldRay) -> f32 {
@@ -1104,6 +1145,12 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
     /// PDF ratios of [`delta_tracking_emissive`] need (the mean over the path's wavelengths
     /// does not depend on which is the hero).
     fn sampling_rays(&self, ray: &WorldRay) -> Option<Rays<'a, W>> {
+        self.sampling_rays_for(ray, self.hero)
+    }
+
+    /// [`PathMedia::sampling_rays`] for the hero's flights (`hero`) or at the common
+    /// majorant of every wavelength.
+    fn sampling_rays_for(&self, ray: &WorldRay, hero: bool) -> Option<Rays<'a, W>> {
         Rays::new(&self.s.instances, ray, self.time, |k, i| {
             let mut e = self.ext(k);
             let c = &self.coeff[k];
@@ -1112,7 +1159,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
                 .emission
                 .as_ref()
                 .map_or(0.0, |em| em.sampling_rate);
-            if c.chromatic && self.hero {
+            if c.chromatic && hero {
                 rate *= c.sigma_t[0] * N as f32 / c.sigma_t.iter().sum::<f32>();
             } else if c.chromatic {
                 e.sigma = self.sigma_max();
@@ -1388,38 +1435,41 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             _ => DirectionMis::None,
         };
         let line = emits && voxels.is_some();
-        // (A chromatic medium's flights carry per-wavelength weights the one reservoir
-        // does not; regular tracking has its own camera flights.)
-        let forced = s.forced_first && depth == 0 && voxels.is_none() && !c0.chromatic;
+        // (Regular tracking has its own camera flights.)
+        let forced = s.forced_first && depth == 0 && voxels.is_none();
         let (hit, flight_depth) = if forced {
             // Forced first scattering: the camera ray ratio-tracked through (gathering its
             // emission), the background weighted by the transmittance estimate, and the
             // path's first vertex drawn among the tentative collisions.
-            let mut f = Forced::new();
-            let gather = media.gather(&beta, &ratio, &mut le, DirectionMis::None);
-            let sampling = if emits {
-                media.sampling_rays(&world)
-            } else {
-                None
+            let (mut f, max_ray, sampling) = media.forced_rays(&world, wr, emits);
+            let real = max_ray.as_ref().unwrap_or(&rays);
+            // At the camera β is 1 and the PDF ratios are 1 (no MIS weights to carry).
+            let gather = Gather {
+                beta,
+                ratio: None,
+                l: &mut le,
+                mis: DirectionMis::None,
             };
             let along = EmissiveRays {
                 world: &world,
-                sampling: sampling.as_ref().unwrap_or(&rays),
-                real: &rays,
+                sampling: sampling.as_ref().unwrap_or(real),
+                real,
             };
             let walk =
                 delta_tracking_emissive(&media, &along, gather, Span::Whole, Some(&mut f), rng, st);
             st.null_collisions += u64::from(walk.null_collisions - u32::from(f.chosen.is_some()));
-            escaped_first = f.w;
-            let seen = beta.map(|b| b * f.w);
+            escaped_first = f.w.iter().sum::<f32>() / N as f32;
+            let seen: Spectrum<N> = std::array::from_fn(|j| beta[j] * f.w[j]);
             add(&mut l, &seen, &env);
             if let Some(map) = s.env_map {
                 add(&mut l, &seen, &map.radiance(dir, w));
             }
-            let Some(t) = f.chosen else {
+            let Some((t, share)) = f.chosen else {
                 break;
             };
-            beta = beta.map(|b| b * f.weight);
+            for (b, a) in beta.iter_mut().zip(share) {
+                *b *= f.weight * a;
+            }
             (Some(t), 0.0)
         } else if let (true, Some(choice)) = (gathers, spectral) {
             // Chromatic medium, delta tracking: one spectral-tracking flight that gathers
@@ -1561,7 +1611,8 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         };
         let phase = s.instances[k].medium.phase;
         let p = origin + f64::from(t) * dir;
-        if spectral.is_none() {
+        // (Spectral tracking's flights put the albedo into β; a forced camera ray does not.)
+        if spectral.is_none() || forced {
             for (b, a) in beta.iter_mut().zip(media.coeff[k].albedo) {
                 *b *= a;
             }

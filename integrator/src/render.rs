@@ -128,10 +128,11 @@ pub struct Scene<'a, W> {
     pub decomposition: bool,
     /// How a chromatic medium is tracked under delta tracking.
     pub chromatic: ChromaticFlights,
-    /// Forced first scattering on camera rays under delta tracking in grey media: each
-    /// camera ray is ratio-tracked through, the background weighted by its transmittance
-    /// estimate, and the path's first vertex drawn among its tentative collisions in
-    /// proportion to their weight, so that every sample both sees through and scatters.
+    /// Forced first scattering on camera rays under delta tracking: each camera ray is
+    /// ratio-tracked through (a chromatic medium's at the common majorant of every
+    /// wavelength), the background weighted by its transmittance estimate, and the path's
+    /// first vertex drawn among its tentative collisions in proportion to their weight, so
+    /// that every sample both sees through and scatters.
     pub forced_first: bool,
     pub camera: Camera,
     pub environment: Environment,

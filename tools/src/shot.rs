@@ -45,8 +45,8 @@
 //! # time_limit = 30.0 # seconds: progressive passes of `spp` instead of one pass
 //! transmittance = "ratio" # shadow rays under delta tracking: ratio, residual_minorant,
 //!                         # residual_mean or track_length
-//! camera_rays = "analog" # or "forced": camera rays in grey media ratio-tracked through,
-//!                        # the first vertex drawn among their tentative collisions
+//! camera_rays = "analog" # or "forced": camera rays ratio-tracked through (delta
+//!                        # tracking), the first vertex drawn among their tentative collisions
 //! free_flight = "delta"  # or "decomposition" (delta tracking with the minorant as an
 //!                        # analytic control [KHLN17]; flights that gather emission do not)
 //! spectral = "history"   # chromatic media under delta tracking: spectral tracking's event
@@ -522,7 +522,7 @@ pub struct RenderSection {
     /// tracking [KHLN17] (the structure's minorant as an analytic control).
     #[serde(default = "default_free_flight")]
     pub free_flight: String,
-    /// Camera rays under `tracking = "delta"` in a grey medium: `analog` (delta tracking:
+    /// Camera rays under `tracking = "delta"`: `analog` (delta tracking:
     /// each sample scatters or sees through) or `forced` (ratio-tracked through, the
     /// background weighted by the transmittance, the first vertex drawn among the
     /// tentative collisions: every sample does both).

@@ -133,17 +133,25 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
         events: P::History,
         roulette: false,
     };
-    let truth = slab_truth(&sigma);
     // Also combined with decomposition tracking: in this homogeneous cube the control
     // carries nearly all of the extinction, so its lookup-free events are what is tested.
-    for (choice, decompose) in [
-        (ChromaticFlights::spectral(P::Max), false),
-        (ChromaticFlights::spectral(P::History), false),
-        (paper, false),
-        (ChromaticFlights::spectral(P::History), true),
-        (ChromaticFlights::spectral(P::Max), true),
-        (HeroMis, false),
-        (HeroMis, true),
+    // Forced camera rays ratio-track every wavelength through at the common majorant (the
+    // sky then takes each wavelength's weight). Through a thick slab (transmittance e^−4 in
+    // the blue to e^−12 in the red) their Russian roulette plays once the largest weight
+    // falls below its floor, and must keep the wavelengths' weights in proportion.
+    let thick = Coefficient::table(&[400.0, 700.0], &[4.0, 12.0]).expect("table");
+    for (sigma, choice, decompose, forced) in [
+        (&sigma, ChromaticFlights::spectral(P::Max), false, false),
+        (&sigma, ChromaticFlights::spectral(P::History), false, false),
+        (&sigma, paper, false, false),
+        (&sigma, ChromaticFlights::spectral(P::History), true, false),
+        (&sigma, ChromaticFlights::spectral(P::Max), true, false),
+        (&sigma, HeroMis, false, false),
+        (&sigma, HeroMis, true, false),
+        (&sigma, ChromaticFlights::spectral(P::History), false, true),
+        (&sigma, HeroMis, false, true),
+        (&thick, ChromaticFlights::spectral(P::History), false, true),
+        (&thick, HeroMis, false, true),
     ] {
         let mut s = scene(
             &v,
@@ -157,13 +165,17 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
         );
         s.chromatic = choice;
         s.decomposition = decompose;
+        s.forced_first = forced;
         let film = render::<_, 4>(&s, &settings(4, 4, 4096, 11, 0), &|| {})
             .expect("render")
             .0;
+        let thick = std::ptr::eq(sigma, &thick);
         assert_xyz_near(
             &mean_xyz(&film),
-            &truth,
-            &format!("{choice:?}, decomposition {decompose} vs analytic"),
+            &slab_truth(sigma),
+            &format!(
+                "{choice:?}, decomposition {decompose}, forced {forced}, thick {thick} vs analytic"
+            ),
         );
     }
     let camera = camera([0.5, -1.5, 0.5], [0.5, 0.5, 0.5], 40.0, 8, 8);
@@ -188,22 +200,28 @@ fn spectral_tracking_matches_the_slab_and_hero_mis_in_a_chromatic_medium() {
         ),
         1,
     ));
-    for (choice, decompose) in [
-        (ChromaticFlights::spectral(P::Max), false),
-        (ChromaticFlights::spectral(P::History), false),
-        (paper, false),
-        (ChromaticFlights::spectral(P::History), true),
-        (HeroMis, false),
-        (HeroMis, true),
+    // Forced camera rays: the first vertex is drawn in proportion to the largest
+    // wavelength's collision weight, and every wavelength's weight relative to it goes into
+    // the path.
+    for (choice, decompose, forced) in [
+        (ChromaticFlights::spectral(P::Max), false, false),
+        (ChromaticFlights::spectral(P::History), false, false),
+        (paper, false, false),
+        (ChromaticFlights::spectral(P::History), true, false),
+        (HeroMis, false, false),
+        (HeroMis, true, false),
+        (ChromaticFlights::spectral(P::History), false, true),
+        (HeroMis, false, true),
     ] {
         let mut s = scene(&v, &kd, medium.clone(), camera, 0.3);
         s.chromatic = choice;
         s.decomposition = decompose;
+        s.forced_first = forced;
         let (film, stats) = render_stats(s, 2);
         assert_xyz_agree(
             &mean_xyz(&film),
             &hero,
-            &format!("{choice:?}, decomposition {decompose} vs hero MIS"),
+            &format!("{choice:?}, decomposition {decompose}, forced {forced} vs hero MIS"),
         );
         // The wavelength roulette is what these renders test: red (σ 6, albedo 0.5) loses
         // weight at every scattering and is dropped from many paths.
@@ -324,15 +342,31 @@ fn emission_through_a_chromatic_absorbing_cube_matches_each_wavelengths_radiance
     };
     for (what, emission, phys) in [("flame", flame, false), ("physical", physical, true)] {
         let truth = truth(phys);
-        for (est, flights) in [
-            (E::Line, None),
-            (E::LineNee, None),
-            (E::LineFnee, None),
-            (E::Collision, Some(ChromaticFlights::spectral(P::History))),
-            (E::Nee, Some(ChromaticFlights::spectral(P::History))),
-            (E::Collision, Some(ChromaticFlights::spectral(P::Max))),
-            (E::Collision, Some(ChromaticFlights::HeroMis)),
-            (E::Nee, Some(ChromaticFlights::HeroMis)),
+        // `forced`: forced camera rays, emission gathered with each wavelength's ratio
+        // weight.
+        for (est, flights, forced) in [
+            (E::Line, None, false),
+            (E::LineNee, None, false),
+            (E::LineFnee, None, false),
+            (
+                E::Collision,
+                Some(ChromaticFlights::spectral(P::History)),
+                false,
+            ),
+            (E::Nee, Some(ChromaticFlights::spectral(P::History)), false),
+            (
+                E::Collision,
+                Some(ChromaticFlights::spectral(P::Max)),
+                false,
+            ),
+            (E::Collision, Some(ChromaticFlights::HeroMis), false),
+            (E::Nee, Some(ChromaticFlights::HeroMis), false),
+            (
+                E::Collision,
+                Some(ChromaticFlights::spectral(P::History)),
+                true,
+            ),
+            (E::Collision, Some(ChromaticFlights::HeroMis), true),
         ] {
             let medium = Medium {
                 sigma_t: sigma.clone(),
@@ -349,6 +383,7 @@ fn emission_through_a_chromatic_absorbing_cube_matches_each_wavelengths_radiance
                 }
             }
             s.emission = est;
+            s.forced_first = forced;
             s.instances[0].emitter = emitter.as_ref();
             // N 8 twice: the wavelength count only sizes the same sums.
             let counts: &[usize] = if matches!(est, E::LineNee | E::Nee) {
@@ -367,7 +402,7 @@ fn emission_through_a_chromatic_absorbing_cube_matches_each_wavelengths_radiance
                 assert_xyz_near(
                     &mean_xyz(&film),
                     &truth,
-                    &format!("{what}, {est:?}, {flights:?}, N {n} vs analytic"),
+                    &format!("{what}, {est:?}, {flights:?}, forced {forced}, N {n} vs analytic"),
                 );
             }
         }
@@ -398,13 +433,14 @@ fn every_emission_estimator_agrees_with_single_wavelength_paths_in_a_scattering_
     };
     let emitter = integrator::emitters::EmissionSampler::build(&v, &medium).expect("emitter");
     // Every pixel sees the same chord: the pixels' spread is Monte Carlo noise alone.
-    let image = |est: E, flights: ChromaticFlights, n: usize, seed: u64| {
+    let image = |est: E, flights: ChromaticFlights, n: usize, seed: u64, forced: bool| {
         let mut s = scene(&v, &kd, medium.clone(), along_x(), 0.0);
         if matches!(est, E::Line | E::LineNee | E::LineFnee) {
             s = with_voxels(s, &grid);
             s.tracking = Tracking::Regular;
         }
         s.chromatic = flights;
+        s.forced_first = forced;
         s.emission = est;
         s.instances[0].emitter = Some(&emitter);
         // One wavelength a path is the noisier: twice the samples.
@@ -429,23 +465,26 @@ fn every_emission_estimator_agrees_with_single_wavelength_paths_in_a_scattering_
     };
     let hero = ChromaticFlights::HeroMis;
     let spectral = ChromaticFlights::spectral(P::History);
-    let one = image(E::Line, hero, 1, 1);
+    let one = image(E::Line, hero, 1, 1, false);
     assert!(one.0[1] > 0.01, "the cube should glow: {one:?}");
-    for (est, flights) in [
-        (E::Line, hero),
-        (E::LineNee, hero),
-        (E::LineFnee, hero),
-        (E::Collision, spectral),
-        (E::Nee, spectral),
-        (E::Collision, hero),
-        (E::Nee, hero),
-        (E::Fnee, spectral),
-        (E::Fnee, hero),
+    // `forced`: forced camera rays (delta tracking), with FNEE as the shipped fires use it.
+    for (est, flights, forced) in [
+        (E::Line, hero, false),
+        (E::LineNee, hero, false),
+        (E::LineFnee, hero, false),
+        (E::Collision, spectral, false),
+        (E::Nee, spectral, false),
+        (E::Collision, hero, false),
+        (E::Nee, hero, false),
+        (E::Fnee, spectral, false),
+        (E::Fnee, hero, false),
+        (E::Fnee, spectral, true),
+        (E::Fnee, hero, true),
     ] {
         assert_xyz_agree(
-            &image(est, flights, 4, 2),
+            &image(est, flights, 4, 2, forced),
             &one,
-            &format!("{est:?}, {flights:?}, N 4 vs N 1"),
+            &format!("{est:?}, {flights:?}, forced {forced}, N 4 vs N 1"),
         );
     }
 }
@@ -479,18 +518,24 @@ fn spectral_tracking_with_wavelength_roulette_keeps_a_heterogeneous_chromatic_fu
         ..grey(1.0, 1.0, 0.5)
     };
     let camera = camera([0.5, -1.5, 0.5], [0.5, 0.5, 0.5], 40.0, 8, 8);
-    for (flights, rouletted) in [
-        (ChromaticFlights::spectral(P::History), true),
+    // Also with forced camera rays, whose walk roulettes all the wavelengths' ratio weights
+    // together once the largest is small.
+    for (flights, rouletted, forced) in [
+        (ChromaticFlights::spectral(P::History), true, false),
         (
             Spectral {
                 events: P::History,
                 roulette: false,
             },
             false,
+            false,
         ),
+        (ChromaticFlights::spectral(P::History), true, true),
+        (ChromaticFlights::HeroMis, false, true),
     ] {
         let mut s = scene(&v, &kd, medium.clone(), camera, 1.0);
         s.chromatic = flights;
+        s.forced_first = forced;
         let (film, stats) =
             render::<_, 4>(&s, &settings(8, 8, 2048, 3, 0), &|| {}).expect("render");
         let (m, se) = mean_xyz(&film);
@@ -498,7 +543,7 @@ fn spectral_tracking_with_wavelength_roulette_keeps_a_heterogeneous_chromatic_fu
         for (c, truth) in [0.9505f64, 1.0, 1.089].into_iter().enumerate() {
             assert!(
                 (m[c] - truth).abs() < 4.0 * se[c] + 2e-3,
-                "{flights:?}: XYZ[{c}] {} ± {} vs {truth}",
+                "{flights:?}, forced {forced}: XYZ[{c}] {} ± {} vs {truth}",
                 m[c],
                 se[c]
             );

@@ -167,7 +167,7 @@ fn bench_chromatic_renders_every_configuration_of_an_emissive_shot_against_the_h
             name,
             &["--seconds", "0.4", "--reference-spp", "16", "--width", "24"],
         );
-        check_equal_time(name, &out, 9, &["hero", "MIS,", "delta"]);
+        check_equal_time(name, &out, 11, &["hero", "MIS,", "delta"]);
     }
 }
 

@@ -645,8 +645,8 @@ fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
 fn spectral_tracking_hero_mis_and_single_wavelengths_agree_on_a_chromatic_frame() {
     // The smoke frame with an extinction that rises from red to blue: spectral tracking
     // (history-aware probabilities) and hero-wavelength MIS over null-scattering PDFs under
-    // delta tracking, hero-wavelength MIS under regular tracking, and single-wavelength
-    // paths, six seeds each, per 12 × 12 block. (The max
+    // delta tracking, each also with forced camera rays, hero-wavelength MIS under regular
+    // tracking, and single-wavelength paths, six seeds each, per 12 × 12 block. (The max
     // probabilities are unbiased too but converge far too slowly in this dense smoke: a
     // wavelength the strongest absorber would kill survives only on rare, heavy paths;
     // integrator/tests/chromatic.rs checks them on a moderate medium.)
@@ -661,6 +661,8 @@ fn spectral_tracking_hero_mis_and_single_wavelengths_agree_on_a_chromatic_frame(
         "spectral = \"history\"",
         "spectral = \"hero\"",
         "tracking = \"regular\"\nwavelengths = 1",
+        "spectral = \"history\"\ncamera_rays = \"forced\"",
+        "spectral = \"hero\"\ncamera_rays = \"forced\"",
     ] {
         let r = block_stats(&dir, |seed| body(seed, other));
         assert_blocks_agree(&reference, &r, other);
@@ -784,7 +786,8 @@ fn the_shipped_explosion_moves_over_a_half_frame_shutter() {
 fn a_fire_in_chromatic_soot_renders_like_single_wavelength_paths() {
     // The fire frame with data/shots/fire_soot.toml's extinction (falling as 1/λ): line_nee
     // and line_fnee with hero-wavelength MIS under regular tracking, and collision gathering
-    // with spectral tracking and with hero-wavelength MIS under delta tracking, against line
+    // with spectral tracking and with hero-wavelength MIS under delta tracking (and FNEE
+    // with forced camera rays under both), against line
     // emission with one wavelength a path, whose weights span no wavelengths, six seeds each
     // per block.
     let dir = tmp("soot");
@@ -793,13 +796,18 @@ fn a_fire_in_chromatic_soot_renders_like_single_wavelength_paths() {
         .lines()
         .find(|l| l.starts_with("sigma_t = {"))
         .expect("the shot's tabulated sigma_t");
+    // `forced` in the tracking column: delta tracking with forced camera rays.
     let body = |seed: u64, tracking: &str, estimator: &str, wavelengths: u32, spectral: &str| {
+        let (tracking, camera) = match tracking {
+            "forced" => ("delta", "forced"),
+            t => (t, "analog"),
+        };
         fire_body(&dir, seed, tracking, estimator)
             .replace("sigma_t = 150.0", sigma)
             .replace(
                 &format!("tracking = \"{tracking}\""),
                 &format!(
-                    "tracking = \"{tracking}\"\nwavelengths = {wavelengths}\nspectral = \"{spectral}\""
+                    "tracking = \"{tracking}\"\nwavelengths = {wavelengths}\nspectral = \"{spectral}\"\ncamera_rays = \"{camera}\""
                 ),
             )
     };
@@ -813,6 +821,8 @@ fn a_fire_in_chromatic_soot_renders_like_single_wavelength_paths() {
             ("regular", "line_fnee", "hero"),
             ("delta", "collision", "history"),
             ("delta", "collision", "hero"),
+            ("forced", "fnee", "history"),
+            ("forced", "fnee", "hero"),
         ] {
             let r = block_stats_of(&dir, rgb, |seed| {
                 body(seed, tracking, estimator, 4, spectral)

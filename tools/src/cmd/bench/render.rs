@@ -391,6 +391,12 @@ fn equal_time(
     Ok(())
 }
 
+/// `base`'s edit of the shot, with forced first scattering on its camera rays.
+fn forced_camera(base: &dyn Fn(&mut plume_cli::shot::Shot), s: &mut plume_cli::shot::Shot) {
+    base(s);
+    s.render.camera_rays = "forced".into();
+}
+
 pub(super) fn emission(
     path: &std::path::Path,
     sets: &[plume_cli::overrides::Override],
@@ -422,12 +428,8 @@ pub(super) fn emission(
         with("regular", "line_nee", 1.0),
         with("regular", "line_fnee", 1.0),
     );
-    let forced = |base: &dyn Fn(&mut plume_cli::shot::Shot), s: &mut plume_cli::shot::Shot| {
-        base(s);
-        s.render.camera_rays = "forced".into();
-    };
-    let col_forced = |s: &mut plume_cli::shot::Shot| forced(&col, s);
-    let fnee_forced = |s: &mut plume_cli::shot::Shot| forced(&col_fnee, s);
+    let col_forced = |s: &mut plume_cli::shot::Shot| forced_camera(&col, s);
+    let fnee_forced = |s: &mut plume_cli::shot::Shot| forced_camera(&col_fnee, s);
     // The shipped estimator first, with analog camera rays: every gain is over it.
     let mut rows: Vec<Config<'_>> = vec![
         ("collision", &col),
@@ -465,8 +467,8 @@ pub(super) fn chromatic(
     width: u32,
 ) -> Result<ExitCode, CmdError> {
     let shot = load_resized(path, sets, width)?;
-    // Analog camera rays on every row, whatever the shot sets: the rows differ in their
-    // tracking alone.
+    // Analog camera rays on every row but the two forced ones, whatever the shot sets: the
+    // rows differ in their tracking alone.
     let with = |tracking: &'static str, spectral: &'static str, n: u32, flight: &'static str| {
         move |s: &mut plume_cli::shot::Shot| {
             s.render.tracking = tracking.into();
@@ -494,11 +496,13 @@ pub(super) fn chromatic(
         history(s);
         s.render.wavelength_roulette = false;
     };
+    let history_forced = |s: &mut plume_cli::shot::Shot| forced_camera(&history, s);
     let (hero_delta, hero_dec, hero) = (
         with("delta", "hero", 4, "delta"),
         with("delta", "hero", 4, "decomposition"),
         with("regular", "history", 4, "delta"),
     );
+    let hero_forced = |s: &mut plume_cli::shot::Shot| forced_camera(&hero_delta, s);
     let rows: Vec<Config<'_>> = vec![
         // The baseline first: delta tracking with hero wavelengths.
         ("hero MIS, delta tracking", &hero_delta),
@@ -510,6 +514,8 @@ pub(super) fn chromatic(
         ("delta, one wavelength a path", &single),
         ("decomposition, one wavelength", &single_dec),
         ("hero MIS, regular tracking", &hero),
+        ("hero MIS, forced camera", &hero_forced),
+        ("spectral, forced camera", &history_forced),
     ];
     equal_time(
         path,
