@@ -95,9 +95,10 @@ pub enum Bench {
         repeat: u32,
     },
     /// Emission estimators at equal time on an emissive shot: collision gathering with
-    /// analog camera rays (the baseline), with forced first scattering on camera rays (the
-    /// shipped fire and explosion), collision + FNEE, point + NEE and NEE with its near
-    /// field (delta tracking), line, line + NEE and line + FNEE (regular tracking), each
+    /// analog camera rays (the baseline) and with forced first scattering on camera rays,
+    /// collision + FNEE with analog and with forced camera rays (the shipped fires' and
+    /// explosions'), point + NEE and NEE with its near field (delta tracking), line,
+    /// line + NEE and line + FNEE (regular tracking), each
     /// rendered progressively for the same seconds; RMSE against a high-sample reference and firefly
     /// statistics (99.9th percentile and maximum pixel luminance over the mean). MSE gains
     /// are taken less the reference's own noise and carry jackknife standard errors over
@@ -116,8 +117,10 @@ pub enum Bench {
     /// under delta tracking (N = 4, the baseline) and with decomposition tracking, spectral
     /// tracking (history and max probabilities, N = 4; alone and with decomposition), delta
     /// and decomposition tracking with one wavelength a path, hero MIS with regular
-    /// tracking; RMSE against a high-sample reference (regular tracking, N = 8) and density
-    /// lookups per path. On a grey shot the hero and spectral rows are all delta tracking
+    /// tracking, and hero MIS and spectral tracking with forced first scattering on camera
+    /// rays (every other row's analog); RMSE against a high-sample reference (regular
+    /// tracking, N = 8) and density lookups per path. On a grey shot the hero and spectral
+    /// rows are all delta tracking
     /// with N = 4; with emission, the regular-tracking rows gather it with `line_nee`.
     /// Gains and seeds as for `emission`.
     Chromatic {
