@@ -45,8 +45,9 @@
 //! # time_limit = 30.0 # seconds: progressive passes of `spp` instead of one pass
 //! transmittance = "ratio" # shadow rays under delta tracking: ratio, residual_minorant,
 //!                         # residual_mean or track_length
-//! camera_rays = "analog" # or "forced": camera rays ratio-tracked through (delta
-//!                        # tracking), the first vertex drawn among their tentative collisions
+//! camera_rays = "auto"  # forced when the shot emits, else analog; "forced": camera rays
+//!                       # ratio-tracked through (delta tracking), the first vertex drawn
+//!                       # among their tentative collisions
 //! free_flight = "delta"  # or "decomposition" (delta tracking with the minorant as an
 //!                        # analytic control [KHLN17]; flights that gather emission do not)
 //! spectral = "history"   # chromatic media under delta tracking: spectral tracking's event
@@ -84,8 +85,8 @@
 //! # temperature_offset = 0.0  temperature_scale = 1000.0  temperature_cutoff = 0.0
 //! # normalize_at = 1500.0    # physical: kelvin of unit luminance (0: absolute Planck)
 //! sampling_rate = 10.0 # collision/nee/fnee: extra tentative collisions per metre per flame unit
-//! estimator = "collision" # collision | nee | fnee (delta tracking); line | line_nee | line_fnee
-//!                         # (regular tracking)
+//! estimator = "auto"  # fnee under delta tracking, line_fnee under regular; or collision |
+//!                     # nee | fnee (delta tracking); line | line_nee | line_fnee (regular)
 //! near_field = 1.0    # nee: voxel edges from a vertex within which emission is gathered
 //!                     # along the next flight (0: NEE everywhere, infinite variance inside
 //!                     # the flame)
@@ -226,7 +227,10 @@ pub struct EmissionSection {
     #[serde(default = "default_sampling_rate")]
     pub sampling_rate: f32,
     /// How emission is estimated: `collision`, `nee` or `fnee` (delta tracking), `line`,
-    /// `line_nee` or `line_fnee` (regular tracking).
+    /// `line_nee` or `line_fnee` (regular tracking); `auto` (the default) is `fnee` under
+    /// delta tracking and `line_fnee` under regular tracking: on every emissive shot measured
+    /// at equal time, the best relMSE or tied with it, and an MSE within 2 se of the best
+    /// (BENCHMARKS.md).
     #[serde(default = "default_emission_estimator")]
     pub estimator: String,
     /// With `nee`: the distance from a vertex, in voxel edges, within which emission is
@@ -240,7 +244,7 @@ fn default_near_field() -> f32 {
 }
 
 fn default_emission_estimator() -> String {
-    "collision".into()
+    "auto".into()
 }
 
 fn default_emission_model() -> String {
@@ -522,7 +526,8 @@ pub struct RenderSection {
     /// tracking [KHLN17] (the structure's minorant as an analytic control).
     #[serde(default = "default_free_flight")]
     pub free_flight: String,
-    /// Camera rays under `tracking = "delta"`: `analog` (delta tracking:
+    /// Camera rays under `tracking = "delta"`: `auto` (the default: `forced` when the shot
+    /// emits, `analog` otherwise, as measured at equal time in BENCHMARKS.md), `analog` (delta tracking:
     /// each sample scatters or sees through) or `forced` (ratio-tracked through, the
     /// background weighted by the transmittance, the first vertex drawn among the
     /// tentative collisions: every sample does both).
@@ -550,7 +555,7 @@ fn default_free_flight() -> String {
 }
 
 fn default_camera_rays() -> String {
-    "analog".into()
+    "auto".into()
 }
 
 fn default_true() -> bool {
@@ -764,6 +769,19 @@ impl Shot {
     }
 
     /// Reads and checks a shot file; relative paths in it are resolved against its folder.
+    /// The `auto` settings made concrete from the shot's others: `emission.estimator`
+    /// from the tracking, `render.camera_rays` from whether the shot emits.
+    fn resolve_auto(&mut self) {
+        let regular = self.render.tracking == "regular";
+        if let Some(e) = self.emission.as_mut().filter(|e| e.estimator == "auto") {
+            e.estimator = if regular { "line_fnee" } else { "fnee" }.into();
+        }
+        if self.render.camera_rays == "auto" {
+            let forced = self.emission.is_some() && !regular;
+            self.render.camera_rays = if forced { "forced" } else { "analog" }.into();
+        }
+    }
+
     pub fn load(path: &Path) -> Result<Shot, ShotError> {
         Shot::load_with(path, &[])
     }
@@ -816,6 +834,7 @@ impl Shot {
         shot.output.exr = resolve(&shot.output.exr);
         shot.output.png = shot.output.png.as_deref().map(resolve);
         shot.environment.map = shot.environment.map.as_deref().map(resolve);
+        shot.resolve_auto();
         let bad = |what: &str| {
             // Point at the offending key: the message starts with its dotted name.
             let key = what.split_whitespace().next().unwrap_or("");
@@ -972,7 +991,7 @@ impl Shot {
                 .contains(&e.estimator.as_str())
             {
                 return bad(
-                    "emission.estimator must be collision, nee, fnee, line, line_nee or line_fnee",
+                    "emission.estimator must be auto, collision, nee, fnee, line, line_nee or line_fnee",
                 );
             }
             if line != (shot.render.tracking == "regular") {
@@ -999,7 +1018,7 @@ impl Shot {
             );
         }
         if !["analog", "forced"].contains(&shot.render.camera_rays.as_str()) {
-            return bad("render.camera_rays must be analog or forced");
+            return bad("render.camera_rays must be auto, analog or forced");
         }
         if !["delta", "decomposition"].contains(&shot.render.free_flight.as_str()) {
             return bad("render.free_flight must be delta or decomposition");

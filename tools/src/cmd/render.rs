@@ -879,11 +879,12 @@ fn tracking_label(shot: &Shot) -> String {
     if r.tracking == "regular" {
         return "regular tracking".into();
     }
-    // Flights that gather emission do not decompose: under collision gathering, none does.
+    // Flights that gather emission do not decompose: under collision gathering (and FNEE,
+    // which adds to it), none does.
     let gathers_all = shot
         .emission
         .as_ref()
-        .is_some_and(|e| e.estimator == "collision");
+        .is_some_and(|e| matches!(e.estimator.as_str(), "collision" | "fnee"));
     let flights = if r.free_flight == "decomposition" && !gathers_all {
         "decomposition tracking"
     } else {

@@ -949,3 +949,48 @@ fn settings_are_overridden_from_the_command_line_and_the_shot_file_is_left_as_it
         assert!(e.contains(says), "{args:?}: {e}");
     }
 }
+
+#[test]
+fn auto_settings_pick_fnee_and_forced_camera_rays_for_a_shot_that_emits() {
+    // `emission.estimator` and `render.camera_rays` default to `auto`: fnee and forced
+    // camera rays under delta tracking when the shot emits, line_fnee and analog under
+    // regular tracking, analog without emission; a value the shot gives is kept. The auto
+    // render is the explicit one's, pixel for pixel.
+    use plume_cli::shot::Shot;
+    let dir = tmp("auto");
+    let plain = std::fs::read_to_string(smoke_shot(&dir, "")).expect("read");
+    let emits = plain.replace(
+        "[sun]\ndirection = [-0.6, -0.5, 0.8]\nintensity = 2.5",
+        "[emission]\nintensity = 5.0",
+    );
+    let load = |name: &str, body: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, body).expect("write shot");
+        let s = Shot::load(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let estimator = s.emission.as_ref().map(|e| e.estimator.clone());
+        (estimator, s.render.camera_rays)
+    };
+    let some = |e: &str| Some(e.to_string());
+    let regular = emits.replace("[render]\n", "[render]\ntracking = \"regular\"\n");
+    let given = emits
+        .replace("[emission]\n", "[emission]\nestimator = \"collision\"\n")
+        .replace("[render]\n", "[render]\ncamera_rays = \"analog\"\n");
+    for (name, body, want) in [
+        ("plain.toml", &plain, (None, "analog")),
+        ("emits.toml", &emits, (some("fnee"), "forced")),
+        ("regular.toml", &regular, (some("line_fnee"), "analog")),
+        ("given.toml", &given, (some("collision"), "analog")),
+    ] {
+        assert_eq!(load(name, body), (want.0, want.1.to_string()), "{name}");
+    }
+    let explicit = emits
+        .replace("[emission]\n", "[emission]\nestimator = \"fnee\"\n")
+        .replace("[render]\n", "[render]\ncamera_rays = \"forced\"\n")
+        .replace("out.png", "explicit.png");
+    for body in [&emits, &explicit] {
+        let r = plume(&["render", shot(&dir, body).to_str().expect("utf-8")]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    let png = |n: &str| std::fs::read(dir.join(n)).expect("png");
+    assert_eq!(png("out.png"), png("explicit.png"), "auto vs explicit");
+}
