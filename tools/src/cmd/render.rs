@@ -852,12 +852,13 @@ fn render_shot(
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
     }
     println!(
-        "rendered {}x{} at {} spp, {} wavelengths, {}, {} structure in {secs:.2} s ({threads} threads; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{}{} → {}{}",
+        "rendered {}x{} at {} spp, {} wavelengths, {}{}, {} structure in {secs:.2} s ({threads} threads; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{}{} → {}{}",
         c.width,
         c.height,
         spp,
         shot.render.wavelengths,
         tracking_label(shot),
+        estimators_label(shot),
         structure,
         paths / secs / 1e6,
         paths / secs / 1e6 / threads as f64,
@@ -869,6 +870,20 @@ fn render_shot(
         shot.output.png.as_ref().map_or(String::new(), |p| format!(", {}", p.display()))
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// What the summary line adds after the tracking: `, forced camera rays` under delta
+/// tracking with them, and `, ESTIMATOR emission` when the shot emits (the values `auto`
+/// resolved to, so that a log says what ran).
+fn estimators_label(shot: &Shot) -> String {
+    let mut label = String::new();
+    if shot.render.camera_rays == "forced" && shot.render.tracking == "delta" {
+        label.push_str(", forced camera rays");
+    }
+    if let Some(e) = &shot.emission {
+        label.push_str(&format!(", {} emission", e.estimator));
+    }
+    label
 }
 
 /// The free flights a shot's render uses, as the summary line names them: regular

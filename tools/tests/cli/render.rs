@@ -990,6 +990,12 @@ fn auto_settings_pick_fnee_and_forced_camera_rays_for_a_shot_that_emits() {
     for body in [&emits, &explicit] {
         let r = plume(&["render", shot(&dir, body).to_str().expect("utf-8")]);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        // The summary says what `auto` resolved to.
+        let out = String::from_utf8_lossy(&r.stdout);
+        assert!(
+            out.contains("delta tracking, forced camera rays, fnee emission, kdtree structure"),
+            "{out}"
+        );
     }
     let png = |n: &str| std::fs::read(dir.join(n)).expect("png");
     assert_eq!(png("out.png"), png("explicit.png"), "auto vs explicit");
