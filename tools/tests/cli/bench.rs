@@ -160,7 +160,8 @@ fn bench_chromatic_renders_every_configuration_of_an_emissive_shot_against_the_h
     // The fire shot's delta-tracking emission estimator does not apply under regular
     // tracking: the bench must switch those rows (and its reference) to a line estimator
     // instead of failing, and measure every row against the first, hero MIS (on the fire in
-    // chromatic soot too: hero MIS under delta tracking gathers its emission).
+    // chromatic soot too: hero MIS under delta tracking gathers its emission). The last two
+    // rows are hero MIS and spectral tracking with forced camera rays.
     for name in ["fire", "fire_soot"] {
         let out = bench_shot(
             "chromatic",
@@ -168,6 +169,9 @@ fn bench_chromatic_renders_every_configuration_of_an_emissive_shot_against_the_h
             &["--seconds", "0.4", "--reference-spp", "16", "--width", "24"],
         );
         check_equal_time(name, &out, 11, &["hero", "MIS,", "delta"]);
+        for row in ["  hero MIS, forced camera ", "  spectral, forced camera "] {
+            assert!(out.contains(row), "{name}: {row}: {out}");
+        }
     }
 }
 
