@@ -126,32 +126,23 @@ impl Film {
             chan("emission.B", pick(&em, 2)),
             chan("samples", self.samples.iter().map(|&s| s as f32).collect()),
         ]));
-        let layer = Layer::new(
-            (w, h),
-            LayerAttributes::named("plume"),
-            Encoding::FAST_LOSSLESS,
-            channels,
-        );
-        Image::from_layer(layer)
-            .write()
-            .to_file(path)
-            .map_err(|e| FilmError::Write {
-                path: path.display().to_string(),
-                message: e.to_string(),
-            })
+        let mut attributes = LayerAttributes::named("plume");
+        attributes.software_name = Some(Text::from(SOFTWARE));
+        // Increasing line order makes the parallel writer put the blocks in file order, so
+        // the same film always writes the same bytes (with `Unspecified` they land in the
+        // order the threads finish them).
+        let encoding = Encoding {
+            line_order: LineOrder::Increasing,
+            ..Encoding::FAST_LOSSLESS
+        };
+        let image = Image::from_layer(Layer::new((w, h), attributes, encoding, channels));
+        write_replacing(path, |file| {
+            image.write().to_unbuffered(file).map_err(|e| e.to_string())
+        })
     }
 
     /// Writes an 8-bit sRGB PNG preview, scaled by 2^`exposure`.
     pub fn write_png(&self, path: &Path, exposure: f32) -> Result<(), FilmError> {
-        let err = |m: String| FilmError::Write {
-            path: path.display().to_string(),
-            message: m,
-        };
-        let file = std::fs::File::create(path).map_err(|e| err(e.to_string()))?;
-        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut writer = enc.write_header().map_err(|e| err(e.to_string()))?;
         let scale = 2f32.powf(exposure);
         let mut data = Vec::with_capacity(self.xyz.len() * 3);
         for i in 0..self.xyz.len() {
@@ -159,10 +150,50 @@ impl Film {
                 data.push((srgb_transfer(c * scale).clamp(0.0, 1.0) * 255.0 + 0.5) as u8);
             }
         }
-        writer
-            .write_image_data(&data)
-            .map_err(|e| err(e.to_string()))
+        write_replacing(path, |file| {
+            let mut buffered = std::io::BufWriter::new(file);
+            let mut enc = png::Encoder::new(&mut buffered, self.width, self.height);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            let mut writer = enc.write_header().map_err(|e| e.to_string())?;
+            writer.write_image_data(&data).map_err(|e| e.to_string())?;
+            writer.finish().map_err(|e| e.to_string())?;
+            std::io::Write::flush(&mut buffered).map_err(|e| e.to_string())
+        })
     }
+}
+
+/// What the EXR header's `software` attribute names.
+const SOFTWARE: &str = concat!("plume ", env!("CARGO_PKG_VERSION"));
+
+/// Writes `path` whole or not at all: `write` fills a temporary file beside it, which then
+/// replaces `path` in one rename. A failed write leaves the file that was there before (a
+/// compositor reading the output meanwhile never sees half an image) and no temporary.
+fn write_replacing(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> Result<(), String>,
+) -> Result<(), FilmError> {
+    let err = |m: String| FilmError::Write {
+        path: path.display().to_string(),
+        message: m,
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| err("not a file name".into()))?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(name);
+    tmp_name.push(format!(".{}.tmp", std::process::id()));
+    let tmp = path.with_file_name(tmp_name);
+    let result = (|| {
+        let mut file = std::fs::File::create(&tmp).map_err(|e| e.to_string())?;
+        write(&mut file)?;
+        file.sync_all().map_err(|e| e.to_string())?;
+        std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(err)
 }
 
 /// The RGB pixels of an OpenEXR file's first RGB(A) layer (rows from the top): its width,
@@ -193,5 +224,83 @@ pub fn srgb_transfer(x: f32) -> f32 {
         12.92 * x.max(0.0)
     } else {
         1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("plume-film-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).expect("scratch dir");
+        d
+    }
+
+    /// A film of several EXR tiles (64 × 64 each) with a different value in every pixel.
+    fn gradient_film() -> Film {
+        let mut f = Film::new(200, 150);
+        for i in 0..f.xyz.len() {
+            let v = i as f64 * 1e-4;
+            f.xyz[i] = [v, 0.5 * v, 0.25 + v];
+            f.emission[i] = [0.1 * v, 0.0, v];
+            f.transmittance[i] = (i % 7) as f64 / 7.0;
+            f.samples[i] = 1 + (i % 3) as u32;
+        }
+        f
+    }
+
+    #[test]
+    fn the_same_film_writes_the_same_exr_bytes_and_names_its_software() {
+        let d = scratch("bytes");
+        let f = gradient_film();
+        let (a, b) = (d.join("a.exr"), d.join("b.exr"));
+        // Several writes, so that with unordered parallel blocks a different order shows.
+        f.write_exr(&a).expect("write a");
+        let first = std::fs::read(&a).expect("read a");
+        for _ in 0..4 {
+            f.write_exr(&b).expect("write b");
+            assert!(
+                std::fs::read(&b).expect("read b") == first,
+                "EXR bytes differ"
+            );
+        }
+        let (w, h, px) = read_rgb(&a).expect("read back");
+        assert_eq!((w, h), (200, 150));
+        assert_eq!(px[1234], f.rgb(1234));
+        let meta = exr::meta::MetaData::read_from_file(&a, false).expect("meta");
+        let software = meta.headers[0].own_attributes.software_name.as_ref();
+        assert_eq!(software.map(|t| t.to_string()), Some(SOFTWARE.to_string()));
+        // Nothing but the two images is left in the directory.
+        assert_eq!(std::fs::read_dir(&d).expect("dir").count(), 2);
+    }
+
+    #[test]
+    fn a_failed_write_keeps_the_old_file_and_leaves_no_temporary() {
+        let d = scratch("fail");
+        let p = d.join("out.exr");
+        std::fs::write(&p, b"the previous render").expect("seed");
+        let e = write_replacing(&p, |file| {
+            std::io::Write::write_all(file, b"half an ima").map_err(|e| e.to_string())?;
+            Err("disk full".into())
+        })
+        .expect_err("the write fails");
+        assert_eq!(e.to_string(), format!("{}: disk full", p.display()));
+        assert_eq!(std::fs::read(&p).expect("old"), b"the previous render");
+        assert_eq!(std::fs::read_dir(&d).expect("dir").count(), 1);
+        // A directory that does not exist: the error names the output path.
+        let missing = d.join("no such dir").join("x.png");
+        let e = gradient_film()
+            .write_png(&missing, 0.0)
+            .expect_err("no directory");
+        assert!(
+            e.to_string().starts_with(&missing.display().to_string()),
+            "{e}"
+        );
+        // And a successful write replaces the old file whole.
+        gradient_film().write_png(&p, 0.0).expect("png");
+        assert_eq!(&std::fs::read(&p).expect("new")[1..4], b"PNG");
+        assert_eq!(std::fs::read_dir(&d).expect("dir").count(), 1);
     }
 }

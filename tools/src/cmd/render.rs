@@ -852,7 +852,7 @@ fn render_shot(
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
     }
     println!(
-        "rendered {}x{} at {} spp, {} wavelengths, {}{}, {} structure in {secs:.2} s ({threads} threads; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{}{} → {}{}",
+        "rendered {}x{} at {} spp, {} wavelengths, {}{}, {} structure in {secs:.2} s ({threads} thread{}; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{}{} → {}{}",
         c.width,
         c.height,
         spp,
@@ -860,6 +860,7 @@ fn render_shot(
         tracking_label(shot),
         estimators_label(shot),
         structure,
+        if threads == 1 { "" } else { "s" },
         paths / secs / 1e6,
         paths / secs / 1e6 / threads as f64,
         stats.lookups as f64 / paths,

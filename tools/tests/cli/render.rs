@@ -91,6 +91,49 @@ fn a_shipped_frame_renders_to_a_sensible_exr_and_png() {
 }
 
 #[test]
+fn an_output_that_cannot_be_written_gets_a_clear_error_and_loses_nothing() {
+    let dir = tmp("unwritable");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    // The EXR's path is a directory: the error names it, the directory and what is in it
+    // stay, and no temporary file is left beside it.
+    std::fs::create_dir_all(dir.join("out.exr").join("keep")).expect("dir");
+    let r = plume(&["render", s, "--spp", "1"]);
+    assert_eq!(r.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("out.exr: ") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert!(dir.join("out.exr").join("keep").is_dir());
+    // The PNG's folder is a file: the error names the folder.
+    std::fs::remove_dir_all(dir.join("out.exr")).expect("rm");
+    std::fs::write(dir.join("blocker"), b"a file").expect("file");
+    let png = dir.join("blocker").join("out.png");
+    let r = plume(&[
+        "render",
+        s,
+        "--spp",
+        "1",
+        "--png",
+        png.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(r.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("blocker") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(dir.join("blocker")).expect("file"), b"a file");
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(names.is_empty(), "temporaries left: {names:?}");
+}
+
+#[test]
 fn bad_shot_files_get_clear_errors() {
     let dir = tmp("bad");
     // The good smoke shot with one edit.
@@ -518,7 +561,12 @@ fn render_options_override_the_shot_and_report_figures() {
             &json,
         ]);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-        assert!(String::from_utf8_lossy(&r.stdout).contains(&format!("({threads} threads")));
+        let plural = if threads == "1" { "" } else { "s" };
+        let out = String::from_utf8_lossy(&r.stdout);
+        assert!(
+            out.contains(&format!("({threads} thread{plural}; ")),
+            "{out}"
+        );
         let j: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&json).expect("stats json"))
                 .expect("valid json");
@@ -535,6 +583,12 @@ fn render_options_override_the_shot_and_report_figures() {
     }
     assert!(dir.join("p.png").exists() && !dir.join("out.exr").exists());
     assert_eq!(images[0], images[1], "1 and 2 threads differ");
+    // Byte for byte: the EXR's blocks are written in increasing line order.
+    let bytes = |n: &str| std::fs::read(dir.join(n)).expect("exr");
+    assert!(
+        bytes("t1.exr") == bytes("t2.exr"),
+        "1 and 2 threads wrote other bytes"
+    );
     // Another seed gives another image.
     let r = plume(&["render", s, "-o", &exr("s8.exr"), "--seed", "8"]);
     assert!(r.status.success());
