@@ -8,11 +8,12 @@
 #   libclang-dev      a loadable libclang for bindgen
 #   g++               the C++17 compiler the cc crate drives
 #   libopenvdb-tools  vdb_print, the independent oracle of the tests
+#   openexr           exrheader, the reference library's view of the EXRs plume writes
 #   pkg-config        the C ABI's tests link their C hosts through plume.pc
 #   valgrind          one C host run under memcheck in the tests
 set -euo pipefail
 
-packages=(libopenvdb-dev libboost-dev libclang-dev g++ libopenvdb-tools pkg-config valgrind)
+packages=(libopenvdb-dev libboost-dev libclang-dev g++ libopenvdb-tools openexr pkg-config valgrind)
 
 missing=()
 for p in "${packages[@]}"; do

@@ -16,11 +16,16 @@ pub enum ColorSpace {
     AcesCg,
 }
 
-/// Accumulated samples of a `width × height` image.
+/// Accumulated samples of a `width × height` image: the whole frame, or a window of it
+/// (a crop) at `origin` in a frame of `full` pixels.
 #[derive(Debug, Clone)]
 pub struct Film {
     pub width: u32,
     pub height: u32,
+    /// The window's top-left pixel in the full frame ([0, 0] for the whole frame).
+    pub origin: [u32; 2],
+    /// The full frame's width and height (the EXR's display window).
+    pub full: [u32; 2],
     /// XYZ sums per pixel, row-major from the top.
     pub xyz: Vec<[f64; 3]>,
     /// Sums of primary-ray transmittance per pixel (for alpha).
@@ -46,6 +51,8 @@ impl Film {
         Film {
             width,
             height,
+            origin: [0, 0],
+            full: [width, height],
             xyz: vec![[0.0; 3]; n],
             transmittance: vec![0.0; n],
             samples: vec![0; n],
@@ -54,9 +61,21 @@ impl Film {
         }
     }
 
+    /// An empty film of the window `[x0, y0, x1, y1)` of a `full` frame.
+    pub fn window(full: [u32; 2], [x0, y0, x1, y1]: [u32; 4]) -> Film {
+        Film {
+            origin: [x0, y0],
+            full,
+            ..Film::new(x1 - x0, y1 - y0)
+        }
+    }
+
     /// Adds another film's samples of the same image (a further pass).
     pub fn add(&mut self, o: &Film) {
-        debug_assert_eq!((self.width, self.height), (o.width, o.height));
+        debug_assert_eq!(
+            (self.width, self.height, self.origin),
+            (o.width, o.height, o.origin)
+        );
         for (a, b) in self.xyz.iter_mut().zip(&o.xyz) {
             *a = [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
         }
@@ -107,14 +126,20 @@ impl Film {
 
     /// Writes an OpenEXR file: R, G, B (the film's colour space) and A (1 − transmittance of
     /// the camera ray), plus the AOVs `emission.R`, `emission.G`, `emission.B` (the emitted
-    /// part of the radiance) and `samples` (samples per pixel).
+    /// part of the radiance) and `samples` (samples per pixel). The display window is the
+    /// full frame and the data window the film's, so a crop sits where it belongs.
     pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
         use exr::prelude::*;
         let (w, h) = (self.width as usize, self.height as usize);
         let n = w * h;
         let rgb: Vec<[f32; 3]> = (0..n).map(|i| self.output_rgb(i)).collect();
         let em: Vec<[f32; 3]> = (0..n).map(|i| self.output_emission(i)).collect();
-        let chan = |name: &str, v: Vec<f32>| AnyChannel::new(name, FlatSamples::F32(v));
+        // Every channel is linear (not perceptually uniform): OpenEXR's pLinear flag off,
+        // which the exr crate would guess on for names other than R, G and B.
+        let chan = |name: &str, v: Vec<f32>| AnyChannel {
+            quantize_linearly: false,
+            ..AnyChannel::new(name, FlatSamples::F32(v))
+        };
         let pick = |src: &[[f32; 3]], c: usize| src.iter().map(|p| p[c]).collect::<Vec<f32>>();
         let channels = AnyChannels::sort(SmallVec::from_vec(vec![
             chan("R", pick(&rgb, 0)),
@@ -128,6 +153,7 @@ impl Film {
         ]));
         let mut attributes = LayerAttributes::named("plume");
         attributes.software_name = Some(Text::from(SOFTWARE));
+        attributes.layer_position = Vec2(self.origin[0] as i32, self.origin[1] as i32);
         // Increasing line order makes the parallel writer put the blocks in file order, so
         // the same film always writes the same bytes (with `Unspecified` they land in the
         // order the threads finish them).
@@ -135,7 +161,12 @@ impl Film {
             line_order: LineOrder::Increasing,
             ..Encoding::FAST_LOSSLESS
         };
-        let image = Image::from_layer(Layer::new((w, h), attributes, encoding, channels));
+        let display =
+            IntegerBounds::from_dimensions((self.full[0] as usize, self.full[1] as usize));
+        let image = Image::new(
+            ImageAttributes::new(display),
+            Layer::new((w, h), attributes, encoding, channels),
+        );
         write_replacing(path, |file| {
             image.write().to_unbuffered(file).map_err(|e| e.to_string())
         })

@@ -264,6 +264,17 @@ pub struct Settings {
     /// Shutter open and close times: each path gets a time drawn uniformly between them
     /// (static volumes ignore it). Equal times: every path at that instant.
     pub shutter: (f32, f32),
+    /// Render only the pixels `[x0, y0, x1, y1)` of the `width × height` frame (`None`: all
+    /// of them). Every pixel draws from its own streams, so a crop's pixels are the full
+    /// render's, bit for bit.
+    pub crop: Option<[u32; 4]>,
+}
+
+impl Settings {
+    /// The window rendered: the crop, or the whole frame.
+    pub fn window(&self) -> [u32; 4] {
+        self.crop.unwrap_or([0, 0, self.width, self.height])
+    }
 }
 
 /// The pixel filter, importance-sampled: each sample's film position is drawn from the
@@ -375,19 +386,23 @@ fn render_pass<W: MajorantWalk + Sync, const N: usize>(
     progress: &(dyn Fn() + Sync),
 ) -> (Film, Stats) {
     let (wd, ht) = (settings.width, settings.height);
+    let window = settings.window();
+    let [x0, y0, x1, y1] = window;
+    let cols = (x1 - x0) as usize;
     let seed = settings
         .seed
         .wrapping_add(u64::from(pass).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let (open, close) = settings.shutter;
     type Row = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, Stats);
-    let rows: Vec<Row> = (0..ht)
+    let rows: Vec<Row> = (y0..y1)
         .into_par_iter()
         .map(|y| {
-            let mut xyz = vec![[0.0f64; 3]; wd as usize];
-            let mut exyz = vec![[0.0f64; 3]; wd as usize];
-            let mut tr = vec![0.0f64; wd as usize];
+            let mut xyz = vec![[0.0f64; 3]; cols];
+            let mut exyz = vec![[0.0f64; 3]; cols];
+            let mut tr = vec![0.0f64; cols];
             let mut st = Stats::default();
-            for x in 0..wd {
+            for x in x0..x1 {
+                let i = (x - x0) as usize;
                 let pixel = u64::from(y) * u64::from(wd) + u64::from(x);
                 let mut rng = Pcg32::new(seed, pixel);
                 // The pixel's hero wavelengths are stratified over its samples, across passes
@@ -413,27 +428,27 @@ fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                     let (c, ce) = (k.xyz(&l), k.xyz(&le));
                     if c.iter().chain(&ce).all(|v| v.is_finite()) {
                         for a in 0..3 {
-                            xyz[x as usize][a] += f64::from(c[a]);
-                            exyz[x as usize][a] += f64::from(ce[a]);
+                            xyz[i][a] += f64::from(c[a]);
+                            exyz[i][a] += f64::from(ce[a]);
                         }
                     } else {
                         st.non_finite += 1;
                     }
-                    tr[x as usize] += f64::from(escaped);
+                    tr[i] += f64::from(escaped);
                 }
             }
             progress();
             (xyz, exyz, tr, st)
         })
         .collect();
-    let mut film = Film::new(wd, ht);
+    let mut film = Film::window([wd, ht], window);
     let mut stats = Stats::default();
     for (y, (xyz, exyz, tr, st)) in rows.into_iter().enumerate() {
-        let o = y * wd as usize;
-        film.xyz[o..o + wd as usize].copy_from_slice(&xyz);
-        film.emission[o..o + wd as usize].copy_from_slice(&exyz);
-        film.transmittance[o..o + wd as usize].copy_from_slice(&tr);
-        for s in &mut film.samples[o..o + wd as usize] {
+        let o = y * cols;
+        film.xyz[o..o + cols].copy_from_slice(&xyz);
+        film.emission[o..o + cols].copy_from_slice(&exyz);
+        film.transmittance[o..o + cols].copy_from_slice(&tr);
+        for s in &mut film.samples[o..o + cols] {
             *s = settings.spp;
         }
         stats.add(&st);

@@ -35,6 +35,8 @@
 //! height = 400
 //! filter = "box"      # or "gaussian", with filter_sigma = 0.5 (pixels)
 //! shutter = [0.0, 0.0] # open, close in frames (e.g. [-0.25, 0.25] for 180°)
+//! # crop = [0, 0, 160, 200] # render only pixels [x0, y0, x1, y1) from the top left (the
+//! #                         # EXR's data window; its display window is width × height)
 //!
 //! [render]
 //! spp = 64
@@ -483,6 +485,9 @@ pub struct CameraSection {
     /// time between them; static volumes ignore it).
     #[serde(default)]
     pub shutter: [f32; 2],
+    /// Only the pixels `[x0, y0, x1, y1)`, from the top left, are rendered.
+    #[serde(default)]
+    pub crop: Option<[u32; 4]>,
 }
 
 fn default_filter() -> String {
@@ -910,6 +915,13 @@ impl Shot {
         }
         if !(c.fov > 0.0 && c.fov < 180.0) {
             return bad("camera.fov must lie in (0, 180) degrees");
+        }
+        if let Some([x0, y0, x1, y1]) = c.crop {
+            if !(x0 < x1 && x1 <= c.width && y0 < y1 && y1 <= c.height) {
+                return bad(
+                    "camera.crop must be [x0, y0, x1, y1] pixels with x0 < x1 ≤ camera.width and y0 < y1 ≤ camera.height",
+                );
+            }
         }
         if let Some(t) = shot.render.time_limit {
             if !(t.is_finite() && t > 0.0) {

@@ -266,6 +266,7 @@ fn a_moving_flame_emits_its_time_averaged_radiance() {
         }
         let settings = integrator::render::Settings {
             shutter: (-0.5, 0.5),
+            crop: None,
             ..settings(4, 4, 4096, 3, 0)
         };
         let film = render::<_, 4>(&s, &settings, &|| {}).expect("render").0;
@@ -295,6 +296,7 @@ fn next_event_estimation_of_a_moving_flame_agrees_with_collision_gathering() {
         s.emission = e;
         let settings = integrator::render::Settings {
             shutter: (-0.5, 0.5),
+            crop: None,
             ..settings(4, 4, 8192, 11, 8)
         };
         let film = render::<_, 4>(s, &settings, &|| {}).expect("render").0;
@@ -376,6 +378,7 @@ fn spectral_tracking_blurs_a_chromatic_moving_cube_like_its_two_states() {
         }
         let settings = integrator::render::Settings {
             shutter: (-0.5, 0.5),
+            crop: None,
             ..settings(4, 4, 4096, seed, 8)
         };
         common::mean_xyz(&render::<_, 4>(&s, &settings, &|| {}).expect("render").0)

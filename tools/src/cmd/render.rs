@@ -56,6 +56,10 @@ pub struct Args {
     /// Majorant structure (overrides the shot's): global, supervoxel or kdtree.
     #[arg(long, value_parser = ["global", "supervoxel", "kdtree"])]
     pub structure: Option<String>,
+    /// Render only the pixels `[X0, Y0, X1, Y1)` from the top left (as `--set
+    /// camera.crop=[X0,Y0,X1,Y1]`): the EXR's data window inside the full display window.
+    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = crop_override)]
+    pub crop: Option<plume_cli::overrides::Override>,
     /// Render a frame range `A-B` (or one frame `A`) of a sequence: the shot's volume file
     /// and outputs then carry a `####` that becomes each frame number.
     #[arg(long, value_name = "A-B")]
@@ -353,8 +357,18 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
     run_shots(a)
 }
 
+/// `--crop X0,Y0,X1,Y1` as the override `camera.crop=[X0,Y0,X1,Y1]`.
+fn crop_override(arg: &str) -> Result<plume_cli::overrides::Override, String> {
+    let n: Vec<&str> = arg.split(',').map(str::trim).collect();
+    if n.len() != 4 || n.iter().any(|v| v.parse::<u32>().is_err()) {
+        return Err(format!("{arg}: expected four pixel numbers X0,Y0,X1,Y1"));
+    }
+    plume_cli::overrides::Override::parse(&format!("camera.crop=[{}]", n.join(",")))
+}
+
 fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
-    let mut shot = Shot::load_with(&a.shot, &a.set)?;
+    let sets: Vec<_> = a.set.iter().chain(&a.crop).cloned().collect();
+    let mut shot = Shot::load_with(&a.shot, &sets)?;
     if let Some(spp) = a.spp {
         shot.render.spp = spp.max(1);
     }
@@ -748,6 +762,7 @@ pub fn render_film_with(
         rr_depth: 3,
         filter,
         shutter: (c.shutter[0], c.shutter[1]),
+        crop: c.crop,
     };
     scene
         .check()
@@ -769,7 +784,8 @@ pub fn render_film_with(
         bar.finish_and_clear();
         (film, stats)
     } else {
-        let bar = bar_or_hidden(progress_bar, u64::from(c.height), "render");
+        let [_, y0, _, y1] = settings.window();
+        let bar = bar_or_hidden(progress_bar, u64::from(y1 - y0), "render");
         let progress = || bar.inc(1);
         let r = match shot.render.wavelengths {
             1 => render::<_, 1>(&scene, &settings, &progress),
@@ -843,6 +859,7 @@ fn render_shot(
             "spp": spp,
             "width": c.width,
             "height": c.height,
+            "crop": c.crop,
             "wavelengths": shot.render.wavelengths,
             "tracking": shot.render.tracking,
             "structure": structure,
@@ -852,9 +869,14 @@ fn render_shot(
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
     }
     println!(
-        "rendered {}x{} at {} spp, {} wavelengths, {}{}, {} structure in {secs:.2} s ({threads} thread{}; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{}{} → {}{}",
+        "rendered {}x{}{} at {} spp, {} wavelengths, {}{}, {} structure in {secs:.2} s ({threads} thread{}; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{}{} → {}{}",
         c.width,
         c.height,
+        c.crop.map_or(String::new(), |[x0, y0, x1, y1]| format!(
+            " (crop {x0},{y0}–{x1},{y1}: {}x{})",
+            x1 - x0,
+            y1 - y0
+        )),
         spp,
         shot.render.wavelengths,
         tracking_label(shot),

@@ -1054,3 +1054,98 @@ fn auto_settings_pick_fnee_and_forced_camera_rays_for_a_shot_that_emits() {
     let png = |n: &str| std::fs::read(dir.join(n)).expect("png");
     assert_eq!(png("out.png"), png("explicit.png"), "auto vs explicit");
 }
+
+/// The data and display windows of an EXR as OpenEXR's own `exrheader` prints them.
+fn exr_windows(path: &std::path::Path) -> (String, String) {
+    let out = std::process::Command::new("exrheader")
+        .arg(path)
+        .output()
+        .expect("exrheader runs (Debian's openexr; scripts/setup.sh installs it)");
+    assert!(out.status.success(), "exrheader {}", path.display());
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let field = |key: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix(key))
+            .map(|v| v.trim().to_string())
+            .unwrap_or_else(|| panic!("no {key} in {text}"))
+    };
+    assert!(text.contains("software (type string): \"plume "), "{text}");
+    assert!(!text.contains("plinear"), "{text}");
+    (
+        field("dataWindow (type box2i):"),
+        field("displayWindow (type box2i):"),
+    )
+}
+
+#[test]
+fn a_crop_renders_the_full_frames_pixels_in_its_data_window() {
+    let dir = tmp("crop");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    let path = |n: &str| dir.join(n).display().to_string();
+    let r = plume(&["render", s, "-o", &path("full.exr")]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // Two crops that tile the frame's lower part, one by the flag, one by --set.
+    let crops = [
+        ("a.exr", "--crop", "5,20,31,48", [5usize, 20, 31, 48]),
+        (
+            "b.exr",
+            "--set",
+            "camera.crop=[31,20,48,48]",
+            [31, 20, 48, 48],
+        ),
+    ];
+    let full = super::read_exr(&dir.join("full.exr"));
+    assert_eq!(
+        exr_windows(&dir.join("full.exr")),
+        ("(0 0) - (47 47)".into(), "(0 0) - (47 47)".into())
+    );
+    for (name, flag, value, [x0, y0, x1, y1]) in crops {
+        let r = plume(&["render", s, "-o", &path(name), flag, value]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let out = String::from_utf8_lossy(&r.stdout);
+        let (w, h) = (x1 - x0, y1 - y0);
+        assert!(
+            out.contains(&format!(
+                "rendered 48x48 (crop {x0},{y0}–{x1},{y1}: {w}x{h}) at 8 spp"
+            )),
+            "{out}"
+        );
+        // OpenEXR reads the crop as a data window inside the full display window.
+        assert_eq!(
+            exr_windows(&dir.join(name)),
+            (
+                format!("({x0} {y0}) - ({} {})", x1 - 1, y1 - 1),
+                "(0 0) - (47 47)".into()
+            )
+        );
+        // Every pixel of every channel is the full render's, bit for bit.
+        let crop = super::read_exr(&dir.join(name));
+        assert_eq!((crop.width, crop.height), (w, h));
+        for (channel, values) in &full.channels {
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let (a, b) = (
+                        values[y * 48 + x],
+                        crop.channels[channel][(y - y0) * w + (x - x0)],
+                    );
+                    assert!(
+                        a.to_bits() == b.to_bits(),
+                        "{channel} at ({x}, {y}): {a} vs {b}"
+                    );
+                }
+            }
+        }
+    }
+    // A crop outside the frame, or empty, is an error that names the key.
+    // (Exit status 2: clap's for a malformed argument.)
+    for (bad, status) in [("0,0,49,10", 1), ("10,10,10,20", 1), ("1,2,3", 2)] {
+        let r = plume(&["render", s, "--crop", bad]);
+        assert_eq!(r.status.code(), Some(status), "{bad}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            err.contains("crop") && !err.contains("panicked"),
+            "{bad}: {err}"
+        );
+    }
+}

@@ -6,7 +6,8 @@ use std::process::ExitCode;
 use super::super::CmdError;
 
 /// The shot at `path` with `sets` applied (`plume bench … --set`), its image `width`
-/// pixels wide with the shot's aspect kept.
+/// pixels wide with the shot's aspect kept, and whole (a bench measures the full frame,
+/// whatever crop the shot sets).
 pub(super) fn load_resized(
     path: &std::path::Path,
     sets: &[plume_cli::overrides::Override],
@@ -16,6 +17,7 @@ pub(super) fn load_resized(
     let (w0, h0) = (shot.camera.width, shot.camera.height);
     shot.camera.width = width.max(1);
     shot.camera.height = ((u64::from(width) * u64::from(h0)) / u64::from(w0.max(1))).max(1) as u32;
+    shot.camera.crop = None;
     Ok(shot)
 }
 
