@@ -33,6 +33,9 @@ pub struct Film {
     pub samples: Vec<u32>,
     /// XYZ sums of the emitted part of the radiance (the emission AOV).
     pub emission: Vec<[f64; 3]>,
+    /// Sums of each sample's squared luminance (Y): with `xyz`'s Y, the pixel's sample
+    /// variance (adaptive sampling's error estimate, the `variance` AOV).
+    pub y_squared: Vec<f64>,
     /// The EXR's colour space.
     pub colorspace: ColorSpace,
 }
@@ -57,6 +60,7 @@ impl Film {
             transmittance: vec![0.0; n],
             samples: vec![0; n],
             emission: vec![[0.0; 3]; n],
+            y_squared: vec![0.0; n],
             colorspace: ColorSpace::LinearSrgb,
         }
     }
@@ -85,6 +89,9 @@ impl Film {
         for (a, b) in self.transmittance.iter_mut().zip(&o.transmittance) {
             *a += b;
         }
+        for (a, b) in self.y_squared.iter_mut().zip(&o.y_squared) {
+            *a += b;
+        }
         for (a, b) in self.samples.iter_mut().zip(&o.samples) {
             *a += b;
         }
@@ -109,6 +116,18 @@ impl Film {
         }
     }
 
+    /// The variance of pixel `i`'s mean luminance (Y), estimated from its samples: the
+    /// sample variance over the sample count (0 with fewer than two samples).
+    pub fn mean_y_variance(&self, i: usize) -> f64 {
+        let n = f64::from(self.samples[i]);
+        if n < 2.0 {
+            return 0.0;
+        }
+        let sum = self.xyz[i][1];
+        let var = (self.y_squared[i] - sum * sum / n).max(0.0) / (n - 1.0);
+        var / n
+    }
+
     /// Mean alpha (1 − transmittance of the primary ray) of pixel `i`.
     pub fn alpha(&self, i: usize) -> f32 {
         (1.0 - self.transmittance[i] / f64::from(self.samples[i].max(1))) as f32
@@ -126,7 +145,8 @@ impl Film {
 
     /// Writes an OpenEXR file: R, G, B (the film's colour space) and A (1 − transmittance of
     /// the camera ray), plus the AOVs `emission.R`, `emission.G`, `emission.B` (the emitted
-    /// part of the radiance) and `samples` (samples per pixel). The display window is the
+    /// part of the radiance), `samples` (samples per pixel) and `variance` (the estimated
+    /// variance of the pixel's mean luminance, Y of XYZ). The display window is the
     /// full frame and the data window the film's, so a crop sits where it belongs.
     pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
         use exr::prelude::*;
@@ -150,6 +170,10 @@ impl Film {
             chan("emission.G", pick(&em, 1)),
             chan("emission.B", pick(&em, 2)),
             chan("samples", self.samples.iter().map(|&s| s as f32).collect()),
+            chan(
+                "variance",
+                (0..n).map(|i| self.mean_y_variance(i) as f32).collect(),
+            ),
         ]));
         let mut attributes = LayerAttributes::named("plume");
         attributes.software_name = Some(Text::from(SOFTWARE));

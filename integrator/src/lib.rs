@@ -6,6 +6,7 @@
 //! environment and a sun, a pinhole camera, the film (EXR and PNG) and the renderer. It
 //! depends on `volume-core` only.
 
+pub mod adaptive;
 pub mod camera;
 pub mod emitters;
 pub mod envmap;

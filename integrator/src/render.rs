@@ -339,7 +339,8 @@ pub fn render<W: MajorantWalk + Sync, const N: usize>(
     progress: &(dyn Fn() + Sync),
 ) -> Result<(Film, Stats), SceneError> {
     scene.check()?;
-    Ok(render_pass::<W, N>(scene, settings, 0, progress))
+    let all = |_: usize| Some(0);
+    Ok(render_pass::<W, N>(scene, settings, 0, &all, progress))
 }
 
 /// Renders passes of `settings.spp` samples per pixel until `limit` would be exceeded (at
@@ -354,7 +355,8 @@ pub fn render_for<W: MajorantWalk + Sync, const N: usize>(
 ) -> Result<(Film, Stats, u32), SceneError> {
     scene.check()?;
     let start = std::time::Instant::now();
-    let (mut film, mut stats) = render_pass::<W, N>(scene, settings, 0, &|| {});
+    let all = |_: usize| Some(0);
+    let (mut film, mut stats) = render_pass::<W, N>(scene, settings, 0, &all, &|| {});
     let mut passes = 1u32;
     progress(start.elapsed().as_secs_f64());
     loop {
@@ -363,7 +365,8 @@ pub fn render_for<W: MajorantWalk + Sync, const N: usize>(
         if spent + spent / passes > limit {
             break;
         }
-        let (f, s) = render_pass::<W, N>(scene, settings, passes, &|| {});
+        let first = passes * settings.spp;
+        let (f, s) = render_pass::<W, N>(scene, settings, passes, &|_| Some(first), &|| {});
         film.add(&f);
         stats.add(&s);
         passes += 1;
@@ -378,11 +381,16 @@ fn radical_inverse(n: u32) -> f32 {
     (f64::from(n.reverse_bits()) / 4_294_967_296.0) as f32
 }
 
-/// One pass: `settings.spp` samples per pixel, from the streams of pass `pass`.
-fn render_pass<W: MajorantWalk + Sync, const N: usize>(
+/// One pass: `settings.spp` samples in each pixel of the window, from the streams of pass
+/// `pass`. `first(i)` is the index among its pixel's samples of window pixel `i`'s first
+/// sample in this pass (its hero wavelengths continue that pixel's stratified sequence), or
+/// `None` to leave the pixel out (adaptive sampling); a pass of the whole image at the same
+/// point of every pixel gives `|_| Some(pass * spp)`.
+pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
     scene: &Scene<'_, W>,
     settings: &Settings,
     pass: u32,
+    first: &(dyn Fn(usize) -> Option<u32> + Sync),
     progress: &(dyn Fn() + Sync),
 ) -> (Film, Stats) {
     let (wd, ht) = (settings.width, settings.height);
@@ -393,23 +401,36 @@ fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         .seed
         .wrapping_add(u64::from(pass).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let (open, close) = settings.shutter;
-    type Row = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, Stats);
+    type Row = (
+        Vec<[f64; 3]>,
+        Vec<[f64; 3]>,
+        Vec<f64>,
+        Vec<f64>,
+        Vec<u32>,
+        Stats,
+    );
     let rows: Vec<Row> = (y0..y1)
         .into_par_iter()
         .map(|y| {
             let mut xyz = vec![[0.0f64; 3]; cols];
             let mut exyz = vec![[0.0f64; 3]; cols];
             let mut tr = vec![0.0f64; cols];
+            let mut y2 = vec![0.0f64; cols];
+            let mut taken = vec![0u32; cols];
             let mut st = Stats::default();
             for x in x0..x1 {
                 let i = (x - x0) as usize;
+                let Some(start) = first((y - y0) as usize * cols + i) else {
+                    continue;
+                };
+                taken[i] = settings.spp;
                 let pixel = u64::from(y) * u64::from(wd) + u64::from(x);
                 let mut rng = Pcg32::new(seed, pixel);
                 // The pixel's hero wavelengths are stratified over its samples, across passes
                 // too: the van der Corput sequence of the sample index, rotated per pixel.
                 let rotation = Pcg32::new(settings.seed, pixel).next_f32();
                 for k in 0..settings.spp {
-                    let n = pass * settings.spp + k;
+                    let n = start + k;
                     let w = Wavelengths::<N>::sample((radical_inverse(n) + rotation).fract());
                     let (jx, jy) = settings.filter.sample(&mut rng);
                     let ray = scene.camera.ray(
@@ -431,6 +452,7 @@ fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                             xyz[i][a] += f64::from(c[a]);
                             exyz[i][a] += f64::from(ce[a]);
                         }
+                        y2[i] += f64::from(c[1]) * f64::from(c[1]);
                     } else {
                         st.non_finite += 1;
                     }
@@ -438,19 +460,18 @@ fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                 }
             }
             progress();
-            (xyz, exyz, tr, st)
+            (xyz, exyz, tr, y2, taken, st)
         })
         .collect();
     let mut film = Film::window([wd, ht], window);
     let mut stats = Stats::default();
-    for (y, (xyz, exyz, tr, st)) in rows.into_iter().enumerate() {
+    for (y, (xyz, exyz, tr, y2, taken, st)) in rows.into_iter().enumerate() {
         let o = y * cols;
         film.xyz[o..o + cols].copy_from_slice(&xyz);
         film.emission[o..o + cols].copy_from_slice(&exyz);
         film.transmittance[o..o + cols].copy_from_slice(&tr);
-        for s in &mut film.samples[o..o + cols] {
-            *s = settings.spp;
-        }
+        film.y_squared[o..o + cols].copy_from_slice(&y2);
+        film.samples[o..o + cols].copy_from_slice(&taken);
         stats.add(&st);
     }
     (film, stats)

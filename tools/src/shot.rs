@@ -59,6 +59,10 @@
 //! wavelength_roulette = true # spectral tracking: Russian roulette drops the wavelength
 //!                        # that sets the majorant once its weight is small, and later
 //!                        # flights run at the majorant of the wavelengths left
+//! noise_threshold = 0.0 # adaptive sampling when > 0: after min_spp samples, a pixel is
+//!                       # sampled (up to spp) while the standard error of its sRGB-encoded
+//!                       # luminance exceeds this (0.01 ≈ 2.5 of 255 code values)
+//! min_spp = 16          # adaptive sampling: every pixel's first samples
 //! light_sampling = "nee" # or "equiangular" (with regular tracking): point and sphere
 //!                        # lights also sampled along each segment, MIS-combined
 //!
@@ -553,6 +557,20 @@ pub struct RenderSection {
     /// tracking only).
     #[serde(default = "default_light_sampling")]
     pub light_sampling: String,
+    /// Adaptive sampling (0: off): after `min_spp` samples, pixels are sampled further only
+    /// while the standard error of their sRGB-encoded luminance (averaged over 3 × 3
+    /// pixels) exceeds this; `spp` is then each pixel's most. Under `time_limit` the
+    /// threshold halves whenever fewer than 1 pixel in 20 exceeds it, so the whole budget is
+    /// spent.
+    #[serde(default)]
+    pub noise_threshold: f32,
+    /// Adaptive sampling: every pixel's first samples (at least 2).
+    #[serde(default = "default_min_spp")]
+    pub min_spp: u32,
+}
+
+fn default_min_spp() -> u32 {
+    16
 }
 
 fn default_free_flight() -> String {
@@ -608,6 +626,8 @@ impl Default for RenderSection {
             wavelength_roulette: true,
             free_flight: default_free_flight(),
             camera_rays: default_camera_rays(),
+            noise_threshold: 0.0,
+            min_spp: default_min_spp(),
         }
     }
 }
@@ -930,6 +950,14 @@ impl Shot {
         }
         if shot.render.spp == 0 {
             return bad("render.spp must be at least 1");
+        }
+        let r = &shot.render;
+        if !(r.noise_threshold.is_finite() && r.noise_threshold >= 0.0) {
+            return bad("render.noise_threshold must be ≥ 0 (0: no adaptive sampling)");
+        }
+        // (That it is at most render.spp is checked at render time, after --spp.)
+        if r.noise_threshold > 0.0 && r.min_spp < 2 {
+            return bad("render.min_spp must be at least 2");
         }
         if ![1, 4, 8].contains(&shot.render.wavelengths) {
             return bad("render.wavelengths must be 1, 4 or 8");

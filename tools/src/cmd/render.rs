@@ -514,6 +514,8 @@ pub struct Rendered {
     pub cpu_secs: f64,
     pub load: f64,
     pub structure: &'static str,
+    /// What adaptive sampling did, when the shot asked for it.
+    pub adaptive: Option<integrator::adaptive::AdaptiveReport>,
 }
 
 /// Loads the shot's volume and renders it (no files written).
@@ -769,7 +771,39 @@ pub fn render_film_with(
         .map_err(|e| format!("{}: {e}", shot_path.display()))?;
     let t = Instant::now();
     let cpu0 = cpu_seconds();
-    let (film, stats) = if let Some(limit) = shot.render.time_limit {
+    let mut adaptive_report = None;
+    let r = &shot.render;
+    if r.noise_threshold > 0.0 && r.time_limit.is_none() && r.min_spp > r.spp {
+        return Err(format!(
+            "{}: render.min_spp ({}) must be at most render.spp ({}), each pixel's most under adaptive sampling",
+            shot_path.display(),
+            r.min_spp,
+            r.spp
+        )
+        .into());
+    }
+    let (film, stats) = if shot.render.noise_threshold > 0.0 {
+        let adaptive = integrator::adaptive::Adaptive {
+            threshold: shot.render.noise_threshold,
+            min_spp: shot.render.min_spp,
+        };
+        let limit = shot
+            .render
+            .time_limit
+            .map(std::time::Duration::from_secs_f64);
+        // The bar counts thousandths: of the pixels converged, or of the time budget.
+        let bar = bar_or_hidden(progress_bar, 1000, "render");
+        let progress = |f: f64| bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+        use integrator::adaptive::render_adaptive;
+        let (film, stats, report) = match shot.render.wavelengths {
+            1 => render_adaptive::<_, 1>(&scene, &settings, &adaptive, limit, &progress),
+            8 => render_adaptive::<_, 8>(&scene, &settings, &adaptive, limit, &progress),
+            _ => render_adaptive::<_, 4>(&scene, &settings, &adaptive, limit, &progress),
+        }?;
+        bar.finish_and_clear();
+        adaptive_report = Some(report);
+        (film, stats)
+    } else if let Some(limit) = shot.render.time_limit {
         // One sample per pixel per pass, so the budget is met closely.
         let settings = Settings { spp: 1, ..settings };
         // Progressive: the bar counts tenths of the time budget.
@@ -804,6 +838,7 @@ pub fn render_film_with(
         cpu_secs,
         load,
         structure: loaded[0].1.kind(),
+        adaptive: adaptive_report,
     })
 }
 
@@ -820,6 +855,7 @@ fn render_shot(
         cpu_secs,
         load,
         structure,
+        adaptive,
     } = render_film(&a.shot, shot, true)?;
     let c = &shot.camera;
     for dir in [
@@ -844,6 +880,20 @@ fn render_shot(
     let threads = rayon::current_num_threads();
     let paths = stats.paths.max(1) as f64;
     let spp = film.samples.first().copied().unwrap_or(0);
+    let (spp_min, spp_max) = film
+        .samples
+        .iter()
+        .fold((u32::MAX, 0), |(lo, hi), &n| (lo.min(n), hi.max(n)));
+    let spp_mean = stats.paths as f64 / film.samples.len().max(1) as f64;
+    // "48 spp", or adaptive: "16–256 spp (adaptive: mean 37.5, threshold 0.01, 0
+    // pixels above it)".
+    let spp_label = match &adaptive {
+        Some(r) => format!(
+            "{spp_min}–{spp_max} spp (adaptive: mean {spp_mean:.1}, threshold {}, {} pixels above it)",
+            r.threshold, r.unconverged
+        ),
+        None => format!("{spp} spp"),
+    };
     if let Some(path) = stats_json {
         let json = serde_json::json!({
             "seconds": secs,
@@ -857,6 +907,10 @@ fn render_shot(
             "non_finite_samples": stats.non_finite,
             "wavelengths_dropped_per_path": stats.wavelengths_dropped as f64 / paths,
             "spp": spp,
+            "spp_min": spp_min,
+            "spp_max": spp_max,
+            "spp_mean": spp_mean,
+            "noise_threshold": adaptive.map(|r| r.threshold),
             "width": c.width,
             "height": c.height,
             "crop": c.crop,
@@ -869,7 +923,7 @@ fn render_shot(
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
     }
     println!(
-        "rendered {}x{}{} at {} spp, {} wavelengths, {}{}, {} structure in {secs:.2} s ({threads} thread{}; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{}{} → {}{}",
+        "rendered {}x{}{} at {}, {} wavelengths, {}{}, {} structure in {secs:.2} s ({threads} thread{}; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{}{} → {}{}",
         c.width,
         c.height,
         c.crop.map_or(String::new(), |[x0, y0, x1, y1]| format!(
@@ -877,7 +931,7 @@ fn render_shot(
             x1 - x0,
             y1 - y0
         )),
-        spp,
+        spp_label,
         shot.render.wavelengths,
         tracking_label(shot),
         estimators_label(shot),

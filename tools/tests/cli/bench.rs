@@ -191,6 +191,21 @@ fn bench_emission_renders_every_estimator_of_the_fire_against_collision_gatherin
     assert!(out.contains("  collision, forced camera "), "{out}");
 }
 
+#[test]
+fn bench_adaptive_renders_uniform_and_adaptive_sampling_at_equal_time() {
+    // Uniform sampling first, then four adaptive rows; adaptive rows take more samples in
+    // some pixels than in others, so their mean spp differs from the uniform row's.
+    let out = bench_shot(
+        "adaptive",
+        "smoke",
+        &["--seconds", "0.8", "--reference-spp", "16", "--width", "24"],
+    );
+    check_equal_time("smoke", &out, 5, &["uniform"]);
+    for row in ["  adaptive, min 16 spp ", "  adaptive, min 16, from 0.005 "] {
+        assert!(out.contains(row), "{row}: {out}");
+    }
+}
+
 /// An equal-time bench's table: `rows_expected` rows, the first starting with `first`,
 /// every figure finite, the baseline's gains 1 with standard error 0, and the reference's
 /// own noise named in the header.
@@ -202,27 +217,32 @@ fn check_equal_time(name: &str, out: &str, rows_expected: usize, first: &[&str])
         .collect();
     assert_eq!(rows.len(), rows_expected, "{name}: {out}");
     assert!(rows[0].starts_with(first), "{name}: {out}");
-    // The baseline's gains over itself (MSE and relMSE) are 1 in every round: their
-    // standard errors are 0.
+    // The baseline's gains over itself (MSE, relMSE and sRGB MSE) are 1 in every round:
+    // their standard errors are 0. Columns from the end: lookups per path, max/mean,
+    // p99.9/mean, then each gain and its se (sRGB, relMSE, MSE), RMSE, spp, seconds.
     let n0 = rows[0].len();
-    assert_eq!(rows[0][n0 - 7], "1.00x", "{name}: {out}");
-    assert_eq!(rows[0][n0 - 6], "0.00", "{name}: {out}");
-    assert_eq!(rows[0][n0 - 5], "1.00x", "{name}: {out}");
-    assert_eq!(rows[0][n0 - 4], "0.00", "{name}: {out}");
+    for k in [9, 7, 5] {
+        assert_eq!(rows[0][n0 - k], "1.00x", "{name}: {out}");
+        assert_eq!(rows[0][n0 - k + 1], "0.00", "{name}: {out}");
+    }
     for row in &rows {
         let n = row.len();
-        let rmse: f64 = row[n - 8].parse().expect("RMSE");
-        let se: f64 = row[n - 6].parse().expect("standard error");
-        let rel_gain: f64 = row[n - 5]
-            .trim_end_matches('x')
-            .parse()
-            .expect("relMSE gain");
-        let rel_se: f64 = row[n - 4].parse().expect("relMSE standard error");
+        let rmse: f64 = row[n - 10].parse().expect("RMSE");
+        let spp: f64 = row[n - 11].parse().expect("spp");
+        assert!(
+            rmse > 0.0 && rmse.is_finite() && spp >= 1.0,
+            "{name}: {out}"
+        );
+        for k in [9, 7, 5] {
+            let gain: f64 = row[n - k].trim_end_matches('x').parse().expect("gain");
+            let se: f64 = row[n - k + 1].parse().expect("standard error");
+            // (The MSE gain may print 0.00x at these tiny sizes, where the reference's
+            // own noise swamps a row's MSE; relMSE and sRGB MSE weigh the dim pixels in.)
+            let floor = if k == 9 { 0.0 } else { f64::MIN_POSITIVE };
+            assert!(gain >= floor && gain.is_finite(), "{name}: {out}");
+            assert!(se >= 0.0 && se.is_finite(), "{name}: {out}");
+        }
         let lookups: f64 = row[n - 1].parse().expect("lookups per path");
-        assert!(rmse > 0.0 && rmse.is_finite(), "{name}: {out}");
-        assert!(se >= 0.0 && se.is_finite(), "{name}: {out}");
-        assert!(rel_gain > 0.0 && rel_gain.is_finite(), "{name}: {out}");
-        assert!(rel_se >= 0.0 && rel_se.is_finite(), "{name}: {out}");
         assert!(lookups > 1.0 && lookups.is_finite(), "{name}: {out}");
     }
     let own = reference_noise(out);

@@ -1149,3 +1149,109 @@ fn a_crop_renders_the_full_frames_pixels_in_its_data_window() {
         );
     }
 }
+
+#[test]
+fn adaptive_sampling_stops_each_pixel_at_the_threshold_and_says_so() {
+    let dir = tmp("adaptive");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    let out_exr = dir.join("a.exr");
+    let r = plume(&[
+        "render",
+        s,
+        "-o",
+        out_exr.to_str().expect("utf-8"),
+        "--spp",
+        "256",
+        "--set",
+        "render.noise_threshold=0.02",
+        "--set",
+        "render.min_spp=16",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        out.contains("rendered 48x48 at 16–256 spp (adaptive: mean "),
+        "{out}"
+    );
+    // From the EXR alone: each pixel's error is the standard error of its sRGB-encoded
+    // luminance (the `variance` AOV, carried through the transfer curve's slope at the
+    // pixel's luminance), averaged over its 3 × 3 neighbourhood; a pixel that stopped
+    // before its last 4-sample step fits under 256 met the threshold.
+    let img = super::read_exr(&out_exr);
+    let ch = |c: &str| &img.channels[c];
+    let (samples, variance) = (ch("samples"), ch("variance"));
+    let slope = |y: f64| {
+        if y <= 0.003_130_8 {
+            12.92
+        } else {
+            1.055 / 2.4 * y.powf(1.0 / 2.4 - 1.0)
+        }
+    };
+    let error: Vec<f64> = (0..48 * 48)
+        .map(|i| {
+            let y = 0.2126 * ch("R")[i] + 0.7152 * ch("G")[i] + 0.0722 * ch("B")[i];
+            f64::from(variance[i]).sqrt() * slope(f64::from(y).max(0.0))
+        })
+        .collect();
+    let mut stopped = 0;
+    for y in 0..48usize {
+        for x in 0..48usize {
+            let i = y * 48 + x;
+            let n = samples[i];
+            assert!((16.0..=256.0).contains(&n), "({x}, {y}): {n} samples");
+            if n + 4.0 > 256.0 {
+                continue;
+            }
+            stopped += 1;
+            let near: Vec<f64> = (y.saturating_sub(1)..(y + 2).min(48))
+                .flat_map(|yy| (x.saturating_sub(1)..(x + 2).min(48)).map(move |xx| (xx, yy)))
+                .map(|(xx, yy)| error[yy * 48 + xx])
+                .collect();
+            let e = near.iter().sum::<f64>() / near.len() as f64;
+            // f32 storage and the RGB→Y round trip: 1% slack.
+            assert!(e <= 0.02 * 1.01, "({x}, {y}): error {e} with {n} samples");
+        }
+    }
+    // The sky takes the fewest samples, the plume more.
+    assert!(
+        stopped > 0 && samples[0] == 16.0,
+        "{stopped} stopped; corner {}",
+        samples[0]
+    );
+    assert!(samples.iter().any(|&n| n > 64.0));
+    // Bad settings name their keys: a min_spp above the (command line's) spp, a negative
+    // threshold, a min_spp below 2.
+    let r = plume(&[
+        "render",
+        s,
+        "--spp",
+        "8",
+        "--set",
+        "render.noise_threshold=0.02",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("render.min_spp (16) must be at most render.spp (8)"),
+        "{err}"
+    );
+    let r = plume(&[
+        "render",
+        s,
+        "--set",
+        "render.noise_threshold=0.02",
+        "--set",
+        "render.min_spp=1",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("render.min_spp must be at least 2"),
+        "{err}"
+    );
+    let r = plume(&["render", s, "--set", "render.noise_threshold=-1"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("render.noise_threshold"),
+        "{err}"
+    );
+}

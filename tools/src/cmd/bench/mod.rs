@@ -28,6 +28,19 @@ pub struct Args {
     pub set: Vec<plume_cli::overrides::Override>,
 }
 
+/// The arguments of an equal-time bench of a shot (`emission`, `adaptive`).
+#[derive(clap::Args)]
+pub struct EqualTimeArgs {
+    pub shot: PathBuf,
+    /// Seconds per row.
+    #[arg(long, default_value_t = 4.0)]
+    pub seconds: f64,
+    #[arg(long, default_value_t = 1024)]
+    pub reference_spp: u32,
+    #[arg(long, default_value_t = 160)]
+    pub width: u32,
+}
+
 #[derive(clap::Subcommand)]
 pub enum Bench {
     /// Active voxels per second through vdb-sys's leaf-block stream, next to OpenVDB's own
@@ -103,16 +116,13 @@ pub enum Bench {
     /// statistics (99.9th percentile and maximum pixel luminance over the mean). MSE gains
     /// are taken less the reference's own noise and carry jackknife standard errors over
     /// four rounds; `--set render.seed=N` repeats the comparison on other random streams.
-    Emission {
-        shot: PathBuf,
-        /// Seconds per estimator.
-        #[arg(long, default_value_t = 4.0)]
-        seconds: f64,
-        #[arg(long, default_value_t = 1024)]
-        reference_spp: u32,
-        #[arg(long, default_value_t = 160)]
-        width: u32,
-    },
+    Emission(EqualTimeArgs),
+    /// Adaptive sampling at equal time: uniform sampling (the baseline) against adaptive
+    /// sampling with `min_spp` 8, 16 and 32 from a threshold of 0.02, and 16 from 0.005
+    /// (under a time budget the threshold halves whenever fewer than 1 pixel in 20 exceeds it), each
+    /// rendered progressively for the same seconds against a uniform reference; gains in
+    /// MSE, relMSE and the sRGB MSE adaptive sampling targets, with jackknife standard errors.
+    Adaptive(EqualTimeArgs),
     /// Chromatic media at equal time, each row's MSE against the first's: hero-wavelength MIS
     /// under delta tracking (N = 4, the baseline) and with decomposition tracking, spectral
     /// tracking (history and max probabilities, N = 4; alone and with decomposition), delta
@@ -268,6 +278,10 @@ enum Metric {
     /// Relative MSE, `(x − r)² / (r² + ε)`: noise where the image is dim (scattered light
     /// in thin smoke) counts as much as where it is bright, as the eye sees it.
     RelMse,
+    /// MSE of the sRGB-encoded values, to first order: `(x − r)²` times the transfer
+    /// curve's slope at `r`, squared. What the preview shows, and what adaptive sampling's
+    /// threshold is in.
+    SrgbMse,
 }
 
 /// RMSE of the colour alone: of `R − G` and `B − G` (grey noise cancels).
@@ -302,6 +316,11 @@ struct Reference {
     rel_weights: Vec<[f32; 3]>,
     /// The reference's own relMSE, estimated as `noise_mse` is.
     noise_rel: f64,
+    /// The sRGB MSE's weight per pixel and channel: the transfer curve's slope at `r`,
+    /// squared.
+    srgb_weights: Vec<[f32; 3]>,
+    /// The reference's own sRGB MSE.
+    noise_srgb: f64,
     secs: f64,
 }
 
@@ -317,6 +336,7 @@ impl Reference {
         let own = match metric {
             Metric::Mse => self.noise_mse,
             Metric::RelMse => self.noise_rel,
+            Metric::SrgbMse => self.noise_srgb,
         };
         (error - own).max(1e-30)
     }
@@ -331,6 +351,7 @@ impl Reference {
         match metric {
             Metric::Mse => weighted_mse(img, &self.rgb, None),
             Metric::RelMse => weighted_mse(img, &self.rgb, Some(&self.rel_weights)),
+            Metric::SrgbMse => weighted_mse(img, &self.rgb, Some(&self.srgb_weights)),
         }
     }
 }
@@ -364,12 +385,18 @@ fn reference(
         .iter()
         .map(|p| p.map(|v| 1.0 / (v * v + REL_MSE_EPSILON)))
         .collect();
+    let srgb_weights: Vec<[f32; 3]> = rgb
+        .iter()
+        .map(|p| p.map(|v| integrator::adaptive::srgb_slope(f64::from(v.max(0.0))).powi(2) as f32))
+        .collect();
     let (ha, hb) = (film_rgb(&a.film), film_rgb(&b.film));
     Ok(Reference {
         noise_mse: noise_of_mean(&ha, &hb),
         noise_rel: weighted_mse(&ha, &hb, Some(&rel_weights)) / 4.0,
+        noise_srgb: weighted_mse(&ha, &hb, Some(&srgb_weights)) / 4.0,
         rgb,
         rel_weights,
+        srgb_weights,
         secs: a.secs + b.secs,
     })
 }
@@ -429,18 +456,14 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
             width,
             repeat,
         } => render::wavelengths(shot, sets, *spp, *reference_spp, *width, (*repeat).max(1)),
-        Bench::Emission {
-            shot,
-            seconds,
-            reference_spp,
-            width,
-        } => render::emission(shot, sets, *seconds, *reference_spp, *width),
+        Bench::Emission(a) => render::emission(a, sets),
         Bench::Chromatic {
             shot,
             seconds,
             reference_spp,
             width,
         } => render::chromatic(shot, sets, *seconds, *reference_spp, *width),
+        Bench::Adaptive(a) => render::adaptive(a, sets),
         Bench::Resolution { shot, spp, width } => render::resolution(shot, sets, *spp, *width),
         Bench::Motion {
             shot,

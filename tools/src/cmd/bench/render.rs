@@ -6,8 +6,9 @@ use std::process::ExitCode;
 use super::super::CmdError;
 
 /// The shot at `path` with `sets` applied (`plume bench … --set`), its image `width`
-/// pixels wide with the shot's aspect kept, and whole (a bench measures the full frame,
-/// whatever crop the shot sets).
+/// pixels wide with the shot's aspect kept, whole and sampled uniformly (a bench measures
+/// the full frame, whatever crop or adaptive sampling the shot sets; `bench adaptive`'s rows
+/// set their own).
 pub(super) fn load_resized(
     path: &std::path::Path,
     sets: &[plume_cli::overrides::Override],
@@ -18,6 +19,7 @@ pub(super) fn load_resized(
     shot.camera.width = width.max(1);
     shot.camera.height = ((u64::from(width) * u64::from(h0)) / u64::from(w0.max(1))).max(1) as u32;
     shot.camera.crop = None;
+    shot.render.noise_threshold = 0.0;
     Ok(shot)
 }
 
@@ -277,7 +279,7 @@ fn equal_time(
         rayon::current_num_threads()
     );
     println!(
-        "  {:<28} {:>8} {:>6} {:>10} {:>12} {:>7} {:>12} {:>7} {:>10} {:>10} {:>12}",
+        "  {:<28} {:>8} {:>6} {:>10} {:>12} {:>7} {:>12} {:>7} {:>11} {:>7} {:>10} {:>10} {:>12}",
         "configuration",
         "seconds",
         "spp",
@@ -285,6 +287,8 @@ fn equal_time(
         "MSE gain",
         "± se",
         "relMSE gain",
+        "± se",
+        "sRGB gain",
         "± se",
         "p99.9/mean",
         "max/mean",
@@ -335,7 +339,7 @@ fn equal_time(
     };
     let base_raw = error(Metric::Mse, &base);
     // Per metric: the baseline's error, and without each round (every row's jackknife).
-    let metrics = [Metric::Mse, Metric::RelMse];
+    let metrics = [Metric::Mse, Metric::RelMse, Metric::SrgbMse];
     let base_error = metrics.map(|m| true_error(m, Some(base.clone())));
     let base_left_out = metrics.map(|m| {
         (0..rounds[0].len())
@@ -364,21 +368,25 @@ fn equal_time(
             });
             (base_error[i] / true_error(m, Some(film.clone())), se)
         };
-        let ((mse_gain, se), (rel_gain, rel_se)) = (gain(0), gain(1));
+        let ((mse_gain, se), (rel_gain, rel_se), (srgb_gain, srgb_se)) =
+            (gain(0), gain(1), gain(2));
         let mut l: Vec<f64> = img.iter().map(lum).collect();
         let mean = l.iter().sum::<f64>() / l.len() as f64;
         l.sort_by(f64::total_cmp);
         let p999 = l[((l.len() as f64 * 0.999) as usize).min(l.len() - 1)];
         println!(
-            "  {:<28} {:>8.2} {:>6} {:>10.5} {:>11.2}x {:>7.2} {:>11.2}x {:>7.2} {:>10.2} {:>10.2} {:>12.1}",
+            "  {:<28} {:>8.2} {:>6.0} {:>10.5} {:>11.2}x {:>7.2} {:>11.2}x {:>7.2} {:>10.2}x {:>7.2} {:>10.2} {:>10.2} {:>12.1}",
             name,
             secs,
-            film.samples.first().copied().unwrap_or(0),
+            // Samples per pixel: the mean, which adaptive sampling varies over the image.
+            stats.paths as f64 / film.samples.len().max(1) as f64,
             raw.sqrt(),
             mse_gain,
             se,
             rel_gain,
             rel_se,
+            srgb_gain,
+            srgb_se,
             p999 / mean,
             l[l.len() - 1] / mean,
             stats.lookups as f64 / stats.paths.max(1) as f64
@@ -387,7 +395,9 @@ fn equal_time(
     println!(
         "  (RMSE: against the reference. MSE gain: the first row's MSE over the row's, at equal \
          time, both less the reference's own; higher is better. relMSE gain: the same for the \
-         relative MSE (x − r)² / (r² + 0.01), which weighs dim regions as the bright. ± se: \
+         relative MSE (x − r)² / (r² + 0.01), which weighs dim regions as the bright. sRGB \
+         gain: the same for the MSE of the sRGB-encoded values (to first order), what the \
+         preview shows. spp: the mean over the pixels. ± se: \
          each gain's jackknife standard error over the {EQUAL_TIME_ROUNDS} rounds)"
     );
     Ok(())
@@ -400,13 +410,11 @@ fn forced_camera(base: &dyn Fn(&mut plume_cli::shot::Shot), s: &mut plume_cli::s
 }
 
 pub(super) fn emission(
-    path: &std::path::Path,
+    a: &super::EqualTimeArgs,
     sets: &[plume_cli::overrides::Override],
-    seconds: f64,
-    reference_spp: u32,
-    width: u32,
 ) -> Result<ExitCode, CmdError> {
-    let shot = load_resized(path, sets, width)?;
+    let (path, seconds, reference_spp) = (a.shot.as_path(), a.seconds, a.reference_spp);
+    let shot = load_resized(path, sets, a.width)?;
     if shot.emission.is_none() {
         return Err(format!("{}: the shot has no [emission]", path.display()).into());
     }
@@ -458,6 +466,36 @@ pub(super) fn emission(
     }
     let reference: &dyn Fn(&mut plume_cli::shot::Shot) = if delta_only { &col } else { &fnee };
     equal_time(path, &shot, seconds, reference_spp, reference, &rows)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+pub(super) fn adaptive(
+    a: &super::EqualTimeArgs,
+    sets: &[plume_cli::overrides::Override],
+) -> Result<ExitCode, CmdError> {
+    let (path, seconds, reference_spp) = (a.shot.as_path(), a.seconds, a.reference_spp);
+    let shot = load_resized(path, sets, a.width)?;
+    let with = |threshold: f32, min_spp: u32| {
+        move |s: &mut plume_cli::shot::Shot| {
+            s.render.noise_threshold = threshold;
+            s.render.min_spp = min_spp;
+        }
+    };
+    let (uniform, min8, min16, min32, low16) = (
+        with(0.0, 16),
+        with(0.02, 8),
+        with(0.02, 16),
+        with(0.02, 32),
+        with(0.005, 16),
+    );
+    let rows: [Config<'_>; 5] = [
+        ("uniform", &uniform),
+        ("adaptive, min 8 spp", &min8),
+        ("adaptive, min 16 spp", &min16),
+        ("adaptive, min 32 spp", &min32),
+        ("adaptive, min 16, from 0.005", &low16),
+    ];
+    equal_time(path, &shot, seconds, reference_spp, &uniform, &rows)?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -1,0 +1,97 @@
+//! Adaptive sampling: samples go where the variance is, every pixel that stopped early met
+//! the threshold, the first pass is a uniform render, and the image agrees with the
+//! analytic transmittance of an absorbing cube.
+
+use crate::common;
+
+use common::{camera, cube, grey, scene, settings, walks};
+use integrator::adaptive::{neighbourhood_error, render_adaptive, Adaptive};
+use integrator::render::render;
+
+/// 24 × 24 pixels, looking along x from far away: the unit cube fills the middle 12 × 12
+/// pixels (image half-width 1 unit at the cube), sky all round.
+fn view() -> integrator::camera::Camera {
+    let fov = 2.0 * (1.0f64 / 1000.5).atan().to_degrees();
+    camera([-1000.0, 0.5, 0.5], [0.5, 0.5, 0.5], fov, 24, 24)
+}
+
+#[test]
+fn adaptive_sampling_spends_its_samples_on_the_noisy_pixels_and_agrees_with_the_truth() {
+    // An absorbing cube (albedo 0) of optical depth 1 under a sky of luminance 1: a camera
+    // sample through the cube sees the sky with probability T = e⁻¹, else 0.
+    let v = cube(1.0, 1.0);
+    let (kd, _) = walks(&v);
+    let s = scene(&v, &kd, grey(1.0, 0.0, 0.0), view(), 1.0);
+    let max_spp = 2048;
+    let base = settings(24, 24, max_spp, 7, 0);
+    let adaptive = Adaptive {
+        threshold: 0.01,
+        min_spp: 16,
+    };
+    let (film, stats, report) =
+        render_adaptive::<_, 4>(&s, &base, &adaptive, None, &|_| {}).expect("render");
+    assert_eq!(
+        stats.paths,
+        film.samples.iter().map(|&n| u64::from(n)).sum::<u64>()
+    );
+    // Every pixel either met the threshold (its neighbourhood's error) or ran out of room.
+    let error = neighbourhood_error(&film);
+    let step = adaptive.step();
+    for (i, (&e, &n)) in error.iter().zip(&film.samples).enumerate() {
+        assert!(n >= 16 && n <= max_spp, "pixel {i}: {n} samples");
+        assert!(
+            e <= 0.01 || n + step > max_spp,
+            "pixel {i}: error {e} with {n} samples"
+        );
+    }
+    let above = error.iter().filter(|&&e| e > 0.01).count();
+    assert_eq!(report.unconverged, above, "{report:?}");
+    // The cube's pixels (Bernoulli outcomes) take far more samples than the sky's (only
+    // the hero wavelengths' colour noise).
+    let inside = |x: usize, y: usize| (7..17).contains(&x) && (7..17).contains(&y);
+    let outside = |x: usize, y: usize| !(5..19).contains(&x) || !(5..19).contains(&y);
+    let mean_of = |keep: &dyn Fn(usize, usize) -> bool, f: &dyn Fn(usize) -> f64| {
+        let v: Vec<f64> = (0..24 * 24)
+            .filter(|&i| keep(i % 24, i / 24))
+            .map(f)
+            .collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
+        (m, (var / v.len() as f64).sqrt())
+    };
+    let spp = |i: usize| f64::from(film.samples[i]);
+    let (spp_in, _) = mean_of(&inside, &spp);
+    let (spp_out, _) = mean_of(&outside, &spp);
+    assert!(spp_in > 8.0 * spp_out, "cube {spp_in} spp, sky {spp_out}");
+    // The cube's pixels see the sky's luminance times T = e⁻¹. The pixels' spread gives
+    // the standard error of their mean; stopping on a pixel's own estimate may bias it,
+    // and the test allows none beyond 4 se.
+    let y = |i: usize| film.xyz[i][1] / f64::from(film.samples[i]);
+    let (sky, sky_se) = mean_of(&outside, &y);
+    let (through, se) = mean_of(&inside, &y);
+    let want = sky * (-1.0f64).exp();
+    let tol = 4.0 * (se * se + (sky_se * (-1.0f64).exp()).powi(2)).sqrt();
+    assert!(
+        (through - want).abs() < tol,
+        "through the cube {through} ± {se}, want {want} (sky {sky} ± {sky_se})"
+    );
+}
+
+#[test]
+fn a_threshold_no_pixel_exceeds_renders_the_uniform_first_pass_bit_for_bit() {
+    let v = cube(1.0, 1.0);
+    let (kd, _) = walks(&v);
+    let s = scene(&v, &kd, grey(1.0, 0.5, 0.3), view(), 1.0);
+    let adaptive = Adaptive {
+        threshold: 1e9,
+        min_spp: 8,
+    };
+    let (film, _, report) =
+        render_adaptive::<_, 4>(&s, &settings(24, 24, 64, 3, 0), &adaptive, None, &|_| {})
+            .expect("adaptive");
+    let (uniform, _) = render::<_, 4>(&s, &settings(24, 24, 8, 3, 0), &|| {}).expect("uniform");
+    assert_eq!(report.passes, 1);
+    assert!(film.samples.iter().all(|&n| n == 8));
+    assert_eq!(film.xyz, uniform.xyz);
+    assert_eq!(film.y_squared, uniform.y_squared);
+}
