@@ -38,6 +38,8 @@ pub struct Film {
     pub y_squared: Vec<f64>,
     /// The EXR's colour space.
     pub colorspace: ColorSpace,
+    /// The camera that rendered it: the EXR carries its `worldToCamera` and `worldToNDC`.
+    pub camera: Option<crate::camera::Camera>,
 }
 
 /// A film write that failed.
@@ -62,6 +64,7 @@ impl Film {
             emission: vec![[0.0; 3]; n],
             y_squared: vec![0.0; n],
             colorspace: ColorSpace::LinearSrgb,
+            camera: None,
         }
     }
 
@@ -147,7 +150,8 @@ impl Film {
     /// the camera ray), plus the AOVs `emission.R`, `emission.G`, `emission.B` (the emitted
     /// part of the radiance), `samples` (samples per pixel) and `variance` (the estimated
     /// variance of the pixel's mean luminance, Y of XYZ). The display window is the
-    /// full frame and the data window the film's, so a crop sits where it belongs.
+    /// full frame and the data window the film's, so a crop sits where it belongs; with a
+    /// camera, the header has OpenEXR's `worldToCamera` and `worldToNDC`.
     pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
         use exr::prelude::*;
         let (w, h) = (self.width as usize, self.height as usize);
@@ -178,6 +182,12 @@ impl Film {
         let mut attributes = LayerAttributes::named("plume");
         attributes.software_name = Some(Text::from(SOFTWARE));
         attributes.layer_position = Vec2(self.origin[0] as i32, self.origin[1] as i32);
+        if let Some(c) = &self.camera {
+            // OpenEXR's standard camera attributes (M44f, row vectors), which compositors
+            // read to line 3D work up with the render.
+            attributes.world_to_camera = Some(c.world_to_camera().map(|x| x as f32));
+            attributes.world_to_normalized_device = Some(c.world_to_ndc().map(|x| x as f32));
+        }
         // Increasing line order makes the parallel writer put the blocks in file order, so
         // the same film always writes the same bytes (with `Unspecified` they land in the
         // order the threads finish them).

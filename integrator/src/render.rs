@@ -464,6 +464,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         })
         .collect();
     let mut film = Film::window([wd, ht], window);
+    film.camera = Some(scene.camera);
     let mut stats = Stats::default();
     for (y, (xyz, exyz, tr, y2, taken, st)) in rows.into_iter().enumerate() {
         let o = y * cols;

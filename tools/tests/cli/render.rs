@@ -1071,6 +1071,28 @@ fn exr_windows(path: &std::path::Path) -> (String, String) {
     };
     assert!(text.contains("software (type string): \"plume "), "{text}");
     assert!(!text.contains("plinear"), "{text}");
+    // The camera's worldToNDC (as OpenEXR prints it: four rows in parentheses) takes the
+    // shot's look_at point to the middle of the display window, whatever the crop.
+    let m: Vec<f64> = text
+        .split("worldToNDC (type m44f):")
+        .nth(1)
+        .and_then(|t| t.split(')').next())
+        .unwrap_or_else(|| panic!("no worldToNDC in {text}"))
+        .replace(['(', '\n'], " ")
+        .split_whitespace()
+        .map(|v| v.parse().expect("matrix entry"))
+        .collect();
+    assert_eq!(m.len(), 16, "{text}");
+    let p = [1.48, 1.48, 1.35, 1.0];
+    let ndc: Vec<f64> = (0..4)
+        .map(|j| (0..4).map(|i| p[i] * m[i * 4 + j]).sum())
+        .collect();
+    let (x, y) = (ndc[0] / ndc[3], ndc[1] / ndc[3]);
+    assert!(
+        (x - 0.5).abs() < 1e-5 && (y - 0.5).abs() < 1e-5,
+        "look_at at ({x}, {y})"
+    );
+    assert!(text.contains("worldToCamera (type m44f):"), "{text}");
     (
         field("dataWindow (type box2i):"),
         field("displayWindow (type box2i):"),
