@@ -42,6 +42,7 @@
 //! spp = 64
 //! seed = 1
 //! max_depth = 0       # 0: Russian roulette ends paths
+//! rr_depth = 3        # scattering events before Russian roulette plays
 //! wavelengths = 4     # hero wavelengths per path: 1, 4 or 8
 //! tracking = "delta"  # delta (+ ratio) over the structure, or regular (+ exact)
 //! # time_limit = 30.0 # seconds: progressive passes of `spp` instead of one pass
@@ -519,6 +520,10 @@ pub struct RenderSection {
     pub seed: u64,
     #[serde(default)]
     pub max_depth: u32,
+    /// Scattering events before Russian roulette plays (from then on a path survives with
+    /// its throughput's probability, clamped to [0.05, 0.95]).
+    #[serde(default = "default_rr_depth")]
+    pub rr_depth: u32,
     #[serde(default = "default_wavelengths")]
     pub wavelengths: u32,
     /// `delta` (delta + ratio tracking over the structure) or `regular` (regular tracking and
@@ -569,6 +574,10 @@ pub struct RenderSection {
     pub min_spp: u32,
 }
 
+fn default_rr_depth() -> u32 {
+    3
+}
+
 fn default_min_spp() -> u32 {
     16
 }
@@ -617,6 +626,7 @@ impl Default for RenderSection {
             spp: default_spp(),
             seed: default_seed(),
             max_depth: 0,
+            rr_depth: default_rr_depth(),
             wavelengths: default_wavelengths(),
             tracking: default_tracking(),
             time_limit: None,

@@ -761,7 +761,7 @@ pub fn render_film_with(
         spp: shot.render.spp,
         seed: shot.render.seed,
         max_depth: shot.render.max_depth,
-        rr_depth: 3,
+        rr_depth: shot.render.rr_depth,
         filter,
         shutter: (c.shutter[0], c.shutter[1]),
         crop: c.crop,
@@ -848,6 +848,15 @@ fn render_shot(
     shot: &Shot,
     stats_json: Option<&std::path::Path>,
 ) -> Result<ExitCode, CmdError> {
+    if shot.render.noise_threshold > 0.0 && shot.render.min_spp < 16 {
+        eprintln!(
+            "plume: warning: {}: render.min_spp {} is below 16: with so few samples a pixel's \
+             variance estimate is often near 0 and it stops early with a biased mean \
+             (BENCHMARKS.md, adaptive sampling)",
+            a.shot.display(),
+            shot.render.min_spp
+        );
+    }
     let Rendered {
         mut film,
         stats,
@@ -889,8 +898,14 @@ fn render_shot(
     // pixels above it)".
     let spp_label = match &adaptive {
         Some(r) => format!(
-            "{spp_min}–{spp_max} spp (adaptive: mean {spp_mean:.1}, threshold {}, {} pixels above it)",
-            r.threshold, r.unconverged
+            "{} spp (adaptive: mean {spp_mean:.1}, threshold {}, {} pixels above it)",
+            if spp_min == spp_max {
+                spp_min.to_string()
+            } else {
+                format!("{spp_min}–{spp_max}")
+            },
+            r.threshold,
+            r.unconverged
         ),
         None => format!("{spp} spp"),
     };
