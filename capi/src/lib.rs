@@ -10,7 +10,7 @@
 //! - it returns a [`PlumeStatus`]; on failure `plume_last_error()` (thread-local) names the
 //!   argument and the problem;
 //! - NULL, released or foreign handles, wrong sizes, NaN rays and unknown enum values are
-//!   errors, never a crash; no Rust panic crosses the boundary ([`status::guard`]);
+//!   errors, never a crash; no Rust panic crosses the boundary (`status::guard`);
 //! - enum arguments are passed as `uint32_t` and checked, so a bad value is an error rather
 //!   than undefined behaviour;
 //! - handles are immutable once created: every query may run on many threads at once on

@@ -291,7 +291,7 @@ impl Emission {
         }
     }
 
-    /// `ε(x, λ)` at one wavelength `nm` from the values at `x` (see [`Emission::radiance`];
+    /// `ε(x, λ)` at one wavelength `nm` from the values at `x` (see `Emission::radiance`;
     /// `sigma_a` matters only under [`EmissionWeight::Absorption`]).
     pub fn radiance_at(&self, flame: f32, heat: f32, sigma_a: f32, nm: f32) -> f32 {
         let planck = crate::spectrum::PlanckAt::new(&[nm]);

@@ -1,4 +1,4 @@
-//! The renderer: a hero-wavelength spectral volume path tracer [WND*14] over any majorant
+//! The renderer: a hero-wavelength spectral volume path tracer \[WND*14\] over any majorant
 //! walk. Free flights by delta tracking (or regular tracking over the voxel walk; grey
 //! extinction: every wavelength shares one flight), next-event estimation towards the sun
 //! with ratio-tracking (or exact) transmittance, the environment reached by escaping paths,
@@ -70,11 +70,11 @@ pub enum EmissionEstimator {
     /// [`EmissionEstimator::Line`] and next-event estimation, combined by the balance
     /// heuristic (regular tracking gives the PDF of reaching the point).
     LineNee,
-    /// [`EmissionEstimator::Line`] and forward next-event estimation [SHZD17]: the sampled
+    /// [`EmissionEstimator::Line`] and forward next-event estimation \[SHZD17\]: the sampled
     /// point gives a direction, along which emission is line-integrated up to a
     /// distance-sampled collision; MIS with the phase-sampled line over directions.
     LineFnee,
-    /// Delta tracking and forward next-event estimation [SHZD17]: emission gathered at the
+    /// Delta tracking and forward next-event estimation \[SHZD17\]: emission gathered at the
     /// tentative collisions of every flight, as [`EmissionEstimator::Collision`] does; from
     /// every scattering vertex, a point drawn in proportion to emitted power gives a
     /// direction along which a flight of its own gathers it too. The two directions are
@@ -86,7 +86,7 @@ pub enum EmissionEstimator {
 /// How delta tracking serves a chromatic medium (extinction varying with wavelength).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ChromaticFlights {
-    /// Spectral tracking [KHLN17]: one flight against the largest wavelength's majorant,
+    /// Spectral tracking \[KHLN17\]: one flight against the largest wavelength's majorant,
     /// events chosen with `events`' probabilities, per-wavelength weights. With `roulette`,
     /// wavelength-wise Russian roulette at each vertex drops the wavelength that sets the
     /// majorant once its weight is small beside the path's largest, and later flights and
@@ -122,7 +122,7 @@ pub struct Scene<'a, W> {
     pub transmittance: Transmittance,
     /// How emission is estimated (when an instance emits).
     pub emission: EmissionEstimator,
-    /// Free flights by decomposition tracking [KHLN17] instead of delta tracking, under
+    /// Free flights by decomposition tracking \[KHLN17\] instead of delta tracking, under
     /// [`Tracking::DeltaRatio`] without emission gathering; with a chromatic medium, combined
     /// with spectral tracking.
     pub decomposition: bool,

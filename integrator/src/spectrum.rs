@@ -1,4 +1,4 @@
-//! Spectra for hero-wavelength sampling [WND*14]: `N` wavelengths per path, the hero drawn
+//! Spectra for hero-wavelength sampling \[WND*14\]: `N` wavelengths per path, the hero drawn
 //! uniformly over 360–830 nm and the others by stratified rotation, so each is uniform
 //! and together they stratify the range. Radiance is carried per wavelength and turned into
 //! CIE 1931 XYZ by the colour-matching functions, then into linear Rec.709 (sRGB) primaries.

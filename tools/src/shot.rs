@@ -147,7 +147,7 @@ pub struct Shot {
     pub output: OutputSection,
 }
 
-/// Eulerian motion blur [KK07]: each path looks the density up where the velocity grid says
+/// Eulerian motion blur \[KK07\]: each path looks the density up where the velocity grid says
 /// it was at the path's shutter time. Velocity is in voxels (of its grid) per simulation time
 /// unit; `time_per_frame` converts (Mantaflow's default, 0.1 · 25 / 24 at 24 fps).
 #[derive(Debug, Clone, Deserialize)]
@@ -537,7 +537,7 @@ pub struct RenderSection {
     #[serde(default = "default_transmittance")]
     pub transmittance: String,
     /// Free flights under `tracking = "delta"`: `delta` tracking, or `decomposition`
-    /// tracking [KHLN17] (the structure's minorant as an analytic control).
+    /// tracking \[KHLN17\] (the structure's minorant as an analytic control).
     #[serde(default = "default_free_flight")]
     pub free_flight: String,
     /// Camera rays under `tracking = "delta"`: `auto` (the default: `forced` when the shot
@@ -548,7 +548,7 @@ pub struct RenderSection {
     #[serde(default = "default_camera_rays")]
     pub camera_rays: String,
     /// A chromatic medium under delta tracking: spectral tracking's event probabilities,
-    /// `history` (weighted by the path's throughput) or `max` [KHLN17]; or `hero`, the hero
+    /// `history` (weighted by the path's throughput) or `max` \[KHLN17\]; or `hero`, the hero
     /// wavelength's flight with hero-wavelength MIS over null-scattering path PDFs.
     #[serde(default = "default_spectral")]
     pub spectral: String,

@@ -18,7 +18,7 @@ pub struct Bound {
     /// Upper bound: the majorant.
     pub max: f32,
     /// The field's mean over the region (quantised to 1/255 of `[min, max]`): the control
-    /// residual ratio tracking works best with [NSJ14].
+    /// residual ratio tracking works best with \[NSJ14\].
     pub mean: f32,
 }
 

@@ -108,7 +108,7 @@ pub(crate) fn spectral_event<const N: usize>(
     (e == 1).then_some(true)
 }
 
-/// Spectral tracking, optionally combined with decomposition tracking [KHLN17] (`decompose`):
+/// Spectral tracking, optionally combined with decomposition tracking \[KHLN17\] (`decompose`):
 /// each interval's minorant is a homogeneous control whose tentative collisions (rate
 /// `sigma_max · minorant`) need no lookup — its wavelengths' extinction is
 /// `sigma_t[λ] · minorant` — and the residual `ρ − minorant` is spectrally tracked against the
@@ -214,7 +214,7 @@ pub const DROP_BELOW: f32 = 0.25;
 
 /// Wavelength-wise Russian roulette at a path vertex: while the carried wavelength with the
 /// largest extinction (the one that sets spectral tracking's common majorant) weighs less
-/// than [`DROP_BELOW`] of the path's largest weight `w_max`, it survives with probability
+/// than `DROP_BELOW` of the path's largest weight `w_max`, it survives with probability
 /// `q = w / (DROP_BELOW · w_max)` and weight `w / q`, or is dropped (weight 0, no longer in
 /// `carried`) and the next is tried.
 ///

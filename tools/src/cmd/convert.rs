@@ -84,7 +84,7 @@ pub struct Args {
     /// Refuse NaN/Inf voxels instead of zeroing them with a warning.
     #[arg(long)]
     pub reject_nonfinite: bool,
-    /// Time-resolved channels [Wre16] over a shutter `OPEN,CLOSE` in frames from the cached
+    /// Time-resolved channels \[Wre16\] over a shutter `OPEN,CLOSE` in frames from the cached
     /// frame (e.g. `-0.25,0.25`, 180° centred): each voxel's density, flame and temperature
     /// (those converted) advected through the velocity to `--sub-frames` states,
     /// RDP-compressed; the structures then bound the extinction at every time of the
@@ -92,7 +92,7 @@ pub struct Args {
     #[arg(long, value_name = "OPEN,CLOSE", allow_hyphen_values = true)]
     pub shutter: Option<String>,
     /// How `--shutter` resolves the channels over time: `advected` (each voxel traced back
-    /// through the velocity [Wre16]) or `interpolated` (a labelled baseline: each voxel
+    /// through the velocity \[Wre16\]) or `interpolated` (a labelled baseline: each voxel
     /// linear between this frame and the files numbered one before and after it, which
     /// ghosts fast motion instead of blurring it).
     #[arg(long, default_value = "advected", value_parser = ["advected", "interpolated"])]

@@ -6,8 +6,8 @@
 //! extinction channel and combined with a [`Mix`] at query time, so one structure serves
 //! every look. Majorants are in density units (the tracker multiplies by σ_t(λ)).
 //!
-//! Three structures: [`GlobalBound`] (the baseline), [`SuperVoxelGrid`] [SKTM11] walked
-//! by 3D DDA, and the adaptive [`KdTree`] [YIC*11]. Hot loops are generic over
+//! Three structures: [`GlobalBound`] (the baseline), [`SuperVoxelGrid`] \[SKTM11\] walked
+//! by 3D DDA, and the adaptive [`KdTree`] \[YIC*11\]. Hot loops are generic over
 //! [`MajorantWalk`]; [`Structure`] is the enum for code that picks one at run time.
 
 mod dda;
@@ -36,7 +36,7 @@ pub struct Interval {
     /// Lower bound of the field on `(t0, t1)` (the control of decomposition tracking).
     pub minorant: f32,
     /// The field's mean over the region the interval crosses (the control residual ratio
-    /// tracking works best with [NSJ14]; any control keeps it unbiased).
+    /// tracking works best with \[NSJ14\]; any control keeps it unbiased).
     pub mean: f32,
 }
 

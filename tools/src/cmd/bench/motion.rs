@@ -1,4 +1,4 @@
-//! `plume bench motion`: time-resolved voxels [Wre16] against Eulerian blur [KK07] and the
+//! `plume bench motion`: time-resolved voxels \[Wre16\] against Eulerian blur \[KK07\] and the
 //! static frame, on one shot's frames, in one run: storage against keeping every sub-frame,
 //! compression error, build time, render time, and RMSE against a ground truth averaged
 //! from static renders of advected sub-frame volumes at stratified shutter times; frame
