@@ -634,8 +634,8 @@ PlumeStatus plume_free_flight_spectral(const PlumeVolume *volume,
  * the hero's rate (`medium->sigma_t`) along `ray` over `[t_min, t_max]`. Writes the hero's
  * ratio-tracking product Π(1 − μ/μ̄) to `out_product` and, as `plume_free_flight_spectral`
  * does, its tentative collisions' PDF ratios for the `count` scales to `out_ratios`.
- * Wavelength j's light through the ray is throughput_j · product · ratios[j] · L_j over
- * mean_k (path ratio_k · ratios[k]): the path and its shadow ray are one sample of the
+ * Wavelength j's light through the ray is throughput_j · product · `ratios[j]` · L_j over
+ * mean_k (path ratio_k · `ratios[k]`): the path and its shadow ray are one sample of the
  * balance heuristic.
  *
  * # Safety
