@@ -36,6 +36,9 @@ pub struct Film {
     /// Sums of each sample's squared luminance (Y): with `xyz`'s Y, the pixel's sample
     /// variance (adaptive sampling's error estimate, the `variance` AOV).
     pub y_squared: Vec<f64>,
+    /// Density lookups per pixel, summed over its samples (the `lookups` AOV: where the
+    /// render's time goes).
+    pub lookups: Vec<f64>,
     /// The EXR's colour space.
     pub colorspace: ColorSpace,
     /// The camera that rendered it: the EXR carries its `worldToCamera` and `worldToNDC`.
@@ -63,6 +66,7 @@ impl Film {
             samples: vec![0; n],
             emission: vec![[0.0; 3]; n],
             y_squared: vec![0.0; n],
+            lookups: vec![0.0; n],
             colorspace: ColorSpace::LinearSrgb,
             camera: None,
         }
@@ -93,6 +97,9 @@ impl Film {
             *a += b;
         }
         for (a, b) in self.y_squared.iter_mut().zip(&o.y_squared) {
+            *a += b;
+        }
+        for (a, b) in self.lookups.iter_mut().zip(&o.lookups) {
             *a += b;
         }
         for (a, b) in self.samples.iter_mut().zip(&o.samples) {
@@ -148,8 +155,9 @@ impl Film {
 
     /// Writes an OpenEXR file: R, G, B (the film's colour space) and A (1 − transmittance of
     /// the camera ray), plus the AOVs `emission.R`, `emission.G`, `emission.B` (the emitted
-    /// part of the radiance), `samples` (samples per pixel) and `variance` (the estimated
-    /// variance of the pixel's mean luminance, Y of XYZ). The display window is the
+    /// part of the radiance), `samples` (samples per pixel), `variance` (the estimated
+    /// variance of the pixel's mean luminance, Y of XYZ) and `lookups` (density lookups per
+    /// sample: the pixel's cost). The display window is the
     /// full frame and the data window the film's, so a crop sits where it belongs; with a
     /// camera, the header has OpenEXR's `worldToCamera` and `worldToNDC`.
     pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
@@ -177,6 +185,12 @@ impl Film {
             chan(
                 "variance",
                 (0..n).map(|i| self.mean_y_variance(i) as f32).collect(),
+            ),
+            chan(
+                "lookups",
+                (0..n)
+                    .map(|i| (self.lookups[i] / f64::from(self.samples[i].max(1))) as f32)
+                    .collect(),
             ),
         ]));
         let mut attributes = LayerAttributes::named("plume");

@@ -406,6 +406,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         Vec<[f64; 3]>,
         Vec<f64>,
         Vec<f64>,
+        Vec<f64>,
         Vec<u32>,
         Stats,
     );
@@ -417,6 +418,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
             let mut tr = vec![0.0f64; cols];
             let mut y2 = vec![0.0f64; cols];
             let mut taken = vec![0u32; cols];
+            let mut cost = vec![0.0f64; cols];
             let mut st = Stats::default();
             for x in x0..x1 {
                 let i = (x - x0) as usize;
@@ -424,6 +426,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                     continue;
                 };
                 taken[i] = settings.spp;
+                let lookups_before = st.lookups;
                 let pixel = u64::from(y) * u64::from(wd) + u64::from(x);
                 let mut rng = Pcg32::new(seed, pixel);
                 // The pixel's hero wavelengths are stratified over its samples, across passes
@@ -458,20 +461,22 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                     }
                     tr[i] += f64::from(escaped);
                 }
+                cost[i] = (st.lookups - lookups_before) as f64;
             }
             progress();
-            (xyz, exyz, tr, y2, taken, st)
+            (xyz, exyz, tr, y2, cost, taken, st)
         })
         .collect();
     let mut film = Film::window([wd, ht], window);
     film.camera = Some(scene.camera);
     let mut stats = Stats::default();
-    for (y, (xyz, exyz, tr, y2, taken, st)) in rows.into_iter().enumerate() {
+    for (y, (xyz, exyz, tr, y2, cost, taken, st)) in rows.into_iter().enumerate() {
         let o = y * cols;
         film.xyz[o..o + cols].copy_from_slice(&xyz);
         film.emission[o..o + cols].copy_from_slice(&exyz);
         film.transmittance[o..o + cols].copy_from_slice(&tr);
         film.y_squared[o..o + cols].copy_from_slice(&y2);
+        film.lookups[o..o + cols].copy_from_slice(&cost);
         film.samples[o..o + cols].copy_from_slice(&taken);
         stats.add(&st);
     }

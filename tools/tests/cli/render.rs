@@ -1242,6 +1242,11 @@ fn adaptive_sampling_stops_each_pixel_at_the_threshold_and_says_so() {
         samples[0]
     );
     assert!(samples.iter().any(|&n| n > 64.0));
+    // The lookups AOV (density lookups per sample): none where the camera sees only sky
+    // (the corner), several in the plume, whose middle is a little below the frame's.
+    let lookups = ch("lookups");
+    assert_eq!(lookups[0], 0.0);
+    assert!(lookups[28 * 48 + 24] > 2.0, "{}", lookups[28 * 48 + 24]);
     // Bad settings name their keys: a min_spp above the (command line's) spp, a negative
     // threshold, a min_spp below 2.
     let r = plume(&[
