@@ -310,11 +310,8 @@ pub fn srgb_transfer(x: f32) -> f32 {
 mod tests {
     use super::*;
 
-    fn scratch(name: &str) -> std::path::PathBuf {
-        let d = std::env::temp_dir().join(format!("plume-film-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).expect("scratch dir");
-        d
+    fn scratch(name: &str) -> plume_tests::Scratch {
+        plume_tests::Scratch::new(&format!("film-{name}"))
     }
 
     /// A film of several EXR tiles (64 × 64 each) with a different value in every pixel.

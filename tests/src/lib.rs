@@ -1,7 +1,9 @@
 //! Helpers of the workspace-level integration tests (here and the CLI's in `tools/tests`):
-//! where the workspace and its shipped data are.
+//! where the workspace and its shipped data are, and scratch folders that clean up after
+//! themselves.
 
-use std::path::PathBuf;
+use std::ops::Deref;
+use std::path::{Path, PathBuf};
 
 /// The workspace root.
 pub fn root() -> PathBuf {
@@ -27,4 +29,67 @@ pub fn shipped_vdb_files() -> Vec<PathBuf> {
     }
     files.sort();
     files
+}
+
+/// A scratch folder for one test, `plume-{name}-{pid}` under the system's temporary folder:
+/// emptied when made, removed when the test passes, and kept when it fails (its path on
+/// stderr) so that what the test wrote can be read. It derefs to its path.
+pub struct Scratch(PathBuf);
+
+impl Scratch {
+    /// Makes the empty folder (panics, failing the test, when it cannot).
+    pub fn new(name: &str) -> Self {
+        let d = std::env::temp_dir().join(format!("plume-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).expect("scratch folder");
+        Scratch(d)
+    }
+}
+
+impl Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept the failed test's files in {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Scratch;
+
+    /// Removed after a passing test, kept after a failing one.
+    #[test]
+    fn scratch_is_removed_unless_the_test_fails() {
+        let s = Scratch::new("scratch-self-test-failed");
+        std::fs::write(s.join("f"), b"x").expect("write");
+        let kept = s.to_path_buf();
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
+            let _s = s;
+            panic!("a failing test (expected: the scratch self-test)");
+        }));
+        assert!(r.is_err());
+        assert!(kept.join("f").is_file(), "{}", kept.display());
+        std::fs::remove_dir_all(&kept).expect("clean up");
+        let s = Scratch::new("scratch-self-test-passed");
+        std::fs::write(s.join("f"), b"x").expect("write");
+        let p = s.to_path_buf();
+        drop(s);
+        assert!(!p.exists());
+    }
 }

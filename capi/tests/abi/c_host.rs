@@ -31,14 +31,9 @@ fn lib_dir() -> PathBuf {
     dir
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "plume-capi-{}-{}-{name}",
-        std::process::id(),
-        cfg!(feature = "vdb") as u8
-    ));
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
+/// The test's scratch folder (removed when it passes, kept when it fails).
+fn scratch(name: &str) -> plume_tests::Scratch {
+    plume_tests::Scratch::new(&format!("capi-{}-{name}", cfg!(feature = "vdb") as u8))
 }
 
 /// A `.plume` asset of the shipped fire frame 24 (density, temperature and flame; no
@@ -157,7 +152,7 @@ fn setup(
     source: &str,
     link_static: bool,
     defines: &[&str],
-) -> (PathBuf, PathBuf, PathBuf) {
+) -> (plume_tests::Scratch, PathBuf, PathBuf) {
     let dir = scratch(name);
     let asset = fire_asset(&dir);
     let exe = compile(&root().join(source), &dir, name, link_static, defines);
@@ -307,7 +302,7 @@ fn the_c_host_renders_the_rust_image_bit_for_bit() {
 
 #[test]
 fn eight_threads_on_shared_handles_agree_with_one() {
-    let (_, asset, exe) = setup("stress", "capi/tests/c/stress.c", true, &[]);
+    let (_dir, asset, exe) = setup("stress", "capi/tests/c/stress.c", true, &[]);
     let said = run(Command::new(&exe).arg(&asset));
     assert!(said.contains("agree"), "{said}");
 }

@@ -10,7 +10,10 @@ use volume_core::walk::{GlobalBound, KdParams, KdTree, MajorantWalk, Structure};
 use volume_core::{Asset, Mix, Volume, WorldRay};
 
 /// The smoke frame, written as an asset holding only `structures`.
-fn asset(structures: impl Fn(&CellBounds) -> Vec<Structure>, name: &str) -> (PathBuf, Volume) {
+fn asset(
+    structures: impl Fn(&CellBounds) -> Vec<Structure>,
+    name: &str,
+) -> (plume_tests::Scratch, PathBuf, Volume) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let vdb = root.join("data/smoke/fluid_data_0020.vdb");
     let load = || {
@@ -20,8 +23,7 @@ fn asset(structures: impl Fn(&CellBounds) -> Vec<Structure>, name: &str) -> (Pat
     };
     let volume = load();
     let cells = CellBounds::new(&volume);
-    let dir = std::env::temp_dir().join(format!("plume-capi-fit-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let dir = plume_tests::Scratch::new(&format!("capi-fit-{name}"));
     let path = dir.join(name);
     Asset {
         structures: structures(&cells),
@@ -31,7 +33,7 @@ fn asset(structures: impl Fn(&CellBounds) -> Vec<Structure>, name: &str) -> (Pat
     }
     .write(&path)
     .expect("write asset");
-    (path, load())
+    (dir, path, load())
 }
 
 /// Rays through the plume, in several directions.
@@ -107,7 +109,7 @@ fn last_error() -> String {
 
 #[test]
 fn a_fitted_kd_tree_is_the_tree_built_for_the_hosts_rates() {
-    let (path, volume) = asset(
+    let (_dir, path, volume) = asset(
         |c| vec![Structure::Global(GlobalBound::build(c))],
         "global.plume",
     );
@@ -166,7 +168,7 @@ fn a_fitted_kd_tree_is_the_tree_built_for_the_hosts_rates() {
 
 #[test]
 fn a_stored_kd_tree_is_not_refitted_and_bad_rates_are_refused_by_name() {
-    let (path, _) = asset(
+    let (_dir, path, _) = asset(
         |c| vec![Structure::KdTree(KdTree::build(c, KdParams::default()))],
         "kd.plume",
     );

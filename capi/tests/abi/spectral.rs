@@ -18,8 +18,7 @@ use crate::common::mean_and_error;
 #[test]
 fn spectral_flights_and_shadow_rays_give_every_wavelength_its_transmittance() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let dir = std::env::temp_dir().join(format!("plume-capi-spectral-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let dir = plume_tests::Scratch::new("capi-spectral");
     let vdb = root.join("data/smoke/fluid_data_0020.vdb");
     let (volume, _) =
         vdb_frame::load_frame(&vdb, &vdb_frame::FrameSettings::default()).expect("smoke frame");

@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use super::plume;
+use super::{plume, tmp};
 use plume_tests::{data, shipped_vdb_files};
 use serde_json::Value;
 
@@ -199,8 +199,7 @@ fn info_json_agrees_with_vdb_print_on_every_shipped_file() {
 #[test]
 fn skewed_transform_reads_as_vdb_print_shows_it() {
     use vdb_sys::{GridSpec, LeafBlock, Writer};
-    let dir = std::env::temp_dir().join(format!("plume-info-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("tmp");
+    let dir = tmp("info-skewed");
     let path = dir.join("skewed.vdb");
     let mut spec = GridSpec::fog("density", 1.0);
     // Non-uniform scale, a shear and a translation in the last row.
@@ -289,8 +288,7 @@ fn a_hash_pattern_selects_frames() {
 
 #[test]
 fn every_bad_file_gets_one_error_line_and_a_failing_exit() {
-    let dir = std::env::temp_dir().join(format!("plume-info-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("tmp");
+    let dir = tmp("info-bad");
     let empty = dir.join("empty.vdb");
     std::fs::write(&empty, b"").expect("write");
     let foreign = dir.join("notes.vdb");

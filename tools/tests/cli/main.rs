@@ -8,7 +8,7 @@ mod info;
 mod render;
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 /// The `plume` binary under test.
@@ -23,12 +23,9 @@ pub fn plume(args: &[&str]) -> Output {
         .expect("run plume")
 }
 
-/// A fresh scratch folder for one test.
-pub fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("plume-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("tmp");
-    d
+/// A fresh scratch folder for one test, removed when it passes.
+pub fn tmp(name: &str) -> plume_tests::Scratch {
+    plume_tests::Scratch::new(&format!("cli-{name}"))
 }
 
 /// An EXR read back through the `exr` crate: every channel by name, rows top to bottom.

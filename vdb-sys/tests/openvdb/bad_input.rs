@@ -6,10 +6,11 @@ use std::path::PathBuf;
 
 use vdb_sys::{ErrorKind, VdbError, VdbFile};
 
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("plume-vdb-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir.join(name)
+/// A scratch folder for one test (removed when it passes) and the file `name` in it.
+fn tmp(name: &str) -> (plume_tests::Scratch, std::path::PathBuf) {
+    let dir = plume_tests::Scratch::new(&format!("vdb-bad-{name}"));
+    let path = dir.join(name);
+    (dir, path)
 }
 
 fn fire24() -> PathBuf {
@@ -38,7 +39,7 @@ fn assert_names(err: &VdbError, path: &std::path::Path, grid: Option<&str>) {
 
 #[test]
 fn missing_file() {
-    let path = tmp("does-not-exist.vdb");
+    let (_path_dir, path) = tmp("does-not-exist.vdb");
     let err = VdbFile::open(&path).expect_err("opened a missing file");
     assert_eq!(err.kind, ErrorKind::NotFound);
     assert_names(&err, &path, None);
@@ -46,7 +47,7 @@ fn missing_file() {
 
 #[test]
 fn empty_file() {
-    let path = tmp("empty.vdb");
+    let (_path_dir, path) = tmp("empty.vdb");
     std::fs::write(&path, b"").expect("write");
     let err = VdbFile::open(&path).expect_err("opened an empty file");
     assert_eq!(err.kind, ErrorKind::Empty);
@@ -55,13 +56,13 @@ fn empty_file() {
 
 #[test]
 fn foreign_file() {
-    let path = tmp("foreign.vdb");
+    let (_path_dir, path) = tmp("foreign.vdb");
     // An EXR's magic number and some bytes: not a VDB file.
     std::fs::write(&path, [0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0, b'c', b'h']).expect("write");
     let err = VdbFile::open(&path).expect_err("opened a foreign file");
     assert_eq!(err.kind, ErrorKind::NotVdb);
     assert_names(&err, &path, None);
-    let short = tmp("short.vdb");
+    let (_short_dir, short) = tmp("short.vdb");
     std::fs::write(&short, b"VDB").expect("write");
     assert_eq!(
         VdbFile::open(&short).expect_err("3-byte file").kind,
@@ -83,7 +84,7 @@ fn truncated_file_at_many_lengths() {
 
 fn truncations_of(src: &std::path::Path) {
     let bytes = std::fs::read(src).expect("read shipped frame");
-    let path = tmp("truncated.vdb");
+    let (_path_dir, path) = tmp("truncated.vdb");
     // From inside the header to one byte short of the end.
     let mut cuts: Vec<usize> = vec![8, 16, 64, 200, 1000, bytes.len() - 1];
     cuts.extend((1..100).map(|i| bytes.len() * i / 100));
@@ -124,7 +125,7 @@ fn grid_of_another_type() {
 
 #[test]
 fn frustum_transform() {
-    let path = tmp("frustum.vdb");
+    let (_path_dir, path) = tmp("frustum.vdb");
     vdb_sys::write_frustum_fixture(&path).expect("write fixture");
     let f = VdbFile::open(&path).expect("a frustum file opens; its grids are refused");
     let err = f.read_any("density").expect_err("read a frustum grid");

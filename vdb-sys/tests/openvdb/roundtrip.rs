@@ -4,10 +4,11 @@ use crate::common;
 
 use vdb_sys::{GridSpec, LeafBlock, MetaValue, Tile, VdbFile, Writer};
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("plume-vdb-sys-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir.join(name)
+/// A scratch folder for one test (removed when it passes) and the file `name` in it.
+fn tmp(name: &str) -> (plume_tests::Scratch, std::path::PathBuf) {
+    let dir = plume_tests::Scratch::new(&format!("vdb-sys-{name}"));
+    let path = dir.join(name);
+    (dir, path)
 }
 
 /// Rotation about z by 30°, non-uniform scale (0.5, 2, 0.25) and a translation, as a
@@ -98,7 +99,7 @@ fn assert_same_active<T: vdb_sys::LeafValue>(written: &[LeafBlock<T>], read: &[L
 
 #[test]
 fn float_and_vec3_grids_round_trip_exactly() {
-    let path = tmp("roundtrip.vdb");
+    let (_path_dir, path) = tmp("roundtrip.vdb");
     let floats = blocks(|r| lcg(r) * 3.0 - 1.0);
     let vecs = blocks(|r| [lcg(r) * 100.0 - 50.0, lcg(r), -lcg(r)]);
     let float_tiles = vec![
@@ -179,7 +180,7 @@ fn float_and_vec3_grids_round_trip_exactly() {
 
 #[test]
 fn half_saved_grid_round_trips_values_representable_in_half() {
-    let path = tmp("half.vdb");
+    let (_path_dir, path) = tmp("half.vdb");
     // Multiples of 1/1024 in [0, 2): exact in IEEE half.
     let floats = blocks(|r| (lcg(r) * 2048.0).floor() / 1024.0);
     let mut spec = GridSpec::fog("density", 0.5);
@@ -196,7 +197,7 @@ fn half_saved_grid_round_trips_values_representable_in_half() {
 
 #[test]
 fn writing_a_non_affine_matrix_is_refused() {
-    let path = tmp("bad-matrix.vdb");
+    let (_path_dir, path) = tmp("bad-matrix.vdb");
     let mut spec = GridSpec::fog("density", 1.0);
     spec.index_to_world[3] = 0.5; // a projective column
     let mut w = Writer::new(&path).expect("writer");
@@ -215,7 +216,7 @@ fn shipped_frame_rewritten_reads_back_identical() {
     let leaves: Vec<_> = d.leaves().map(|l| l.expect("leaf")).collect();
     let mut spec = GridSpec::fog("density", d.info().voxel_size[0]);
     spec.index_to_world = d.info().index_to_world;
-    let path = tmp("rewritten.vdb");
+    let (_path_dir, path) = tmp("rewritten.vdb");
     let mut w = Writer::new(&path).expect("writer");
     w.add_grid(&spec, 0.0f32, &leaves, &d.tiles().expect("tiles"))
         .expect("add");

@@ -151,8 +151,7 @@ fn round_trip_is_exact() {
     for (tag, off, _) in sections(&bytes) {
         assert_eq!(off % 64, 0, "section {tag} not 64-byte aligned");
     }
-    let dir = std::env::temp_dir().join(format!("plume-asset-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("tmp");
+    let dir = plume_tests::Scratch::new("asset");
     let path = dir.join("a.plume");
     a.write(&path).expect("write");
     assert_eq!(Asset::read(&path).expect("read"), a);
