@@ -54,18 +54,18 @@ pub struct Args {
     #[arg(long, default_value_t = 8)]
     pub block: i32,
     /// Smallest kd-tree leaf edge, in cells.
-    #[arg(long, default_value_t = volume_core::walk::KdParams::default().min_leaf)]
+    #[arg(long, default_value_t = volume_core::walk::KdParams::default().min_leaf, value_parser = crate::cmd::args::count::<i32>)]
     pub kd_min_leaf: i32,
     /// kd-tree cost of an interval step (relative).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = crate::cmd::args::positive::<f32>)]
     pub kd_cost_traverse: f32,
     /// kd-tree cost of a tentative collision, relative to an interval step (measured
     /// 1.3–2×; BENCHMARKS.md).
-    #[arg(long, default_value_t = volume_core::walk::KdParams::default().cost_collision)]
+    #[arg(long, default_value_t = volume_core::walk::KdParams::default().cost_collision, value_parser = crate::cmd::args::positive::<f32>)]
     pub kd_cost_collision: f32,
     /// kd-tree σ: collisions per cell per density unit; default 3 / peak density
     /// (`DEFAULT_PEAK_COLLISIONS`: three expected collisions per voxel at the peak).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cmd::args::positive::<f32>)]
     pub kd_sigma: Option<f32>,
     /// Fit the kd-tree to a shot's look, as `plume render` does for `.vdb` files: its
     /// collision rate per voxel is the shot's σ_t times the smoke and flame densities (and
@@ -79,7 +79,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', value_name = "EYE,AT,FOV")]
     pub kd_camera: Option<Vec<f64>>,
     /// Weight of regions out of the camera's view (0–1).
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, value_parser = crate::cmd::args::fraction)]
     pub kd_camera_outside: f32,
     /// Refuse NaN/Inf voxels instead of zeroing them with a warning.
     #[arg(long)]
@@ -105,7 +105,7 @@ pub struct Args {
     #[arg(long, default_value_t = 17)]
     pub sub_frames: u32,
     /// RDP tolerance of the curves, relative (plus 1e-4 absolute).
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, value_parser = crate::cmd::args::non_negative::<f32>)]
     pub rdp_tolerance: f32,
     /// Storage of the curves' samples: f16 (4 bytes a sample; values within 0.05% of
     /// themselves) or f32.
@@ -113,7 +113,7 @@ pub struct Args {
     pub curve_precision: String,
     /// Simulation time units per frame (Mantaflow at 24 fps: 0.1 · 25 / 24); the velocity
     /// grid is in its voxels per time unit.
-    #[arg(long, default_value_t = 0.1 * 25.0 / 24.0)]
+    #[arg(long, default_value_t = 0.1 * 25.0 / 24.0, value_parser = crate::cmd::args::positive::<f64>)]
     pub time_per_frame: f64,
 }
 
@@ -460,9 +460,6 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
         if c.len() != 7 || !(c[6] > 0.0 && c[6] < 180.0) {
             return Err(format!("--kd-camera {c:?}: expected EYE_X,EYE_Y,EYE_Z,AT_X,AT_Y,AT_Z,FOV_DEGREES with 0 < fov < 180").into());
         }
-    }
-    if a.kd_min_leaf < 1 {
-        return Err(format!("--kd-min-leaf {}: must be at least 1", a.kd_min_leaf).into());
     }
     if a.kd_shot.is_some() && a.kd_sigma.is_some() {
         return Err("--kd-shot and --kd-sigma: give one (the shot sets the kd-tree's σ)".into());

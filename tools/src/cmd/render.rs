@@ -37,17 +37,17 @@ pub struct Args {
     #[arg(long, value_name = "OUT.png")]
     pub png: Option<PathBuf>,
     /// Samples per pixel (overrides the shot's).
-    #[arg(long, conflicts_with = "time_limit")]
+    #[arg(long, conflicts_with = "time_limit", value_parser = crate::cmd::args::count::<u32>)]
     pub spp: Option<u32>,
     /// Render progressively for about this many seconds (passes of the shot's spp, at least
     /// one), then write what it has.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = crate::cmd::args::positive::<f64>)]
     pub time_limit: Option<f64>,
     /// The random seed (overrides the shot's).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Worker threads (default: one per core).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cmd::args::count::<usize>)]
     pub threads: Option<usize>,
     /// Writes the render's figures as JSON: seconds, paths, paths_per_second,
     /// density_lookups_per_path, null_collisions_per_path, ….
@@ -345,9 +345,6 @@ fn build_structure(volume: &Volume, kind: &str, kd: KdParams) -> Structure {
 
 pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
     if let Some(n) = a.threads {
-        if n == 0 {
-            return Err("--threads must be at least 1".into());
-        }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
@@ -370,15 +367,12 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     let sets: Vec<_> = a.set.iter().chain(&a.crop).cloned().collect();
     let mut shot = Shot::load_with(&a.shot, &sets)?;
     if let Some(spp) = a.spp {
-        shot.render.spp = spp.max(1);
+        shot.render.spp = spp;
     }
     if let Some(seed) = a.seed {
         shot.render.seed = seed;
     }
     if let Some(t) = a.time_limit {
-        if !(t.is_finite() && t > 0.0) {
-            return Err(format!("--time-limit {t}: must be a positive number of seconds").into());
-        }
         shot.render.time_limit = Some(t);
     } else if a.spp.is_some() {
         shot.render.time_limit = None;

@@ -3,7 +3,7 @@
 //! thickness asked for; `chromatic` renders every configuration of an emissive shot, grey
 //! or chromatic.
 
-use super::plume;
+use super::{plume, tmp};
 use plume_tests::data;
 
 /// One structure's row: name, leaves, overhead, intervals per line.
@@ -140,19 +140,67 @@ fn peak_collisions_builds_and_prices_for_a_thicker_medium() {
     );
 }
 
+/// Numbers out of range are refused by their flag before any work, for every command.
 #[test]
-fn a_bad_peak_collisions_is_refused_by_name() {
+fn bad_numbers_are_refused_by_their_flag() {
     let frame = data().join("smoke/fluid_data_0020.vdb");
-    for bad in ["0", "-1", "nan"] {
-        let flag = format!("--peak-collisions={bad}");
-        let r = plume(&["bench", "structures", frame.to_str().expect("utf-8"), &flag]);
-        assert!(!r.status.success(), "--peak-collisions {bad} accepted");
+    let dir = tmp("bad-numbers");
+    let out = dir.join("x.plume");
+    // FRAME and OUT stand for the paths (which may hold spaces).
+    for (line, why) in [
+        (
+            "bench structures FRAME --peak-collisions=0",
+            "must be above 0",
+        ),
+        (
+            "bench structures FRAME --peak-collisions=-1",
+            "must be above 0",
+        ),
+        (
+            "bench structures FRAME --peak-collisions=nan",
+            "must be a finite number",
+        ),
+        (
+            "bench structures FRAME --kd-min-leaf=2,0",
+            "must be at least 1",
+        ),
+        (
+            "bench chromatic data/shots/smoke.toml --seconds=0",
+            "must be above 0",
+        ),
+        (
+            "bench emission data/shots/smoke.toml --width=0",
+            "must be at least 1",
+        ),
+        ("stats FRAME --lines=0", "must be at least 1"),
+        (
+            "convert FRAME -o OUT --rdp-tolerance=nan",
+            "must be a finite number",
+        ),
+        (
+            "convert FRAME -o OUT --kd-camera-outside=2",
+            "must lie in [0, 1]",
+        ),
+        ("convert FRAME -o OUT --time-per-frame=0", "must be above 0"),
+    ] {
+        let args: Vec<&str> = line
+            .split(' ')
+            .map(|w| match w {
+                "FRAME" => frame.to_str().expect("utf-8"),
+                "OUT" => out.to_str().expect("utf-8"),
+                w => w,
+            })
+            .collect();
+        let r = plume(&args);
+        assert!(!r.status.success(), "{line}: accepted");
         let err = String::from_utf8_lossy(&r.stderr);
+        let flag = line.rsplit(' ').next().and_then(|f| f.split('=').next());
         assert!(
-            err.contains("--peak-collisions must be a positive number"),
-            "{bad}: {err}"
+            err.contains(flag.expect("a flag")) && err.contains(why),
+            "{line}: {err}"
         );
     }
+    assert!(!out.exists(), "a refused convert wrote its output");
 }
 
 #[test]

@@ -605,6 +605,7 @@ fn render_options_override_the_shot_and_report_figures() {
     for bad in [
         vec!["--time-limit", "0"],
         vec!["--threads", "0"],
+        vec!["--spp", "0"],
         vec!["--time-limit", "1", "--spp", "2"],
     ] {
         let mut args = vec!["render", s];

@@ -33,11 +33,11 @@ pub struct Args {
 pub struct EqualTimeArgs {
     pub shot: PathBuf,
     /// Seconds per row.
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 4.0, value_parser = crate::cmd::args::positive::<f64>)]
     pub seconds: f64,
-    #[arg(long, default_value_t = 1024)]
+    #[arg(long, default_value_t = 1024, value_parser = crate::cmd::args::count::<u32>)]
     pub reference_spp: u32,
-    #[arg(long, default_value_t = 160)]
+    #[arg(long, default_value_t = 160, value_parser = crate::cmd::args::count::<u32>)]
     pub width: u32,
 }
 
@@ -49,7 +49,7 @@ pub enum Bench {
         /// The VDB file (the largest shipped frame is `fire_hr/fluid_noise_0031.vdb`).
         file: PathBuf,
         /// Repetitions; the fastest is reported.
-        #[arg(long, default_value_t = 5)]
+        #[arg(long, default_value_t = 5, value_parser = crate::cmd::args::count::<u32>)]
         repeat: u32,
     },
     /// Nearest and trilinear lookups per second on one core, f32 and f16, at random points
@@ -58,7 +58,7 @@ pub enum Bench {
         /// A frame (`fluid_data_NNNN.vdb`).
         file: PathBuf,
         /// Lookups per measurement.
-        #[arg(long, default_value_t = 4_000_000)]
+        #[arg(long, default_value_t = 4_000_000, value_parser = crate::cmd::args::count::<usize>)]
         count: usize,
     },
     /// Transmittance estimators through every structure: lookups, variance, time and
@@ -67,13 +67,13 @@ pub enum Bench {
         /// A frame (`fluid_data_NNNN.vdb`).
         file: PathBuf,
         /// Random lines.
-        #[arg(long, default_value_t = 400)]
+        #[arg(long, default_value_t = 400, value_parser = crate::cmd::args::count::<usize>)]
         lines: usize,
         /// Estimates per line.
-        #[arg(long, default_value_t = 256)]
+        #[arg(long, default_value_t = 256, value_parser = crate::cmd::args::count::<usize>)]
         samples: usize,
         /// Mean optical depth of the lines (sets σ).
-        #[arg(long, default_value_t = 2.0)]
+        #[arg(long, default_value_t = 2.0, value_parser = crate::cmd::args::positive::<f64>)]
         depth: f64,
     },
     /// Rendering efficiency of every tracker × structure on a shot (analog camera rays), and
@@ -84,27 +84,27 @@ pub enum Bench {
         /// The shot file.
         shot: PathBuf,
         /// Samples per pixel of each measured render.
-        #[arg(long, default_value_t = 16)]
+        #[arg(long, default_value_t = 16, value_parser = crate::cmd::args::count::<u32>)]
         spp: u32,
         /// Samples per pixel of the reference.
-        #[arg(long, default_value_t = 512)]
+        #[arg(long, default_value_t = 512, value_parser = crate::cmd::args::count::<u32>)]
         reference_spp: u32,
         /// Image width (the height keeps the shot's aspect).
-        #[arg(long, default_value_t = 96)]
+        #[arg(long, default_value_t = 96, value_parser = crate::cmd::args::count::<u32>)]
         width: u32,
     },
     /// Hero wavelengths N = 1, 4 and 8 at equal samples: time (against N = 1), RMSE and
     /// colour RMSE against a high-sample reference (whose own noise is printed), in one run.
     Wavelengths {
         shot: PathBuf,
-        #[arg(long, default_value_t = 16)]
+        #[arg(long, default_value_t = 16, value_parser = crate::cmd::args::count::<u32>)]
         spp: u32,
-        #[arg(long, default_value_t = 512)]
+        #[arg(long, default_value_t = 512, value_parser = crate::cmd::args::count::<u32>)]
         reference_spp: u32,
-        #[arg(long, default_value_t = 160)]
+        #[arg(long, default_value_t = 160, value_parser = crate::cmd::args::count::<u32>)]
         width: u32,
         /// Repetitions of each timing; the fastest is kept.
-        #[arg(long, default_value_t = 3)]
+        #[arg(long, default_value_t = 3, value_parser = crate::cmd::args::count::<u32>)]
         repeat: u32,
     },
     /// Emission estimators at equal time on an emissive shot: collision gathering with
@@ -135,11 +135,11 @@ pub enum Bench {
     /// Gains and seeds as for `emission`.
     Chromatic {
         shot: PathBuf,
-        #[arg(long, default_value_t = 4.0)]
+        #[arg(long, default_value_t = 4.0, value_parser = crate::cmd::args::positive::<f64>)]
         seconds: f64,
-        #[arg(long, default_value_t = 512)]
+        #[arg(long, default_value_t = 512, value_parser = crate::cmd::args::count::<u32>)]
         reference_spp: u32,
-        #[arg(long, default_value_t = 160)]
+        #[arg(long, default_value_t = 160, value_parser = crate::cmd::args::count::<u32>)]
         width: u32,
     },
     /// How rendering cost grows with resolution: the shot's volume resampled to ½×, 1×, 2×
@@ -147,9 +147,9 @@ pub enum Bench {
     Resolution {
         /// The shot file (a .vdb volume).
         shot: PathBuf,
-        #[arg(long, default_value_t = 8)]
+        #[arg(long, default_value_t = 8, value_parser = crate::cmd::args::count::<u32>)]
         spp: u32,
-        #[arg(long, default_value_t = 96)]
+        #[arg(long, default_value_t = 96, value_parser = crate::cmd::args::count::<u32>)]
         width: u32,
     },
     /// plume against Mitsuba 3 (scalar_rgb, volpath) on the same non-emissive shot:
@@ -161,15 +161,15 @@ pub enum Bench {
         /// Where the exported grid, scene and Mitsuba's images go.
         #[arg(long, default_value = "out/mitsuba")]
         out: PathBuf,
-        #[arg(long, default_value_t = 320)]
+        #[arg(long, default_value_t = 320, value_parser = crate::cmd::args::count::<u32>)]
         width: u32,
         /// plume's samples per pixel.
-        #[arg(long, default_value_t = 16)]
+        #[arg(long, default_value_t = 16, value_parser = crate::cmd::args::count::<u32>)]
         spp: u32,
-        #[arg(long, default_value_t = 1024)]
+        #[arg(long, default_value_t = 1024, value_parser = crate::cmd::args::count::<u32>)]
         reference_spp: u32,
         /// Mitsuba's samples per pixel.
-        #[arg(long, default_value_t = 16)]
+        #[arg(long, default_value_t = 16, value_parser = crate::cmd::args::count::<u32>)]
         mitsuba_spp: u32,
         #[arg(long, default_value = "python3")]
         python: String,
@@ -186,15 +186,15 @@ pub enum Bench {
         /// Frames to measure (the shot's volume file is replaced by each).
         #[arg(required = true)]
         frames: Vec<PathBuf>,
-        #[arg(long, default_value_t = 16)]
+        #[arg(long, default_value_t = 16, value_parser = crate::cmd::args::count::<u32>)]
         spp: u32,
         /// Static sub-frame states averaged into the ground truth.
-        #[arg(long, default_value_t = 32)]
+        #[arg(long, default_value_t = 32, value_parser = crate::cmd::args::count::<u32>)]
         truth_states: u32,
         /// Samples per pixel of the ground truth, over all its states.
-        #[arg(long, default_value_t = 1024)]
+        #[arg(long, default_value_t = 1024, value_parser = crate::cmd::args::count::<u32>)]
         truth_spp: u32,
-        #[arg(long, default_value_t = 160)]
+        #[arg(long, default_value_t = 160, value_parser = crate::cmd::args::count::<u32>)]
         width: u32,
     },
     /// Temporal majorants over time bins against one bound over the whole shutter: for each
@@ -206,9 +206,9 @@ pub enum Bench {
         #[arg(required = true)]
         frames: Vec<PathBuf>,
         /// Bin counts to compare (1: one bound over the shutter).
-        #[arg(long, value_delimiter = ',', default_value = "1,2,4,8")]
+        #[arg(long, value_delimiter = ',', default_value = "1,2,4,8", value_parser = crate::cmd::args::count::<u32>)]
         bins: Vec<u32>,
-        #[arg(long, default_value_t = 20000)]
+        #[arg(long, default_value_t = 20000, value_parser = crate::cmd::args::count::<u32>)]
         rays: u32,
     },
     /// Majorant overhead, intervals per ray and build time of every majorant structure,
@@ -222,24 +222,24 @@ pub struct StructuresArgs {
     #[arg(required = true)]
     files: Vec<PathBuf>,
     /// Random lines per frame.
-    #[arg(long, default_value_t = 4000)]
+    #[arg(long, default_value_t = 4000, value_parser = crate::cmd::args::count::<usize>)]
     lines: usize,
     /// Lookup the bounds must hold for.
     #[arg(long, default_value = "trilinear")]
     lookup: String,
     /// Smallest kd-tree leaf edges to compare (cells).
-    #[arg(long, value_delimiter = ',', default_value = "1,2,4,8")]
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4,8", value_parser = crate::cmd::args::count::<i32>)]
     kd_min_leaf: Vec<i32>,
     /// kd-tree σ values (collisions per cell length per density unit) to compare;
     /// 0 = auto (`--peak-collisions` / peak density).
-    #[arg(long, value_delimiter = ',', default_value = "0")]
+    #[arg(long, value_delimiter = ',', default_value = "0", value_parser = crate::cmd::args::non_negative::<f32>)]
     kd_sigma: Vec<f32>,
     /// Expected collisions per voxel at the peak density that the cost model prices every
     /// row at and the auto σ builds for (the kd-tree's default).
-    #[arg(long, default_value_t = volume_core::walk::DEFAULT_PEAK_COLLISIONS)]
+    #[arg(long, default_value_t = volume_core::walk::DEFAULT_PEAK_COLLISIONS, value_parser = crate::cmd::args::positive::<f32>)]
     peak_collisions: f32,
     /// kd-tree collision costs (relative to an interval step) to compare.
-    #[arg(long, value_delimiter = ',', default_value = "2")]
+    #[arg(long, value_delimiter = ',', default_value = "2", value_parser = crate::cmd::args::positive::<f32>)]
     kd_cost_collision: Vec<f32>,
 }
 

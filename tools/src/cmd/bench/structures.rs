@@ -13,9 +13,6 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
     use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
     use volume_core::{Lookup, Mix};
 
-    if !(a.peak_collisions.is_finite() && a.peak_collisions > 0.0) {
-        return Err("--peak-collisions must be a positive number".into());
-    }
     let lookup = match a.lookup.as_str() {
         "nearest" => Lookup::Nearest,
         "trilinear" => Lookup::Trilinear,
