@@ -946,6 +946,18 @@ impl Shot {
         if !(c.fov > 0.0 && c.fov < 180.0) {
             return bad("camera.fov must lie in (0, 180) degrees");
         }
+        for (key, v) in [
+            ("camera.eye", c.eye),
+            ("camera.look_at", c.look_at),
+            ("camera.up", c.up),
+        ] {
+            if !v.iter().all(|x| x.is_finite()) {
+                return bad(&format!("{key} must be three finite numbers"));
+            }
+        }
+        if !shot.output.exposure.is_finite() {
+            return bad("output.exposure must be a finite number of stops");
+        }
         if let Some([x0, y0, x1, y1]) = c.crop {
             if !(x0 < x1 && x1 <= c.width && y0 < y1 && y1 <= c.height) {
                 return bad(
@@ -989,6 +1001,9 @@ impl Shot {
         if let Some(s) = &shot.sun {
             if !(s.intensity.is_finite() && s.intensity >= 0.0 && s.temperature > 0.0) {
                 return bad("sun.intensity must be ≥ 0 and sun.temperature > 0");
+            }
+            if !s.direction.iter().all(|x| x.is_finite()) {
+                return bad("sun.direction must be three finite numbers");
             }
             if !(0.0..=90.0).contains(&s.angular_radius) {
                 return bad("sun.angular_radius must lie in [0, 90] degrees");

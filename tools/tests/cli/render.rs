@@ -993,6 +993,19 @@ fn settings_are_overridden_from_the_command_line_and_the_shot_file_is_left_as_it
             "(with --set medium.g): line 7, column 1: medium.g must lie in (−1, 1)",
         ),
         (["--set", "render.sp=2"], "unknown field `sp`"),
+        // NaN is valid TOML; no vector or exposure may hold one.
+        (
+            ["--set", "camera.eye=[nan, 0, 1]"],
+            "camera.eye must be three finite numbers",
+        ),
+        (
+            ["--set", "sun.direction=[0, inf, 1]"],
+            "sun.direction must be three finite numbers",
+        ),
+        (
+            ["--set", "output.exposure=nan"],
+            "output.exposure must be a finite number of stops",
+        ),
         (
             ["--set", "light.3.intensity=1"],
             "--set light.3.intensity: light has 1 entries, no entry 3",
