@@ -363,6 +363,46 @@ fn crop_override(arg: &str) -> Result<plume_cli::overrides::Override, String> {
     plume_cli::overrides::Override::parse(&format!("camera.crop=[{}]", n.join(",")))
 }
 
+/// Refuses an output whose name says another image format than the one written to it (an
+/// EXR in `beauty.png`, a PNG preview in `beauty.exr`), before anything renders.
+fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
+    const IMAGES: [&str; 8] = ["exr", "png", "jpg", "jpeg", "tif", "tiff", "hdr", "dpx"];
+    let outputs = [
+        (
+            Some(&shot.output.exr),
+            "exr",
+            a.output.is_some(),
+            "-o",
+            "output.exr",
+        ),
+        (
+            shot.output.png.as_ref(),
+            "png",
+            a.png.is_some(),
+            "--png",
+            "output.png",
+        ),
+    ];
+    for (path, want, flag, flag_name, key) in outputs {
+        let Some(path) = path else { continue };
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        if let Some(ext) = ext.filter(|e| IMAGES.contains(&e.as_str()) && e != want) {
+            let by = if flag { flag_name } else { key };
+            return Err(format!(
+                "{}: {by} {}: plume writes an {} there, but the name ends in .{ext}",
+                a.shot.display(),
+                path.display(),
+                want.to_uppercase()
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
 fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     let sets: Vec<_> = a.set.iter().chain(&a.crop).cloned().collect();
     let mut shot = Shot::load_with(&a.shot, &sets)?;
@@ -386,6 +426,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     if let Some(st) = &a.structure {
         shot.volume.structure = st.clone();
     }
+    check_image_names(&shot, a)?;
     let Some(range) = &a.frames else {
         return render_shot(a, &shot, a.stats_json.as_deref());
     };

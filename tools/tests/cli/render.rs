@@ -607,6 +607,9 @@ fn render_options_override_the_shot_and_report_figures() {
         vec!["--threads", "0"],
         vec!["--spp", "0"],
         vec!["--time-limit", "1", "--spp", "2"],
+        // An output named for another format than the one written there.
+        vec!["-o", "beauty.png"],
+        vec!["--png", "preview.exr"],
     ] {
         let mut args = vec!["render", s];
         args.extend(bad.iter().copied());
