@@ -16,6 +16,44 @@ pub enum ColorSpace {
     AcesCg,
 }
 
+/// The EXR's lossless compression: ZIP (zlib over blocks of 16 lines' worth, OpenEXR's
+/// `ZIP_COMPRESSION`, what most renderers write by default), PIZ (wavelet and Huffman, often
+/// smaller on noisy renders), RLE (fast, small only on flat areas) or none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ExrCompression {
+    #[default]
+    Zip,
+    Piz,
+    Rle,
+    None,
+}
+
+impl ExrCompression {
+    /// The names a shot gives: `zip`, `piz`, `rle`, `none`.
+    pub const NAMES: [&'static str; 4] = ["zip", "piz", "rle", "none"];
+
+    /// The compression named `name` (one of [`Self::NAMES`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "zip" => Some(Self::Zip),
+            "piz" => Some(Self::Piz),
+            "rle" => Some(Self::Rle),
+            "none" => Some(Self::None),
+            _ => None,
+        }
+    }
+
+    fn exr(self) -> exr::prelude::Compression {
+        use exr::prelude::Compression;
+        match self {
+            Self::Zip => Compression::ZIP16,
+            Self::Piz => Compression::PIZ,
+            Self::Rle => Compression::RLE,
+            Self::None => Compression::Uncompressed,
+        }
+    }
+}
+
 /// Accumulated samples of a `width × height` image: the whole frame, or a window of it
 /// (a crop) at `origin` in a frame of `full` pixels.
 #[derive(Debug, Clone)]
@@ -41,6 +79,8 @@ pub struct Film {
     pub lookups: Vec<f64>,
     /// The EXR's colour space.
     pub colorspace: ColorSpace,
+    /// The EXR's compression.
+    pub compression: ExrCompression,
     /// The camera that rendered it: the EXR carries its `worldToCamera` and `worldToNDC`.
     pub camera: Option<crate::camera::Camera>,
 }
@@ -68,6 +108,7 @@ impl Film {
             y_squared: vec![0.0; n],
             lookups: vec![0.0; n],
             colorspace: ColorSpace::LinearSrgb,
+            compression: ExrCompression::default(),
             camera: None,
         }
     }
@@ -206,6 +247,7 @@ impl Film {
         // the same film always writes the same bytes (with `Unspecified` they land in the
         // order the threads finish them).
         let encoding = Encoding {
+            compression: self.compression.exr(),
             line_order: LineOrder::Increasing,
             ..Encoding::FAST_LOSSLESS
         };
@@ -350,6 +392,28 @@ mod tests {
         assert_eq!(software.map(|t| t.to_string()), Some(SOFTWARE.to_string()));
         // Nothing but the two images is left in the directory.
         assert_eq!(std::fs::read_dir(&d).expect("dir").count(), 2);
+    }
+
+    /// Every compression is lossless: the pixels read back are the film's, bit for bit, and
+    /// the header names the compression; ZIP (the default) writes fewer bytes than RLE.
+    #[test]
+    fn every_compression_reads_back_the_same_pixels() {
+        let d = scratch("compression");
+        let mut f = gradient_film();
+        let mut sizes = Vec::new();
+        for name in ExrCompression::NAMES {
+            f.compression = ExrCompression::from_name(name).expect("a name");
+            let p = d.join(format!("{name}.exr"));
+            f.write_exr(&p).expect("write");
+            let (_, _, px) = read_rgb(&p).expect("read back");
+            assert!((0..px.len()).all(|i| px[i] == f.rgb(i)), "{name}");
+            let meta = exr::meta::MetaData::read_from_file(&p, false).expect("meta");
+            assert_eq!(meta.headers[0].compression, f.compression.exr(), "{name}");
+            sizes.push(std::fs::metadata(&p).expect("size").len());
+        }
+        assert!(sizes[0] < sizes[2] && sizes[2] < sizes[3], "{sizes:?}");
+        assert_eq!(ExrCompression::default(), ExrCompression::Zip);
+        assert_eq!(ExrCompression::from_name("dwaa"), None);
     }
 
     #[test]

@@ -116,6 +116,7 @@
 //! png = "smoke.png"
 //! exposure = 0.0
 //! colorspace = "srgb" # of the EXR: srgb (linear Rec.709) or acescg; the PNG is always sRGB
+//! compression = "zip" # of the EXR: zip, piz, rle or none (all lossless)
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -698,6 +699,13 @@ pub struct OutputSection {
     /// The EXR's colour space: `srgb` (linear Rec.709) or `acescg`.
     #[serde(default = "default_colorspace")]
     pub colorspace: String,
+    /// The EXR's compression: `zip`, `piz`, `rle` or `none`.
+    #[serde(default = "default_compression")]
+    pub compression: String,
+}
+
+fn default_compression() -> String {
+    "zip".into()
 }
 
 fn default_colorspace() -> String {
@@ -988,6 +996,9 @@ impl Shot {
             && c.shutter[0] <= c.shutter[1])
         {
             return bad("camera.shutter must be [open, close] with open ≤ close, within ±1 frame");
+        }
+        if integrator::film::ExrCompression::from_name(&shot.output.compression).is_none() {
+            return bad("output.compression must be zip, piz, rle or none");
         }
         if !["srgb", "acescg"].contains(&shot.output.colorspace.as_str()) {
             return bad("output.colorspace must be srgb or acescg");

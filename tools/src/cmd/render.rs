@@ -914,6 +914,8 @@ fn render_shot(
                 .map_err(|e| format!("{}: cannot create directory: {e}", dir.display()))?;
         }
     }
+    film.compression =
+        integrator::film::ExrCompression::from_name(&shot.output.compression).unwrap_or_default();
     if shot.output.colorspace == "acescg" {
         film.colorspace = integrator::film::ColorSpace::AcesCg;
     }

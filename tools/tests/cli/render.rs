@@ -1010,6 +1010,10 @@ fn settings_are_overridden_from_the_command_line_and_the_shot_file_is_left_as_it
             "output.exposure must be a finite number of stops",
         ),
         (
+            ["--set", "output.compression=dwaa"],
+            "output.compression must be zip, piz, rle or none",
+        ),
+        (
             ["--set", "light.3.intensity=1"],
             "--set light.3.intensity: light has 1 entries, no entry 3",
         ),
@@ -1088,6 +1092,11 @@ fn exr_windows(path: &std::path::Path) -> (String, String) {
     };
     assert!(text.contains("software (type string): \"plume "), "{text}");
     assert!(!text.contains("plinear"), "{text}");
+    // ZIP unless the shot says otherwise.
+    assert_eq!(
+        field("compression (type compression):"),
+        "zip, multi-scanline blocks"
+    );
     // The camera's worldToNDC (as OpenEXR prints it: four rows in parentheses) takes the
     // shot's look_at point to the middle of the display window, whatever the crop.
     let m: Vec<f64> = text
