@@ -81,6 +81,9 @@ pub struct Film {
     pub colorspace: ColorSpace,
     /// The EXR's compression.
     pub compression: ExrCompression,
+    /// The EXR's colour, alpha and emission channels in half floats (16 bits) instead of
+    /// full (32); the statistics AOVs stay full.
+    pub half: bool,
     /// The camera that rendered it: the EXR carries its `worldToCamera` and `worldToNDC`.
     pub camera: Option<crate::camera::Camera>,
 }
@@ -109,6 +112,7 @@ impl Film {
             lookups: vec![0.0; n],
             colorspace: ColorSpace::LinearSrgb,
             compression: ExrCompression::default(),
+            half: false,
             camera: None,
         }
     }
@@ -213,15 +217,30 @@ impl Film {
             quantize_linearly: false,
             ..AnyChannel::new(name, FlatSamples::F32(v))
         };
+        // The picture's channels (colour, alpha, emission) in half floats when asked; the
+        // statistics AOVs always in full floats (a half's integers stop at 2048 samples).
+        let picture = |name: &str, v: Vec<f32>| {
+            if self.half {
+                AnyChannel {
+                    quantize_linearly: false,
+                    ..AnyChannel::new(
+                        name,
+                        FlatSamples::F16(v.into_iter().map(f16::from_f32).collect()),
+                    )
+                }
+            } else {
+                chan(name, v)
+            }
+        };
         let pick = |src: &[[f32; 3]], c: usize| src.iter().map(|p| p[c]).collect::<Vec<f32>>();
         let channels = AnyChannels::sort(SmallVec::from_vec(vec![
-            chan("R", pick(&rgb, 0)),
-            chan("G", pick(&rgb, 1)),
-            chan("B", pick(&rgb, 2)),
-            chan("A", (0..n).map(|i| self.alpha(i)).collect()),
-            chan("emission.R", pick(&em, 0)),
-            chan("emission.G", pick(&em, 1)),
-            chan("emission.B", pick(&em, 2)),
+            picture("R", pick(&rgb, 0)),
+            picture("G", pick(&rgb, 1)),
+            picture("B", pick(&rgb, 2)),
+            picture("A", (0..n).map(|i| self.alpha(i)).collect()),
+            picture("emission.R", pick(&em, 0)),
+            picture("emission.G", pick(&em, 1)),
+            picture("emission.B", pick(&em, 2)),
             chan("samples", self.samples.iter().map(|&s| s as f32).collect()),
             chan(
                 "variance",
@@ -414,6 +433,46 @@ mod tests {
         assert!(sizes[0] < sizes[2] && sizes[2] < sizes[3], "{sizes:?}");
         assert_eq!(ExrCompression::default(), ExrCompression::Zip);
         assert_eq!(ExrCompression::from_name("dwaa"), None);
+    }
+
+    /// Half floats: the picture's channels are 16-bit, within a half's rounding (2⁻¹¹
+    /// relative) of the film, and the statistics AOVs stay 32-bit and exact.
+    #[test]
+    fn half_floats_hold_the_picture_and_leave_the_statistics_full() {
+        let d = scratch("half");
+        let mut f = gradient_film();
+        f.half = true;
+        let p = d.join("half.exr");
+        f.write_exr(&p).expect("write");
+        let (_, _, px) = read_rgb(&p).expect("read back");
+        for (i, got) in px.iter().enumerate() {
+            for (g, want) in got.iter().zip(f.rgb(i)) {
+                assert!(
+                    (g - want).abs() <= want.abs() * 4.9e-4 + 1e-7,
+                    "{i}: {g} against {want}"
+                );
+            }
+        }
+        let meta = exr::meta::MetaData::read_from_file(&p, false).expect("meta");
+        for c in &meta.headers[0].channels.list {
+            let half = !["samples", "variance", "lookups"].contains(&c.name.to_string().as_str());
+            let want = if half {
+                exr::meta::attribute::SampleType::F16
+            } else {
+                exr::meta::attribute::SampleType::F32
+            };
+            assert_eq!(c.sample_type, want, "{}", c.name);
+        }
+        let full = d.join("full.exr");
+        f.half = false;
+        f.write_exr(&full).expect("write");
+        let size = |p: &Path| std::fs::metadata(p).expect("size").len();
+        assert!(
+            size(&p) < size(&full),
+            "{} against {}",
+            size(&p),
+            size(&full)
+        );
     }
 
     #[test]

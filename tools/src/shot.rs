@@ -117,6 +117,7 @@
 //! exposure = 0.0
 //! colorspace = "srgb" # of the EXR: srgb (linear Rec.709) or acescg; the PNG is always sRGB
 //! compression = "zip" # of the EXR: zip, piz, rle or none (all lossless)
+//! half = false        # the EXR's colour, alpha and emission in 16-bit floats (AOVs stay 32)
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -702,6 +703,9 @@ pub struct OutputSection {
     /// The EXR's compression: `zip`, `piz`, `rle` or `none`.
     #[serde(default = "default_compression")]
     pub compression: String,
+    /// The EXR's colour, alpha and emission channels in half floats.
+    #[serde(default)]
+    pub half: bool,
 }
 
 fn default_compression() -> String {

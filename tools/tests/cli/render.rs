@@ -1076,6 +1076,69 @@ fn auto_settings_pick_fnee_and_forced_camera_rays_for_a_shot_that_emits() {
     assert_eq!(png("out.png"), png("explicit.png"), "auto vs explicit");
 }
 
+/// `output.half` and `output.compression` as OpenEXR's own `exrheader` reads them: the
+/// picture's channels in 16 bits, the statistics AOVs in 32, PIZ; the same render in full
+/// floats matches it within a half's rounding.
+#[test]
+fn half_float_output_is_what_openexr_reads() {
+    let dir = tmp("half");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    let out = |n: &str| dir.join(n).display().to_string();
+    for (name, sets) in [
+        ("half.exr", ["output.half=true", "output.compression=piz"]),
+        ("full.exr", ["output.half=false", "output.compression=zip"]),
+    ] {
+        let r = plume(&[
+            "render",
+            s,
+            "-o",
+            &out(name),
+            "--spp",
+            "2",
+            "--set",
+            sets[0],
+            "--set",
+            sets[1],
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    let header = std::process::Command::new("exrheader")
+        .arg(dir.join("half.exr"))
+        .output()
+        .expect("exrheader runs (Debian's openexr; scripts/setup.sh installs it)");
+    let text = String::from_utf8_lossy(&header.stdout);
+    for c in ["R", "G", "B", "A", "emission.R"] {
+        assert!(
+            text.contains(&format!("    {c}, 16-bit floating-point")),
+            "{c}: {text}"
+        );
+    }
+    for c in ["samples", "variance", "lookups"] {
+        assert!(
+            text.contains(&format!("    {c}, 32-bit floating-point")),
+            "{c}: {text}"
+        );
+    }
+    assert!(
+        text.contains("compression (type compression): piz"),
+        "{text}"
+    );
+    let (half, full) = (
+        exr_channels(&dir.join("half.exr")),
+        exr_channels(&dir.join("full.exr")),
+    );
+    for c in ["R", "G", "B", "A"] {
+        for (h, f) in half[c].iter().zip(&full[c]) {
+            assert!(
+                (h - f).abs() <= f.abs() * 4.9e-4 + 1e-7,
+                "{c}: {h} against {f}"
+            );
+        }
+    }
+    assert_eq!(half["samples"], full["samples"]);
+}
+
 /// The data and display windows of an EXR as OpenEXR's own `exrheader` prints them.
 fn exr_windows(path: &std::path::Path) -> (String, String) {
     let out = std::process::Command::new("exrheader")
