@@ -84,6 +84,9 @@ pub struct Film {
     /// The EXR's colour, alpha and emission channels in half floats (16 bits) instead of
     /// full (32); the statistics AOVs stay full.
     pub half: bool,
+    /// What the film was rendered with (a shot file's text), written as the EXR's string
+    /// attribute `plume/shot` (UTF-8) so that a frame says how it was made.
+    pub settings: Option<String>,
     /// The camera that rendered it: the EXR carries its `worldToCamera` and `worldToNDC`.
     pub camera: Option<crate::camera::Camera>,
 }
@@ -113,6 +116,7 @@ impl Film {
             colorspace: ColorSpace::LinearSrgb,
             compression: ExrCompression::default(),
             half: false,
+            settings: None,
             camera: None,
         }
     }
@@ -255,6 +259,14 @@ impl Film {
         ]));
         let mut attributes = LayerAttributes::named("plume");
         attributes.software_name = Some(Text::from(SOFTWARE));
+        if let Some(settings) = &self.settings {
+            // One attribute only: the crate keeps these in a hash map, whose order would
+            // change the file's bytes from one run to the next.
+            attributes.other.insert(
+                Text::from("plume/shot"),
+                AttributeValue::Text(Text::from_slice_unchecked(settings.as_bytes())),
+            );
+        }
         attributes.layer_position = Vec2(self.origin[0] as i32, self.origin[1] as i32);
         if let Some(c) = &self.camera {
             // OpenEXR's standard camera attributes (M44f, row vectors), which compositors

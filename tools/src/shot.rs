@@ -123,10 +123,10 @@
 use std::path::{Path, PathBuf};
 
 use integrator::render::Coefficient;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// A shot file's contents.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Shot {
     pub volume: VolumeSection,
@@ -149,10 +149,68 @@ pub struct Shot {
     pub output: OutputSection,
 }
 
+impl Shot {
+    /// The settings a film was rendered with, as a shot file: every section and key as
+    /// rendered (after `--set` and the command's flags), input files by absolute path, and
+    /// without `output.exr` and `output.png`, so that the same render written to two places
+    /// writes the same EXR bytes. The EXR carries it as the string attribute `plume/shot`;
+    /// given an `output.exr`, it renders the same image again.
+    pub fn rendered_settings(&self) -> String {
+        // Input files by absolute path: the text then renders the same from anywhere.
+        let mut shot = self.clone();
+        let absolute = |p: &mut PathBuf| {
+            if let Ok(a) = std::fs::canonicalize(&*p) {
+                *p = a;
+            }
+        };
+        absolute(&mut shot.volume.file);
+        shot.instances
+            .iter_mut()
+            .for_each(|i| absolute(&mut i.file));
+        if let Some(m) = shot.environment.map.as_mut() {
+            absolute(m);
+        }
+        let mut table = match toml::Table::try_from(&shot) {
+            Ok(t) => t,
+            Err(e) => return format!("# the settings could not be written: {e}\n"),
+        };
+        if let Some(toml::Value::Table(out)) = table.get_mut("output") {
+            out.remove("exr");
+            out.remove("png");
+        }
+        // No `instance = []` or `light = []` for a shot that has none.
+        table.retain(|_, v| !matches!(v, toml::Value::Array(a) if a.is_empty()));
+        for (_, v) in table.iter_mut() {
+            shortest_floats(v);
+        }
+        toml::to_string(&table)
+            .unwrap_or_else(|e| format!("# the settings could not be written: {e}\n"))
+    }
+}
+
+/// Writes every float of `v` that is exactly an `f32` (the shot's f32 keys, widened by the
+/// serializer) as the shortest decimal that reads back as that `f32`: `0.03`, not
+/// `0.029999999329447746`. An f64 value keeps its digits.
+fn shortest_floats(v: &mut toml::Value) {
+    match v {
+        toml::Value::Float(x) => {
+            let single = *x as f32;
+            if f64::from(single) == *x {
+                if let Ok(short) = single.to_string().parse::<f64>() {
+                    *x = short;
+                }
+            }
+        }
+        toml::Value::Array(a) => a.iter_mut().for_each(shortest_floats),
+        toml::Value::Table(t) => t.iter_mut().for_each(|(_, v)| shortest_floats(v)),
+        _ => {}
+    }
+}
+
 /// Eulerian motion blur \[KK07\]: each path looks the density up where the velocity grid says
 /// it was at the path's shutter time. Velocity is in voxels (of its grid) per simulation time
 /// unit; `time_per_frame` converts (Mantaflow's default, 0.1 · 25 / 24 at 24 fps).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MotionBlurSection {
     #[serde(default = "default_motion_mode")]
@@ -184,7 +242,7 @@ fn default_time_per_frame() -> f64 {
 }
 
 /// A point (radius 0) or spherical light.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LightSection {
     pub position: [f64; 3],
@@ -205,7 +263,7 @@ fn default_light_temperature() -> f32 {
 /// 0.01). `model = "physical"` is pbrt-v4's: weighted by the absorption coefficient, the
 /// temperature from the temperature grid, `(value − temperature_offset) · temperature_scale`
 /// kelvin, nothing at or below `temperature_cutoff`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct EmissionSection {
     #[serde(default = "default_emission_model")]
@@ -281,7 +339,7 @@ fn default_sampling_rate() -> f32 {
 }
 
 /// A volume instance: `[volume]`, and any further `[[instance]]` tables, which may overlap.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct VolumeSection {
     pub file: PathBuf,
@@ -315,7 +373,7 @@ pub struct VolumeSection {
 }
 
 /// A uniform or per-axis scale.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum ScaleValue {
     Uniform(f64),
@@ -370,7 +428,7 @@ fn default_structure() -> String {
     "kdtree".into()
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MediumSection {
     /// Extinction per world unit per density unit; with `albedo`. Or give `sigma_a` and
@@ -398,7 +456,7 @@ fn default_smoke_density() -> f32 {
 
 /// A quantity over wavelength: a number, an RGB triple (linear Rec.709, upsampled to a smooth
 /// spectrum), or a table `{ nm = [...], value = [...] }`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum SpectrumValue {
     Scalar(f32),
@@ -406,7 +464,7 @@ pub enum SpectrumValue {
     Table(SpectrumTable),
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SpectrumTable {
     pub nm: Vec<f32>,
@@ -471,7 +529,7 @@ fn default_albedo() -> f32 {
     0.9
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraSection {
     pub eye: [f64; 3],
@@ -513,7 +571,7 @@ fn default_fov() -> f64 {
     40.0
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RenderSection {
     #[serde(default = "default_spp")]
@@ -644,7 +702,7 @@ impl Default for RenderSection {
     }
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct EnvironmentSection {
     #[serde(default = "default_env")]
@@ -674,7 +732,7 @@ impl Default for EnvironmentSection {
     }
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SunSection {
     pub direction: [f64; 3],
@@ -690,7 +748,7 @@ fn default_temperature() -> f32 {
     5800.0
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSection {
     pub exr: PathBuf,

@@ -917,6 +917,7 @@ fn render_shot(
     film.compression =
         integrator::film::ExrCompression::from_name(&shot.output.compression).unwrap_or_default();
     film.half = shot.output.half;
+    film.settings = Some(shot.rendered_settings());
     if shot.output.colorspace == "acescg" {
         film.colorspace = integrator::film::ColorSpace::AcesCg;
     }

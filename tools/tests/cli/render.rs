@@ -1139,6 +1139,62 @@ fn half_float_output_is_what_openexr_reads() {
     assert_eq!(half["samples"], full["samples"]);
 }
 
+/// The EXR says how it was rendered: its `plume/shot` attribute holds the settings after
+/// `--set` and the flags, and given an output path it renders the same pixels again, from
+/// another folder (its input files are absolute).
+#[test]
+fn the_exr_carries_the_settings_that_render_it_again() {
+    let dir = tmp("settings");
+    let s = smoke_shot(&dir, "");
+    let first = dir.join("first.exr");
+    let r = plume(&[
+        "render",
+        s.to_str().expect("utf-8"),
+        "-o",
+        first.to_str().expect("utf-8"),
+        "--spp",
+        "3",
+        "--seed",
+        "11",
+        "--set",
+        "medium.g=0.5",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let meta = exr::meta::MetaData::read_from_file(&first, false).expect("meta");
+    let attr = meta.headers[0]
+        .own_attributes
+        .other
+        .get(&exr::prelude::Text::from("plume/shot"))
+        .expect("a plume/shot attribute");
+    let exr::meta::attribute::AttributeValue::Text(text) = attr else {
+        panic!("plume/shot is not a string: {attr:?}");
+    };
+    let text = String::from_utf8(text.bytes().to_vec()).expect("utf-8");
+    let mut table: toml::Table = text.parse().unwrap_or_else(|e| panic!("{e}: {text}"));
+    let render = table["render"].as_table().expect("[render]");
+    assert_eq!(render["spp"].as_integer(), Some(3), "{text}");
+    assert_eq!(render["seed"].as_integer(), Some(11), "{text}");
+    assert_eq!(table["medium"]["g"].as_float(), Some(0.5), "{text}");
+    assert!(!text.contains("first.exr"), "{text}");
+    // Written as a shot in another folder, with an output, it renders the same image.
+    let again = dir.join("elsewhere");
+    std::fs::create_dir_all(&again).expect("dir");
+    let output = table["output"].as_table_mut().expect("[output]");
+    output.insert("exr".into(), toml::Value::String("again.exr".into()));
+    std::fs::write(
+        again.join("shot.toml"),
+        toml::to_string(&table).expect("toml"),
+    )
+    .expect("write");
+    let r = plume(&["render", again.join("shot.toml").to_str().expect("utf-8")]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (a, b) = (exr_channels(&first), exr_channels(&again.join("again.exr")));
+    assert!(
+        a["R"] == b["R"] && a["A"] == b["A"],
+        "the settings rendered another image"
+    );
+}
+
 /// The data and display windows of an EXR as OpenEXR's own `exrheader` prints them.
 fn exr_windows(path: &std::path::Path) -> (String, String) {
     let out = std::process::Command::new("exrheader")
