@@ -16,9 +16,10 @@ pub enum ColorSpace {
     AcesCg,
 }
 
-/// The EXR's lossless compression: ZIP (zlib over blocks of 16 lines' worth, OpenEXR's
-/// `ZIP_COMPRESSION`, what most renderers write by default), PIZ (wavelet and Huffman, often
-/// smaller on noisy renders), RLE (fast, small only on flat areas) or none.
+/// The EXR's lossless compression, applied to each 64 × 64 tile: ZIP (zlib, OpenEXR's
+/// `ZIP_COMPRESSION`), PIZ (wavelet and Huffman, which wins on half-float photographs but
+/// not on these renders' noisy float channels), RLE (fast, small only on flat areas) or
+/// none. BENCHMARKS.md ("EXR compression") measures their sizes and costs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ExrCompression {
     #[default]
