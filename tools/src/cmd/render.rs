@@ -370,20 +370,20 @@ fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
     let outputs = [
         (
             Some(&shot.output.exr),
-            "exr",
+            ("exr", "an EXR"),
             a.output.is_some(),
             "-o",
             "output.exr",
         ),
         (
             shot.output.png.as_ref(),
-            "png",
+            ("png", "a PNG"),
             a.png.is_some(),
             "--png",
             "output.png",
         ),
     ];
-    for (path, want, flag, flag_name, key) in outputs {
+    for (path, (want, written), flag, flag_name, key) in outputs {
         let Some(path) = path else { continue };
         let ext = path
             .extension()
@@ -392,10 +392,9 @@ fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
         if let Some(ext) = ext.filter(|e| IMAGES.contains(&e.as_str()) && e != want) {
             let by = if flag { flag_name } else { key };
             return Err(format!(
-                "{}: {by} {}: plume writes an {} there, but the name ends in .{ext}",
+                "{}: {by} {}: plume writes {written} there, but the name ends in .{ext}",
                 a.shot.display(),
                 path.display(),
-                want.to_uppercase()
             )
             .into());
         }
