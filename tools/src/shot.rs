@@ -1239,3 +1239,28 @@ impl Shot {
         Ok(shot)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::shortest_floats;
+
+    /// An f32 key widened by the serializer is written as its shortest decimal; an f64
+    /// keeps every digit, even one an f32 would round.
+    #[test]
+    fn floats_are_written_in_their_shortest_form() {
+        let mut v = toml::Value::Array(vec![
+            toml::Value::Float(f64::from(0.03f32)),
+            toml::Value::Float(1.48),
+            toml::Value::Float(0.1 * 25.0 / 24.0),
+            toml::Value::Float(f64::from(150.0f32)),
+        ]);
+        shortest_floats(&mut v);
+        let got: Vec<f64> = v
+            .as_array()
+            .expect("array")
+            .iter()
+            .map(|x| x.as_float().expect("float"))
+            .collect();
+        assert_eq!(got, vec![0.03, 1.48, 0.1 * 25.0 / 24.0, 150.0]);
+    }
+}
