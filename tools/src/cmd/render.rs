@@ -1,6 +1,6 @@
 //! `plume render SHOT.toml`: render a volume to EXR (+ PNG preview) with a summary line.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -996,10 +996,23 @@ fn render_shot(
         stats.null_collisions as f64 / paths,
         if stats.wavelengths_dropped > 0 { format!(", {:.2} wavelengths dropped per 100 paths", 100.0 * stats.wavelengths_dropped as f64 / paths) } else { String::new() },
         if stats.non_finite > 0 { format!(", {} non-finite samples dropped", stats.non_finite) } else { String::new() },
-        shot.output.exr.display(),
-        shot.output.png.as_ref().map_or(String::new(), |p| format!(", {}", p.display()))
+        shown(&shot.output.exr),
+        shot.output.png.as_ref().map_or(String::new(), |p| format!(", {}", shown(p)))
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// A written file as the summary names it: its real path (symbolic links resolved, so no
+/// `shots/../..`), relative to the working directory when it lies below it; as given when
+/// it cannot be resolved.
+fn shown(path: &Path) -> String {
+    let real = std::fs::canonicalize(path);
+    let cwd = std::env::current_dir().and_then(std::fs::canonicalize);
+    match (real, cwd) {
+        (Ok(r), Ok(c)) => r.strip_prefix(&c).unwrap_or(&r).display().to_string(),
+        (Ok(r), Err(_)) => r.display().to_string(),
+        _ => path.display().to_string(),
+    }
 }
 
 /// What the summary line adds after the tracking: `, forced camera rays` under delta

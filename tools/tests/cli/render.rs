@@ -1078,7 +1078,8 @@ fn auto_settings_pick_fnee_and_forced_camera_rays_for_a_shot_that_emits() {
 
 /// `output.half` and `output.compression` as OpenEXR's own `exrheader` reads them: the
 /// picture's channels in 16 bits, the statistics AOVs in 32, PIZ; the same render in full
-/// floats matches it within a half's rounding.
+/// floats matches it within a half's rounding. And the summary line names what it wrote by
+/// its real path.
 #[test]
 fn half_float_output_is_what_openexr_reads() {
     let dir = tmp("half");
@@ -1103,6 +1104,20 @@ fn half_float_output_is_what_openexr_reads() {
         ]);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     }
+    // The summary names a written file by its real path: no `sub/..` left in it.
+    let winding = dir.join("sub").join("..").join("wound.exr");
+    let r = plume(&[
+        "render",
+        s,
+        "-o",
+        winding.to_str().expect("utf-8"),
+        "--spp",
+        "1",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let real = std::fs::canonicalize(dir.join("wound.exr")).expect("written");
+    let said = String::from_utf8_lossy(&r.stdout);
+    assert!(said.contains(&format!("→ {},", real.display())), "{said}");
     let header = std::process::Command::new("exrheader")
         .arg(dir.join("half.exr"))
         .output()
