@@ -30,10 +30,12 @@ use plume_cli::shot::{Shot, VolumeSection};
 pub struct Args {
     /// The shot file (TOML).
     pub shot: PathBuf,
-    /// The EXR to write (overrides the shot's output.exr).
+    /// The EXR to write (overrides the shot's output.exr); a shot with a PNG preview then
+    /// writes it beside the EXR, with the same name ending in .png.
     #[arg(short = 'o', long = "output", value_name = "OUT.exr")]
     pub output: Option<PathBuf>,
-    /// The PNG preview to write (overrides the shot's output.png).
+    /// The PNG preview to write (overrides the shot's output.png, and the PNG beside the
+    /// EXR that `-o` implies).
     #[arg(long, value_name = "OUT.png")]
     pub png: Option<PathBuf>,
     /// Samples per pixel (overrides the shot's).
@@ -418,6 +420,11 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     }
     if let Some(o) = &a.output {
         shot.output.exr = o.clone();
+        // The preview follows the EXR it previews: `-o shots/a.exr` writes `shots/a.png`,
+        // not the shot's own PNG, which two renders to different EXRs would both overwrite.
+        if shot.output.png.is_some() {
+            shot.output.png = Some(o.with_extension("png"));
+        }
     }
     if let Some(p) = &a.png {
         shot.output.png = Some(p.clone());

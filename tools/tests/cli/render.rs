@@ -593,6 +593,9 @@ fn render_options_override_the_shot_and_report_figures() {
     let r = plume(&["render", s, "-o", &exr("s8.exr"), "--seed", "8"]);
     assert!(r.status.success());
     assert_ne!(exr_channels(&dir.join("s8.exr"))["R"], images[0]);
+    // -o alone moves the preview beside the EXR; the shot's own PNG is not written.
+    assert!(dir.join("s8.png").exists() && !dir.join("out.png").exists());
+    assert!(String::from_utf8_lossy(&r.stdout).contains("s8.exr, "));
     // A time budget renders passes until it is spent and writes what it has.
     let r = plume(&["render", s, "-o", &exr("tl.exr"), "--time-limit", "1.0"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
