@@ -28,7 +28,7 @@ pub struct Args {
     pub set: Vec<plume_cli::overrides::Override>,
 }
 
-/// The arguments of an equal-time bench of a shot (`emission`, `adaptive`).
+/// The arguments of an equal-time bench of a shot (`emission`, `adaptive`, `chromatic`).
 #[derive(clap::Args)]
 pub struct EqualTimeArgs {
     pub shot: PathBuf,
@@ -133,15 +133,7 @@ pub enum Bench {
     /// rows are all delta tracking
     /// with N = 4; with emission, the regular-tracking rows gather it with `line_nee`.
     /// Gains and seeds as for `emission`.
-    Chromatic {
-        shot: PathBuf,
-        #[arg(long, default_value_t = 4.0, value_parser = crate::cmd::args::positive::<f64>)]
-        seconds: f64,
-        #[arg(long, default_value_t = 512, value_parser = crate::cmd::args::count::<u32>)]
-        reference_spp: u32,
-        #[arg(long, default_value_t = 160, value_parser = crate::cmd::args::count::<u32>)]
-        width: u32,
-    },
+    Chromatic(EqualTimeArgs),
     /// How rendering cost grows with resolution: the shot's volume resampled to ½×, 1×, 2×
     /// and 4×, rendered with delta tracking (kd-tree) and regular tracking (slides 41–44).
     Resolution {
@@ -457,12 +449,7 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
             repeat,
         } => render::wavelengths(shot, sets, *spp, *reference_spp, *width, (*repeat).max(1)),
         Bench::Emission(a) => render::emission(a, sets),
-        Bench::Chromatic {
-            shot,
-            seconds,
-            reference_spp,
-            width,
-        } => render::chromatic(shot, sets, *seconds, *reference_spp, *width),
+        Bench::Chromatic(a) => render::chromatic(a, sets),
         Bench::Adaptive(a) => render::adaptive(a, sets),
         Bench::Resolution { shot, spp, width } => render::resolution(shot, sets, *spp, *width),
         Bench::Motion {

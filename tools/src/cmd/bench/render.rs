@@ -500,13 +500,11 @@ pub(super) fn adaptive(
 }
 
 pub(super) fn chromatic(
-    path: &std::path::Path,
+    a: &super::EqualTimeArgs,
     sets: &[plume_cli::overrides::Override],
-    seconds: f64,
-    reference_spp: u32,
-    width: u32,
 ) -> Result<ExitCode, CmdError> {
-    let shot = load_resized(path, sets, width)?;
+    let (path, seconds, reference_spp) = (a.shot.as_path(), a.seconds, a.reference_spp);
+    let shot = load_resized(path, sets, a.width)?;
     // Analog camera rays on every row but the two forced ones, whatever the shot sets: the
     // rows differ in their tracking alone.
     let with = |tracking: &'static str, spectral: &'static str, n: u32, flight: &'static str| {
