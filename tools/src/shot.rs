@@ -818,6 +818,18 @@ fn locate_in(text: &str, table: &str, nth: usize, leaf: &str) -> Option<(usize, 
     header
 }
 
+/// What a volume file handed where a shot belongs is, by its first bytes: an OpenVDB file
+/// (the magic number 0x56444220, "VDB " little-endian) or a `.plume` asset.
+fn volume_file_kind(bytes: &[u8]) -> Option<&'static str> {
+    if bytes.starts_with(&0x5644_4220_i32.to_le_bytes()) {
+        Some("an OpenVDB file")
+    } else if bytes.starts_with(&volume_core::asset::MAGIC) {
+        Some("a .plume asset")
+    } else {
+        None
+    }
+}
+
 /// A shot file that cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ShotError {
@@ -896,7 +908,22 @@ impl Shot {
     /// lines are the edited text's (the file's own where a value was replaced in place).
     pub fn load_with(path: &Path, sets: &[crate::overrides::Override]) -> Result<Shot, ShotError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ShotError::Read(file.clone(), e))?;
+        let bytes = std::fs::read(path).map_err(|e| ShotError::Read(file.clone(), e))?;
+        if let Some(what) = volume_file_kind(&bytes) {
+            return Err(ShotError::Invalid(
+                file,
+                format!(
+                    "{what}, not a shot: plume render takes a shot file (TOML) whose \
+                     [volume] file names the volume (data/shots/smoke.toml is an example)"
+                ),
+            ));
+        }
+        let text = String::from_utf8(bytes).map_err(|_| {
+            ShotError::Parse(
+                file.clone(),
+                "not a shot file: a shot is TOML text, and this file is not UTF-8".into(),
+            )
+        })?;
         let (name, text) = if sets.is_empty() {
             (file, text)
         } else {

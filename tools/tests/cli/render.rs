@@ -225,6 +225,27 @@ fn bad_shot_files_get_clear_errors() {
     }
     let r = plume(&["render", dir.join("missing.toml").to_str().expect("utf-8")]);
     assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("missing.toml"));
+    // A volume where the shot belongs is named for what it is; other binary files are not TOML.
+    let asset = dir.join("a.plume");
+    let vdb = data().join("smoke/fluid_data_0020.vdb");
+    let r = plume(&[
+        "convert",
+        vdb.to_str().expect("utf-8"),
+        "-o",
+        asset.to_str().expect("utf-8"),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let binary = dir.join("binary.toml");
+    std::fs::write(&binary, [0xff_u8, 0xfe, 0, 1, 2]).expect("write");
+    for (file, needle) in [
+        (vdb, "fluid_data_0020.vdb: an OpenVDB file, not a shot"),
+        (asset, "a.plume: a .plume asset, not a shot"),
+        (binary, "binary.toml: not a shot file: a shot is TOML text"),
+    ] {
+        let r = plume(&["render", file.to_str().expect("utf-8")]);
+        let e = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success() && e.contains(needle), "{needle}: {e}");
+    }
 }
 
 #[test]
