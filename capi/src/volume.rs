@@ -328,7 +328,8 @@ pub unsafe extern "C" fn plume_volume_open(
 /// Which grid of a `.vdb` frame feeds each channel: a grid name, NULL for Mantaflow's
 /// default names (`density_noise`/`density`, `temperature`/`heat`, `flame_noise`/`flame`,
 /// `velocity`/`vel`; a frame's `fluid_noise_*` and `fluid_data_*` files are read together),
-/// or "" to leave the channel out.
+/// or "" to leave the channel out. A frame without a grid named here is an error
+/// (`PLUME_STATUS_IO`, naming the grid and the frame's grids); a default name may be missing.
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct PlumeGridMap {

@@ -13,10 +13,14 @@ use volume_core::{
     Lookup, NonFinitePolicy, Precision, TileInput, Volume, VolumeError, VoxelCenter,
 };
 
-/// Which VDB grid names may feed each channel, first found wins.
+/// Which VDB grid names may feed each channel, first found wins. A channel whose names are
+/// the defaults is left out of a frame that has none of them (a smoke cache has no flame);
+/// one a user named ([`GridMap::set`]) must be there.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridMap {
     pub entries: Vec<(ChannelKind, Vec<String>)>,
+    /// The channels whose grid a user named: missing from a frame, they are an error.
+    pub required: Vec<ChannelKind>,
 }
 
 impl GridMap {
@@ -30,20 +34,26 @@ impl GridMap {
                 (ChannelKind::Flame, names(&["flame_noise", "flame"])),
                 (ChannelKind::Velocity, names(&["velocity", "vel"])),
             ],
+            required: Vec::new(),
         }
     }
 
     /// Only the channels in `kinds`.
     pub fn only(mut self, kinds: &[ChannelKind]) -> GridMap {
         self.entries.retain(|(k, _)| kinds.contains(k));
+        self.required.retain(|k| kinds.contains(k));
         self
     }
 
-    /// Maps `kind` to the grid `name` alone (a user's `--grid density=smoke`).
+    /// Maps `kind` to the grid `name` alone (a user's `--grid density=smoke`), which every
+    /// frame read must then have.
     pub fn set(&mut self, kind: ChannelKind, name: &str) {
         match self.entries.iter_mut().find(|(k, _)| *k == kind) {
             Some((_, names)) => *names = vec![name.to_string()],
             None => self.entries.push((kind, vec![name.to_string()])),
+        }
+        if !self.required.contains(&kind) {
+            self.required.push(kind);
         }
     }
 }
@@ -90,6 +100,13 @@ pub enum FrameError {
     },
     #[error("{0}: none of the grids the channels map to is in the frame ({1})")]
     NoChannels(String, String),
+    #[error("{path}: no grid '{grid}' for the {channel} channel (the frame has {have})")]
+    MissingGrid {
+        path: String,
+        channel: &'static str,
+        grid: String,
+        have: String,
+    },
     #[error("{0}: {1}")]
     Volume(String, VolumeError),
     #[error("{path}: grid '{grid}' has background {background}; plume reads fog volumes, whose background is 0")]
@@ -210,7 +227,22 @@ pub fn load_frame(
                 .find(|f| f.grid_names().contains(n))
                 .map(|f| (f, n))
         });
-        let Some((file, name)) = found else { continue };
+        let Some((file, name)) = found else {
+            if settings.map.required.contains(kind) {
+                let have: Vec<&str> = files
+                    .iter()
+                    .flat_map(|f| f.grid_names())
+                    .map(String::as_str)
+                    .collect();
+                return Err(FrameError::MissingGrid {
+                    path: path.display().to_string(),
+                    channel: kind.name(),
+                    grid: names.join(", "),
+                    have: have.join(", "),
+                });
+            }
+            continue;
+        };
         let (channel, report) = match kind.components() {
             3 => build_channel(*kind, &file.read::<[f32; 3]>(name)?, settings)?,
             _ => build_channel(*kind, &file.read::<f32>(name)?, settings)?,

@@ -463,6 +463,22 @@ fn a_vdb_frame_opened_through_the_abi_matches_its_asset() {
             plume::plume_volume_open_vdb(missing.as_ptr(), std::ptr::null(), 1, 1, &mut b),
             plume::PlumeStatus::Io
         );
+        // A grid the host names must be in the frame: no channel is silently left out.
+        let nothere = CString::new("nothere").expect("name");
+        let named = plume::PlumeGridMap {
+            density: nothere.as_ptr(),
+            ..map
+        };
+        let mut c = std::ptr::null_mut();
+        assert_eq!(
+            plume::plume_volume_open_vdb(vdb.as_ptr(), &named, 1, 1, &mut c),
+            plume::PlumeStatus::Io
+        );
+        let e = std::ffi::CStr::from_ptr(plume::plume_last_error()).to_string_lossy();
+        assert!(
+            c.is_null() && e.contains("no grid 'nothere' for the density channel"),
+            "{e}"
+        );
         for h in [sa, sb] {
             plume::plume_sampler_release(h);
         }

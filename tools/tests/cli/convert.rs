@@ -213,6 +213,22 @@ fn several_frames_need_a_hash_pattern_and_bad_assets_are_named() {
     );
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("unknown channel 'densty'"));
+    // A grid named by --grid must be there (Mantaflow's default names may be missing), and
+    // nothing is written without it.
+    let r = convert(
+        "smoke/fluid_data_0020.vdb",
+        &dir.join("z.plume"),
+        &["--grid", "density=smoke"],
+    );
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && e.contains(
+                "no grid 'smoke' for the density channel (the frame has velocity, density"
+            )
+            && !dir.join("z.plume").exists(),
+        "{e}"
+    );
 }
 
 #[test]

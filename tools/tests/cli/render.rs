@@ -193,6 +193,10 @@ fn bad_shot_files_get_clear_errors() {
             "unknown channel 'smoke'",
         ),
         (
+            edit("[medium]", "grids = { density = \"smoke\" }\n[medium]"),
+            "no grid 'smoke' for the density channel",
+        ),
+        (
             format!("{good}\n[motion_blur]\nmode = \"advected\"\nsub_frames = 1\n"),
             "motion_blur.sub_frames must be 2 to 1024",
         ),
