@@ -526,6 +526,40 @@ fn emission_of(e: &plume_cli::shot::EmissionSection) -> Emission {
     model.with_near_field(e.near_field)
 }
 
+/// Refuses an `[emission]` none of whose volumes has the grid it emits from (the flame for
+/// Blender's form, the temperature for pbrt's), which would render no fire without a word.
+fn emission_channel_of(
+    shot_path: &std::path::Path,
+    shot: &Shot,
+    e: &plume_cli::shot::EmissionSection,
+    loaded: &[(Volume, Structure)],
+) -> Result<(), CmdError> {
+    let kind = if e.model == "physical" {
+        ChannelKind::Temperature
+    } else {
+        ChannelKind::Flame
+    };
+    if loaded.iter().any(|(v, _)| v.channel(kind).is_some()) {
+        return Ok(());
+    }
+    let files: Vec<String> = std::iter::once(&shot.volume)
+        .chain(&shot.instances)
+        .zip(loaded)
+        .map(|(sec, (v, _))| {
+            let have: Vec<&str> = v.channels().iter().map(|c| c.kind().name()).collect();
+            format!("{} has {}", sec.file.display(), have.join(", "))
+        })
+        .collect();
+    Err(format!(
+        "{}: [emission] (model {}) emits from the {} channel, and no volume has one ({})",
+        shot_path.display(),
+        e.model,
+        kind.name(),
+        files.join("; ")
+    )
+    .into())
+}
+
 /// User + system CPU seconds of this process so far, all threads (getrusage).
 pub fn cpu_seconds() -> f64 {
     // SAFETY: getrusage writes only into the struct it is given.
@@ -600,6 +634,9 @@ pub fn render_film_with(
             .into());
         }
         loaded.push((v, s));
+    }
+    if let Some(e) = &shot.emission {
+        emission_channel_of(shot_path, shot, e, &loaded)?;
     }
     let resolved = match stored {
         Some(tc) => Some(stored_motion(shot_path, shot, tc)?),

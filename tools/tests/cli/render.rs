@@ -237,8 +237,23 @@ fn bad_shot_files_get_clear_errors() {
         vdb.to_str().expect("utf-8"),
         "-o",
         asset.to_str().expect("utf-8"),
+        "--channels",
+        "density",
     ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // Fire from a volume without flames is refused, not rendered dark.
+    let fire = good
+        .replace(&vdb.display().to_string(), "a.plume")
+        .replace("[sun]", "[emission]\nintensity = 8.0\n[sun]");
+    assert!(fire.contains("\"a.plume\""), "{fire}");
+    let r = plume(&["render", shot(&dir, &fire).to_str().expect("utf-8")]);
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && e.contains("[emission] (model mantaflow) emits from the flame channel, and no volume has one (")
+            && e.contains("a.plume has density)"),
+        "{e}"
+    );
     let binary = dir.join("binary.toml");
     std::fs::write(&binary, [0xff_u8, 0xfe, 0, 1, 2]).expect("write");
     for (file, needle) in [
