@@ -5,4 +5,5 @@ pub mod frame;
 pub mod inputs;
 pub mod overrides;
 pub mod progress;
+pub mod quick_look;
 pub mod shot;

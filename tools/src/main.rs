@@ -27,7 +27,7 @@ enum Command {
     Info(cmd::info::Args),
     /// Convert VDB frames into `.plume` assets: channels, majorant structures, metadata.
     Convert(cmd::convert::Args),
-    /// Render a shot file (TOML) to EXR and a PNG preview.
+    /// Render a shot file (TOML), or a volume alone, to EXR and a PNG preview.
     Render(cmd::render::Args),
     /// What an asset holds and what its majorant structures cost.
     Stats(cmd::stats::Args),

@@ -818,13 +818,18 @@ fn locate_in(text: &str, table: &str, nth: usize, leaf: &str) -> Option<(usize, 
     header
 }
 
+/// [`volume_file_kind`] of an OpenVDB file.
+pub const VDB_KIND: &str = "an OpenVDB file";
+/// [`volume_file_kind`] of a `.plume` asset.
+pub const ASSET_KIND: &str = "a .plume asset";
+
 /// What a volume file handed where a shot belongs is, by its first bytes: an OpenVDB file
 /// (the magic number 0x56444220, "VDB " little-endian) or a `.plume` asset.
-fn volume_file_kind(bytes: &[u8]) -> Option<&'static str> {
+pub fn volume_file_kind(bytes: &[u8]) -> Option<&'static str> {
     if bytes.starts_with(&0x5644_4220_i32.to_le_bytes()) {
-        Some("an OpenVDB file")
+        Some(VDB_KIND)
     } else if bytes.starts_with(&volume_core::asset::MAGIC) {
-        Some("a .plume asset")
+        Some(ASSET_KIND)
     } else {
         None
     }
@@ -913,8 +918,8 @@ impl Shot {
             return Err(ShotError::Invalid(
                 file,
                 format!(
-                    "{what}, not a shot: plume render takes a shot file (TOML) whose \
-                     [volume] file names the volume (data/shots/smoke.toml is an example)"
+                    "{what}, not a shot: a shot is a TOML file whose [volume] file names \
+                     the volume (data/shots/smoke.toml is an example)"
                 ),
             ));
         }
@@ -924,6 +929,18 @@ impl Shot {
                 "not a shot file: a shot is TOML text, and this file is not UTF-8".into(),
             )
         })?;
+        Shot::from_text(&file, text, path.parent().unwrap_or(Path::new(".")), sets)
+    }
+
+    /// A shot from its TOML `text`, named `file` in errors, its relative paths resolved
+    /// against `base`, with `sets` applied to the text first.
+    pub fn from_text(
+        file: &str,
+        text: String,
+        base: &Path,
+        sets: &[crate::overrides::Override],
+    ) -> Result<Shot, ShotError> {
+        let file = file.to_string();
         let (name, text) = if sets.is_empty() {
             (file, text)
         } else {
@@ -951,7 +968,6 @@ impl Shot {
                 },
             )
         })?;
-        let base = path.parent().unwrap_or(Path::new("."));
         let resolve = |p: &Path| {
             if p.is_absolute() {
                 p.to_path_buf()

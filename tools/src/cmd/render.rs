@@ -28,7 +28,9 @@ use plume_cli::shot::{Shot, VolumeSection};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The shot file (TOML).
+    /// The shot file (TOML); or a `.vdb` frame or `.plume` asset alone, for a quick look
+    /// (an extinction from its peak density, fire if it has flames, a camera framing it;
+    /// change camera.width and camera.height together, as the framing keeps their aspect).
     pub shot: PathBuf,
     /// The EXR to write (overrides the shot's output.exr); a shot with a PNG preview then
     /// writes it beside the EXR, with the same name ending in .png.
@@ -404,9 +406,62 @@ fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
     Ok(())
 }
 
+/// The quick look's shot when `path` is a volume (a `.vdb` frame or a `.plume` asset, by
+/// its first bytes) rather than a shot file ([`plume_cli::quick_look`]).
+fn quick_look(
+    path: &std::path::Path,
+    sets: &[plume_cli::overrides::Override],
+) -> Result<Option<Shot>, CmdError> {
+    use std::io::Read;
+    let mut head = [0u8; 8];
+    let n = std::fs::File::open(path)
+        .and_then(|mut f| f.read(&mut head))
+        .unwrap_or(0);
+    let Some(kind) = plume_cli::shot::volume_file_kind(&head[..n]) else {
+        return Ok(None);
+    };
+    let file = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    let volume = if kind == plume_cli::shot::ASSET_KIND {
+        Asset::read(&file)?.volume
+    } else {
+        // Mantaflow's frames put values at cell centres; other OpenVDB files at index points.
+        let mantaflow = file
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with("fluid_"));
+        let settings = FrameSettings {
+            center: if mantaflow {
+                VoxelCenter::Cell
+            } else {
+                VoxelCenter::Index
+            },
+            ..FrameSettings::default()
+        };
+        load_frame(&file, &settings)?.0
+    };
+    let look = plume_cli::quick_look::look(&volume)
+        .map_err(|e| format!("{}: no quick look: {e}", path.display()))?;
+    let text = plume_cli::quick_look::shot_text(&file, &volume, &look);
+    let name = format!("{} (quick look)", path.display());
+    let shot = Shot::from_text(&name, text, std::path::Path::new(""), sets)?;
+    let collisions = plume_cli::quick_look::peak_collisions(&look);
+    println!(
+        "quick look at {} ({}): σ_t {:.4} per density unit, {collisions} collision{} a voxel at \
+         the peak density {:.4} (the shot is in the EXR's plume/shot attribute)",
+        path.display(),
+        if look.fire { "fire" } else { "smoke" },
+        plume_cli::quick_look::sigma_t(&look),
+        if collisions == 1.0 { "" } else { "s" },
+        look.peak
+    );
+    Ok(Some(shot))
+}
+
 fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     let sets: Vec<_> = a.set.iter().chain(&a.crop).cloned().collect();
-    let mut shot = Shot::load_with(&a.shot, &sets)?;
+    let mut shot = match quick_look(&a.shot, &sets)? {
+        Some(shot) => shot,
+        None => Shot::load_with(&a.shot, &sets)?,
+    };
     if let Some(spp) = a.spp {
         shot.render.spp = spp;
     }

@@ -261,7 +261,9 @@ fn bad_shot_files_get_clear_errors() {
         (asset, "a.plume: a .plume asset, not a shot"),
         (binary, "binary.toml: not a shot file: a shot is TOML text"),
     ] {
-        let r = plume(&["render", file.to_str().expect("utf-8")]);
+        // `plume render` looks at a volume alone (the quick look); a bench needs a shot.
+        let f = file.to_str().expect("utf-8");
+        let r = plume(&["bench", "render", f, "--spp", "1", "--reference-spp", "1"]);
         let e = String::from_utf8_lossy(&r.stderr);
         assert!(!r.status.success() && e.contains(needle), "{needle}: {e}");
     }
@@ -1197,6 +1199,79 @@ fn half_float_output_is_what_openexr_reads() {
     assert_eq!(half["samples"], full["samples"]);
 }
 
+/// The `plume/shot` attribute of an EXR, as text and as a table.
+fn shot_attribute(exr: &std::path::Path) -> (String, toml::Table) {
+    let meta = exr::meta::MetaData::read_from_file(exr, false).expect("meta");
+    let attr = meta.headers[0]
+        .own_attributes
+        .other
+        .get(&exr::prelude::Text::from("plume/shot"))
+        .expect("a plume/shot attribute");
+    let exr::meta::attribute::AttributeValue::Text(text) = attr else {
+        panic!("plume/shot is not a string: {attr:?}");
+    };
+    let text = String::from_utf8(text.bytes().to_vec()).expect("utf-8");
+    let table: toml::Table = text.parse().unwrap_or_else(|e| panic!("{e}: {text}"));
+    (text, table)
+}
+
+/// A volume file alone renders as a quick look: smoke or fire by its flame channel, an
+/// extinction from its peak density, and a camera that frames what it holds.
+#[test]
+fn a_volume_alone_renders_as_a_quick_look() {
+    let dir = tmp("quick-look");
+    for (frame, what, sigma_t) in [
+        // 3 collisions a voxel at the peak: 3 / (0.9695 · 0.078125) (`plume info`'s peak).
+        ("smoke/fluid_data_0020.vdb", "smoke", 39.6066),
+        // The fire's soot 1 collision a voxel: 1 / (0.1193 · 0.078125).
+        ("fire/fluid_data_0024.vdb", "fire", 107.3261),
+    ] {
+        let out = dir.join(format!("{what}.exr"));
+        let vdb = data().join(frame);
+        let r = plume(&[
+            "render",
+            vdb.to_str().expect("utf-8"),
+            "-o",
+            out.to_str().expect("utf-8"),
+            "--spp",
+            "2",
+        ]);
+        let stdout = String::from_utf8_lossy(&r.stdout);
+        assert!(
+            r.status.success() && stdout.contains(&format!("({what}): σ_t {sigma_t:.4}")),
+            "{stdout}{}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        assert!(dir.join(format!("{what}.png")).exists());
+        let (text, table) = shot_attribute(&out);
+        let st = table["medium"]["sigma_t"].as_float().expect("sigma_t");
+        assert!((st - sigma_t).abs() < 1e-3, "{text}");
+        assert_eq!(table.contains_key("emission"), what == "fire", "{text}");
+        // Framed: the volume covers the centre, fills most of the frame, and stays off
+        // its border.
+        let img = super::read_exr(&out);
+        let alpha = &img.channels["A"];
+        let (w, h) = (img.width, img.height);
+        let at = |x: usize, y: usize| alpha[y * w + x];
+        assert!(
+            at(w / 2, h / 2) > 0.5,
+            "{what}: centre alpha {}",
+            at(w / 2, h / 2)
+        );
+        let border = (0..w)
+            .flat_map(|x| [at(x, 0), at(x, h - 1)])
+            .chain((0..h).flat_map(|y| [at(0, y), at(w - 1, y)]))
+            .fold(0.0f32, f32::max);
+        assert!(border < 0.1, "{what}: border alpha {border}");
+        let covered = (0..w).filter(|&x| (0..h).any(|y| at(x, y) > 0.1)).count();
+        let rows = (0..h).filter(|&y| (0..w).any(|x| at(x, y) > 0.1)).count();
+        assert!(
+            covered.max(rows) > w.min(h) * 6 / 10,
+            "{what}: covers {covered} columns and {rows} rows of {w}x{h}"
+        );
+    }
+}
+
 /// The EXR says how it was rendered: its `plume/shot` attribute holds the settings after
 /// `--set` and the flags, and given an output path it renders the same pixels again, from
 /// another folder (its input files are absolute).
@@ -1218,17 +1293,7 @@ fn the_exr_carries_the_settings_that_render_it_again() {
         "medium.g=0.5",
     ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let meta = exr::meta::MetaData::read_from_file(&first, false).expect("meta");
-    let attr = meta.headers[0]
-        .own_attributes
-        .other
-        .get(&exr::prelude::Text::from("plume/shot"))
-        .expect("a plume/shot attribute");
-    let exr::meta::attribute::AttributeValue::Text(text) = attr else {
-        panic!("plume/shot is not a string: {attr:?}");
-    };
-    let text = String::from_utf8(text.bytes().to_vec()).expect("utf-8");
-    let mut table: toml::Table = text.parse().unwrap_or_else(|e| panic!("{e}: {text}"));
+    let (text, mut table) = shot_attribute(&first);
     let render = table["render"].as_table().expect("[render]");
     assert_eq!(render["spp"].as_integer(), Some(3), "{text}");
     assert_eq!(render["seed"].as_integer(), Some(11), "{text}");

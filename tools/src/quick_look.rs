@@ -1,0 +1,170 @@
+//! A shot for a volume alone: `plume render cache.vdb` (as OpenVDB's `vdb_render` renders a
+//! file without a scene), so that a cache can be looked at before anyone writes a shot.
+//!
+//! The shot is TOML text, parsed and checked like a file's, so `--set` edits it and the EXR's
+//! `plume/shot` attribute holds it, ready to be saved and refined. What it picks:
+//! - **Extinction** for [`PEAK_COLLISIONS`] expected collisions per voxel edge at the densest
+//!   voxel: the same measure of optical thickness the kd-tree is built for, so a thin cache
+//!   and a dense one both render as smoke rather than as a haze or a solid; a fire's soot
+//!   [`FIRE_PEAK_COLLISIONS`], so that its flames show through.
+//! - **Fire** when the flame channel has values above Blender's cutoff (0.01): blackbody
+//!   emission with the shot defaults, sooty albedo, a dim sky and a weak sun, as the shipped
+//!   fire shot; otherwise smoke under a sun and a sky.
+//! - **Camera**: z up (Blender's and Mantaflow's convention), looking along +y and a little
+//!   down at the centre of the voxels that hold anything, far enough that their box fills
+//!   the frame with a margin; the image keeps the box's aspect.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use glam::{DVec3, IVec3};
+use volume_core::{ChannelKind, Volume};
+
+/// Expected collisions per voxel edge at the densest voxel of smoke.
+pub const PEAK_COLLISIONS: f64 = 3.0;
+
+/// The same for the soot of a fire, thinner so that the flames inside it show.
+pub const FIRE_PEAK_COLLISIONS: f64 = 1.0;
+
+/// Values at or below this do not count towards the framed box (nor as flame).
+const EMPTY: f32 = 0.01;
+
+/// Vertical field of view, degrees.
+const FOV: f64 = 30.0;
+
+/// What the quick look found in the volume.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Look {
+    /// World box of the voxels above [`EMPTY`] (of the reference channel's peak, and of the
+    /// flame).
+    pub lo: DVec3,
+    pub hi: DVec3,
+    /// The densest voxel of the extinction (density, else flame).
+    pub peak: f32,
+    /// The shortest voxel edge, world units.
+    pub voxel: f64,
+    /// Whether the flame channel holds fire.
+    pub fire: bool,
+}
+
+/// The box, peak and fire of `volume`, or why it cannot be looked at.
+pub fn look(volume: &Volume) -> Result<Look, String> {
+    let reference = volume
+        .reference()
+        .ok_or("it has neither a density nor a flame channel")?;
+    let peak = reference
+        .active_voxels_iter()
+        .fold(0.0f32, |m, (_, v)| m.max(v[0]));
+    if peak <= 0.0 {
+        return Err("it holds no value above 0".into());
+    }
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    let off = volume.center().offset() - 0.5;
+    // The world box of `c`'s voxels above `floor`, corner to corner; whether there was one.
+    let mut cover = |c: &volume_core::Channel, floor: f32| {
+        let t = c.transform();
+        let mut any = false;
+        for (v, _) in c.active_voxels_iter().filter(|(_, x)| x[0] > floor) {
+            any = true;
+            for k in 0..8 {
+                let corner = v + IVec3::new(k & 1, (k >> 1) & 1, (k >> 2) & 1);
+                let p = t.index_to_world(corner.as_dvec3() + off);
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        any
+    };
+    cover(reference, EMPTY * peak);
+    let fire = reference.kind() == ChannelKind::Density
+        && volume
+            .channel(ChannelKind::Flame)
+            .is_some_and(|f| cover(f, EMPTY));
+    Ok(Look {
+        lo,
+        hi,
+        peak,
+        voxel: reference.transform().min_voxel_edge(),
+        fire,
+    })
+}
+
+/// The extinction per density unit for [`PEAK_COLLISIONS`] per voxel edge at the peak.
+pub fn sigma_t(look: &Look) -> f64 {
+    peak_collisions(look) / (f64::from(look.peak) * look.voxel)
+}
+
+/// [`PEAK_COLLISIONS`], or [`FIRE_PEAK_COLLISIONS`] for a fire.
+pub fn peak_collisions(look: &Look) -> f64 {
+    if look.fire {
+        FIRE_PEAK_COLLISIONS
+    } else {
+        PEAK_COLLISIONS
+    }
+}
+
+/// The quick look's shot for the volume in `file`, as TOML: `out/STEM.exr` and `.png`
+/// relative to where it is parsed.
+pub fn shot_text(file: &Path, volume: &Volume, look: &Look) -> String {
+    let sigma_t = sigma_t(look);
+    let centre = 0.5 * (look.lo + look.hi);
+    let half = 0.5 * (look.hi - look.lo);
+    let aspect = (half.x / half.z.max(1e-9)).clamp(0.5, 2.0);
+    let height = 400u32;
+    let width = ((f64::from(height) * aspect / 8.0).round() as u32 * 8).max(8);
+    // Far enough that the box's near face fits: its width in the horizontal field, its
+    // height in the vertical one; 15% margin.
+    let tan_half = (0.5 * FOV).to_radians().tan();
+    let fit = (half.x / (tan_half * aspect)).max(half.z / tan_half);
+    let distance = 1.15 * fit + half.y;
+    let elevation = 10f64.to_radians();
+    let eye = centre + distance * DVec3::new(0.0, -elevation.cos(), elevation.sin());
+    let stem = file
+        .file_stem()
+        .map_or("volume".into(), |s| s.to_string_lossy().into_owned());
+    let center = match volume.center() {
+        volume_core::VoxelCenter::Cell => "cell",
+        volume_core::VoxelCenter::Index => "index",
+    };
+    let v3 = |v: DVec3| format!("[{:.4}, {:.4}, {:.4}]", v.x, v.y, v.z);
+    let mut t = String::new();
+    // Writing to a String cannot fail.
+    let _ = writeln!(
+        t,
+        "# plume's quick look at {file}: peak {peak}, voxel {voxel:.4}\n\
+         [volume]\nfile = {file_toml}\nstructure = \"kdtree\"\nvoxel_center = \"{center}\"\n\n\
+         [medium]\nsigma_t = {sigma_t:.4}  # {collisions} collisions per voxel at the peak\n\
+         albedo = {albedo}\ng = 0.3\n",
+        file = file.display(),
+        file_toml = toml_string(&file.display().to_string()),
+        peak = look.peak,
+        voxel = look.voxel,
+        albedo = if look.fire { 0.5 } else { 0.9 },
+        collisions = peak_collisions(look),
+    );
+    if look.fire {
+        let _ = writeln!(t, "[emission]\nintensity = 8.0\n");
+    }
+    let _ = writeln!(
+        t,
+        "[camera]\neye = {eye}\nlook_at = {at}\nup = [0.0, 0.0, 1.0]\nfov = {FOV}\n\
+         width = {width}\nheight = {height}\n\n\
+         [render]\nspp = 32\nseed = 1\nwavelengths = 4\n\n\
+         [environment]\nintensity = {sky}\n\n\
+         [sun]\ndirection = [0.8, -0.3, 0.6]\nintensity = {sun}\n\n\
+         [output]\nexr = {exr}\npng = {png}",
+        eye = v3(eye),
+        at = v3(centre),
+        sky = if look.fire { 0.03 } else { 0.25 },
+        sun = if look.fire { 0.6 } else { 4.0 },
+        exr = toml_string(&format!("out/{stem}.exr")),
+        png = toml_string(&format!("out/{stem}.png")),
+    );
+    t
+}
+
+/// `s` as a TOML basic string.
+fn toml_string(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}
