@@ -407,20 +407,41 @@ fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
 }
 
 /// The quick look's shot when `path` is a volume (a `.vdb` frame or a `.plume` asset, by
-/// its first bytes) rather than a shot file ([`plume_cli::quick_look`]).
+/// its first bytes) rather than a shot file ([`plume_cli::quick_look`]). Under `--frames`
+/// a `####` pattern is looked at in its first frame, and the shot keeps the pattern.
 fn quick_look(
     path: &std::path::Path,
+    frames: Option<&str>,
     sets: &[plume_cli::overrides::Override],
 ) -> Result<Option<Shot>, CmdError> {
     use std::io::Read;
+    let pattern = path.display().to_string();
+    let first = match frames {
+        Some(range) if pattern.contains('#') => plume_cli::inputs::parse_frames(range)?
+            .first()
+            .and_then(|&n| plume_cli::inputs::fill_frame(&pattern, n))
+            .map(PathBuf::from),
+        _ => None,
+    };
+    let probe = first.as_deref().unwrap_or(path);
     let mut head = [0u8; 8];
-    let n = std::fs::File::open(path)
+    let n = std::fs::File::open(probe)
         .and_then(|mut f| f.read(&mut head))
         .unwrap_or(0);
     let Some(kind) = plume_cli::shot::volume_file_kind(&head[..n]) else {
         return Ok(None);
     };
-    let file = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    // Absolute, so that the shot in the EXR renders from anywhere (the pattern's folder
+    // exists; a pattern itself names no file).
+    let absolute = |p: &std::path::Path| {
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+        let dir = std::fs::canonicalize(dir.unwrap_or(std::path::Path::new(".")));
+        match (dir, p.file_name()) {
+            (Ok(d), Some(n)) => d.join(n),
+            _ => p.to_path_buf(),
+        }
+    };
+    let file = absolute(probe);
     let volume = if kind == plume_cli::shot::ASSET_KIND {
         Asset::read(&file)?.volume
     } else {
@@ -440,7 +461,7 @@ fn quick_look(
     };
     let look = plume_cli::quick_look::look(&volume)
         .map_err(|e| format!("{}: no quick look: {e}", path.display()))?;
-    let text = plume_cli::quick_look::shot_text(&file, &volume, &look);
+    let text = plume_cli::quick_look::shot_text(&absolute(path), &volume, &look);
     let name = format!("{} (quick look)", path.display());
     let shot = Shot::from_text(&name, text, std::path::Path::new(""), sets)?;
     let collisions = plume_cli::quick_look::peak_collisions(&look);
@@ -458,7 +479,7 @@ fn quick_look(
 
 fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     let sets: Vec<_> = a.set.iter().chain(&a.crop).cloned().collect();
-    let mut shot = match quick_look(&a.shot, &sets)? {
+    let mut shot = match quick_look(&a.shot, a.frames.as_deref(), &sets)? {
         Some(shot) => shot,
         None => Shot::load_with(&a.shot, &sets)?,
     };

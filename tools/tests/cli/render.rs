@@ -1270,6 +1270,30 @@ fn a_volume_alone_renders_as_a_quick_look() {
             "{what}: covers {covered} columns and {rows} rows of {w}x{h}"
         );
     }
+    // A sequence by its pattern: looked at in its first frame, every frame under that look.
+    let pattern = data().join("fire/fluid_data_####.vdb");
+    let out = dir.join("seq_####.exr");
+    let r = plume(&[
+        "render",
+        pattern.to_str().expect("utf-8"),
+        "--frames",
+        "24-25",
+        "-o",
+        out.to_str().expect("utf-8"),
+        "--spp",
+        "1",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    for n in ["0024", "0025"] {
+        let (text, table) = shot_attribute(&dir.join(format!("seq_{n}.exr")));
+        let st = table["medium"]["sigma_t"].as_float().expect("sigma_t");
+        assert!((st - 107.3261).abs() < 1e-3, "{text}");
+        let file = table["volume"]["file"].as_str().expect("volume.file");
+        assert!(
+            file.ends_with(&format!("fire/fluid_data_{n}.vdb")),
+            "{text}"
+        );
+    }
 }
 
 /// The EXR says how it was rendered: its `plume/shot` attribute holds the settings after
