@@ -835,6 +835,16 @@ pub fn volume_file_kind(bytes: &[u8]) -> Option<&'static str> {
     }
 }
 
+/// [`volume_file_kind`] of the file at `path` (`None` when it cannot be read, too).
+pub fn volume_file_kind_of(path: &Path) -> Option<&'static str> {
+    use std::io::Read;
+    let mut head = [0u8; 8];
+    let n = std::fs::File::open(path)
+        .and_then(|mut f| f.read(&mut head))
+        .ok()?;
+    volume_file_kind(&head[..n])
+}
+
 /// A shot file that cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ShotError {

@@ -147,13 +147,13 @@ PvStatus check_file(const std::string &path) {
     if (!in) return fail(PV_ERR_NOT_FOUND, "cannot open file for reading (missing or unreadable)");
     in.seekg(0, std::ios::end);
     const std::streamoff size = in.tellg();
-    if (size == 0) return fail(PV_ERR_EMPTY, "file is empty (0 bytes)");
+    if (size == 0) return fail(PV_ERR_EMPTY, "0 bytes");
     in.seekg(0, std::ios::beg);
     int64_t magic = 0;
     in.read(reinterpret_cast<char *>(&magic), sizeof(magic));
     if (!in || magic != openvdb::OPENVDB_MAGIC) {
-        return fail(PV_ERR_NOT_VDB, "not an OpenVDB file (no VDB magic number at the start; " +
-                                        std::to_string(size) + " bytes)");
+        return fail(PV_ERR_NOT_VDB, "no VDB magic number at the start (" + std::to_string(size) +
+                                        " bytes)");
     }
     return PV_OK;
 }
@@ -329,7 +329,7 @@ PvStatus pv_file_open(const char *path, PvFile **out) {
             stream = std::make_unique<openvdb::io::Stream>(in, /*delayLoad=*/false);
         } catch (const std::ios_base::failure &) {
             return fail(PV_ERR_CORRUPT,
-                        "file is truncated or damaged: OpenVDB's read ran past the end of the data");
+                        "OpenVDB's read ran past the end of the data");
         }
         auto handle = std::make_unique<PvFile>();
         handle->path = path;

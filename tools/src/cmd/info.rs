@@ -359,7 +359,20 @@ pub fn run(args: &Args) -> Result<ExitCode, CmdError> {
             .map(|f| read_report(&f.path))
             .collect::<Vec<_>>()
             .into_iter()
-            .map(|r| r.map_err(|e| eprintln!("plume: error: {e}")).ok())
+            .zip(&seq.frames)
+            .map(|(r, f)| {
+                r.map_err(|e| {
+                    // An asset where a VDB belongs: say which command reads it.
+                    let hint = match plume_cli::shot::volume_file_kind_of(&f.path) {
+                        Some(plume_cli::shot::ASSET_KIND) => {
+                            "; it is a .plume asset, which `plume stats` reads"
+                        }
+                        _ => "",
+                    };
+                    eprintln!("plume: error: {e}{hint}")
+                })
+                .ok()
+            })
             .collect();
         failed |= reports.iter().any(Option::is_none);
         if args.json {

@@ -414,7 +414,6 @@ fn quick_look(
     frames: Option<&str>,
     sets: &[plume_cli::overrides::Override],
 ) -> Result<Option<Shot>, CmdError> {
-    use std::io::Read;
     let pattern = path.display().to_string();
     let first = match frames {
         Some(range) if pattern.contains('#') => plume_cli::inputs::parse_frames(range)?
@@ -424,11 +423,7 @@ fn quick_look(
         _ => None,
     };
     let probe = first.as_deref().unwrap_or(path);
-    let mut head = [0u8; 8];
-    let n = std::fs::File::open(probe)
-        .and_then(|mut f| f.read(&mut head))
-        .unwrap_or(0);
-    let Some(kind) = plume_cli::shot::volume_file_kind(&head[..n]) else {
+    let Some(kind) = plume_cli::shot::volume_file_kind_of(probe) else {
         return Ok(None);
     };
     // Absolute, so that the shot in the EXR renders from anywhere (the pattern's folder

@@ -85,7 +85,17 @@ struct StatsJson {
 }
 
 pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
-    let asset = Asset::read(&a.asset)?;
+    let asset = Asset::read(&a.asset).map_err(|e| -> CmdError {
+        match plume_cli::shot::volume_file_kind_of(&a.asset) {
+            Some(plume_cli::shot::VDB_KIND) => format!(
+                "{}: an OpenVDB file, not a plume asset: `plume info` lists its grids, \
+                 `plume convert` makes an asset of it",
+                a.asset.display()
+            )
+            .into(),
+            _ => e.into(),
+        }
+    })?;
     let bytes = std::fs::metadata(&a.asset).map(|m| m.len()).unwrap_or(0);
     let v = &asset.volume;
     let mix = Mix::SUM;

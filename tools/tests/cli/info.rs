@@ -324,6 +324,23 @@ fn every_bad_file_gets_one_error_line_and_a_failing_exit() {
     );
     // The good file is still listed.
     assert!(String::from_utf8_lossy(&out.stdout).contains("temperature"));
+    // An asset given to info, and a VDB to stats, are named with the command that reads them.
+    let asset = dir.join("a.plume");
+    std::fs::write(&asset, b"PLUMEVOL and the rest").expect("write");
+    let out = plume(&["info", asset.to_str().expect("utf-8")]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && e.contains("a.plume: not an OpenVDB file: no VDB magic number at the start (21 bytes); it is a .plume asset, which `plume stats` reads"),
+        "{e}"
+    );
+    let out = plume(&["stats", &args[0]]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && e.contains("fluid_data_0024.vdb: an OpenVDB file, not a plume asset: `plume info` lists its grids"),
+        "{e}"
+    );
 }
 
 #[test]
