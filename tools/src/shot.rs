@@ -456,12 +456,38 @@ fn default_smoke_density() -> f32 {
 
 /// A quantity over wavelength: a number, an RGB triple (linear Rec.709, upsampled to a smooth
 /// spectrum), or a table `{ nm = [...], value = [...] }`.
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum SpectrumValue {
     Scalar(f32),
     Rgb([f32; 3]),
     Table(SpectrumTable),
+}
+
+impl<'de> Deserialize<'de> for SpectrumValue {
+    /// One of the three forms, or an error that lists them (serde's own for an untagged
+    /// enum says only "data did not match any variant").
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<SpectrumValue, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Form {
+            Scalar(f32),
+            Rgb([f32; 3]),
+            Table(SpectrumTable),
+        }
+        Ok(
+            match Form::deserialize(d).map_err(|_| {
+                serde::de::Error::custom(
+                    "expected a number, an RGB triple [r, g, b] or a table \
+                 { nm = [...], value = [...] }",
+                )
+            })? {
+                Form::Scalar(v) => SpectrumValue::Scalar(v),
+                Form::Rgb(c) => SpectrumValue::Rgb(c),
+                Form::Table(t) => SpectrumValue::Table(t),
+            },
+        )
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]

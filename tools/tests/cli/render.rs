@@ -148,6 +148,10 @@ fn bad_shot_files_get_clear_errors() {
         ),
         (edit("g = 0.4", "g = 0.4\ncolour = 3"), "colour"),
         (
+            edit("albedo = 0.95", "albedo = [0.9, 0.8]"),
+            "line 6, column 10: expected a number, an RGB triple [r, g, b] or a table",
+        ),
+        (
             // Hero MIS under delta tracking needs every wavelength's extinction > 0.
             edit(
                 "sigma_t = 60.0",
