@@ -373,11 +373,37 @@ pub struct VolumeSection {
 }
 
 /// A uniform or per-axis scale.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum ScaleValue {
     Uniform(f64),
     Axes([f64; 3]),
+}
+
+impl<'de> Deserialize<'de> for ScaleValue {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<ScaleValue, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Form {
+            Uniform(f64),
+            Axes([f64; 3]),
+        }
+        Ok(
+            match one_of(d, "expected a number or one per axis [x, y, z]")? {
+                Form::Uniform(s) => ScaleValue::Uniform(s),
+                Form::Axes(a) => ScaleValue::Axes(a),
+            },
+        )
+    }
+}
+
+/// An untagged form of a value, with `expected` for its error: serde's own for an untagged
+/// enum says only "data did not match any variant", not which forms there are.
+fn one_of<'de, D: serde::Deserializer<'de>, T: Deserialize<'de>>(
+    d: D,
+    expected: &'static str,
+) -> Result<T, D::Error> {
+    T::deserialize(d).map_err(|_| serde::de::Error::custom(expected))
 }
 
 impl ScaleValue {
@@ -465,8 +491,6 @@ pub enum SpectrumValue {
 }
 
 impl<'de> Deserialize<'de> for SpectrumValue {
-    /// One of the three forms, or an error that lists them (serde's own for an untagged
-    /// enum says only "data did not match any variant").
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<SpectrumValue, D::Error> {
         #[derive(Deserialize)]
         #[serde(untagged)]
@@ -475,18 +499,13 @@ impl<'de> Deserialize<'de> for SpectrumValue {
             Rgb([f32; 3]),
             Table(SpectrumTable),
         }
-        Ok(
-            match Form::deserialize(d).map_err(|_| {
-                serde::de::Error::custom(
-                    "expected a number, an RGB triple [r, g, b] or a table \
-                 { nm = [...], value = [...] }",
-                )
-            })? {
-                Form::Scalar(v) => SpectrumValue::Scalar(v),
-                Form::Rgb(c) => SpectrumValue::Rgb(c),
-                Form::Table(t) => SpectrumValue::Table(t),
-            },
-        )
+        let expected =
+            "expected a number, an RGB triple [r, g, b] or a table { nm = [...], value = [...] }";
+        Ok(match one_of(d, expected)? {
+            Form::Scalar(v) => SpectrumValue::Scalar(v),
+            Form::Rgb(c) => SpectrumValue::Rgb(c),
+            Form::Table(t) => SpectrumValue::Table(t),
+        })
     }
 }
 

@@ -152,6 +152,13 @@ fn bad_shot_files_get_clear_errors() {
             "line 6, column 10: expected a number, an RGB triple [r, g, b] or a table",
         ),
         (
+            edit(
+                "[medium]",
+                "[[instance]]\nfile = \"a.vdb\"\nscale = \"big\"\n[medium]",
+            ),
+            "expected a number or one per axis [x, y, z]",
+        ),
+        (
             // Hero MIS under delta tracking needs every wavelength's extinction > 0.
             edit(
                 "sigma_t = 60.0",
