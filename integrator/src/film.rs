@@ -319,34 +319,15 @@ impl Film {
 /// What the EXR header's `software` attribute names.
 const SOFTWARE: &str = concat!("plume ", env!("CARGO_PKG_VERSION"));
 
-/// Writes `path` whole or not at all: `write` fills a temporary file beside it, which then
-/// replaces `path` in one rename. A failed write leaves the file that was there before (a
-/// compositor reading the output meanwhile never sees half an image) and no temporary.
+/// [`volume_core::replace::write_replacing`], its error naming `path`.
 fn write_replacing(
     path: &Path,
     write: impl FnOnce(&mut std::fs::File) -> Result<(), String>,
 ) -> Result<(), FilmError> {
-    let err = |m: String| FilmError::Write {
+    volume_core::replace::write_replacing(path, write).map_err(|message| FilmError::Write {
         path: path.display().to_string(),
-        message: m,
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| err("not a file name".into()))?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".{}.tmp", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-    let result = (|| {
-        let mut file = std::fs::File::create(&tmp).map_err(|e| e.to_string())?;
-        write(&mut file)?;
-        file.sync_all().map_err(|e| e.to_string())?;
-        std::fs::rename(&tmp, path).map_err(|e| e.to_string())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(err)
+        message,
+    })
 }
 
 /// The RGB pixels of an OpenEXR file's first RGB(A) layer (rows from the top): its width,

@@ -16,6 +16,7 @@ pub mod brick;
 pub mod builder;
 pub mod channel;
 pub mod metrics;
+pub mod replace;
 pub mod space;
 pub mod temporal;
 pub mod volume;

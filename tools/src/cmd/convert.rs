@@ -192,6 +192,14 @@ fn convert_frame(
     shot: Option<&plume_cli::shot::Shot>,
     bar: Option<&indicatif::ProgressBar>,
 ) -> Result<Converted, CmdError> {
+    // Before the work: an output that cannot be written is found now, not after the build.
+    volume_core::replace::check_writable(out).map_err(|e| {
+        format!(
+            "{}: cannot be written ({e}), so {} was not converted",
+            out.display(),
+            path.display()
+        )
+    })?;
     let (volume, sources) = load_frame(path, s)?;
     let mut warnings = Vec::new();
     let mut metadata = vec![(
@@ -403,10 +411,6 @@ fn convert_frame(
         temporal,
         metadata,
     };
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| format!("{}: cannot create directory: {e}", dir.display()))?;
-    }
     asset.write(out)?;
     let bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
     Ok(Converted {

@@ -406,6 +406,39 @@ fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
     Ok(())
 }
 
+/// Refuses an output that cannot be written (its folder cannot be made, a folder in its
+/// place, no permission) before the render, which would otherwise run to the end and then
+/// have nowhere to go ([`volume_core::replace::check_writable`]: no output is touched).
+fn check_writable(a: &Args, shot: &Shot, stats_json: Option<&Path>) -> Result<(), CmdError> {
+    let outputs = [
+        (
+            Some(shot.output.exr.as_path()),
+            a.output.is_some(),
+            "-o",
+            "output.exr",
+        ),
+        (
+            shot.output.png.as_deref(),
+            a.png.is_some(),
+            "--png",
+            "output.png",
+        ),
+        (stats_json, true, "--stats-json", ""),
+    ];
+    for (path, flag, flag_name, key) in outputs {
+        let Some(path) = path else { continue };
+        volume_core::replace::check_writable(path).map_err(|e| {
+            let by = if flag { flag_name } else { key };
+            format!(
+                "{}: {by} {}: cannot be written ({e}), so nothing was rendered",
+                a.shot.display(),
+                path.display()
+            )
+        })?;
+    }
+    Ok(())
+}
+
 /// The quick look's shot when `path` is a volume (a `.vdb` frame or a `.plume` asset, by
 /// its first bytes) rather than a shot file ([`plume_cli::quick_look`]). Under `--frames`
 /// a `####` pattern is looked at in its first frame, and the shot keeps the pattern.
@@ -1006,6 +1039,7 @@ fn render_shot(
             shot.render.min_spp
         );
     }
+    check_writable(a, shot, stats_json)?;
     let Rendered {
         mut film,
         stats,
@@ -1016,18 +1050,6 @@ fn render_shot(
         adaptive,
     } = render_film(&a.shot, shot, true)?;
     let c = &shot.camera;
-    for dir in [
-        shot.output.exr.parent(),
-        shot.output.png.as_deref().and_then(|p| p.parent()),
-    ]
-    .into_iter()
-    .flatten()
-    {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir)
-                .map_err(|e| format!("{}: cannot create directory: {e}", dir.display()))?;
-        }
-    }
     film.compression =
         integrator::film::ExrCompression::from_name(&shot.output.compression).unwrap_or_default();
     film.half = shot.output.half;
@@ -1087,7 +1109,7 @@ fn render_shot(
             "structure": structure,
             "threads": threads,
         });
-        std::fs::write(path, format!("{json:#}\n"))
+        volume_core::replace::write_bytes_replacing(path, format!("{json:#}\n").as_bytes())
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
     }
     println!(

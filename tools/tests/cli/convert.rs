@@ -229,6 +229,26 @@ fn several_frames_need_a_hash_pattern_and_bad_assets_are_named() {
             && !dir.join("z.plume").exists(),
         "{e}"
     );
+    // An output that cannot be written is refused before the conversion, by its reason, and
+    // what stands in its place is left as it was.
+    std::fs::write(dir.join("blocker"), b"a file").expect("file");
+    for (out, why) in [
+        (
+            dir.join("blocker").join("w.plume"),
+            "cannot create its folder",
+        ),
+        (dir.to_path_buf(), "is a directory"),
+    ] {
+        let r = convert("smoke/fluid_data_0020.vdb", &out, &[]);
+        let e = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            !r.status.success()
+                && e.contains(&format!("{}: cannot be written ({why}", out.display()))
+                && e.contains("fluid_data_0020.vdb was not converted"),
+            "{e}"
+        );
+    }
+    assert_eq!(std::fs::read(dir.join("blocker")).expect("file"), b"a file");
 }
 
 #[test]

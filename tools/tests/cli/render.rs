@@ -95,19 +95,39 @@ fn an_output_that_cannot_be_written_gets_a_clear_error_and_loses_nothing() {
     let dir = tmp("unwritable");
     let s = smoke_shot(&dir, "");
     let s = s.to_str().expect("utf-8");
-    // The EXR's path is a directory: the error names it, the directory and what is in it
-    // stay, and no temporary file is left beside it.
+    // The EXR's path is a directory: the error names it and says so before the render, the
+    // directory and what is in it stay, and no temporary file is left beside it.
     std::fs::create_dir_all(dir.join("out.exr").join("keep")).expect("dir");
     let r = plume(&["render", s, "--spp", "1"]);
     assert_eq!(r.status.code(), Some(1));
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(
-        err.contains("out.exr: ") && !err.contains("panicked"),
+        err.contains("output.exr ")
+            && err.contains("out.exr: cannot be written (is a directory), so nothing was rendered")
+            && !err.contains("panicked"),
         "{err}"
     );
     assert!(dir.join("out.exr").join("keep").is_dir());
-    // The PNG's folder is a file: the error names the folder.
+    // So is a --stats-json that names a directory; the EXR and PNG are not written either.
     std::fs::remove_dir_all(dir.join("out.exr")).expect("rm");
+    let r = plume(&[
+        "render",
+        s,
+        "--spp",
+        "1",
+        "--stats-json",
+        dir.to_str().expect("utf-8"),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        r.status.code() == Some(1)
+            && err.contains("--stats-json ")
+            && err.contains("(is a directory), so nothing was rendered"),
+        "{err}"
+    );
+    assert!(!dir.join("out.exr").exists() && !dir.join("out.png").exists());
+    // The PNG's folder is a file: the error names the folder, and the EXR that would have
+    // been written before the PNG failed is not.
     std::fs::write(dir.join("blocker"), b"a file").expect("file");
     let png = dir.join("blocker").join("out.png");
     let r = plume(&[
@@ -121,9 +141,13 @@ fn an_output_that_cannot_be_written_gets_a_clear_error_and_loses_nothing() {
     assert_eq!(r.status.code(), Some(1));
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(
-        err.contains("blocker") && !err.contains("panicked"),
+        err.contains("--png ")
+            && err.contains("cannot create its folder")
+            && err.contains("blocker")
+            && !err.contains("panicked"),
         "{err}"
     );
+    assert!(!dir.join("out.exr").exists());
     assert_eq!(std::fs::read(dir.join("blocker")).expect("file"), b"a file");
     let names: Vec<String> = std::fs::read_dir(&dir)
         .expect("dir")

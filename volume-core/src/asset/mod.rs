@@ -56,6 +56,8 @@ pub struct Asset {
 pub enum AssetErrorKind {
     #[error("cannot read: {0}")]
     Io(String),
+    #[error("cannot write: {0}")]
+    Write(String),
     #[error("not a plume asset (wrong magic number)")]
     BadMagic,
     #[error(
@@ -236,16 +238,13 @@ impl Asset {
         sections::decode(&payloads)
     }
 
-    /// Writes the asset to `path`: to a temporary file beside it, then renamed, so a failed
-    /// write never leaves a half-written asset under the final name.
+    /// Writes the asset to `path` whole or not at all ([`crate::replace::write_replacing`]):
+    /// a failed write leaves the asset that was there before.
     pub fn write(&self, path: &Path) -> Result<(), AssetError> {
-        let err = |e: std::io::Error| AssetError {
+        crate::replace::write_bytes_replacing(path, &self.to_bytes()).map_err(|e| AssetError {
             path: path.to_path_buf(),
-            kind: AssetErrorKind::Io(e.to_string()),
-        };
-        let tmp = path.with_extension("plume.partial");
-        std::fs::write(&tmp, self.to_bytes()).map_err(err)?;
-        std::fs::rename(&tmp, path).map_err(err)
+            kind: AssetErrorKind::Write(e),
+        })
     }
 
     /// Reads and validates the asset at `path`.
