@@ -28,7 +28,7 @@ use crate::equiangular::EquiAngular;
 use crate::medium::{Emission, EmissionWeight};
 use crate::motion::{EulerianRay, Motion, Probe};
 use crate::render::{
-    ChromaticFlights, EmissionEstimator, Instance, Scene, Settings, Stats, Tracking,
+    Absorption, ChromaticFlights, EmissionEstimator, Instance, Scene, Settings, Stats, Tracking,
 };
 use crate::rng::Pcg32;
 use crate::spectrum::{PlanckAt, Spectrum, Wavelengths};
@@ -1613,8 +1613,23 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         let p = origin + f64::from(t) * dir;
         // (Spectral tracking's flights put the albedo into β; a forced camera ray does not.)
         if spectral.is_none() || forced {
+            let before = (settings.absorption == Absorption::Event)
+                .then(|| throughput(&beta, &ratio).iter().sum::<f32>());
             for (b, a) in beta.iter_mut().zip(media.coeff[k].albedo) {
                 *b *= a;
+            }
+            if let Some(before) = before {
+                // Russian roulette on the albedo, before the vertex's light sampling.
+                let after: f32 = throughput(&beta, &ratio).iter().sum();
+                let q = if before > 0.0 { after / before } else { 0.0 };
+                if q < 1.0 {
+                    if rng.next_f32() >= q {
+                        break;
+                    }
+                    for b in &mut beta {
+                        *b /= q;
+                    }
+                }
             }
         } else if roulette {
             // Before the vertex's shadow rays and the next flight, which then run at the

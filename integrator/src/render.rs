@@ -259,6 +259,9 @@ pub struct Settings {
     pub max_depth: u32,
     /// Bounces before Russian roulette starts.
     pub rr_depth: u32,
+    /// What a real collision does with the medium's absorption (delta tracking's grey and
+    /// hero-MIS paths, and regular tracking; spectral tracking samples its own events).
+    pub absorption: Absorption,
     /// The pixel filter.
     pub filter: Filter,
     /// Shutter open and close times: each path gets a time drawn uniformly between them
@@ -275,6 +278,28 @@ impl Settings {
     pub fn window(&self) -> [u32; 4] {
         self.crop.unwrap_or([0, 0, self.width, self.height])
     }
+}
+
+/// What a real collision does with the albedo α = σ_s/σ_t.
+///
+/// Both are unbiased estimators of the same radiance. `Weight` scatters every collision
+/// and multiplies the throughput by α, leaving the path's end to throughput Russian
+/// roulette after `rr_depth`. `Event` plays Russian roulette on α at the collision itself,
+/// before its next-event estimation: the path survives with probability
+/// q = Σ_j α_j T_j / Σ_j T_j (T_j its throughput at wavelength j, MIS weights included; α for
+/// a grey medium) and carries 1/q. These are the non-analog ("implicit capture") and the
+/// analog treatments of absorption that Novák et al. survey ("Monte Carlo Methods for
+/// Volumetric Light Transport Simulation", EG STAR 2018): the analog one ends σ_a/σ_t of
+/// the real collisions, as spectral tracking's absorption event does \[KHLN17\], and
+/// spends no shadow rays or flights on paths the medium absorbs. BENCHMARKS.md measures
+/// where each wins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Absorption {
+    /// Scatter with α as weight.
+    #[default]
+    Weight,
+    /// End the path with probability 1 − q before the vertex's light sampling.
+    Event,
 }
 
 /// The pixel filter, importance-sampled: each sample's film position is drawn from the

@@ -43,6 +43,8 @@
 //! seed = 1
 //! max_depth = 0       # 0: Russian roulette ends paths
 //! rr_depth = 3        # scattering events before Russian roulette plays
+//! absorption = "weight" # a real collision scatters with the albedo as weight; "event":
+//!                       # Russian roulette on the albedo first (the analog absorption)
 //! wavelengths = 4     # hero wavelengths per path: 1, 4 or 8
 //! tracking = "delta"  # delta (+ ratio) over the structure, or regular (+ exact)
 //! # time_limit = 30.0 # seconds: progressive passes of `spp` instead of one pass
@@ -629,6 +631,11 @@ pub struct RenderSection {
     /// its throughput's probability, clamped to [0.05, 0.95]).
     #[serde(default = "default_rr_depth")]
     pub rr_depth: u32,
+    /// What a real collision does with the absorption: `weight` (scatter, the throughput
+    /// times the albedo) or `event` (Russian roulette on the albedo before the vertex's
+    /// light sampling: the analog absorption event). Spectral tracking has its own events.
+    #[serde(default = "default_absorption")]
+    pub absorption: String,
     #[serde(default = "default_wavelengths")]
     pub wavelengths: u32,
     /// `delta` (delta + ratio tracking over the structure) or `regular` (regular tracking and
@@ -683,6 +690,10 @@ fn default_rr_depth() -> u32 {
     3
 }
 
+fn default_absorption() -> String {
+    "weight".into()
+}
+
 fn default_min_spp() -> u32 {
     16
 }
@@ -732,6 +743,7 @@ impl Default for RenderSection {
             seed: default_seed(),
             max_depth: 0,
             rr_depth: default_rr_depth(),
+            absorption: default_absorption(),
             wavelengths: default_wavelengths(),
             tracking: default_tracking(),
             time_limit: None,
@@ -1255,6 +1267,9 @@ impl Shot {
         }
         if !["analog", "forced"].contains(&shot.render.camera_rays.as_str()) {
             return bad("render.camera_rays must be auto, analog or forced");
+        }
+        if !["weight", "event"].contains(&shot.render.absorption.as_str()) {
+            return bad("render.absorption must be weight or event");
         }
         if !["delta", "decomposition"].contains(&shot.render.free_flight.as_str()) {
             return bad("render.free_flight must be delta or decomposition");

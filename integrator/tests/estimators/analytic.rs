@@ -10,7 +10,7 @@ use common::{
 use glam::DVec3;
 use integrator::camera::Camera;
 use integrator::render::{
-    render, ChromaticFlights, Coefficient, Medium, Scene, Settings, Tracking,
+    render, Absorption, ChromaticFlights, Coefficient, Medium, Scene, Settings, Tracking,
 };
 use integrator::rng::Pcg32;
 use integrator::track::{
@@ -415,6 +415,7 @@ fn extreme_densities_and_grazing_rays_stay_finite() {
                 seed: 3,
                 max_depth: 64,
                 rr_depth: 3,
+                absorption: Default::default(),
                 filter: integrator::render::Filter::Gaussian { sigma: 0.7 },
                 shutter: (0.0, 0.5),
                 crop: None,
@@ -530,10 +531,11 @@ fn single_scattering_from_a_point_or_sphere_light_matches_quadrature() {
     for z in [1.5f64, 0.6] {
         let truth = truth(z);
         let mut spread = Vec::new();
-        for (tracking, equiangular) in [
-            (Tracking::DeltaRatio, false),
-            (Tracking::Regular, false),
-            (Tracking::Regular, true),
+        for (tracking, equiangular, absorption) in [
+            (Tracking::DeltaRatio, false, Absorption::Weight),
+            (Tracking::DeltaRatio, false, Absorption::Event),
+            (Tracking::Regular, false, Absorption::Weight),
+            (Tracking::Regular, true, Absorption::Weight),
         ] {
             // The truth is a point light's; a sphere is near enough to one only far away.
             let radii: &[f64] = if z > 1.0 { &[0.0, 0.05] } else { &[0.0] };
@@ -552,14 +554,21 @@ fn single_scattering_from_a_point_or_sphere_light_matches_quadrature() {
                     },
                     &voxels,
                 );
-                let settings = settings(4, 4, 8192, 12, 1);
+                let settings = Settings {
+                    absorption,
+                    ..settings(4, 4, 8192, 12, 1)
+                };
                 let (film, _) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
                 let (mean, sd) = luminance(&film);
                 assert!(
                     (mean - truth).abs() < 4.0 * sd / 4.0 + 3e-3 * truth,
-                    "light at z {z}, radius {radius}, {tracking:?}, equi-angular {equiangular}: \
-                     Y {mean} vs quadrature {truth} (pixel σ {sd})"
+                    "light at z {z}, radius {radius}, {tracking:?}, equi-angular {equiangular}, \
+                     absorption {absorption:?}: Y {mean} vs quadrature {truth} (pixel σ {sd})"
                 );
+                if absorption == Absorption::Event {
+                    // Half the paths end at the albedo's roulette before the light is sampled.
+                    continue;
+                }
                 if radius == 0.0 {
                     spread.push(sd);
                 }
@@ -601,6 +610,7 @@ fn a_constant_map_with_mis_matches_the_constant_sky_by_phase_sampling() {
             seed,
             max_depth: 0,
             rr_depth: 3,
+            absorption: Default::default(),
             filter: integrator::render::Filter::Box,
             shutter: (0.0, 0.0),
             crop: None,
@@ -724,7 +734,7 @@ fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
     };
     let emitter = integrator::emitters::EmissionSampler::build(&v, &medium).expect("emitter");
     let camera = camera([0.5, -1.2, 0.5], [0.5, 0.5, 0.5], 50.0, 8, 8);
-    let image = |est: E, forced: bool| {
+    let image = |est: E, forced: bool, absorption: Absorption| {
         let mut s = scene(&v, &kd, medium.clone(), camera, 0.0);
         s.emission = est;
         s.forced_first = forced;
@@ -733,10 +743,14 @@ fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
             s = with_voxels(s, &grid);
             s.tracking = integrator::render::Tracking::Regular;
         }
-        let (film, _) = render::<_, 4>(&s, &settings(8, 8, 1024, 5, 0), &|| {}).expect("render");
+        let settings = Settings {
+            absorption,
+            ..settings(8, 8, 1024, 5, 0)
+        };
+        let (film, _) = render::<_, 4>(&s, &settings, &|| {}).expect("render");
         common::pixel_luminance(&film)
     };
-    let reference = image(E::Collision, false);
+    let reference = image(E::Collision, false, Absorption::Weight);
     let m0 = reference.iter().sum::<f64>() / 64.0;
     assert!(m0 > 0.01, "the cube should glow: {m0}");
     for (est, forced) in [
@@ -749,7 +763,13 @@ fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
         (E::LineFnee, false),
     ] {
         let what = format!("{est:?}, forced {forced}, vs collision");
-        common::assert_pixels_agree(&image(est, forced), &reference, &what);
+        common::assert_pixels_agree(&image(est, forced, Absorption::Weight), &reference, &what);
+    }
+    // Absorption as an event at the collisions (the medium's albedo 0.8 played as Russian
+    // roulette before each vertex's light sampling): the same glow.
+    for (est, forced) in [(E::Collision, false), (E::Fnee, true), (E::LineNee, false)] {
+        let what = format!("{est:?}, forced {forced}, absorption events, vs collision");
+        common::assert_pixels_agree(&image(est, forced, Absorption::Event), &reference, &what);
     }
 }
 

@@ -128,6 +128,7 @@ pub fn settings(width: u32, height: u32, spp: u32, seed: u64, max_depth: u32) ->
         seed,
         max_depth,
         rr_depth: 3,
+        absorption: Default::default(),
         filter: integrator::render::Filter::Box,
         shutter: (0.0, 0.0),
         crop: None,

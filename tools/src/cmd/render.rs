@@ -11,8 +11,8 @@ use integrator::light::{Environment, PointLight, Sun};
 use integrator::motion::Motion;
 use integrator::phase::HenyeyGreenstein;
 use integrator::render::{
-    render, render_for, ChromaticFlights, Emission, EmissionEstimator, EmissionWeight, Filter,
-    Instance, Medium, Scene, Settings, Stats, Temperature, Tracking,
+    render, render_for, Absorption, ChromaticFlights, Emission, EmissionEstimator, EmissionWeight,
+    Filter, Instance, Medium, Scene, Settings, Stats, Temperature, Tracking,
 };
 use integrator::track::{Control, EventProbabilities, Transmittance};
 use volume_core::bounds::CellBounds;
@@ -944,6 +944,11 @@ pub fn render_film_with(
         seed: shot.render.seed,
         max_depth: shot.render.max_depth,
         rr_depth: shot.render.rr_depth,
+        absorption: if shot.render.absorption == "event" {
+            Absorption::Event
+        } else {
+            Absorption::Weight
+        },
         filter,
         shutter: (c.shutter[0], c.shutter[1]),
         crop: c.crop,
@@ -1153,12 +1158,15 @@ fn shown(path: &Path) -> String {
 }
 
 /// What the summary line adds after the tracking: `, forced camera rays` under delta
-/// tracking with them, and `, ESTIMATOR emission` when the shot emits (the values `auto`
+/// tracking with them, `, absorption events` with `render.absorption = "event"`, and `, ESTIMATOR emission` when the shot emits (the values `auto`
 /// resolved to, so that a log says what ran).
 fn estimators_label(shot: &Shot) -> String {
     let mut label = String::new();
     if shot.render.camera_rays == "forced" && shot.render.tracking == "delta" {
         label.push_str(", forced camera rays");
+    }
+    if shot.render.absorption == "event" {
+        label.push_str(", absorption events");
     }
     if let Some(e) = &shot.emission {
         label.push_str(&format!(", {} emission", e.estimator));

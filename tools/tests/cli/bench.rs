@@ -209,15 +209,20 @@ fn bench_chromatic_renders_every_configuration_of_an_emissive_shot_against_the_h
     // tracking: the bench must switch those rows (and its reference) to a line estimator
     // instead of failing, and measure every row against the first, hero MIS (on the fire in
     // chromatic soot too: hero MIS under delta tracking gathers its emission). The last two
-    // rows are hero MIS and spectral tracking with forced camera rays.
+    // rows are hero MIS and spectral tracking with forced camera rays; one is hero MIS with
+    // absorption events.
     for name in ["fire", "fire_soot"] {
         let out = bench_shot(
             "chromatic",
             name,
             &["--seconds", "0.4", "--reference-spp", "16", "--width", "24"],
         );
-        check_equal_time(name, &out, 11, &["hero", "MIS,", "delta"]);
-        for row in ["  hero MIS, forced camera ", "  spectral, forced camera "] {
+        check_equal_time(name, &out, 12, &["hero", "MIS,", "delta"]);
+        for row in [
+            "  hero MIS, forced camera ",
+            "  spectral, forced camera ",
+            "  hero MIS, absorption events ",
+        ] {
             assert!(out.contains(row), "{name}: {row}: {out}");
         }
     }
@@ -226,15 +231,17 @@ fn bench_chromatic_renders_every_configuration_of_an_emissive_shot_against_the_h
 #[test]
 fn bench_emission_renders_every_estimator_of_the_fire_against_collision_gathering() {
     // Collision gathering with analog camera rays first, then with forced first scattering,
-    // collision + FNEE (analog, then forced: the shipped fire's), point + NEE and its near
+    // collision + FNEE (analog, then forced: the shipped fire's, then forced with absorption
+    // events), point + NEE and its near
     // field (delta tracking), and the three line estimators (regular tracking).
     let out = bench_shot(
         "emission",
         "fire",
         &["--seconds", "0.4", "--reference-spp", "16", "--width", "24"],
     );
-    check_equal_time("fire", &out, 9, &["collision"]);
+    check_equal_time("fire", &out, 10, &["collision"]);
     assert!(out.contains("  collision + FNEE "), "{out}");
+    assert!(out.contains("  FNEE, forced, absorption events "), "{out}");
     assert!(out.contains("  collision + FNEE, forced "), "{out}");
     assert!(out.contains("  collision, forced camera "), "{out}");
 }

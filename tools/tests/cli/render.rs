@@ -925,7 +925,7 @@ fn a_fire_in_chromatic_soot_renders_like_single_wavelength_paths() {
     // The fire frame with data/shots/fire_soot.toml's extinction (falling as 1/λ): line_nee
     // and line_fnee with hero-wavelength MIS under regular tracking, and collision gathering
     // with spectral tracking and with hero-wavelength MIS under delta tracking (and FNEE
-    // with forced camera rays under both), against line
+    // with forced camera rays under both, and hero MIS with absorption events), against line
     // emission with one wavelength a path, whose weights span no wavelengths, six seeds each
     // per block.
     let dir = tmp("soot");
@@ -935,17 +935,22 @@ fn a_fire_in_chromatic_soot_renders_like_single_wavelength_paths() {
         .find(|l| l.starts_with("sigma_t = {"))
         .expect("the shot's tabulated sigma_t");
     // `forced` in the tracking column: delta tracking with forced camera rays.
+    // `hero+event` in the spectral column: hero MIS with absorption events.
     let body = |seed: u64, tracking: &str, estimator: &str, wavelengths: u32, spectral: &str| {
         let (tracking, camera) = match tracking {
             "forced" => ("delta", "forced"),
             t => (t, "analog"),
+        };
+        let (spectral, absorption) = match spectral {
+            "hero+event" => ("hero", "event"),
+            s => (s, "weight"),
         };
         fire_body(&dir, seed, tracking, estimator)
             .replace("sigma_t = 150.0", sigma)
             .replace(
                 &format!("tracking = \"{tracking}\""),
                 &format!(
-                    "tracking = \"{tracking}\"\nwavelengths = {wavelengths}\nspectral = \"{spectral}\"\ncamera_rays = \"{camera}\""
+                    "tracking = \"{tracking}\"\nwavelengths = {wavelengths}\nspectral = \"{spectral}\"\ncamera_rays = \"{camera}\"\nabsorption = \"{absorption}\""
                 ),
             )
     };
@@ -961,6 +966,7 @@ fn a_fire_in_chromatic_soot_renders_like_single_wavelength_paths() {
             ("delta", "collision", "hero"),
             ("forced", "fnee", "history"),
             ("forced", "fnee", "hero"),
+            ("forced", "fnee", "hero+event"),
         ] {
             let r = block_stats_of(&dir, rgb, |seed| {
                 body(seed, tracking, estimator, 4, spectral)
@@ -982,13 +988,23 @@ fn a_fire_in_chromatic_soot_renders_like_single_wavelength_paths() {
         ),
         "{out}"
     );
-    let hero = body(1, "delta", "collision", 4, "hero");
+    let hero = body(1, "delta", "collision", 4, "hero+event");
     let r = plume(&["render", shot(&dir, &hero).to_str().expect("utf-8")]);
     let out = String::from_utf8_lossy(&r.stdout);
     assert!(
-        out.contains("delta tracking with hero-wavelength MIS"),
+        out.contains(
+            "delta tracking with hero-wavelength MIS, absorption events, collision emission"
+        ),
         "{out}{}",
         String::from_utf8_lossy(&r.stderr)
+    );
+    // A misspelt absorption is named with its choices.
+    let bad = hero.replace("absorption = \"event\"", "absorption = \"events\"");
+    let r = plume(&["render", shot(&dir, &bad).to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("render.absorption must be weight or event"),
+        "{err}"
     );
 }
 

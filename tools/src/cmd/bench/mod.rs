@@ -110,7 +110,7 @@ pub enum Bench {
     /// Emission estimators at equal time on an emissive shot: collision gathering with
     /// analog camera rays (the baseline) and with forced first scattering on camera rays,
     /// collision + FNEE with analog and with forced camera rays (the shipped fires' and
-    /// explosions'), point + NEE and NEE with its near field (delta tracking), line,
+    /// explosions') and the latter with absorption events, point + NEE and NEE with its near field (delta tracking), line,
     /// line + NEE and line + FNEE (regular tracking), each
     /// rendered progressively for the same seconds; RMSE against a high-sample reference and firefly
     /// statistics (99.9th percentile and maximum pixel luminance over the mean). MSE gains
@@ -124,7 +124,8 @@ pub enum Bench {
     /// MSE, relMSE and the sRGB MSE adaptive sampling targets, with jackknife standard errors.
     Adaptive(EqualTimeArgs),
     /// Chromatic media at equal time, each row's MSE against the first's: hero-wavelength MIS
-    /// under delta tracking (N = 4, the baseline) and with decomposition tracking, spectral
+    /// under delta tracking (N = 4, the baseline), with decomposition tracking and with
+    /// absorption events, spectral
     /// tracking (history and max probabilities, N = 4; alone and with decomposition), delta
     /// and decomposition tracking with one wavelength a path, hero MIS with regular
     /// tracking, and hero MIS and spectral tracking with forced first scattering on camera

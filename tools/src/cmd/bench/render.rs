@@ -279,7 +279,7 @@ fn equal_time(
         rayon::current_num_threads()
     );
     println!(
-        "  {:<28} {:>8} {:>6} {:>10} {:>12} {:>7} {:>12} {:>7} {:>11} {:>7} {:>10} {:>10} {:>12}",
+        "  {:<32} {:>8} {:>6} {:>10} {:>12} {:>7} {:>12} {:>7} {:>11} {:>7} {:>10} {:>10} {:>12}",
         "configuration",
         "seconds",
         "spp",
@@ -375,7 +375,7 @@ fn equal_time(
         l.sort_by(f64::total_cmp);
         let p999 = l[((l.len() as f64 * 0.999) as usize).min(l.len() - 1)];
         println!(
-            "  {:<28} {:>8.2} {:>6.0} {:>10.5} {:>11.2}x {:>7.2} {:>11.2}x {:>7.2} {:>10.2}x {:>7.2} {:>10.2} {:>10.2} {:>12.1}",
+            "  {:<32} {:>8.2} {:>6.0} {:>10.5} {:>11.2}x {:>7.2} {:>11.2}x {:>7.2} {:>10.2}x {:>7.2} {:>10.2} {:>10.2} {:>12.1}",
             name,
             secs,
             // Samples per pixel: the mean, which adaptive sampling varies over the image.
@@ -409,6 +409,13 @@ fn forced_camera(base: &dyn Fn(&mut plume_cli::shot::Shot), s: &mut plume_cli::s
     s.render.camera_rays = "forced".into();
 }
 
+/// `base`'s edit of the shot, with absorption as an event at real collisions (Russian
+/// roulette on the albedo) rather than a weight.
+fn absorption_events(base: &dyn Fn(&mut plume_cli::shot::Shot), s: &mut plume_cli::shot::Shot) {
+    base(s);
+    s.render.absorption = "event".into();
+}
+
 pub(super) fn emission(
     a: &super::EqualTimeArgs,
     sets: &[plume_cli::overrides::Override],
@@ -440,12 +447,14 @@ pub(super) fn emission(
     );
     let col_forced = |s: &mut plume_cli::shot::Shot| forced_camera(&col, s);
     let fnee_forced = |s: &mut plume_cli::shot::Shot| forced_camera(&col_fnee, s);
+    let fnee_events = |s: &mut plume_cli::shot::Shot| absorption_events(&fnee_forced, s);
     // The shipped estimator first, with analog camera rays: every gain is over it.
     let mut rows: Vec<Config<'_>> = vec![
         ("collision", &col),
         ("collision, forced camera", &col_forced),
         ("collision + FNEE", &col_fnee),
         ("collision + FNEE, forced", &fnee_forced),
+        ("FNEE, forced, absorption events", &fnee_events),
         ("point + NEE", &nee),
         ("NEE, near field 1", &nee_near),
     ];
@@ -541,10 +550,12 @@ pub(super) fn chromatic(
         with("regular", "history", 4, "delta"),
     );
     let hero_forced = |s: &mut plume_cli::shot::Shot| forced_camera(&hero_delta, s);
+    let hero_events = |s: &mut plume_cli::shot::Shot| absorption_events(&hero_delta, s);
     let rows: Vec<Config<'_>> = vec![
         // The baseline first: delta tracking with hero wavelengths.
         ("hero MIS, delta tracking", &hero_delta),
         ("hero MIS, decomposition", &hero_dec),
+        ("hero MIS, absorption events", &hero_events),
         ("spectral tracking, history", &history),
         ("spectral, no wavelength RR", &no_roulette),
         ("spectral + decomposition", &history_dec),
