@@ -12,6 +12,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <mutex>
@@ -143,8 +144,17 @@ void export_meta(const MetaItem &item, PvMetaEntry *out) {
 
 // Classifies a path before OpenVDB sees it: missing, empty, or foreign.
 PvStatus check_file(const std::string &path) {
+    // An ifstream opens a directory and reads nothing from it: name it for what it is.
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) {
+        return fail(PV_ERR_NOT_FOUND, "it is a directory");
+    }
     std::ifstream in(path, std::ios::binary);
-    if (!in) return fail(PV_ERR_NOT_FOUND, "cannot open file for reading (missing or unreadable)");
+    if (!in) {
+        return fail(PV_ERR_NOT_FOUND, std::filesystem::exists(path, ec)
+                                          ? "no permission to read it"
+                                          : "no such file");
+    }
     in.seekg(0, std::ios::end);
     const std::streamoff size = in.tellg();
     if (size == 0) return fail(PV_ERR_EMPTY, "0 bytes");

@@ -9,7 +9,7 @@ use crate::ffi;
 /// What went wrong, one variant per shim status.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ErrorKind {
-    /// The path does not exist or cannot be read.
+    /// The path does not exist, is a directory, or cannot be read.
     NotFound,
     /// The file has zero bytes.
     Empty,
@@ -49,7 +49,7 @@ impl ErrorKind {
 
     fn label(self) -> &'static str {
         match self {
-            ErrorKind::NotFound => "not found",
+            ErrorKind::NotFound => "cannot read",
             ErrorKind::Empty => "empty file",
             ErrorKind::NotVdb => "not an OpenVDB file",
             ErrorKind::Corrupt => "corrupt or truncated",

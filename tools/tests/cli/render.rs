@@ -861,7 +861,7 @@ fn frame_interpolation_at_the_next_frames_time_renders_the_next_frame() {
     assert!(!r.status.success());
     let e = String::from_utf8_lossy(&r.stderr);
     assert!(
-        e.contains("fluid_data_0019.vdb") && e.contains("not found"),
+        e.contains("fluid_data_0019.vdb: cannot read: no such file"),
         "{e}"
     );
 }

@@ -43,6 +43,23 @@ fn missing_file() {
     let err = VdbFile::open(&path).expect_err("opened a missing file");
     assert_eq!(err.kind, ErrorKind::NotFound);
     assert_names(&err, &path, None);
+    assert!(
+        err.to_string().ends_with(": cannot read: no such file"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_directory_is_named_as_one() {
+    // (An ifstream opens a directory and reads no bytes from it.)
+    let (dir, _) = tmp("unused.vdb");
+    let err = VdbFile::open(&*dir).expect_err("opened a directory");
+    assert_eq!(err.kind, ErrorKind::NotFound);
+    assert!(
+        err.to_string()
+            .ends_with(": cannot read: it is a directory"),
+        "{err}"
+    );
 }
 
 #[test]
