@@ -8,8 +8,9 @@
 //!   and a dense one both render as smoke rather than as a haze or a solid; a fire's soot
 //!   [`FIRE_PEAK_COLLISIONS`], so that its flames show through.
 //! - **Fire** when the flame channel has values above Blender's cutoff (0.01): blackbody
-//!   emission with the shot defaults, sooty albedo, a dim sky and a weak sun, as the shipped
-//!   fire shot; otherwise smoke under a sun and a sky.
+//!   emission by Blender's mapping, stretched so that the hottest flame is 3000 K and as
+//!   bright as flame 1 ([`flame_mapping`]), sooty albedo, a dim sky and a weak sun, as the
+//!   shipped fire shot; otherwise smoke under a sun and a sky.
 //! - **Camera**: z up (Blender's and Mantaflow's convention), looking along +y and a little
 //!   down at the centre of the voxels that hold anything, far enough that their box fills
 //!   the frame with a margin; the image keeps the box's aspect.
@@ -45,6 +46,8 @@ pub struct Look {
     pub voxel: f64,
     /// Whether the flame channel holds fire.
     pub fire: bool,
+    /// The flame channel's largest value (0 without one).
+    pub flame_peak: f32,
 }
 
 /// The box, peak and fire of `volume`, or why it cannot be looked at.
@@ -77,17 +80,46 @@ pub fn look(volume: &Volume) -> Result<Look, String> {
         any
     };
     cover(reference, EMPTY * peak);
-    let fire = reference.kind() == ChannelKind::Density
-        && volume
-            .channel(ChannelKind::Flame)
-            .is_some_and(|f| cover(f, EMPTY));
+    let flame = volume.channel(ChannelKind::Flame);
+    let fire = reference.kind() == ChannelKind::Density && flame.is_some_and(|f| cover(f, EMPTY));
+    let flame_peak = flame.map_or(0.0, |f| {
+        f.active_voxels_iter()
+            .fold(0.0f32, |m, (_, v)| m.max(v[0]))
+            .min(1.0)
+    });
     Ok(Look {
         lo,
         hi,
         peak,
         voxel: reference.transform().min_voxel_edge(),
         fire,
+        flame_peak,
     })
+}
+
+/// Blender's flame-to-kelvin mapping at its defaults (flame 0 and flame 1), and the
+/// luminance per metre the quick look gives its hottest flame.
+const FLAME_KELVIN: (f64, f64) = (1500.0, 3000.0);
+const FLAME_INTENSITY: f64 = 8.0;
+
+/// The fire's `temperature_max` and `intensity`: Blender's mapping stretched so that the
+/// frame's hottest flame is the 3000 K that flame 1 is, as bright as flame 1 would be, so
+/// that a frame whose flame peaks at 0.69 (the explosion's) does not render as a dull red
+/// glow. The extinction is normalised by the peak density the same way. Under the shot's
+/// mantaflow model ε = intensity · flame · B(T) / Y(B(temperature_max)), so the peak's
+/// luminance stays `FLAME_INTENSITY` when intensity = FLAME_INTENSITY ·
+/// Y(B(temperature_max)) / (peak · Y(B(3000 K))).
+pub fn flame_mapping(look: &Look) -> (f64, f64) {
+    let (t0, t1) = FLAME_KELVIN;
+    let peak = f64::from(look.flame_peak).clamp(0.05, 1.0);
+    let t_max = t0 + (t1 - t0) / peak;
+    // Y(B(T)) up to a constant: Blackbody scales Planck's law to luminance 1.
+    let y = |t: f64| {
+        let t = t as f32;
+        f64::from(integrator::spectrum::planck(555.0, t))
+            / f64::from(integrator::spectrum::Blackbody::new(t, 1.0).at(555.0))
+    };
+    (t_max, FLAME_INTENSITY * y(t_max) / (peak * y(t1)))
 }
 
 /// The extinction per density unit for [`PEAK_COLLISIONS`] per voxel edge at the peak.
@@ -144,7 +176,14 @@ pub fn shot_text(file: &Path, volume: &Volume, look: &Look) -> String {
         collisions = peak_collisions(look),
     );
     if look.fire {
-        let _ = writeln!(t, "[emission]\nintensity = 8.0\n");
+        let (t_max, intensity) = flame_mapping(look);
+        let _ = writeln!(
+            t,
+            "[emission]\nintensity = {intensity:.3}\ntemperature_max = {t_max:.1}  \
+             # the peak flame {peak:.3} at {hot} K\n",
+            peak = look.flame_peak,
+            hot = FLAME_KELVIN.1,
+        );
     }
     let _ = writeln!(
         t,

@@ -1271,13 +1271,31 @@ fn shot_attribute(exr: &std::path::Path) -> (String, toml::Table) {
 #[test]
 fn a_volume_alone_renders_as_a_quick_look() {
     let dir = tmp("quick-look");
-    for (frame, what, sigma_t) in [
+    // Y(B(T)) up to a constant, by its own quadrature (0.5 nm steps).
+    let y = |kelvin: f64| -> f64 {
+        (0..=940)
+            .map(|i| {
+                let nm = 360.0 + 0.5 * i as f32;
+                f64::from(integrator::spectrum::planck(nm, kelvin as f32))
+                    * f64::from(integrator::spectrum::cmf(nm)[1])
+            })
+            .sum()
+    };
+    for (frame, name, what, sigma_t, flame_peak) in [
         // 3 collisions a voxel at the peak: 3 / (0.9695 · 0.078125) (`plume info`'s peak).
-        ("smoke/fluid_data_0020.vdb", "smoke", 39.6066),
-        // The fire's soot 1 collision a voxel: 1 / (0.1193 · 0.078125).
-        ("fire/fluid_data_0024.vdb", "fire", 107.3261),
+        ("smoke/fluid_data_0020.vdb", "smoke", "smoke", 39.6066, 0.0),
+        // The fire's soot 1 collision a voxel: 1 / (0.1193 · 0.078125); its flame peaks at
+        // 0.959, the explosion's (1 / (0.5264 · 0.069444)) at 0.6895.
+        ("fire/fluid_data_0024.vdb", "fire", "fire", 107.3261, 0.959),
+        (
+            "explosion/fluid_data_0007.vdb",
+            "explosion",
+            "fire",
+            27.3573,
+            0.6895,
+        ),
     ] {
-        let out = dir.join(format!("{what}.exr"));
+        let out = dir.join(format!("{name}.exr"));
         let vdb = data().join(frame);
         let r = plume(&[
             "render",
@@ -1293,11 +1311,28 @@ fn a_volume_alone_renders_as_a_quick_look() {
             "{stdout}{}",
             String::from_utf8_lossy(&r.stderr)
         );
-        assert!(dir.join(format!("{what}.png")).exists());
+        assert!(dir.join(format!("{name}.png")).exists());
         let (text, table) = shot_attribute(&out);
         let st = table["medium"]["sigma_t"].as_float().expect("sigma_t");
         assert!((st - sigma_t).abs() < 1e-3, "{text}");
         assert_eq!(table.contains_key("emission"), what == "fire", "{text}");
+        if what == "fire" {
+            // The hottest flame at 3000 K (Blender's mapping from 1500 K stretched), and as
+            // bright as flame 1 at the defaults: intensity · peak · Y(B(3000)) / Y(B(t_max))
+            // is the quick look's 8 (the mantaflow model normalises at t_max).
+            let e = &table["emission"];
+            let t_max = e["temperature_max"].as_float().expect("temperature_max");
+            let intensity = e["intensity"].as_float().expect("intensity");
+            assert!(
+                (t_max - (1500.0 + 1500.0 / flame_peak)).abs() < 1.0,
+                "{name}: {text}"
+            );
+            let peak_luminance = intensity * flame_peak * y(3000.0) / y(t_max);
+            assert!(
+                (peak_luminance - 8.0).abs() < 0.02,
+                "{name}: the hottest flame's luminance {peak_luminance}: {text}"
+            );
+        }
         // Framed: the volume covers the centre, fills most of the frame, and stays off
         // its border.
         let img = super::read_exr(&out);
