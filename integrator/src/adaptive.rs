@@ -97,14 +97,15 @@ pub fn neighbourhood_error(film: &Film) -> Vec<f64> {
 /// `limit`: passes until the time would be exceeded (`settings.spp` does not cap a pixel),
 /// the threshold halving whenever fewer than 1 pixel in 20 exceeds it, so the whole budget
 /// is spent where the error is largest. `progress` gets the fraction done (of the pixels converged, or of
-/// the time). Each pass draws from its own streams; a pixel's hero wavelengths continue its
+/// the time) before each pass and says whether to go on: `false` ends the render there
+/// (an interrupt), with the passes done. Each pass draws from its own streams; a pixel's hero wavelengths continue its
 /// stratified sequence, so the first pass is exactly a uniform render of `min_spp`.
 pub fn render_adaptive<W: MajorantWalk + Sync, const N: usize>(
     scene: &Scene<'_, W>,
     settings: &Settings,
     adaptive: &Adaptive,
     limit: Option<Duration>,
-    progress: &dyn Fn(f64),
+    progress: &dyn Fn(f64) -> bool,
 ) -> Result<(Film, Stats, AdaptiveReport), SceneError> {
     scene.check()?;
     let start = Instant::now();
@@ -140,7 +141,9 @@ pub fn render_adaptive<W: MajorantWalk + Sync, const N: usize>(
         let left = next.iter().filter(|&&a| a).count();
         match limit {
             Some(limit) => {
-                progress(start.elapsed().as_secs_f64() / limit.as_secs_f64());
+                if !progress(start.elapsed().as_secs_f64() / limit.as_secs_f64()) {
+                    break;
+                }
                 // The threshold halves once fewer than 1 pixel in 20 is above it: waiting
                 // for every pixel would leave the budget to the few whose heavy-tailed
                 // samples keep their estimates high (a firefly and its neighbours).
@@ -155,8 +158,7 @@ pub fn render_adaptive<W: MajorantWalk + Sync, const N: usize>(
                 }
             }
             None => {
-                progress(1.0 - left as f64 / pixels.max(1) as f64);
-                if left == 0 {
+                if !progress(1.0 - left as f64 / pixels.max(1) as f64) || left == 0 {
                     break;
                 }
             }

@@ -370,24 +370,25 @@ pub fn render<W: MajorantWalk + Sync, const N: usize>(
 
 /// Renders passes of `settings.spp` samples per pixel until `limit` would be exceeded (at
 /// least one pass), summing them into one film: progressive rendering for a time budget.
-/// `progress` gets the seconds spent after each pass. Pass `p` draws from its own streams,
-/// so its samples are independent of every other pass's.
+/// `progress` gets the seconds spent after each pass and says whether to go on: `false`
+/// ends the render there (an interrupt), with the passes done. Pass `p` draws from its own
+/// streams, so its samples are independent of every other pass's.
 pub fn render_for<W: MajorantWalk + Sync, const N: usize>(
     scene: &Scene<'_, W>,
     settings: &Settings,
     limit: std::time::Duration,
-    progress: &dyn Fn(f64),
+    progress: &dyn Fn(f64) -> bool,
 ) -> Result<(Film, Stats, u32), SceneError> {
     scene.check()?;
     let start = std::time::Instant::now();
     let all = |_: usize| Some(0);
     let (mut film, mut stats) = render_pass::<W, N>(scene, settings, 0, &all, &|| {});
     let mut passes = 1u32;
-    progress(start.elapsed().as_secs_f64());
+    let mut go_on = progress(start.elapsed().as_secs_f64());
     loop {
         let spent = start.elapsed();
         // The next pass would take about as long as the mean pass so far.
-        if spent + spent / passes > limit {
+        if !go_on || spent + spent / passes > limit {
             break;
         }
         let first = passes * settings.spp;
@@ -395,7 +396,7 @@ pub fn render_for<W: MajorantWalk + Sync, const N: usize>(
         film.add(&f);
         stats.add(&s);
         passes += 1;
-        progress(start.elapsed().as_secs_f64());
+        go_on = progress(start.elapsed().as_secs_f64());
     }
     Ok((film, stats, passes))
 }

@@ -3,6 +3,7 @@
 
 pub mod frame;
 pub mod inputs;
+pub mod interrupt;
 pub mod overrides;
 pub mod progress;
 pub mod quick_look;

@@ -29,7 +29,7 @@ fn adaptive_sampling_spends_its_samples_on_the_noisy_pixels_and_agrees_with_the_
         min_spp: 16,
     };
     let (film, stats, report) =
-        render_adaptive::<_, 4>(&s, &base, &adaptive, None, &|_| {}).expect("render");
+        render_adaptive::<_, 4>(&s, &base, &adaptive, None, &|_| true).expect("render");
     assert_eq!(
         stats.paths,
         film.samples.iter().map(|&n| u64::from(n)).sum::<u64>()
@@ -87,11 +87,54 @@ fn a_threshold_no_pixel_exceeds_renders_the_uniform_first_pass_bit_for_bit() {
         min_spp: 8,
     };
     let (film, _, report) =
-        render_adaptive::<_, 4>(&s, &settings(24, 24, 64, 3, 0), &adaptive, None, &|_| {})
+        render_adaptive::<_, 4>(&s, &settings(24, 24, 64, 3, 0), &adaptive, None, &|_| true)
             .expect("adaptive");
     let (uniform, _) = render::<_, 4>(&s, &settings(24, 24, 8, 3, 0), &|| {}).expect("uniform");
     assert_eq!(report.passes, 1);
     assert!(film.samples.iter().all(|&n| n == 8));
     assert_eq!(film.xyz, uniform.xyz);
     assert_eq!(film.y_squared, uniform.y_squared);
+}
+
+#[test]
+fn progressive_renders_stop_after_the_pass_whose_progress_says_so() {
+    // (An interrupt.) A time budget of an hour, and progress that asks to stop after its
+    // third call: three passes of `spp` samples a pixel, or under adaptive sampling the
+    // first pass and the one after progress's second call.
+    let v = cube(1.0, 1.0);
+    let (kd, _) = walks(&v);
+    let s = scene(&v, &kd, grey(1.0, 0.0, 0.0), view(), 1.0);
+    let calls = std::sync::atomic::AtomicU32::new(0);
+    let stop_at = |n: u32| {
+        let calls = &calls;
+        calls.store(0, std::sync::atomic::Ordering::SeqCst);
+        move |_: f64| calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1 < n
+    };
+    let hour = std::time::Duration::from_secs(3600);
+    let (film, _, passes) =
+        integrator::render::render_for::<_, 4>(&s, &settings(24, 24, 2, 1, 0), hour, &stop_at(3))
+            .expect("render");
+    assert_eq!(passes, 3);
+    assert!(
+        film.samples.iter().all(|&n| n == 6),
+        "{:?}",
+        &film.samples[..4]
+    );
+    let adaptive = Adaptive {
+        threshold: 1e-6,
+        min_spp: 16,
+    };
+    for limit in [Some(hour), None] {
+        let (film, _, report) = render_adaptive::<_, 4>(
+            &s,
+            &settings(24, 24, 4096, 1, 0),
+            &adaptive,
+            limit,
+            &stop_at(2),
+        )
+        .expect("render");
+        assert_eq!(report.passes, 2, "limit {limit:?}");
+        let most = film.samples.iter().max().copied().unwrap_or(0);
+        assert_eq!(most, 16 + adaptive.step(), "limit {limit:?}");
+    }
 }

@@ -537,6 +537,14 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         shot.volume.structure = st.clone();
     }
     check_image_names(&shot, a)?;
+    // Work that can stop cleanly catches interrupts: passes of a progressive render, the
+    // frames of a sequence (plume_cli::interrupt).
+    match (&a.frames, progressive(&shot)) {
+        (Some(_), true) => plume_cli::interrupt::arm("the pass in hand"),
+        (Some(_), false) => plume_cli::interrupt::arm("the frame in hand"),
+        (None, true) => plume_cli::interrupt::arm("the pass in hand"),
+        (None, false) => {}
+    }
     let Some(range) = &a.frames else {
         return render_shot(a, &shot, a.stats_json.as_deref());
     };
@@ -567,7 +575,12 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         .transpose()?;
     let t = Instant::now();
     let mut failed = 0;
+    let mut done = 0;
     for &n in &frames {
+        if plume_cli::interrupt::requested() {
+            break;
+        }
+        done += 1;
         let mut f = shot.clone();
         let fill = |p: &str| {
             std::path::PathBuf::from(
@@ -587,16 +600,25 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
             failed += 1;
         }
     }
+    // Stopped short: frames left out, or the last frame's passes ended early. An interrupt
+    // during a fixed-sample last frame cut nothing.
+    plume_cli::interrupt::acknowledge();
+    let interrupted =
+        plume_cli::interrupt::signal().filter(|_| done < frames.len() || progressive(&shot));
     println!(
-        "rendered {} of {} frames in {:.2} s",
-        frames.len() - failed,
+        "rendered {} of {} frames in {:.2} s{}",
+        done - failed,
         frames.len(),
-        t.elapsed().as_secs_f64()
+        t.elapsed().as_secs_f64(),
+        interrupted.map_or(String::new(), |(name, _)| format!(
+            " (stopped by {name} after frame {})",
+            frames[done - 1]
+        ))
     );
-    Ok(if failed > 0 {
-        ExitCode::FAILURE
-    } else {
-        ExitCode::SUCCESS
+    Ok(match interrupted {
+        Some((_, code)) => ExitCode::from(code),
+        None if failed > 0 => ExitCode::FAILURE,
+        None => ExitCode::SUCCESS,
     })
 }
 
@@ -980,7 +1002,10 @@ pub fn render_film_with(
             .map(std::time::Duration::from_secs_f64);
         // The bar counts thousandths: of the pixels converged, or of the time budget.
         let bar = bar_or_hidden(progress_bar, 1000, "render");
-        let progress = |f: f64| bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+        let progress = |f: f64| {
+            bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+            !plume_cli::interrupt::requested()
+        };
         use integrator::adaptive::render_adaptive;
         let (film, stats, report) = match shot.render.wavelengths {
             1 => render_adaptive::<_, 1>(&scene, &settings, &adaptive, limit, &progress),
@@ -995,7 +1020,10 @@ pub fn render_film_with(
         let settings = Settings { spp: 1, ..settings };
         // Progressive: the bar counts tenths of the time budget.
         let bar = bar_or_hidden(progress_bar, (limit * 10.0).ceil() as u64, "render");
-        let progress = |secs: f64| bar.set_position((secs * 10.0) as u64);
+        let progress = |secs: f64| {
+            bar.set_position((secs * 10.0) as u64);
+            !plume_cli::interrupt::requested()
+        };
         let limit = std::time::Duration::from_secs_f64(limit);
         let (film, stats, _passes) = match shot.render.wavelengths {
             1 => render_for::<_, 1>(&scene, &settings, limit, &progress),
@@ -1054,6 +1082,9 @@ fn render_shot(
         structure,
         adaptive,
     } = render_film(&a.shot, shot, true)?;
+    if progressive(shot) {
+        plume_cli::interrupt::acknowledge();
+    }
     let c = &shot.camera;
     film.compression =
         integrator::film::ExrCompression::from_name(&shot.output.compression).unwrap_or_default();
@@ -1113,6 +1144,10 @@ fn render_shot(
             "tracking": shot.render.tracking,
             "structure": structure,
             "threads": threads,
+            // The signal that stopped a progressive render early, or null.
+            "interrupted": plume_cli::interrupt::signal()
+                .filter(|_| progressive(shot))
+                .map(|(name, _)| name),
         });
         volume_core::replace::write_bytes_replacing(path, format!("{json:#}\n").as_bytes())
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
@@ -1139,9 +1174,20 @@ fn render_shot(
         if stats.wavelengths_dropped > 0 { format!(", {:.2} wavelengths dropped per 100 paths", 100.0 * stats.wavelengths_dropped as f64 / paths) } else { String::new() },
         if stats.non_finite > 0 { format!(", {} non-finite samples dropped", stats.non_finite) } else { String::new() },
         shown(&shot.output.exr),
-        shot.output.png.as_ref().map_or(String::new(), |p| format!(", {}", shown(p)))
+        shot.output.png.as_ref().map_or(String::new(), |p| format!(", {}", shown(p))),
     );
+    // An interrupted progressive render wrote what it had: say so, and exit as the signal
+    // would have (128 + its number), so that a farm sees the job as stopped.
+    if let Some((name, code)) = plume_cli::interrupt::signal().filter(|_| progressive(shot)) {
+        println!("stopped early by {name}: the images hold the passes rendered before it");
+        return Ok(ExitCode::from(code));
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Whether the shot renders in passes that an interrupt can end between.
+fn progressive(shot: &Shot) -> bool {
+    shot.render.time_limit.is_some() || shot.render.noise_threshold > 0.0
 }
 
 /// A written file as the summary names it: its real path (symbolic links resolved, so no

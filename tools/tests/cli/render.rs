@@ -1660,3 +1660,100 @@ fn adaptive_sampling_stops_each_pixel_at_the_threshold_and_says_so() {
         "{err}"
     );
 }
+
+/// Waits until process `pid` catches SIGINT and SIGTERM (its `/proc` status's `SigCgt`
+/// mask), so that a signal sent next meets plume's handlers, not the default action.
+fn wait_until_catching(pid: u32) {
+    let want = (1u64 << (libc::SIGINT - 1)) | (1u64 << (libc::SIGTERM - 1));
+    for _ in 0..6000 {
+        let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+        let caught = status
+            .lines()
+            .find_map(|l| l.strip_prefix("SigCgt:"))
+            .and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
+            .unwrap_or(0);
+        if caught & want == want {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    panic!("plume {pid} never caught SIGINT and SIGTERM");
+}
+
+/// `plume ARGS` started, interrupted by `signal` once it catches it, and waited for.
+fn interrupted(args: &[&str], signal: i32) -> std::process::Output {
+    let child = std::process::Command::new(super::PLUME)
+        .args(args)
+        .current_dir(plume_tests::root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start plume");
+    wait_until_catching(child.id());
+    // SAFETY: kill(2) on the child's pid, which it keeps until waited for below.
+    let sent = unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+    assert_eq!(sent, 0, "kill");
+    child.wait_with_output().expect("wait for plume")
+}
+
+#[test]
+fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has() {
+    let dir = tmp("interrupt");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    let json = dir.join("stats.json");
+    // A budget of ten minutes, interrupted at once: the first pass (at least one) and then
+    // the EXR, PNG and figures, exit status 128 + SIGINT.
+    let r = interrupted(
+        &[
+            "render",
+            s,
+            "--time-limit",
+            "600",
+            "--stats-json",
+            json.to_str().expect("utf-8"),
+        ],
+        libc::SIGINT,
+    );
+    let (out, err) = (
+        String::from_utf8_lossy(&r.stdout),
+        String::from_utf8_lossy(&r.stderr),
+    );
+    assert_eq!(r.status.code(), Some(130), "{out}{err}");
+    assert!(
+        out.contains("stopped early by SIGINT")
+            && err.contains("plume: interrupted: finishing the pass in hand"),
+        "{out}{err}"
+    );
+    let img = super::read_exr(&dir.join("out.exr"));
+    let samples = &img.channels["samples"];
+    assert!(
+        samples[0] >= 1.0 && samples.iter().all(|&n| n == samples[0]),
+        "every pixel has the same passes"
+    );
+    assert!(dir.join("out.png").exists());
+    let figures: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("stats")).expect("json");
+    assert_eq!(figures["interrupted"], "SIGINT");
+    // A sequence ended by a farm (SIGTERM) during its first frame: that frame is written,
+    // the next is not started.
+    let seq = smoke_shot(&dir, "").to_str().expect("utf-8").to_string();
+    let text = std::fs::read_to_string(&seq)
+        .expect("shot")
+        .replace("fluid_data_0020.vdb", "fluid_data_####.vdb")
+        .replace("out.exr", "seq_####.exr")
+        .replace("out.png", "seq_####.png");
+    std::fs::write(&seq, text).expect("shot");
+    let r = interrupted(
+        &["render", &seq, "--frames", "20-21", "--time-limit", "600"],
+        libc::SIGTERM,
+    );
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert_eq!(r.status.code(), Some(143), "{out}");
+    assert!(
+        out.contains("rendered 1 of 2 frames")
+            && out.contains("(stopped by SIGTERM after frame 20)"),
+        "{out}"
+    );
+    assert!(dir.join("seq_0020.exr").exists() && !dir.join("seq_0021.exr").exists());
+}

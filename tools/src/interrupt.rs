@@ -1,0 +1,102 @@
+//! Interrupting long work without losing it: a progressive render (`--time-limit`,
+//! adaptive sampling) or a frame sequence that gets SIGINT (Ctrl-C) or SIGTERM (a render
+//! farm ending a job) stops after the pass or frame in hand and writes what it has. A
+//! second signal ends the process at once, as the first would have without this.
+//!
+//! Only the work that can stop cleanly [`arm`]s it: a single render of a fixed sample count
+//! is one pass, which an interrupt still ends at once (its earlier outputs stay whole, as
+//! every file is written by rename).
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
+
+use signal_hook::consts::{SIGINT, SIGTERM};
+
+/// The signal that asked to stop (0: none), and whether one has.
+struct State {
+    signal: Arc<AtomicUsize>,
+    stop: Arc<AtomicBool>,
+    /// What the note says is being finished; whether it has been said.
+    what: &'static str,
+    noted: AtomicBool,
+}
+
+impl State {
+    /// The note on stderr, once.
+    fn note(&self) {
+        if !self.noted.swap(true, Ordering::SeqCst) {
+            eprintln!(
+                "plume: interrupted: finishing {} and writing what it has (interrupt again to \
+                 stop at once)",
+                self.what
+            );
+        }
+    }
+}
+
+static STATE: OnceLock<Option<State>> = OnceLock::new();
+
+/// Catches SIGINT and SIGTERM from now on, for the process's life (idempotent). A note on
+/// stderr says, when the first arrives, that the work is finishing `what` (e.g. "the pass
+/// in hand"). When the handlers cannot be installed the signals keep their default action.
+pub fn arm(what: &'static str) {
+    STATE.get_or_init(|| {
+        let signal = Arc::new(AtomicUsize::new(0));
+        let stop = Arc::new(AtomicBool::new(false));
+        for sig in [SIGINT, SIGTERM] {
+            // The default action first: it runs only once `stop` is set, by a first signal.
+            let installed = signal_hook::flag::register_conditional_default(sig, stop.clone())
+                .and_then(|_| signal_hook::flag::register(sig, stop.clone()))
+                .and_then(|_| signal_hook::flag::register_usize(sig, signal.clone(), sig as usize));
+            if installed.is_err() {
+                return None;
+            }
+        }
+        // Told from a thread of its own (a handler may not print), or by the work when it
+        // stops first ([`acknowledge`]).
+        std::thread::spawn(|| loop {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            if let Some(Some(s)) = STATE.get() {
+                if s.stop.load(Ordering::SeqCst) {
+                    s.note();
+                    return;
+                }
+            }
+        });
+        Some(State {
+            signal,
+            stop,
+            what,
+            noted: AtomicBool::new(false),
+        })
+    });
+}
+
+/// Says on stderr that an interrupt is being acted on, unless that has been said: for the
+/// work to call where it stops, so that the note comes before the summary.
+pub fn acknowledge() {
+    if let Some(Some(s)) = STATE.get().filter(|_| requested()) {
+        s.note();
+    }
+}
+
+/// Whether an interrupt asked the work to stop.
+pub fn requested() -> bool {
+    matches!(STATE.get(), Some(Some(s)) if s.stop.load(Ordering::SeqCst))
+}
+
+/// The interrupting signal's name and the exit status a shell gives a process it ended
+/// (128 + its number), once one has arrived.
+pub fn signal() -> Option<(&'static str, u8)> {
+    let Some(Some(s)) = STATE.get() else {
+        return None;
+    };
+    if !s.stop.load(Ordering::SeqCst) {
+        return None;
+    }
+    // (The handler sets the flag before the number: a reader between the two sees SIGINT.)
+    Some(match s.signal.load(Ordering::SeqCst) as i32 {
+        SIGTERM => ("SIGTERM", 128 + SIGTERM as u8),
+        _ => ("SIGINT", 128 + SIGINT as u8),
+    })
+}
