@@ -497,9 +497,17 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
         .collect::<Result<_, CmdError>>()?;
     let bar = plume_cli::progress::bar(jobs.len() as u64, "convert");
     let t = Instant::now();
-    let results: Vec<Result<Converted, String>> = jobs
+    // A sequence stops starting frames at an interrupt; the frames in hand are written
+    // (plume_cli::interrupt). A single frame keeps the default action.
+    if several {
+        plume_cli::interrupt::arm("the frames in hand");
+    }
+    let results: Vec<Option<Result<Converted, String>>> = jobs
         .par_iter()
         .map(|(inp, out)| {
+            if plume_cli::interrupt::requested() {
+                return None;
+            }
             // One frame: the bar follows its advection (the long part of `--shutter`).
             let step = (!several).then_some(&bar);
             let r = convert_frame(inp, out, a, &s, shot.as_ref(), step).map_err(|e| e.to_string());
@@ -507,10 +515,12 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
                 Some(len) => bar.set_position(len),
                 None => bar.inc(1),
             }
-            r
+            Some(r)
         })
         .collect();
     bar.finish_and_clear();
+    let skipped = results.iter().filter(|r| r.is_none()).count();
+    let results: Vec<_> = results.into_iter().flatten().collect();
     let secs = t.elapsed().as_secs_f64();
     let (mut ok, mut voxels, mut bytes, mut failed) = (0, 0u64, 0u64, 0);
     for r in &results {
@@ -532,17 +542,22 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
             }
         }
     }
+    plume_cli::interrupt::acknowledge();
+    let interrupted = plume_cli::interrupt::signal().filter(|_| skipped > 0);
     println!(
-        "converted {ok} frame{} ({} failed): {voxels} active voxels, {:.1} MB, {:.2} bytes/voxel, {secs:.2} s, {:.2} M voxels/s",
+        "converted {ok} frame{} ({} failed{}): {voxels} active voxels, {:.1} MB, {:.2} bytes/voxel, {secs:.2} s, {:.2} M voxels/s",
         if ok == 1 { "" } else { "s" },
         failed,
+        interrupted.map_or(String::new(), |(name, _)| format!(
+            ", {skipped} not started: stopped by {name}"
+        )),
         bytes as f64 / 1e6,
         bytes as f64 / voxels.max(1) as f64,
         voxels as f64 / secs / 1e6
     );
-    Ok(if failed > 0 {
-        ExitCode::FAILURE
-    } else {
-        ExitCode::SUCCESS
+    Ok(match interrupted {
+        Some((_, code)) => ExitCode::from(code),
+        None if failed > 0 => ExitCode::FAILURE,
+        None => ExitCode::SUCCESS,
     })
 }
