@@ -11,9 +11,11 @@
 //!   emission by Blender's mapping, stretched so that the hottest flame is 3000 K and as
 //!   bright as flame 1 ([`flame_mapping`]), sooty albedo, a dim sky and a weak sun, as the
 //!   shipped fire shot; otherwise smoke under a sun and a sky.
-//! - **Camera**: z up (Blender's and Mantaflow's convention), looking along +y and a little
-//!   down at the centre of the voxels that hold anything, far enough that their box fills
-//!   the frame with a margin; the image keeps the box's aspect.
+//! - **Camera**: a little above the centre of the voxels that hold anything, far enough
+//!   that their box fills the frame with a margin; the image keeps the box's aspect. The up
+//!   axis is the cache's ([`Up`]): z for Mantaflow's caches (Blender's convention), looking
+//!   along +y; y for other OpenVDB files (Houdini's and OpenVDB's `vdb_render`'s), looking
+//!   along −z.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -122,6 +124,46 @@ pub fn flame_mapping(look: &Look) -> (f64, f64) {
     (t_max, FLAME_INTENSITY * y(t_max) / (peak * y(t1)))
 }
 
+/// Which world axis is up in a cache, and so where the quick look's camera stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Up {
+    /// Blender and Mantaflow: z up; the camera looks along +y.
+    Z,
+    /// Houdini, EmberGen and OpenVDB's own tools: y up; the camera looks along −z.
+    Y,
+}
+
+impl Up {
+    /// Mantaflow's caches by their file names (`fluid_data_*`, `fluid_noise_*`), z up; any
+    /// other OpenVDB file y up.
+    pub fn of_vdb(file: &Path) -> Up {
+        let mantaflow = file
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with("fluid_"));
+        if mantaflow {
+            Up::Z
+        } else {
+            Up::Y
+        }
+    }
+
+    /// (right, up, forward): the camera's axes in the world.
+    fn axes(self) -> (DVec3, DVec3, DVec3) {
+        match self {
+            Up::Z => (DVec3::X, DVec3::Z, DVec3::Y),
+            Up::Y => (DVec3::X, DVec3::Y, DVec3::NEG_Z),
+        }
+    }
+
+    /// `z up` or `y up`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Up::Z => "z up",
+            Up::Y => "y up",
+        }
+    }
+}
+
 /// The extinction per density unit for [`PEAK_COLLISIONS`] per voxel edge at the peak.
 pub fn sigma_t(look: &Look) -> f64 {
     peak_collisions(look) / (f64::from(look.peak) * look.voxel)
@@ -138,10 +180,17 @@ pub fn peak_collisions(look: &Look) -> f64 {
 
 /// The quick look's shot for the volume in `file`, as TOML: `out/STEM.exr` and `.png`
 /// relative to where it is parsed.
-pub fn shot_text(file: &Path, volume: &Volume, look: &Look) -> String {
+pub fn shot_text(file: &Path, volume: &Volume, look: &Look, up: Up) -> String {
     let sigma_t = sigma_t(look);
     let centre = 0.5 * (look.lo + look.hi);
-    let half = 0.5 * (look.hi - look.lo);
+    let (right, upward, forward) = up.axes();
+    let extent = 0.5 * (look.hi - look.lo);
+    // The box's half extents across the image, up it, and along the view.
+    let half = DVec3::new(
+        extent.dot(right).abs(),
+        extent.dot(forward).abs(),
+        extent.dot(upward).abs(),
+    );
     let aspect = (half.x / half.z.max(1e-9)).clamp(0.5, 2.0);
     let height = 400u32;
     let width = ((f64::from(height) * aspect / 8.0).round() as u32 * 8).max(8);
@@ -151,7 +200,7 @@ pub fn shot_text(file: &Path, volume: &Volume, look: &Look) -> String {
     let fit = (half.x / (tan_half * aspect)).max(half.z / tan_half);
     let distance = 1.15 * fit + half.y;
     let elevation = 10f64.to_radians();
-    let eye = centre + distance * DVec3::new(0.0, -elevation.cos(), elevation.sin());
+    let eye = centre + distance * (elevation.sin() * upward - elevation.cos() * forward);
     let stem = file
         .file_stem()
         .map_or("volume".into(), |s| s.to_string_lossy().into_owned());
@@ -187,14 +236,18 @@ pub fn shot_text(file: &Path, volume: &Volume, look: &Look) -> String {
     }
     let _ = writeln!(
         t,
-        "[camera]\neye = {eye}\nlook_at = {at}\nup = [0.0, 0.0, 1.0]\nfov = {FOV}\n\
+        "[camera]\neye = {eye}\nlook_at = {at}\nup = {up}  # {up_label}\nfov = {FOV}\n\
          width = {width}\nheight = {height}\n\n\
          [render]\nspp = 32\nseed = 1\nwavelengths = 4\n\n\
          [environment]\nintensity = {sky}\n\n\
-         [sun]\ndirection = [0.8, -0.3, 0.6]\nintensity = {sun}\n\n\
+         [sun]\ndirection = {sun_dir}\nintensity = {sun}\n\n\
          [output]\nexr = {exr}\npng = {png}",
         eye = v3(eye),
         at = v3(centre),
+        up = v3(upward),
+        // From the right, above, and a little from behind the camera.
+        sun_dir = v3(0.8 * right + 0.6 * upward - 0.3 * forward),
+        up_label = up.label(),
         sky = if look.fire { 0.03 } else { 0.25 },
         sun = if look.fire { 0.6 } else { 4.0 },
         exr = toml_string(&format!("out/{stem}.exr")),

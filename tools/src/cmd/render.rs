@@ -24,6 +24,7 @@ use volume_core::{Asset, ChannelKind, Mix, Volume, VoxelCenter};
 
 use super::CmdError;
 use plume_cli::frame::{load_frame, FrameSettings};
+use plume_cli::quick_look::Up;
 use plume_cli::shot::{Shot, VolumeSection};
 
 #[derive(clap::Args)]
@@ -470,34 +471,41 @@ fn quick_look(
         }
     };
     let file = absolute(probe);
-    let volume = if kind == plume_cli::shot::ASSET_KIND {
-        Asset::read(&file)?.volume
+    let (volume, up) = if kind == plume_cli::shot::ASSET_KIND {
+        let asset = Asset::read(&file)?;
+        // An asset is up as the frame it was converted from.
+        let source = asset
+            .metadata
+            .iter()
+            .find(|(k, _)| k.starts_with("source."))
+            .map(|(_, v)| PathBuf::from(v.rsplit_once(':').map_or(v.as_str(), |(p, _)| p)));
+        let up = source.map_or(Up::Z, |s| Up::of_vdb(&s));
+        (asset.volume, up)
     } else {
         // Mantaflow's frames put values at cell centres; other OpenVDB files at index points.
-        let mantaflow = file
-            .file_name()
-            .is_some_and(|n| n.to_string_lossy().starts_with("fluid_"));
+        let up = Up::of_vdb(&file);
         let settings = FrameSettings {
-            center: if mantaflow {
+            center: if up == Up::Z {
                 VoxelCenter::Cell
             } else {
                 VoxelCenter::Index
             },
             ..FrameSettings::default()
         };
-        load_frame(&file, &settings)?.0
+        (load_frame(&file, &settings)?.0, up)
     };
     let look = plume_cli::quick_look::look(&volume)
         .map_err(|e| format!("{}: no quick look: {e}", path.display()))?;
-    let text = plume_cli::quick_look::shot_text(&absolute(path), &volume, &look);
+    let text = plume_cli::quick_look::shot_text(&absolute(path), &volume, &look, up);
     let name = format!("{} (quick look)", path.display());
     let shot = Shot::from_text(&name, text, std::path::Path::new(""), sets)?;
     let collisions = plume_cli::quick_look::peak_collisions(&look);
     println!(
-        "quick look at {} ({}): σ_t {:.4} per density unit, {collisions} collision{} a voxel at \
-         the peak density {:.4} (the shot is in the EXR's plume/shot attribute)",
+        "quick look at {} ({}, {}): σ_t {:.4} per density unit, {collisions} collision{} a \
+         voxel at the peak density {:.4} (the shot is in the EXR's plume/shot attribute)",
         path.display(),
         if look.fire { "fire" } else { "smoke" },
+        up.label(),
         plume_cli::quick_look::sigma_t(&look),
         if collisions == 1.0 { "" } else { "s" },
         look.peak

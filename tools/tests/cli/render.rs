@@ -1266,6 +1266,25 @@ fn shot_attribute(exr: &std::path::Path) -> (String, toml::Table) {
     (text, table)
 }
 
+/// `plume render VOLUME -o OUT --spp 2`, which must succeed: its stdout and stderr.
+fn quick_look_at(volume: &std::path::Path, out: &std::path::Path) -> String {
+    let r = plume(&[
+        "render",
+        volume.to_str().expect("utf-8"),
+        "-o",
+        out.to_str().expect("utf-8"),
+        "--spp",
+        "2",
+    ]);
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&r.stdout),
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert!(r.status.success(), "{said}");
+    said
+}
+
 /// A volume file alone renders as a quick look: smoke or fire by its flame channel, an
 /// extinction from its peak density, and a camera that frames what it holds.
 #[test]
@@ -1296,20 +1315,10 @@ fn a_volume_alone_renders_as_a_quick_look() {
         ),
     ] {
         let out = dir.join(format!("{name}.exr"));
-        let vdb = data().join(frame);
-        let r = plume(&[
-            "render",
-            vdb.to_str().expect("utf-8"),
-            "-o",
-            out.to_str().expect("utf-8"),
-            "--spp",
-            "2",
-        ]);
-        let stdout = String::from_utf8_lossy(&r.stdout);
+        let said = quick_look_at(&data().join(frame), &out);
         assert!(
-            r.status.success() && stdout.contains(&format!("({what}): σ_t {sigma_t:.4}")),
-            "{stdout}{}",
-            String::from_utf8_lossy(&r.stderr)
+            said.contains(&format!("({what}, z up): σ_t {sigma_t:.4}")),
+            "{said}"
         );
         assert!(dir.join(format!("{name}.png")).exists());
         let (text, table) = shot_attribute(&out);
@@ -1356,6 +1365,43 @@ fn a_volume_alone_renders_as_a_quick_look() {
             "{what}: covers {covered} columns and {rows} rows of {w}x{h}"
         );
     }
+    // An OpenVDB file that is not Mantaflow's is y up (Houdini's and vdb_render's axes): a
+    // column along y, 8 × 32 × 8 voxels, stands upright in a portrait frame (z up would
+    // show its square end), lit by a sun from above in y.
+    let column = dir.join("column.vdb");
+    let mut leaves = Vec::new();
+    for oy in [0, 8, 16, 24] {
+        let mut block = vdb_sys::LeafBlock::<f32>::empty([0, oy, 0]);
+        for n in 0..512 {
+            block.values[n] = 1.0;
+            block.set_active(n, true);
+        }
+        leaves.push(block);
+    }
+    let mut w = vdb_sys::Writer::new(&column).expect("writer");
+    w.add_grid(&vdb_sys::GridSpec::fog("density", 0.1), 0.0, &leaves, &[])
+        .expect("grid");
+    w.write().expect("write");
+    let out = dir.join("column.exr");
+    let said = quick_look_at(&column, &out);
+    assert!(said.contains("(smoke, y up)"), "{said}");
+    let (text, table) = shot_attribute(&out);
+    let up: Vec<f64> = table["camera"]["up"]
+        .as_array()
+        .expect("up")
+        .iter()
+        .filter_map(toml::Value::as_float)
+        .collect();
+    assert_eq!(up, [0.0, 1.0, 0.0], "{text}");
+    let sun = table["sun"]["direction"].as_array().expect("sun");
+    assert!(sun[1].as_float().expect("y") > 0.5, "{text}");
+    let img = super::read_exr(&out);
+    assert!(img.height >= 2 * img.width, "{}x{}", img.width, img.height);
+    let alpha = &img.channels["A"];
+    let rows = (0..img.height)
+        .filter(|&y| (0..img.width).any(|x| alpha[y * img.width + x] > 0.1))
+        .count();
+    assert!(rows > img.height * 6 / 10, "the column covers {rows} rows");
     // A sequence by its pattern: looked at in its first frame, every frame under that look.
     let pattern = data().join("fire/fluid_data_####.vdb");
     let out = dir.join("seq_####.exr");
