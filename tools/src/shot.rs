@@ -1135,6 +1135,14 @@ impl Shot {
                 return bad(&format!("{key} must be three finite numbers"));
             }
         }
+        // A view with no direction, or an up along it, has no camera frame.
+        let view = glam::DVec3::from(c.look_at) - glam::DVec3::from(c.eye);
+        if view.length() == 0.0 {
+            return bad("camera.look_at equals camera.eye: the camera looks nowhere");
+        }
+        if view.normalize().cross(glam::DVec3::from(c.up)).length() < 1e-9 {
+            return bad("camera.up is zero or along the view (look_at − eye)");
+        }
         if !shot.output.exposure.is_finite() {
             return bad("output.exposure must be a finite number of stops");
         }
@@ -1187,6 +1195,9 @@ impl Shot {
             }
             if !s.direction.iter().all(|x| x.is_finite()) {
                 return bad("sun.direction must be three finite numbers");
+            }
+            if s.direction.iter().all(|&x| x == 0.0) {
+                return bad("sun.direction must not be zero (it points towards the sun)");
             }
             if !(0.0..=90.0).contains(&s.angular_radius) {
                 return bad("sun.angular_radius must lie in [0, 90] degrees");

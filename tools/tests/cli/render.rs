@@ -1101,6 +1101,19 @@ fn settings_are_overridden_from_the_command_line_and_the_shot_file_is_left_as_it
             ["--set", "sun.direction=[0, inf, 1]"],
             "sun.direction must be three finite numbers",
         ),
+        // No camera frame, or no sun: refused with the line, before the volume loads.
+        (
+            ["--set", "sun.direction=[0, 0, 0]"],
+            "(with --set sun.direction): line 19, column 1: sun.direction must not be zero",
+        ),
+        (
+            ["--set", "camera.eye=[1.48, 1.48, 1.35]"],
+            "camera.look_at equals camera.eye",
+        ),
+        (
+            ["--set", "camera.up=[0, 0, 0]"],
+            "camera.up is zero or along the view",
+        ),
         (
             ["--set", "output.exposure=nan"],
             "output.exposure must be a finite number of stops",
