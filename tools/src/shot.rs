@@ -1172,9 +1172,7 @@ impl Shot {
         if ![1, 4, 8].contains(&shot.render.wavelengths) {
             return bad("render.wavelengths must be 1, 4 or 8");
         }
-        if !(c.shutter.iter().all(|t| t.is_finite() && t.abs() <= 1.0)
-            && c.shutter[0] <= c.shutter[1])
-        {
+        if !volume_core::temporal::valid_shutter(c.shutter) {
             return bad("camera.shutter must be [open, close] with open ≤ close, within ±1 frame");
         }
         if integrator::film::ExrCompression::from_name(&shot.output.compression).is_none() {

@@ -58,6 +58,23 @@ where
     Ok(v)
 }
 
+/// A shutter `OPEN,CLOSE` in frames from the cached frame: finite, open ≤ close, each within
+/// one frame (the time-resolved channels' and the frame interpolation's range).
+pub fn shutter(s: &str) -> Result<[f32; 2], String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| "expected OPEN,CLOSE in frames, e.g. -0.25,0.25".to_string())?;
+    let [open, close] = v[..] else {
+        return Err("expected two numbers, OPEN,CLOSE".into());
+    };
+    if !volume_core::temporal::valid_shutter([open, close]) {
+        return Err("must be finite with open ≤ close, within one frame (−1 to 1)".into());
+    }
+    Ok([open, close])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -84,5 +101,23 @@ mod tests {
         );
         assert_eq!(fraction("1"), Ok(1.0));
         assert_eq!(fraction("1.5"), Err("must lie in [0, 1]".into()));
+    }
+
+    #[test]
+    fn shutters_lie_within_a_frame_open_first() {
+        assert_eq!(shutter("-0.25, 0.25"), Ok([-0.25, 0.25]));
+        assert_eq!(shutter("0,0"), Ok([0.0, 0.0]));
+        for bad in ["0.5,-0.5", "-1.5,0", "0,nan", "0,inf"] {
+            assert!(
+                shutter(bad).unwrap_err().starts_with("must be finite"),
+                "{bad}"
+            );
+        }
+        assert!(shutter("0")
+            .unwrap_err()
+            .starts_with("expected two numbers"));
+        assert!(shutter("a,b")
+            .unwrap_err()
+            .starts_with("expected OPEN,CLOSE"));
     }
 }

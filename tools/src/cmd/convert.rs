@@ -47,7 +47,8 @@ pub struct Args {
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "global,supervoxel,kdtree"
+        default_value = "global,supervoxel,kdtree",
+        value_parser = ["global", "supervoxel", "kdtree"]
     )]
     pub structures: Vec<String>,
     /// Super-voxel block edge in cells (4, 8, 16 or 32).
@@ -89,27 +90,27 @@ pub struct Args {
     /// (those converted) advected through the velocity to `--sub-frames` states,
     /// RDP-compressed; the structures then bound the extinction at every time of the
     /// shutter. Needs the velocity channel.
-    #[arg(long, value_name = "OPEN,CLOSE", allow_hyphen_values = true)]
-    pub shutter: Option<String>,
+    #[arg(long, value_name = "OPEN,CLOSE", allow_hyphen_values = true, value_parser = crate::cmd::args::shutter)]
+    pub shutter: Option<[f32; 2]>,
     /// How `--shutter` resolves the channels over time: `advected` (each voxel traced back
     /// through the velocity \[Wre16\]) or `interpolated` (a labelled baseline: each voxel
     /// linear between this frame and the files numbered one before and after it, which
     /// ghosts fast motion instead of blurring it).
-    #[arg(long, default_value = "advected", value_parser = ["advected", "interpolated"])]
+    #[arg(long, default_value = "advected", value_parser = ["advected", "interpolated"], requires = "shutter")]
     pub motion: String,
     /// The channels `--shutter` resolves over time (default: density, flame and temperature,
     /// those converted); e.g. `--resolve density` for smoke rendered without fire.
-    #[arg(long, value_delimiter = ',', value_name = "CHANNELS")]
+    #[arg(long, value_delimiter = ',', value_name = "CHANNELS", value_parser = ["density", "flame", "temperature"], requires = "shutter")]
     pub resolve: Option<Vec<String>>,
-    /// Sub-frame states sampled over the shutter (`--motion advected`).
-    #[arg(long, default_value_t = 17)]
+    /// Sub-frame states sampled over the shutter (`--motion advected`; at least 2).
+    #[arg(long, default_value_t = 17, value_parser = clap::value_parser!(u32).range(2..), requires = "shutter")]
     pub sub_frames: u32,
     /// RDP tolerance of the curves, relative (plus 1e-4 absolute).
-    #[arg(long, default_value_t = 0.01, value_parser = crate::cmd::args::non_negative::<f32>)]
+    #[arg(long, default_value_t = 0.01, value_parser = crate::cmd::args::non_negative::<f32>, requires = "shutter")]
     pub rdp_tolerance: f32,
     /// Storage of the curves' samples: f16 (4 bytes a sample; values within 0.05% of
     /// themselves) or f32.
-    #[arg(long, default_value = "f16", value_parser = ["f16", "f32"])]
+    #[arg(long, default_value = "f16", value_parser = ["f16", "f32"], requires = "shutter")]
     pub curve_precision: String,
     /// Simulation time units per frame (Mantaflow at 24 fps: 0.1 · 25 / 24); the velocity
     /// grid is in its voxels per time unit.
@@ -236,25 +237,7 @@ fn convert_frame(
     ] {
         metadata.push((k.to_string(), v.clone()));
     }
-    let shutter = a
-        .shutter
-        .as_deref()
-        .map(|text| {
-            let v: Vec<f32> = text
-                .split(',')
-                .map(|x| x.trim().parse::<f32>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| {
-                    format!("--shutter {text}: expected OPEN,CLOSE in frames, e.g. -0.25,0.25")
-                })?;
-            match v[..] {
-                [o, c] => Ok([o, c]),
-                _ => Err(format!(
-                    "--shutter {text}: expected two numbers, OPEN,CLOSE"
-                )),
-            }
-        })
-        .transpose()?;
+    let shutter = a.shutter;
     let temporal = match shutter {
         Some(sh) => {
             let t = Instant::now();

@@ -249,6 +249,43 @@ fn several_frames_need_a_hash_pattern_and_bad_assets_are_named() {
         );
     }
     assert_eq!(std::fs::read(dir.join("blocker")).expect("file"), b"a file");
+    // Bad options are refused by their flag before any frame is read, once for a sequence
+    // rather than once a frame; the motion options need the shutter they shape.
+    for (args, says) in [
+        (
+            vec!["--shutter", "0.5,-0.5"],
+            "invalid value '0.5,-0.5' for '--shutter <OPEN,CLOSE>': must be finite with open ≤ close",
+        ),
+        (vec!["--shutter", "nan,1"], "for '--shutter <OPEN,CLOSE>'"),
+        (vec!["--structures", "global,kd"], "invalid value 'kd' for '--structures"),
+        (
+            vec!["--shutter=-0.25,0.25", "--resolve", "densty"],
+            "invalid value 'densty' for '--resolve",
+        ),
+        (
+            vec!["--shutter=-0.25,0.25", "--sub-frames", "1"],
+            "invalid value '1' for '--sub-frames",
+        ),
+        (vec!["--resolve", "density"], "--shutter <OPEN,CLOSE>"),
+        (vec!["--motion", "interpolated"], "--shutter <OPEN,CLOSE>"),
+    ] {
+        let out = dir.join("opts_####.plume");
+        let input = data().join("smoke");
+        let mut argv = vec![
+            "convert",
+            input.to_str().expect("utf-8"),
+            "-o",
+            out.to_str().expect("utf-8"),
+        ];
+        argv.extend(&args);
+        let r = plume(&argv);
+        let e = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            r.status.code() == Some(2) && e.contains(says) && e.matches("error:").count() == 1,
+            "{args:?}: {e}"
+        );
+        assert!(!dir.join("opts_0020.plume").exists(), "{args:?}");
+    }
 }
 
 #[test]
@@ -282,7 +319,8 @@ fn a_time_resolved_asset_renders_within_its_shutter_and_refuses_a_wider_one() {
     let bad = convert(frame, &dir.join("bad.plume"), &["--shutter", "0.5,-0.5"]);
     assert!(!bad.status.success());
     assert!(
-        String::from_utf8_lossy(&bad.stderr).contains("shutter [0.5, -0.5]"),
+        String::from_utf8_lossy(&bad.stderr)
+            .contains("invalid value '0.5,-0.5' for '--shutter <OPEN,CLOSE>'"),
         "{}",
         String::from_utf8_lossy(&bad.stderr)
     );

@@ -249,7 +249,7 @@ pub fn advect_channels(
     progress: &(dyn Fn(u64, u64) + Sync),
 ) -> Result<(TemporalSet, Vec<AdvectReport>), AdvectError> {
     let [open, close] = s.shutter;
-    if !(open.is_finite() && close.is_finite() && open <= close && open >= -1.0 && close <= 1.0) {
+    if !super::valid_shutter([open, close]) {
         return Err(AdvectError::BadShutter(open, close));
     }
     if s.sub_frames < 2 {

@@ -52,7 +52,7 @@ pub fn interpolate_channel(
     tol: Tolerance,
 ) -> Result<TemporalChannel, InterpolateError> {
     let [open, close] = shutter;
-    if !(open.is_finite() && close.is_finite() && open <= close && open >= -1.0 && close <= 1.0) {
+    if !super::valid_shutter([open, close]) {
         return Err(InterpolateError::BadShutter(open, close));
     }
     // The frames the shutter spans and the cached one (its grid is the curves'), in order.

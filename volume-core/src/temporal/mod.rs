@@ -19,3 +19,10 @@ pub use channel::{TemporalChannel, VoxelCurve};
 pub use interpolate::{interpolate_channel, interpolate_channels, InterpolateError};
 pub use rdp::{compress, interpolate, Tolerance};
 pub use set::{TemporalSet, TemporalSetError};
+
+/// Whether `[open, close]` (frames from the cached frame) is a shutter the time-resolved
+/// channels can span: finite, open ≤ close, each within one frame, as advection traces at
+/// most a frame back and interpolation reaches the neighbouring frames only.
+pub fn valid_shutter([open, close]: [f32; 2]) -> bool {
+    open.is_finite() && close.is_finite() && open <= close && open >= -1.0 && close <= 1.0
+}
