@@ -80,7 +80,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', value_name = "EYE,AT,FOV")]
     pub kd_camera: Option<Vec<f64>>,
     /// Weight of regions out of the camera's view (0–1).
-    #[arg(long, default_value_t = 0.05, value_parser = crate::cmd::args::fraction)]
+    #[arg(long, default_value_t = 0.05, value_parser = crate::cmd::args::fraction, requires = "kd_camera")]
     pub kd_camera_outside: f32,
     /// Refuse NaN/Inf voxels instead of zeroing them with a warning.
     #[arg(long)]

@@ -268,6 +268,7 @@ fn several_frames_need_a_hash_pattern_and_bad_assets_are_named() {
         ),
         (vec!["--resolve", "density"], "--shutter <OPEN,CLOSE>"),
         (vec!["--motion", "interpolated"], "--shutter <OPEN,CLOSE>"),
+        (vec!["--kd-camera-outside", "0.2"], "--kd-camera <EYE,AT,FOV>"),
     ] {
         let out = dir.join("opts_####.plume");
         let input = data().join("smoke");
