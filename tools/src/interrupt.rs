@@ -43,12 +43,20 @@ pub fn arm(what: &'static str) {
     STATE.get_or_init(|| {
         let signal = Arc::new(AtomicUsize::new(0));
         let stop = Arc::new(AtomicBool::new(false));
+        let mut ids = Vec::new();
         for sig in [SIGINT, SIGTERM] {
             // The default action first: it runs only once `stop` is set, by a first signal.
             let installed = signal_hook::flag::register_conditional_default(sig, stop.clone())
+                .map(|id| ids.push(id))
                 .and_then(|_| signal_hook::flag::register(sig, stop.clone()))
-                .and_then(|_| signal_hook::flag::register_usize(sig, signal.clone(), sig as usize));
+                .map(|id| ids.push(id))
+                .and_then(|_| signal_hook::flag::register_usize(sig, signal.clone(), sig as usize))
+                .map(|id| ids.push(id));
             if installed.is_err() {
+                // All or nothing: a signal caught but never acted on would be ignored.
+                for id in ids {
+                    signal_hook::low_level::unregister(id);
+                }
                 return None;
             }
         }
