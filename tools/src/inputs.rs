@@ -120,7 +120,9 @@ pub fn expand(arg: &str) -> Result<Vec<Sequence>, InputError> {
         let entries = std::fs::read_dir(path).map_err(|e| InputError::Unreadable(arg.into(), e))?;
         for e in entries {
             let p = e.map_err(|e| InputError::Unreadable(arg.into(), e))?.path();
-            if p.is_file() && p.extension().is_some_and(|x| x.eq_ignore_ascii_case("vdb")) {
+            // Not `is_file`: a broken link or an unreadable entry is a frame that is named
+            // when it fails to open, not one left out of the sequence without a word.
+            if !p.is_dir() && p.extension().is_some_and(|x| x.eq_ignore_ascii_case("vdb")) {
                 files.push(p);
             }
         }
@@ -141,7 +143,7 @@ pub fn expand(arg: &str) -> Result<Vec<Sequence>, InputError> {
         glob::glob(&glob_pattern).map_err(|e| InputError::BadPattern(arg.into(), e.to_string()))?;
     let files: Vec<PathBuf> = paths
         .filter_map(Result::ok)
-        .filter(|p| p.is_file())
+        .filter(|p| !p.is_dir())
         .collect();
     if files.is_empty() {
         return Err(InputError::NoMatch(arg.into()));

@@ -341,6 +341,18 @@ fn every_bad_file_gets_one_error_line_and_a_failing_exit() {
             && e.contains("fluid_data_0024.vdb: an OpenVDB file, not a plume asset: `plume info` lists its grids"),
         "{e}"
     );
+    // A frame of a directory that is a broken link is named, not left out of the sequence.
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).expect("dir");
+    std::fs::copy(&good, frames.join("fluid_data_0024.vdb")).expect("copy");
+    std::os::unix::fs::symlink(dir.join("gone.vdb"), frames.join("fluid_data_0025.vdb"))
+        .expect("symlink");
+    let out = plume(&["info", frames.to_str().expect("utf-8")]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("fluid_data_0025.vdb: cannot read: no such file"),
+        "{e}"
+    );
 }
 
 #[test]
