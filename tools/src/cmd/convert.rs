@@ -443,6 +443,33 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
     if ![4, 8, 16, 32].contains(&a.block) {
         return Err(format!("--block {}: expected 4, 8, 16 or 32", a.block).into());
     }
+    // A structure's options without the structure would change nothing: refused, not
+    // ignored. (An option at its default value changes nothing either way.)
+    let kd = KdParams::default();
+    let builds = |s: &str| a.structures.iter().any(|x| x == s);
+    let for_structure = [
+        ("supervoxel", "--block", a.block != 8),
+        ("kdtree", "--kd-min-leaf", a.kd_min_leaf != kd.min_leaf),
+        ("kdtree", "--kd-cost-traverse", a.kd_cost_traverse != 1.0),
+        (
+            "kdtree",
+            "--kd-cost-collision",
+            a.kd_cost_collision != kd.cost_collision,
+        ),
+        ("kdtree", "--kd-sigma", a.kd_sigma.is_some()),
+        ("kdtree", "--kd-shot", a.kd_shot.is_some()),
+        ("kdtree", "--kd-camera", a.kd_camera.is_some()),
+    ];
+    if let Some((structure, flag, _)) = for_structure
+        .iter()
+        .find(|(structure, _, given)| *given && !builds(structure))
+    {
+        return Err(format!(
+            "{flag} shapes the {structure} structure, which --structures {} does not build",
+            a.structures.join(",")
+        )
+        .into());
+    }
     if let Some(c) = &a.kd_camera {
         if c.len() != 7 || !(c[6] > 0.0 && c[6] < 180.0) {
             return Err(format!("--kd-camera {c:?}: expected EYE_X,EYE_Y,EYE_Z,AT_X,AT_Y,AT_Z,FOV_DEGREES with 0 < fov < 180").into());

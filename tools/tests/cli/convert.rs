@@ -250,7 +250,17 @@ fn several_frames_need_a_hash_pattern_and_bad_assets_are_named() {
     }
     assert_eq!(std::fs::read(dir.join("blocker")).expect("file"), b"a file");
     // Bad options are refused by their flag before any frame is read, once for a sequence
-    // rather than once a frame; the motion options need the shutter they shape.
+    // rather than once a frame (exit status `code`); the motion options need the shutter
+    // they shape.
+    let check = |args: &[&str], says: &str, code: i32| {
+        let r = convert("smoke", &dir.join("opts_####.plume"), args);
+        let e = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            r.status.code() == Some(code) && e.contains(says) && e.matches("error:").count() == 1,
+            "{args:?}: {e}"
+        );
+        assert!(!dir.join("opts_0020.plume").exists(), "{args:?}");
+    };
     for (args, says) in [
         (
             vec!["--shutter", "0.5,-0.5"],
@@ -270,22 +280,20 @@ fn several_frames_need_a_hash_pattern_and_bad_assets_are_named() {
         (vec!["--motion", "interpolated"], "--shutter <OPEN,CLOSE>"),
         (vec!["--kd-camera-outside", "0.2"], "--kd-camera <EYE,AT,FOV>"),
     ] {
-        let out = dir.join("opts_####.plume");
-        let input = data().join("smoke");
-        let mut argv = vec![
-            "convert",
-            input.to_str().expect("utf-8"),
-            "-o",
-            out.to_str().expect("utf-8"),
-        ];
-        argv.extend(&args);
-        let r = plume(&argv);
-        let e = String::from_utf8_lossy(&r.stderr);
-        assert!(
-            r.status.code() == Some(2) && e.contains(says) && e.matches("error:").count() == 1,
-            "{args:?}: {e}"
-        );
-        assert!(!dir.join("opts_0020.plume").exists(), "{args:?}");
+        check(&args, says, 2);
+    }
+    // A structure's options without the structure would change nothing: refused by name.
+    for (args, says) in [
+        (
+            vec!["--structures", "global", "--kd-min-leaf", "4"],
+            "--kd-min-leaf shapes the kdtree structure, which --structures global does not build",
+        ),
+        (
+            vec!["--structures", "global,kdtree", "--block", "16"],
+            "--block shapes the supervoxel structure",
+        ),
+    ] {
+        check(&args, says, 1);
     }
 }
 
