@@ -368,34 +368,48 @@ fn crop_override(arg: &str) -> Result<plume_cli::overrides::Override, String> {
     plume_cli::overrides::Override::parse(&format!("camera.crop=[{}]", n.join(",")))
 }
 
+/// The image format a render writes to an output: its extension and its name in messages.
+type Format = (&'static str, &'static str);
+
+/// The files a render writes, each with what named it (the flag when given, else the
+/// shot's key) and the image format written there (none for the figures).
+fn outputs<'s>(
+    a: &Args,
+    shot: &'s Shot,
+    stats_json: Option<&'s Path>,
+) -> Vec<(&'s Path, &'static str, Option<Format>)> {
+    let by = |flag: bool, flag_name, key| if flag { flag_name } else { key };
+    let mut files = vec![(
+        shot.output.exr.as_path(),
+        by(a.output.is_some(), "-o", "output.exr"),
+        Some(("exr", "an EXR")),
+    )];
+    if let Some(png) = &shot.output.png {
+        files.push((
+            png.as_path(),
+            by(a.png.is_some(), "--png", "output.png"),
+            Some(("png", "a PNG")),
+        ));
+    }
+    if let Some(json) = stats_json {
+        files.push((json, "--stats-json", None));
+    }
+    files
+}
+
 /// Refuses an output whose name says another image format than the one written to it (an
 /// EXR in `beauty.png`, a PNG preview in `beauty.exr`), before anything renders.
 fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
     const IMAGES: [&str; 8] = ["exr", "png", "jpg", "jpeg", "tif", "tiff", "hdr", "dpx"];
-    let outputs = [
-        (
-            Some(&shot.output.exr),
-            ("exr", "an EXR"),
-            a.output.is_some(),
-            "-o",
-            "output.exr",
-        ),
-        (
-            shot.output.png.as_ref(),
-            ("png", "a PNG"),
-            a.png.is_some(),
-            "--png",
-            "output.png",
-        ),
-    ];
-    for (path, (want, written), flag, flag_name, key) in outputs {
-        let Some(path) = path else { continue };
+    for (path, by, format) in outputs(a, shot, None) {
+        let Some((want, written)) = format else {
+            continue;
+        };
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
         if let Some(ext) = ext.filter(|e| IMAGES.contains(&e.as_str()) && e != want) {
-            let by = if flag { flag_name } else { key };
             return Err(format!(
                 "{}: {by} {}: plume writes {written} there, but the name ends in .{ext}",
                 a.shot.display(),
@@ -411,25 +425,8 @@ fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
 /// place, no permission) before the render, which would otherwise run to the end and then
 /// have nowhere to go ([`volume_core::replace::check_writable`]: no output is touched).
 fn check_writable(a: &Args, shot: &Shot, stats_json: Option<&Path>) -> Result<(), CmdError> {
-    let outputs = [
-        (
-            Some(shot.output.exr.as_path()),
-            a.output.is_some(),
-            "-o",
-            "output.exr",
-        ),
-        (
-            shot.output.png.as_deref(),
-            a.png.is_some(),
-            "--png",
-            "output.png",
-        ),
-        (stats_json, true, "--stats-json", ""),
-    ];
-    for (path, flag, flag_name, key) in outputs {
-        let Some(path) = path else { continue };
+    for (path, by, _) in outputs(a, shot, stats_json) {
         volume_core::replace::check_writable(path).map_err(|e| {
-            let by = if flag { flag_name } else { key };
             format!(
                 "{}: {by} {}: cannot be written ({e}), so nothing was rendered",
                 a.shot.display(),
@@ -547,11 +544,10 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     check_image_names(&shot, a)?;
     // Work that can stop cleanly catches interrupts: passes of a progressive render, the
     // frames of a sequence (plume_cli::interrupt).
-    match (&a.frames, progressive(&shot)) {
-        (Some(_), true) => plume_cli::interrupt::arm("the pass in hand"),
-        (Some(_), false) => plume_cli::interrupt::arm("the frame in hand"),
-        (None, true) => plume_cli::interrupt::arm("the pass in hand"),
-        (None, false) => {}
+    if progressive(&shot) {
+        plume_cli::interrupt::arm("the pass in hand");
+    } else if a.frames.is_some() {
+        plume_cli::interrupt::arm("the frame in hand");
     }
     let Some(range) = &a.frames else {
         return render_shot(a, &shot, a.stats_json.as_deref());
