@@ -1613,23 +1613,25 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         let p = origin + f64::from(t) * dir;
         // (Spectral tracking's flights put the albedo into β; a forced camera ray does not.)
         if spectral.is_none() || forced {
-            let before = (settings.absorption == Absorption::Event)
-                .then(|| throughput(&beta, &ratio).iter().sum::<f32>());
-            for (b, a) in beta.iter_mut().zip(media.coeff[k].albedo) {
-                *b *= a;
-            }
-            if let Some(before) = before {
-                // Russian roulette on the albedo, before the vertex's light sampling.
-                let after: f32 = throughput(&beta, &ratio).iter().sum();
-                let q = if before > 0.0 { after / before } else { 0.0 };
-                if q < 1.0 {
-                    if rng.next_f32() >= q {
-                        break;
-                    }
-                    for b in &mut beta {
-                        *b /= q;
-                    }
+            let albedo = media.coeff[k].albedo;
+            // Absorption events: Russian roulette on the albedo, before the vertex's light
+            // sampling, surviving with q = Σ α_j T_j / Σ T_j and weighing 1/q.
+            let mut survive = 1.0f32;
+            if settings.absorption == Absorption::Event {
+                let thr = throughput(&beta, &ratio);
+                let total: f32 = thr.iter().sum();
+                let kept: f32 = thr.iter().zip(&albedo).map(|(t, a)| t * a).sum();
+                survive = if total > 0.0 {
+                    (kept / total).min(1.0)
+                } else {
+                    0.0
+                };
+                if rng.next_f32() >= survive {
+                    break;
                 }
+            }
+            for (b, a) in beta.iter_mut().zip(albedo) {
+                *b *= a / survive;
             }
         } else if roulette {
             // Before the vertex's shadow rays and the next flight, which then run at the
