@@ -83,11 +83,8 @@ pub fn check_writable(path: &Path) -> Result<(), String> {
 mod tests {
     use super::*;
 
-    fn scratch(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("plume-replace-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        d
+    fn scratch(name: &str) -> plume_tests::Scratch {
+        plume_tests::Scratch::new(&format!("replace-{name}"))
     }
 
     fn entries(d: &Path) -> Vec<String> {

@@ -98,9 +98,10 @@ fn a_threshold_no_pixel_exceeds_renders_the_uniform_first_pass_bit_for_bit() {
 
 #[test]
 fn progressive_renders_stop_after_the_pass_whose_progress_says_so() {
-    // (An interrupt.) A time budget of an hour, and progress that asks to stop after its
-    // third call: three passes of `spp` samples a pixel, or under adaptive sampling the
-    // first pass and the one after progress's second call.
+    // (An interrupt.) A time budget of 20 s, far beyond three passes of this image (a broken
+    // stop then fails in 20 s, not an hour), and progress that asks to stop after its third
+    // call: three passes of `spp` samples a pixel, or under adaptive sampling the first
+    // pass and the one after progress's second call.
     let v = cube(1.0, 1.0);
     let (kd, _) = walks(&v);
     let s = scene(&v, &kd, grey(1.0, 0.0, 0.0), view(), 1.0);
@@ -110,9 +111,9 @@ fn progressive_renders_stop_after_the_pass_whose_progress_says_so() {
         calls.store(0, std::sync::atomic::Ordering::SeqCst);
         move |_: f64| calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1 < n
     };
-    let hour = std::time::Duration::from_secs(3600);
+    let budget = std::time::Duration::from_secs(20);
     let (film, _, passes) =
-        integrator::render::render_for::<_, 4>(&s, &settings(24, 24, 2, 1, 0), hour, &stop_at(3))
+        integrator::render::render_for::<_, 4>(&s, &settings(24, 24, 2, 1, 0), budget, &stop_at(3))
             .expect("render");
     assert_eq!(passes, 3);
     assert!(
@@ -124,7 +125,7 @@ fn progressive_renders_stop_after_the_pass_whose_progress_says_so() {
         threshold: 1e-6,
         min_spp: 16,
     };
-    for limit in [Some(hour), None] {
+    for limit in [Some(budget), None] {
         let (film, _, report) = render_adaptive::<_, 4>(
             &s,
             &settings(24, 24, 4096, 1, 0),

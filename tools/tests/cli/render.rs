@@ -1761,14 +1761,15 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
     let s = smoke_shot(&dir, "");
     let s = s.to_str().expect("utf-8");
     let json = dir.join("stats.json");
-    // A budget of ten minutes, interrupted at once: the first pass (at least one) and then
-    // the EXR, PNG and figures, exit status 128 + SIGINT.
+    // A budget of a minute (a render that ignored the signal fails after it), interrupted
+    // at once: the first pass (at least one) and then the EXR, PNG and figures, exit status
+    // 128 + SIGINT.
     let r = interrupted(
         &[
             "render",
             s,
             "--time-limit",
-            "600",
+            "60",
             "--stats-json",
             json.to_str().expect("utf-8"),
         ],
@@ -1804,7 +1805,7 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
         .replace("out.png", "seq_####.png");
     std::fs::write(&seq, text).expect("shot");
     let r = interrupted(
-        &["render", &seq, "--frames", "20-21", "--time-limit", "600"],
+        &["render", &seq, "--frames", "20-21", "--time-limit", "60"],
         libc::SIGTERM,
     );
     let out = String::from_utf8_lossy(&r.stdout);
