@@ -14,6 +14,9 @@ use super::CmdError;
 use plume_cli::frame::{frame_files, load_frame, FrameSettings, GridMap};
 use plume_cli::inputs;
 
+/// The super-voxel grid's block edge unless `--block` says otherwise.
+const DEFAULT_BLOCK: i32 = 8;
+
 #[derive(clap::Args)]
 pub struct Args {
     /// VDB frames: files, directories or patterns (`#` = one digit). A frame's
@@ -52,13 +55,13 @@ pub struct Args {
     )]
     pub structures: Vec<String>,
     /// Super-voxel block edge in cells (4, 8, 16 or 32).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = DEFAULT_BLOCK)]
     pub block: i32,
     /// Smallest kd-tree leaf edge, in cells.
     #[arg(long, default_value_t = volume_core::walk::KdParams::default().min_leaf, value_parser = crate::cmd::args::count::<i32>)]
     pub kd_min_leaf: i32,
     /// kd-tree cost of an interval step (relative).
-    #[arg(long, default_value_t = 1.0, value_parser = crate::cmd::args::positive::<f32>)]
+    #[arg(long, default_value_t = KdParams::default().cost_traverse, value_parser = crate::cmd::args::positive::<f32>)]
     pub kd_cost_traverse: f32,
     /// kd-tree cost of a tentative collision, relative to an interval step (measured
     /// 1.3–2×; BENCHMARKS.md).
@@ -448,9 +451,13 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
     let kd = KdParams::default();
     let builds = |s: &str| a.structures.iter().any(|x| x == s);
     let for_structure = [
-        ("supervoxel", "--block", a.block != 8),
+        ("supervoxel", "--block", a.block != DEFAULT_BLOCK),
         ("kdtree", "--kd-min-leaf", a.kd_min_leaf != kd.min_leaf),
-        ("kdtree", "--kd-cost-traverse", a.kd_cost_traverse != 1.0),
+        (
+            "kdtree",
+            "--kd-cost-traverse",
+            a.kd_cost_traverse != kd.cost_traverse,
+        ),
         (
             "kdtree",
             "--kd-cost-collision",
