@@ -454,7 +454,15 @@ fn quick_look(
         _ => None,
     };
     let probe = first.as_deref().unwrap_or(path);
-    let Some(kind) = plume_cli::shot::volume_file_kind_of(probe) else {
+    // By its first bytes; a file named `.vdb` or `.plume` without them is still read as
+    // one, so that its reader says what is wrong with it (truncated, foreign) rather than
+    // the shot parser saying it is not TOML.
+    let by_name = match probe.extension().and_then(|e| e.to_str()) {
+        Some("vdb") => Some(plume_cli::shot::VDB_KIND),
+        Some("plume") => Some(plume_cli::shot::ASSET_KIND),
+        _ => None,
+    };
+    let Some(kind) = plume_cli::shot::volume_file_kind_of(probe).or(by_name) else {
         return Ok(None);
     };
     // Absolute, so that the shot in the EXR renders from anywhere (the pattern's folder

@@ -292,7 +292,10 @@ fn bad_shot_files_get_clear_errors() {
     let binary = dir.join("binary.toml");
     std::fs::write(&binary, [0xff_u8, 0xfe, 0, 1, 2]).expect("write");
     for (file, needle) in [
-        (vdb, "fluid_data_0020.vdb: an OpenVDB file, not a shot"),
+        (
+            vdb.clone(),
+            "fluid_data_0020.vdb: an OpenVDB file, not a shot",
+        ),
         (asset, "a.plume: a .plume asset, not a shot"),
         (binary, "binary.toml: not a shot file: a shot is TOML text"),
     ] {
@@ -301,6 +304,28 @@ fn bad_shot_files_get_clear_errors() {
         let r = plume(&["bench", "render", f, "--spp", "1", "--reference-spp", "1"]);
         let e = String::from_utf8_lossy(&r.stderr);
         assert!(!r.status.success() && e.contains(needle), "{needle}: {e}");
+    }
+    // A file named as a volume that is not one (cut short, or another format) is read as
+    // that volume, so that its reader says what is wrong, not the shot parser.
+    let bytes = std::fs::read(&vdb).expect("read");
+    let cut = dir.join("cut.vdb");
+    std::fs::write(&cut, &bytes[..3000]).expect("write");
+    let foreign = dir.join("foreign.vdb");
+    std::fs::write(&foreign, [0xff_u8; 64]).expect("write");
+    let not_asset = dir.join("foreign.plume");
+    std::fs::write(&not_asset, [0xff_u8; 64]).expect("write");
+    for (file, needle) in [
+        (cut, "cut.vdb: corrupt or truncated"),
+        (
+            foreign,
+            "foreign.vdb: not an OpenVDB file: no VDB magic number",
+        ),
+        (not_asset, "foreign.plume: not a plume asset"),
+    ] {
+        let r = plume(&["render", file.to_str().expect("utf-8"), "--spp", "1"]);
+        let e = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success() && e.contains(needle), "{needle}: {e}");
+        assert!(!e.contains("shot"), "{needle}: {e}");
     }
 }
 
