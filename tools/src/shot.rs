@@ -875,6 +875,18 @@ fn locate_in(text: &str, table: &str, nth: usize, leaf: &str) -> Option<(usize, 
     header
 }
 
+/// Whether a shot's number is finite and ≥ 0.
+fn non_negative(x: impl Into<f64>) -> bool {
+    let x = x.into();
+    x.is_finite() && x >= 0.0
+}
+
+/// Whether a shot's number is finite and > 0.
+fn positive(x: impl Into<f64>) -> bool {
+    let x = x.into();
+    x.is_finite() && x > 0.0
+}
+
 /// [`volume_file_kind`] of an OpenVDB file.
 pub const VDB_KIND: &str = "an OpenVDB file";
 /// [`volume_file_kind`] of a `.plume` asset.
@@ -1188,8 +1200,11 @@ impl Shot {
             return bad("environment.intensity must be ≥ 0");
         }
         if let Some(s) = &shot.sun {
-            if !(s.intensity.is_finite() && s.intensity >= 0.0 && s.temperature > 0.0) {
-                return bad("sun.intensity must be ≥ 0 and sun.temperature > 0");
+            if !non_negative(s.intensity) {
+                return bad("sun.intensity must be finite and ≥ 0");
+            }
+            if !positive(s.temperature) {
+                return bad("sun.temperature must be finite and > 0 K");
             }
             if !s.direction.iter().all(|x| x.is_finite()) {
                 return bad("sun.direction must be three finite numbers");
@@ -1202,40 +1217,54 @@ impl Shot {
             }
         }
         for (n, l) in shot.light.iter().enumerate() {
-            if !(l.intensity.is_finite()
-                && l.intensity >= 0.0
-                && l.radius.is_finite()
-                && l.radius >= 0.0
-                && l.temperature > 0.0
-                && l.position.iter().all(|x| x.is_finite()))
-            {
-                return bad(&format!(
-                    "light {}: intensity: each light needs a finite position, intensity ≥ 0, radius ≥ 0, temperature > 0",
-                    n + 1
-                ));
+            let n = n + 1;
+            if !l.position.iter().all(|x| x.is_finite()) {
+                return bad(&format!("light {n}: position must be three finite numbers"));
+            }
+            for (key, ok, rule) in [
+                ("intensity", non_negative(l.intensity), "finite and ≥ 0"),
+                ("radius", non_negative(l.radius), "finite and ≥ 0"),
+                ("temperature", positive(l.temperature), "finite and > 0 K"),
+            ] {
+                if !ok {
+                    return bad(&format!("light {n}: {key} must be {rule}"));
+                }
             }
         }
         if let Some(e) = &shot.emission {
-            if !(e.intensity.is_finite()
-                && e.intensity >= 0.0
-                && e.temperature_min > 0.0
-                && e.temperature_max >= e.temperature_min
-                && e.sampling_rate > 0.0)
-            {
-                return bad("emission: intensity ≥ 0, 0 < temperature_min ≤ temperature_max, sampling_rate > 0");
+            for (key, ok, rule) in [
+                ("intensity", non_negative(e.intensity), "finite and ≥ 0"),
+                (
+                    "temperature_min",
+                    positive(e.temperature_min),
+                    "finite and > 0 K",
+                ),
+                (
+                    "temperature_max",
+                    positive(e.temperature_max) && e.temperature_max >= e.temperature_min,
+                    "finite and ≥ emission.temperature_min",
+                ),
+                ("sampling_rate", positive(e.sampling_rate), "finite and > 0"),
+            ] {
+                if !ok {
+                    return bad(&format!("emission.{key} must be {rule}"));
+                }
             }
             if !["mantaflow", "physical"].contains(&e.model.as_str()) {
                 return bad("emission.model must be mantaflow or physical");
             }
-            let finite = [
-                e.flame_cutoff,
-                e.temperature_offset,
-                e.temperature_scale,
-                e.temperature_cutoff,
-                e.normalize_at,
-            ];
-            if !(finite.iter().all(|v| v.is_finite()) && e.normalize_at >= 0.0) {
-                return bad("emission: flame_cutoff, temperature_offset, temperature_scale, temperature_cutoff and normalize_at (≥ 0) must be finite");
+            for (key, ok) in [
+                ("flame_cutoff", e.flame_cutoff.is_finite()),
+                ("temperature_offset", e.temperature_offset.is_finite()),
+                ("temperature_scale", e.temperature_scale.is_finite()),
+                ("temperature_cutoff", e.temperature_cutoff.is_finite()),
+            ] {
+                if !ok {
+                    return bad(&format!("emission.{key} must be finite"));
+                }
+            }
+            if !non_negative(e.normalize_at) {
+                return bad("emission.normalize_at must be finite and ≥ 0 K (0: absolute Planck)");
             }
             if !(e.near_field.is_finite() && e.near_field >= 0.0) {
                 return bad(&format!(

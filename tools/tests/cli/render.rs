@@ -213,6 +213,21 @@ fn bad_shot_files_get_clear_errors() {
             "emission.near_field = -1: expected a finite distance ≥ 0 in voxel edges",
         ),
         (
+            edit(
+                "[sun]",
+                "[emission]\nintensity = 1.0\ntemperature_min = 2000.0\ntemperature_max = 1000.0\n[sun]",
+            ),
+            "emission.temperature_max must be finite and ≥ emission.temperature_min",
+        ),
+        (
+            // Each key of a light is named, at its line.
+            edit(
+                "[sun]",
+                "[[light]]\nposition = [0.0, 0.0, 0.0]\nintensity = 1.0\nradius = -1.0\n[sun]",
+            ),
+            "light 1: radius must be finite and ≥ 0",
+        ),
+        (
             edit("[medium]", "voxel_center = \"middle\"\n[medium]"),
             "volume.voxel_center must be cell or index",
         ),
