@@ -1124,16 +1124,16 @@ impl Shot {
             return bad("medium.smoke_density must be ≥ 0");
         }
         let c = &shot.camera;
-        if c.width == 0 || c.height == 0 || c.width > 16384 || c.height > 16384 {
-            return bad("camera.width and camera.height must be 1 … 16384");
+        for (key, n) in [("camera.width", c.width), ("camera.height", c.height)] {
+            if !(1..=16384).contains(&n) {
+                return bad(&format!("{key} must be 1 … 16384 pixels"));
+            }
         }
-        if !(["box", "gaussian"].contains(&c.filter.as_str())
-            && c.filter_sigma > 0.0
-            && c.filter_sigma <= 4.0)
-        {
-            return bad(
-                "camera.filter must be box or gaussian, camera.filter_sigma in (0, 4] pixels",
-            );
+        if !["box", "gaussian"].contains(&c.filter.as_str()) {
+            return bad("camera.filter must be box or gaussian");
+        }
+        if !(c.filter_sigma > 0.0 && c.filter_sigma <= 4.0) {
+            return bad("camera.filter_sigma must lie in (0, 4] pixels");
         }
         if !(c.fov > 0.0 && c.fov < 180.0) {
             return bad("camera.fov must lie in (0, 180) degrees");

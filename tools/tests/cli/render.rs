@@ -220,6 +220,11 @@ fn bad_shot_files_get_clear_errors() {
             "emission.temperature_max must be finite and ≥ emission.temperature_min",
         ),
         (
+            // Line 13 of the shot: height, not width.
+            edit("height = 48", "height = 0"),
+            "line 13, column 1: camera.height must be 1 … 16384 pixels",
+        ),
+        (
             // Each key of a light is named, at its line.
             edit(
                 "[sun]",
