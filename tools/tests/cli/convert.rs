@@ -404,3 +404,69 @@ exr = "out.exr"
         "{err}"
     );
 }
+
+/// An interrupt during a sequence's conversion stops starting frames: the frames in hand are
+/// written whole, the summary says how many were not started and by which signal, and the
+/// exit status is 128 + the signal.
+#[test]
+fn an_interrupt_stops_a_sequence_conversion_between_frames() {
+    let dir = tmp("convert-interrupt");
+    // 300 frames (links to one shipped frame), about two seconds of work on two cores;
+    // the signal comes within 10 ms of plume catching it.
+    let frames = dir.join("frames");
+    std::fs::create_dir(&frames).expect("mkdir");
+    let frame = data().join("fire/fluid_data_0024.vdb");
+    for n in 1..=300 {
+        std::os::unix::fs::symlink(&frame, frames.join(format!("fluid_data_{n:04}.vdb")))
+            .expect("symlink");
+    }
+    let out = dir.join("out");
+    let pattern = out.join("fire_####.plume");
+    let r = super::interrupted(
+        &[
+            "convert",
+            frames.to_str().expect("utf-8"),
+            "-o",
+            pattern.to_str().expect("utf-8"),
+        ],
+        libc::SIGINT,
+    );
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&r.stdout),
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert_eq!(r.status.code(), Some(130), "{said}");
+    let line = said
+        .lines()
+        .find(|l| l.starts_with("converted "))
+        .unwrap_or_else(|| panic!("no summary: {said}"));
+    let count = |after: &str| -> usize {
+        line.split(after)
+            .next()
+            .and_then(|s| s.split_whitespace().last())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("{after}: {line}"))
+    };
+    let (converted, skipped) = (count(" frame"), count(" not started"));
+    assert!(
+        line.contains("(0 failed, ") && line.contains("not started: stopped by SIGINT"),
+        "{line}"
+    );
+    assert!(skipped > 0 && converted + skipped == 300, "{line}");
+    // What it wrote is whole: one asset per converted frame, no partial files beside them,
+    // and each reads back.
+    let written: Vec<_> = std::fs::read_dir(&out)
+        .map(|d| d.map(|e| e.expect("entry").path()).collect())
+        .unwrap_or_default();
+    assert_eq!(written.len(), converted, "{written:?}");
+    for asset in &written {
+        assert!(
+            asset.extension().is_some_and(|e| e == "plume"),
+            "{}",
+            asset.display()
+        );
+        let r = plume(&["stats", asset.to_str().expect("utf-8")]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+}

@@ -28,6 +28,41 @@ pub fn tmp(name: &str) -> plume_tests::Scratch {
     plume_tests::Scratch::new(&format!("cli-{name}"))
 }
 
+/// Waits until process `pid` catches SIGINT and SIGTERM (its `/proc` status's `SigCgt`
+/// mask), so that a signal sent next meets plume's handlers, not the default action.
+pub fn wait_until_catching(pid: u32) {
+    let want = (1u64 << (libc::SIGINT - 1)) | (1u64 << (libc::SIGTERM - 1));
+    for _ in 0..6000 {
+        let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+        let caught = status
+            .lines()
+            .find_map(|l| l.strip_prefix("SigCgt:"))
+            .and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
+            .unwrap_or(0);
+        if caught & want == want {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    panic!("plume {pid} never caught SIGINT and SIGTERM");
+}
+
+/// `plume ARGS` started, interrupted by `signal` once it catches it, and waited for.
+pub fn interrupted(args: &[&str], signal: i32) -> std::process::Output {
+    let child = std::process::Command::new(PLUME)
+        .args(args)
+        .current_dir(plume_tests::root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start plume");
+    wait_until_catching(child.id());
+    // SAFETY: kill(2) on the child's pid, which it keeps until waited for below.
+    let sent = unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+    assert_eq!(sent, 0, "kill");
+    child.wait_with_output().expect("wait for plume")
+}
+
 /// An EXR read back through the `exr` crate: every channel by name, rows top to bottom.
 pub struct Exr {
     pub width: usize,

@@ -1765,41 +1765,6 @@ fn adaptive_sampling_stops_each_pixel_at_the_threshold_and_says_so() {
     );
 }
 
-/// Waits until process `pid` catches SIGINT and SIGTERM (its `/proc` status's `SigCgt`
-/// mask), so that a signal sent next meets plume's handlers, not the default action.
-fn wait_until_catching(pid: u32) {
-    let want = (1u64 << (libc::SIGINT - 1)) | (1u64 << (libc::SIGTERM - 1));
-    for _ in 0..6000 {
-        let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
-        let caught = status
-            .lines()
-            .find_map(|l| l.strip_prefix("SigCgt:"))
-            .and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
-            .unwrap_or(0);
-        if caught & want == want {
-            return;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
-    panic!("plume {pid} never caught SIGINT and SIGTERM");
-}
-
-/// `plume ARGS` started, interrupted by `signal` once it catches it, and waited for.
-fn interrupted(args: &[&str], signal: i32) -> std::process::Output {
-    let child = std::process::Command::new(super::PLUME)
-        .args(args)
-        .current_dir(plume_tests::root())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("start plume");
-    wait_until_catching(child.id());
-    // SAFETY: kill(2) on the child's pid, which it keeps until waited for below.
-    let sent = unsafe { libc::kill(child.id() as libc::pid_t, signal) };
-    assert_eq!(sent, 0, "kill");
-    child.wait_with_output().expect("wait for plume")
-}
-
 #[test]
 fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has() {
     let dir = tmp("interrupt");
@@ -1809,7 +1774,7 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
     // A budget of a minute (a render that ignored the signal fails after it), interrupted
     // at once: the first pass (at least one) and then the EXR, PNG and figures, exit status
     // 128 + SIGINT.
-    let r = interrupted(
+    let r = super::interrupted(
         &[
             "render",
             s,
@@ -1849,7 +1814,7 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
         .replace("out.exr", "seq_####.exr")
         .replace("out.png", "seq_####.png");
     std::fs::write(&seq, text).expect("shot");
-    let r = interrupted(
+    let r = super::interrupted(
         &["render", &seq, "--frames", "20-21", "--time-limit", "60"],
         libc::SIGTERM,
     );
