@@ -1460,6 +1460,18 @@ fn a_volume_alone_renders_as_a_quick_look() {
         .filter(|&y| (0..img.width).any(|x| alpha[y * img.width + x] > 0.1))
         .count();
     assert!(rows > img.height * 6 / 10, "the column covers {rows} rows");
+    // A Mantaflow cache renamed by a pipeline is still one, by the metadata on its grids:
+    // z up and framed as the original.
+    let renamed = dir.join("smoke.0020.vdb");
+    std::fs::copy(data().join("smoke/fluid_data_0020.vdb"), &renamed).expect("copy");
+    let said = quick_look_at(&renamed, &dir.join("renamed.exr"));
+    assert!(said.contains("(smoke, z up): σ_t 39.6066"), "{said}");
+    let (text, table) = shot_attribute(&dir.join("renamed.exr"));
+    assert_eq!(
+        table["volume"]["voxel_center"].as_str(),
+        Some("cell"),
+        "{text}"
+    );
     // A sequence by its pattern: looked at in its first frame, every frame under that look.
     let pattern = data().join("fire/fluid_data_####.vdb");
     let out = dir.join("seq_####.exr");
