@@ -124,9 +124,6 @@ pub fn flame_mapping(look: &Look) -> (f64, f64) {
     (t_max, FLAME_INTENSITY * y(t_max) / (peak * y(t1)))
 }
 
-/// The grid metadata key by which Mantaflow's caches are known.
-pub const MANTAFLOW_METADATA: &str = "file_base_resolution";
-
 /// Which world axis is up in a cache, and so where the quick look's camera stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Up {
@@ -137,23 +134,10 @@ pub enum Up {
 }
 
 impl Up {
-    /// Mantaflow's caches z up, any other OpenVDB file y up. A Mantaflow cache is known by
-    /// the `file_base_resolution` its grids carry (Mantaflow's `iovdb.cpp` writes the
-    /// simulation's resolution there), so a renamed cache is still one, or by its name,
-    /// `fluid_data_*` and `fluid_noise_*` being Blender's (a cache written without
-    /// metadata). A file that cannot be opened here is judged by its name; its reader
-    /// reports why later.
+    /// Mantaflow's caches z up ([`crate::frame::is_mantaflow`]), any other OpenVDB file
+    /// y up.
     pub fn of_vdb(file: &Path) -> Up {
-        let by_metadata = vdb_sys::VdbFile::open(file).ok().and_then(|f| {
-            let first = f.grid_names().first()?;
-            let grid = f.read_any(first).ok()?;
-            Some(grid.metadata().iter().any(|(k, _)| k == MANTAFLOW_METADATA))
-        });
-        let by_name = || {
-            file.file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with("fluid_"))
-        };
-        if by_metadata == Some(true) || by_name() {
+        if crate::frame::is_mantaflow(file) {
             Up::Z
         } else {
             Up::Y
@@ -217,10 +201,7 @@ pub fn shot_text(file: &Path, volume: &Volume, look: &Look, up: Up) -> String {
     let stem = file
         .file_stem()
         .map_or("volume".into(), |s| s.to_string_lossy().into_owned());
-    let center = match volume.center() {
-        volume_core::VoxelCenter::Cell => "cell",
-        volume_core::VoxelCenter::Index => "index",
-    };
+    let center = volume.center().name();
     let v3 = |v: DVec3| format!("[{:.4}, {:.4}, {:.4}]", v.x, v.y, v.z);
     let mut t = String::new();
     // Writing to a String cannot fail.

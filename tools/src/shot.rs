@@ -6,8 +6,9 @@
 //! structure = "kdtree"                    # global | supervoxel | kdtree
 //! # grids = { density = "density_noise" } # VDB grid per channel (Mantaflow's names by default)
 //! # lookup = "trilinear"                  # or "nearest"
-//! voxel_center = "cell"                   # default "index" (OpenVDB's: values at integer
-//!                                         # points); "cell" (i + ½) matches Blender/Mantaflow
+//! voxel_center = "cell"                   # "cell" (i + ½, Blender/Mantaflow's), "index"
+//!                                         # (OpenVDB's: values at integer points) or "auto"
+//!                                         # (the default: cell for a Mantaflow cache)
 //! # scale = 1.0  rotate = [0, 0, 0]  translate = [0, 0, 0]   # placement (degrees; xyz)
 //! # density_scale = 1.0  albedo = 0.9  g = 0.3               # over [medium], this volume only
 //!
@@ -350,9 +351,11 @@ pub struct VolumeSection {
     /// VDB grid names per channel (`density = "smoke"`), over Mantaflow's names.
     #[serde(default)]
     pub grids: std::collections::BTreeMap<String, String>,
-    /// Where voxel values sit: `index` (OpenVDB's, the default: voxel i at index point i) or
-    /// `cell` (i + ½, where Mantaflow and Blender's Cycles put them; only under it do a
-    /// frame's base and noise-upres grids line up).
+    /// Where voxel values sit: `index` (OpenVDB's: voxel i at index point i), `cell` (i + ½,
+    /// where Mantaflow and Blender's Cycles put them; only under it do a frame's base and
+    /// noise-upres grids line up), or `auto` (the default: `cell` for a Mantaflow cache,
+    /// `index` for any other file; [`crate::frame::auto_center`]). An asset keeps the
+    /// centre it was converted with.
     #[serde(default = "default_voxel_center")]
     pub voxel_center: String,
     /// The lookup trackers use on a `.vdb`: `trilinear` (the default) or `nearest`.
@@ -430,7 +433,7 @@ fn default_lookup() -> String {
 }
 
 fn default_voxel_center() -> String {
-    "index".into()
+    "auto".into()
 }
 
 impl VolumeSection {
@@ -1346,8 +1349,11 @@ impl Shot {
             if !["trilinear", "nearest"].contains(&v.lookup.as_str()) {
                 return bad(&format!("{} must be trilinear or nearest", key("lookup")));
             }
-            if !["cell", "index"].contains(&v.voxel_center.as_str()) {
-                return bad(&format!("{} must be cell or index", key("voxel_center")));
+            if !["auto", "cell", "index"].contains(&v.voxel_center.as_str()) {
+                return bad(&format!(
+                    "{} must be auto, cell or index",
+                    key("voxel_center")
+                ));
             }
             if let Some(k) = v
                 .grids

@@ -38,6 +38,14 @@ pub enum VoxelCenter {
 }
 
 impl VoxelCenter {
+    /// The name shot files and `plume convert --center` give it: `index` or `cell`.
+    pub fn name(self) -> &'static str {
+        match self {
+            VoxelCenter::Index => "index",
+            VoxelCenter::Cell => "cell",
+        }
+    }
+
     /// Index-space position of voxel 0's value along each axis.
     pub fn offset(self) -> f64 {
         match self {

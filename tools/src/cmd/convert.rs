@@ -43,8 +43,10 @@ pub struct Args {
     /// The lookup the majorants must bound.
     #[arg(long, default_value = "trilinear", value_parser = ["trilinear", "nearest"])]
     pub lookup: String,
-    /// Where a voxel's value sits: `cell` (i+½: Mantaflow, Cycles) or `index` (OpenVDB's i).
-    #[arg(long, default_value = "cell", value_parser = ["cell", "index"])]
+    /// Where a voxel's value sits: `cell` (i+½: Mantaflow, Cycles), `index` (OpenVDB's i:
+    /// Houdini, EmberGen), or `auto`: cell for a Mantaflow cache (named `fluid_*`, or with
+    /// Mantaflow's `file_base_resolution` on its grids), index for any other file.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "cell", "index"])]
     pub center: String,
     /// Majorant structures to build.
     #[arg(
@@ -149,6 +151,7 @@ fn settings(a: &Args) -> Result<FrameSettings, CmdError> {
         } else {
             Lookup::Trilinear
         },
+        // `auto` is resolved per frame (convert_frame).
         center: if a.center == "index" {
             VoxelCenter::Index
         } else {
@@ -204,6 +207,15 @@ fn convert_frame(
             path.display()
         )
     })?;
+    let center = match a.center.as_str() {
+        "cell" => VoxelCenter::Cell,
+        "index" => VoxelCenter::Index,
+        _ => plume_cli::frame::auto_center(path),
+    };
+    let s = &FrameSettings {
+        center,
+        ..s.clone()
+    };
     let (volume, sources) = load_frame(path, s)?;
     let mut warnings = Vec::new();
     let mut metadata = vec![(
@@ -236,7 +248,7 @@ fn convert_frame(
     for (k, v) in [
         ("settings.precision", &a.precision),
         ("settings.lookup", &a.lookup),
-        ("settings.center", &a.center),
+        ("settings.center", &center.name().to_string()),
     ] {
         metadata.push((k.to_string(), v.clone()));
     }

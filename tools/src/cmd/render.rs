@@ -119,10 +119,10 @@ pub fn frame_settings(v: &VolumeSection) -> FrameSettings {
         } else {
             volume_core::Lookup::Trilinear
         },
-        center: if v.voxel_center == "cell" {
-            VoxelCenter::Cell
-        } else {
-            VoxelCenter::Index
+        center: match v.voxel_center.as_str() {
+            "cell" => VoxelCenter::Cell,
+            "index" => VoxelCenter::Index,
+            _ => plume_cli::frame::auto_center(&v.file),
         },
         ..FrameSettings::default()
     };

@@ -77,6 +77,8 @@ struct StatsJson {
     bytes: u64,
     bytes_per_active_voxel: f64,
     lookup: &'static str,
+    /// Where the voxel values sit: `cell` (i + ½) or `index`.
+    voxel_center: &'static str,
     voxel_limit_overhead: f64,
     channels: Vec<ChannelJson>,
     structures: Vec<StructureJson>,
@@ -114,6 +116,7 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
             Lookup::Nearest => "nearest",
             Lookup::Trilinear => "trilinear",
         },
+        voxel_center: v.center().name(),
         voxel_limit_overhead: limit,
         channels: v
             .channels()
@@ -191,8 +194,9 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
         return Ok(ExitCode::SUCCESS);
     }
     println!(
-        "{}: {} active voxels, {} bytes ({:.2} bytes/voxel), {} lookups; per-voxel limit {:.3} ({} random lines)",
-        doc.path, doc.active_voxels, doc.bytes, doc.bytes_per_active_voxel, doc.lookup, limit, lines.len()
+        "{}: {} active voxels, {} bytes ({:.2} bytes/voxel), {} lookups, voxels at {}; per-voxel limit {:.3} ({} random lines)",
+        doc.path, doc.active_voxels, doc.bytes, doc.bytes_per_active_voxel, doc.lookup,
+        if doc.voxel_center == "cell" { "cell centres" } else { "index points" }, limit, lines.len()
     );
     for c in &doc.channels {
         println!(

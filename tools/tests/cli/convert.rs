@@ -6,7 +6,15 @@ use serde_json::Value;
 
 /// `plume convert DATA/input -o out extra...`.
 fn convert(input: &str, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
-    let input = data().join(input);
+    convert_file(&data().join(input), out, extra)
+}
+
+/// `plume convert input -o out extra...`.
+fn convert_file(
+    input: &std::path::Path,
+    out: &std::path::Path,
+    extra: &[&str],
+) -> std::process::Output {
     let mut args = vec![
         "convert",
         input.to_str().expect("utf-8"),
@@ -468,5 +476,55 @@ fn an_interrupt_stops_a_sequence_conversion_between_frames() {
         );
         let r = plume(&["stats", asset.to_str().expect("utf-8")]);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+}
+
+/// `--center auto`, the default, puts a Mantaflow cache's values at cell centres, by its
+/// name or (renamed) by the metadata Mantaflow writes on its grids, and any other OpenVDB
+/// file's at index points; `--center` overrides it, and `plume stats` reports it.
+#[test]
+fn the_voxel_centre_follows_where_a_cache_came_from() {
+    let dir = tmp("convert-center");
+    let renamed = dir.join("smoke.0020.vdb");
+    std::fs::copy(data().join("smoke/fluid_data_0020.vdb"), &renamed).expect("copy");
+    // An OpenVDB file of no Mantaflow origin: one 8³ leaf, no metadata of Mantaflow's.
+    let other = dir.join("cube.vdb");
+    let mut block = vdb_sys::LeafBlock::<f32>::empty([0, 0, 0]);
+    for n in 0..512 {
+        block.values[n] = 1.0;
+        block.set_active(n, true);
+    }
+    let mut w = vdb_sys::Writer::new(&other).expect("writer");
+    w.add_grid(&vdb_sys::GridSpec::fog("density", 0.1), 0.0, &[block], &[])
+        .expect("grid");
+    w.write().expect("write");
+    for (input, extra, want) in [
+        (data().join("smoke/fluid_data_0020.vdb"), None, "cell"),
+        (renamed.clone(), None, "cell"),
+        (other.clone(), None, "index"),
+        (other.clone(), Some("cell"), "cell"),
+        (renamed.clone(), Some("index"), "index"),
+    ] {
+        let out = dir.join("a.plume");
+        let mut args = vec!["--structures", "global"];
+        if let Some(c) = extra {
+            args.extend(["--center", c]);
+        }
+        let r = convert_file(&input, &out, &args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let doc = stats_json(&out);
+        assert_eq!(doc["voxel_center"], want, "{} {extra:?}", input.display());
+        let text = plume(&["stats", "--lines", "100", out.to_str().expect("utf-8")]);
+        let line = String::from_utf8_lossy(&text.stdout)
+            .lines()
+            .next()
+            .unwrap_or("")
+            .to_string();
+        let said = if want == "cell" {
+            "voxels at cell centres"
+        } else {
+            "voxels at index points"
+        };
+        assert!(line.contains(said), "{line}");
     }
 }

@@ -234,7 +234,7 @@ fn bad_shot_files_get_clear_errors() {
         ),
         (
             edit("[medium]", "voxel_center = \"middle\"\n[medium]"),
-            "volume.voxel_center must be cell or index",
+            "volume.voxel_center must be auto, cell or index",
         ),
         (
             edit(
@@ -1838,4 +1838,25 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
         "{out}"
     );
     assert!(dir.join("seq_0020.exr").exists() && !dir.join("seq_0021.exr").exists());
+}
+
+/// A shot's `voxel_center = "auto"` (the default) reads a Mantaflow frame at cell centres:
+/// the same image, bit for bit, as `"cell"`, and not the image of `"index"` (half a voxel
+/// off).
+#[test]
+fn a_shot_reads_a_mantaflow_frame_at_cell_centres_by_default() {
+    let dir = tmp("auto-center");
+    let good = std::fs::read_to_string(smoke_shot(&dir, "")).expect("read");
+    assert!(!good.contains("voxel_center"), "{good}");
+    let with = |c: &str| good.replace("[medium]", &format!("voxel_center = \"{c}\"\n[medium]"));
+    let auto = render_body(&dir, &good);
+    let cell = render_body(&dir, &with("cell"));
+    let index = render_body(&dir, &with("index"));
+    assert!(auto == cell, "auto and cell differ");
+    let moved = auto
+        .iter()
+        .zip(&index)
+        .filter(|(a, b)| (a[0] - b[0]).abs() > 1e-3)
+        .count();
+    assert!(moved > 100, "index moves only {moved} pixels");
 }
