@@ -46,6 +46,23 @@ impl VoxelCenter {
         }
     }
 
+    /// Where it puts the values, in words: `cell centres` or `index points`.
+    pub fn describe(self) -> &'static str {
+        match self {
+            VoxelCenter::Index => "index points",
+            VoxelCenter::Cell => "cell centres",
+        }
+    }
+
+    /// The centre [`VoxelCenter::name`] names (`None` for any other word, such as `auto`).
+    pub fn from_name(name: &str) -> Option<VoxelCenter> {
+        match name {
+            "index" => Some(VoxelCenter::Index),
+            "cell" => Some(VoxelCenter::Cell),
+            _ => None,
+        }
+    }
+
     /// Index-space position of voxel 0's value along each axis.
     pub fn offset(self) -> f64 {
         match self {

@@ -207,11 +207,8 @@ fn convert_frame(
             path.display()
         )
     })?;
-    let center = match a.center.as_str() {
-        "cell" => VoxelCenter::Cell,
-        "index" => VoxelCenter::Index,
-        _ => plume_cli::frame::auto_center(path),
-    };
+    let center =
+        VoxelCenter::from_name(&a.center).unwrap_or_else(|| plume_cli::frame::auto_center(path));
     let s = &FrameSettings {
         center,
         ..s.clone()

@@ -84,6 +84,23 @@ fn volume_of(shot: &Shot, v: &VolumeSection) -> Result<Loaded, CmdError> {
     let kind = v.structure.as_str();
     let (volume, prebuilt, temporal) = if path.extension().is_some_and(|e| e == "plume") {
         let a = Asset::read(path)?;
+        // An asset keeps the centre it was converted with; a shot that names another is
+        // refused rather than rendered half a voxel from where it says.
+        if let Some(want) = VoxelCenter::from_name(&v.voxel_center) {
+            let has = a.volume.center();
+            if want != has {
+                return Err(format!(
+                    "{}: voxel_center = \"{}\", but this asset was converted with its voxel \
+                     values at {} (plume convert --center {}): leave voxel_center out (auto) \
+                     or convert it again",
+                    path.display(),
+                    want.name(),
+                    has.describe(),
+                    has.name()
+                )
+                .into());
+            }
+        }
         let s = a.structures.into_iter().find(|s| s.kind() == kind);
         (a.volume, s, a.temporal)
     } else {
@@ -119,11 +136,8 @@ pub fn frame_settings(v: &VolumeSection) -> FrameSettings {
         } else {
             volume_core::Lookup::Trilinear
         },
-        center: match v.voxel_center.as_str() {
-            "cell" => VoxelCenter::Cell,
-            "index" => VoxelCenter::Index,
-            _ => plume_cli::frame::auto_center(&v.file),
-        },
+        center: VoxelCenter::from_name(&v.voxel_center)
+            .unwrap_or_else(|| plume_cli::frame::auto_center(&v.file)),
         ..FrameSettings::default()
     };
     for (channel, grid) in &v.grids {

@@ -196,7 +196,7 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
     println!(
         "{}: {} active voxels, {} bytes ({:.2} bytes/voxel), {} lookups, voxels at {}; per-voxel limit {:.3} ({} random lines)",
         doc.path, doc.active_voxels, doc.bytes, doc.bytes_per_active_voxel, doc.lookup,
-        if doc.voxel_center == "cell" { "cell centres" } else { "index points" }, limit, lines.len()
+        v.center().describe(), limit, lines.len()
     );
     for c in &doc.channels {
         println!(

@@ -1,28 +1,12 @@
 //! `plume convert` and `plume stats` as users run them.
 
-use super::{plume, tmp};
+use super::{convert_file, plume, tmp};
 use plume_tests::data;
 use serde_json::Value;
 
 /// `plume convert DATA/input -o out extra...`.
 fn convert(input: &str, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
     convert_file(&data().join(input), out, extra)
-}
-
-/// `plume convert input -o out extra...`.
-fn convert_file(
-    input: &std::path::Path,
-    out: &std::path::Path,
-    extra: &[&str],
-) -> std::process::Output {
-    let mut args = vec![
-        "convert",
-        input.to_str().expect("utf-8"),
-        "-o",
-        out.to_str().expect("utf-8"),
-    ];
-    args.extend_from_slice(extra);
-    plume(&args)
 }
 
 #[test]

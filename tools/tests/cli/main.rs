@@ -23,6 +23,18 @@ pub fn plume(args: &[&str]) -> Output {
         .expect("run plume")
 }
 
+/// `plume convert input -o out extra...`.
+pub fn convert_file(input: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "convert",
+        input.to_str().expect("utf-8"),
+        "-o",
+        out.to_str().expect("utf-8"),
+    ];
+    args.extend_from_slice(extra);
+    plume(&args)
+}
+
 /// A fresh scratch folder for one test, removed when it passes.
 pub fn tmp(name: &str) -> plume_tests::Scratch {
     plume_tests::Scratch::new(&format!("cli-{name}"))

@@ -287,14 +287,7 @@ fn bad_shot_files_get_clear_errors() {
     // A volume where the shot belongs is named for what it is; other binary files are not TOML.
     let asset = dir.join("a.plume");
     let vdb = data().join("smoke/fluid_data_0020.vdb");
-    let r = plume(&[
-        "convert",
-        vdb.to_str().expect("utf-8"),
-        "-o",
-        asset.to_str().expect("utf-8"),
-        "--channels",
-        "density",
-    ]);
+    let r = super::convert_file(&vdb, &asset, &["--channels", "density"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     // Fire from a volume without flames is refused, not rendered dark.
     let fire = good
@@ -1859,4 +1852,24 @@ fn a_shot_reads_a_mantaflow_frame_at_cell_centres_by_default() {
         .filter(|(a, b)| (a[0] - b[0]).abs() > 1e-3)
         .count();
     assert!(moved > 100, "index moves only {moved} pixels");
+    // An asset keeps the centre it was converted with: a shot naming the other is refused.
+    let asset = dir.join("smoke.plume");
+    let vdb = data().join("smoke/fluid_data_0020.vdb");
+    let r = super::convert_file(&vdb, &asset, &["--structures", "kdtree"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let of_asset = with("index").replace(&vdb.display().to_string(), "smoke.plume");
+    let r = plume(&["render", shot(&dir, &of_asset).to_str().expect("utf-8")]);
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && e.contains("voxel_center = \"index\", but this asset was converted with its voxel values at cell centres"),
+        "{e}"
+    );
+    let r = plume(&[
+        "render",
+        shot(&dir, &of_asset.replace("\"index\"", "\"cell\""))
+            .to_str()
+            .expect("utf-8"),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 }
