@@ -5,7 +5,7 @@
 //! file = "../smoke/fluid_data_0020.vdb"   # a .vdb frame or a .plume asset, relative to this file
 //! structure = "kdtree"                    # global | supervoxel | kdtree
 //! # grids = { density = "density_noise" } # VDB grid per channel (Mantaflow's names by default)
-//! # lookup = "trilinear"                  # or "nearest"
+//! # lookup = "trilinear"                  # or "nearest" (default "auto": trilinear, or an asset's)
 //! voxel_center = "cell"                   # "cell" (i + ½, Blender/Mantaflow's), "index"
 //!                                         # (OpenVDB's: values at integer points) or "auto"
 //!                                         # (the default: cell for a Mantaflow cache)
@@ -358,7 +358,9 @@ pub struct VolumeSection {
     /// centre it was converted with: `auto` takes it, and naming the other is refused.
     #[serde(default = "default_voxel_center")]
     pub voxel_center: String,
-    /// The lookup trackers use on a `.vdb`: `trilinear` (the default) or `nearest`.
+    /// The lookup trackers use: `trilinear`, `nearest`, or `auto` (the default: trilinear on
+    /// a `.vdb`; an asset's own, which its majorants bound, and naming the other is
+    /// refused).
     #[serde(default = "default_lookup")]
     pub lookup: String,
     /// Placement in the world: scale, then rotate (degrees about x, then y, then z), then
@@ -429,7 +431,7 @@ fn default_density_scale() -> f32 {
 }
 
 fn default_lookup() -> String {
-    "trilinear".into()
+    "auto".into()
 }
 
 fn default_voxel_center() -> String {
@@ -1346,8 +1348,11 @@ impl Shot {
                     format!("instance {n}: {k}")
                 }
             };
-            if !["trilinear", "nearest"].contains(&v.lookup.as_str()) {
-                return bad(&format!("{} must be trilinear or nearest", key("lookup")));
+            if !["auto", "trilinear", "nearest"].contains(&v.lookup.as_str()) {
+                return bad(&format!(
+                    "{} must be auto, trilinear or nearest",
+                    key("lookup")
+                ));
             }
             if !["auto", "cell", "index"].contains(&v.voxel_center.as_str()) {
                 return bad(&format!(

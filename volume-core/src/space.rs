@@ -27,6 +27,25 @@ pub enum Lookup {
     Trilinear,
 }
 
+impl Lookup {
+    /// The name shot files and the command line give it: `nearest` or `trilinear`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Lookup::Nearest => "nearest",
+            Lookup::Trilinear => "trilinear",
+        }
+    }
+
+    /// The lookup [`Lookup::name`] names (`None` for any other word, such as `auto`).
+    pub fn from_name(name: &str) -> Option<Lookup> {
+        match name {
+            "nearest" => Some(Lookup::Nearest),
+            "trilinear" => Some(Lookup::Trilinear),
+            _ => None,
+        }
+    }
+}
+
 /// Where a voxel's value sits inside its index cell.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum VoxelCenter {

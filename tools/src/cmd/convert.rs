@@ -146,17 +146,9 @@ fn settings(a: &Args) -> Result<FrameSettings, CmdError> {
         } else {
             Precision::F32
         },
-        lookup: if a.lookup == "nearest" {
-            Lookup::Nearest
-        } else {
-            Lookup::Trilinear
-        },
-        // `auto` is resolved per frame (convert_frame).
-        center: if a.center == "index" {
-            VoxelCenter::Index
-        } else {
-            VoxelCenter::Cell
-        },
+        // clap checked both; `auto` centres are resolved per frame (convert_frame).
+        lookup: Lookup::from_name(&a.lookup).unwrap_or(Lookup::Trilinear),
+        center: VoxelCenter::from_name(&a.center).unwrap_or(VoxelCenter::Cell),
         non_finite: if a.reject_nonfinite {
             NonFinitePolicy::Reject
         } else {

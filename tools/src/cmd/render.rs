@@ -84,23 +84,7 @@ fn volume_of(shot: &Shot, v: &VolumeSection) -> Result<Loaded, CmdError> {
     let kind = v.structure.as_str();
     let (volume, prebuilt, temporal) = if path.extension().is_some_and(|e| e == "plume") {
         let a = Asset::read(path)?;
-        // An asset keeps the centre it was converted with; a shot that names another is
-        // refused rather than rendered half a voxel from where it says.
-        if let Some(want) = VoxelCenter::from_name(&v.voxel_center) {
-            let has = a.volume.center();
-            if want != has {
-                return Err(format!(
-                    "{}: voxel_center = \"{}\", but this asset was converted with its voxel \
-                     values at {} (plume convert --center {}): leave voxel_center out (auto) \
-                     or convert it again",
-                    path.display(),
-                    want.name(),
-                    has.describe(),
-                    has.name()
-                )
-                .into());
-            }
-        }
+        check_asset_settings(v, &a.volume, path)?;
         let s = a.structures.into_iter().find(|s| s.kind() == kind);
         (a.volume, s, a.temporal)
     } else {
@@ -124,6 +108,41 @@ fn volume_of(shot: &Shot, v: &VolumeSection) -> Result<Loaded, CmdError> {
     Ok((volume, structure, temporal))
 }
 
+/// An asset keeps the voxel centre and lookup it was converted with (its majorants bound
+/// that lookup); a shot that names others is refused rather than rendered otherwise than
+/// it says. `auto`, the default of both, takes the asset's.
+fn check_asset_settings(
+    v: &VolumeSection,
+    asset: &Volume,
+    path: &std::path::Path,
+) -> Result<(), CmdError> {
+    let refuse = |key: &str, want: &str, has: &str, flag: &str| -> CmdError {
+        format!(
+            "{}: {key} = \"{want}\", but this asset was converted with {has} (plume convert \
+             {flag}): leave {key} out (auto) or convert it again",
+            path.display()
+        )
+        .into()
+    };
+    if let Some(want) = VoxelCenter::from_name(&v.voxel_center) {
+        let has = asset.center();
+        if want != has {
+            let values = format!("its voxel values at {}", has.describe());
+            let flag = format!("--center {}", has.name());
+            return Err(refuse("voxel_center", want.name(), &values, &flag));
+        }
+    }
+    if let Some(want) = volume_core::Lookup::from_name(&v.lookup) {
+        let has = asset.lookup();
+        if want != has {
+            let bounds = format!("majorants for {} lookups", has.name());
+            let flag = format!("--lookup {}", has.name());
+            return Err(refuse("lookup", want.name(), &bounds, &flag));
+        }
+    }
+    Ok(())
+}
+
 /// A loaded instance: its volume, structure and (from a time-resolved asset) its
 /// time-resolved channels.
 type Loaded = (Volume, Structure, Option<TemporalSet>);
@@ -131,11 +150,7 @@ type Loaded = (Volume, Structure, Option<TemporalSet>);
 /// How a shot's volume section reads a frame: its voxel centre and grid names.
 pub fn frame_settings(v: &VolumeSection) -> FrameSettings {
     let mut settings = FrameSettings {
-        lookup: if v.lookup == "nearest" {
-            volume_core::Lookup::Nearest
-        } else {
-            volume_core::Lookup::Trilinear
-        },
+        lookup: volume_core::Lookup::from_name(&v.lookup).unwrap_or(volume_core::Lookup::Trilinear),
         center: VoxelCenter::from_name(&v.voxel_center)
             .unwrap_or_else(|| plume_cli::frame::auto_center(&v.file)),
         ..FrameSettings::default()

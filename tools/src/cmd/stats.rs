@@ -7,7 +7,7 @@ use serde::Serialize;
 use volume_core::bounds::CellBounds;
 use volume_core::metrics::{optical_depths, random_lines, voxel_limit, walk_stats};
 use volume_core::walk::{Structure, VoxelGrid};
-use volume_core::{Asset, Lookup, Mix};
+use volume_core::{Asset, Mix};
 
 use super::CmdError;
 
@@ -112,10 +112,7 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
         active_voxels: voxels,
         bytes,
         bytes_per_active_voxel: bytes as f64 / voxels.max(1) as f64,
-        lookup: match v.lookup() {
-            Lookup::Nearest => "nearest",
-            Lookup::Trilinear => "trilinear",
-        },
+        lookup: v.lookup().name(),
         voxel_center: v.center().name(),
         voxel_limit_overhead: limit,
         channels: v

@@ -1852,24 +1852,31 @@ fn a_shot_reads_a_mantaflow_frame_at_cell_centres_by_default() {
         .filter(|(a, b)| (a[0] - b[0]).abs() > 1e-3)
         .count();
     assert!(moved > 100, "index moves only {moved} pixels");
-    // An asset keeps the centre it was converted with: a shot naming the other is refused.
+    // An asset keeps the centre and lookup it was converted with (cell, trilinear): a shot
+    // naming another is refused, one naming the same or nothing renders.
     let asset = dir.join("smoke.plume");
     let vdb = data().join("smoke/fluid_data_0020.vdb");
     let r = super::convert_file(&vdb, &asset, &["--structures", "kdtree"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let of_asset = with("index").replace(&vdb.display().to_string(), "smoke.plume");
-    let r = plume(&["render", shot(&dir, &of_asset).to_str().expect("utf-8")]);
-    let e = String::from_utf8_lossy(&r.stderr);
-    assert!(
-        !r.status.success()
-            && e.contains("voxel_center = \"index\", but this asset was converted with its voxel values at cell centres"),
-        "{e}"
-    );
-    let r = plume(&[
-        "render",
-        shot(&dir, &of_asset.replace("\"index\"", "\"cell\""))
-            .to_str()
-            .expect("utf-8"),
-    ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let of_asset = good.replace(&vdb.display().to_string(), "smoke.plume");
+    for (keys, refused) in [
+        (
+            "voxel_center = \"index\"",
+            Some("voxel_center = \"index\", but this asset was converted with its voxel values at cell centres (plume convert --center cell)"),
+        ),
+        (
+            "lookup = \"nearest\"",
+            Some("lookup = \"nearest\", but this asset was converted with majorants for trilinear lookups (plume convert --lookup trilinear)"),
+        ),
+        ("voxel_center = \"cell\"\nlookup = \"trilinear\"", None),
+        ("", None),
+    ] {
+        let body = of_asset.replace("[medium]", &format!("{keys}\n[medium]"));
+        let r = plume(&["render", shot(&dir, &body).to_str().expect("utf-8")]);
+        let e = String::from_utf8_lossy(&r.stderr);
+        match refused {
+            Some(needle) => assert!(!r.status.success() && e.contains(needle), "{keys}: {e}"),
+            None => assert!(r.status.success(), "{keys}: {e}"),
+        }
+    }
 }

@@ -13,11 +13,8 @@ pub(super) fn structures(a: &StructuresArgs) -> Result<ExitCode, CmdError> {
     use volume_core::walk::{GlobalBound, KdParams, KdTree, Structure, SuperVoxelGrid, VoxelGrid};
     use volume_core::{Lookup, Mix};
 
-    let lookup = match a.lookup.as_str() {
-        "nearest" => Lookup::Nearest,
-        "trilinear" => Lookup::Trilinear,
-        other => return Err(format!("--lookup {other}: expected nearest or trilinear").into()),
-    };
+    let lookup = Lookup::from_name(&a.lookup)
+        .ok_or_else(|| format!("--lookup {}: expected nearest or trilinear", a.lookup))?;
     let settings = plume_cli::frame::FrameSettings {
         lookup,
         ..Default::default()
