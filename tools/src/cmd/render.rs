@@ -108,9 +108,9 @@ fn volume_of(shot: &Shot, v: &VolumeSection) -> Result<Loaded, CmdError> {
     Ok((volume, structure, temporal))
 }
 
-/// An asset keeps the voxel centre and lookup it was converted with (its majorants bound
-/// that lookup); a shot that names others is refused rather than rendered otherwise than
-/// it says. `auto`, the default of both, takes the asset's.
+/// An asset keeps the voxel centre, lookup and grids it was converted with (its majorants
+/// bound that lookup); a shot that names others is refused rather than rendered otherwise
+/// than it says. `auto`, the default centre and lookup, takes the asset's.
 fn check_asset_settings(
     v: &VolumeSection,
     asset: &Volume,
@@ -131,6 +131,15 @@ fn check_asset_settings(
             let flag = format!("--center {}", has.name());
             return Err(refuse("voxel_center", want.name(), &values, &flag));
         }
+    }
+    if !v.grids.is_empty() {
+        return Err(format!(
+            "{}: grids names OpenVDB grids, and an asset's channels were read from its \
+             frame's grids when it was converted (plume convert --grid CHANNEL=GRID): leave \
+             grids out, or name the .vdb frame",
+            path.display()
+        )
+        .into());
     }
     if let Some(want) = volume_core::Lookup::from_name(&v.lookup) {
         let has = asset.lookup();

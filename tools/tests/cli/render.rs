@@ -1852,8 +1852,9 @@ fn a_shot_reads_a_mantaflow_frame_at_cell_centres_by_default() {
         .filter(|(a, b)| (a[0] - b[0]).abs() > 1e-3)
         .count();
     assert!(moved > 100, "index moves only {moved} pixels");
-    // An asset keeps the centre and lookup it was converted with (cell, trilinear): a shot
-    // naming another is refused, one naming the same or nothing renders.
+    // An asset keeps the centre, lookup and grids it was converted with (cell, trilinear,
+    // Mantaflow's names): a shot naming others is refused, one naming the same or nothing
+    // renders.
     let asset = dir.join("smoke.plume");
     let vdb = data().join("smoke/fluid_data_0020.vdb");
     let r = super::convert_file(&vdb, &asset, &["--structures", "kdtree"]);
@@ -1867,6 +1868,10 @@ fn a_shot_reads_a_mantaflow_frame_at_cell_centres_by_default() {
         (
             "lookup = \"nearest\"",
             Some("lookup = \"nearest\", but this asset was converted with majorants for trilinear lookups (plume convert --lookup trilinear)"),
+        ),
+        (
+            "grids = { density = \"flame\" }",
+            Some("grids names OpenVDB grids, and an asset's channels were read from its frame's grids when it was converted (plume convert --grid CHANNEL=GRID)"),
         ),
         ("voxel_center = \"cell\"\nlookup = \"trilinear\"", None),
         ("", None),
