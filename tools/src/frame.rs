@@ -14,16 +14,27 @@ pub const MANTAFLOW_METADATA: &str = "file_base_resolution";
 /// first grid. A file that cannot be opened is judged by its name alone (its reader says
 /// later what is wrong with it).
 pub fn is_mantaflow(path: &Path) -> bool {
-    let named = path
-        .file_name()
-        .is_some_and(|n| n.to_string_lossy().starts_with("fluid_"));
-    named
+    mantaflow_named(path)
         || vdb_sys::VdbFile::open(path).is_ok_and(|f| {
             f.grid_names()
                 .first()
                 .and_then(|name| f.read_any(name).ok())
-                .is_some_and(|g| g.metadata().iter().any(|(k, _)| k == MANTAFLOW_METADATA))
+                .is_some_and(|g| mantaflow_metadata(g.metadata()))
         })
+}
+
+/// [`is_mantaflow`] of a file already read: `path` and its first grid's metadata.
+pub fn is_mantaflow_read(path: &Path, first_grid: Option<&[(String, vdb_sys::MetaValue)]>) -> bool {
+    mantaflow_named(path) || first_grid.is_some_and(mantaflow_metadata)
+}
+
+fn mantaflow_named(path: &Path) -> bool {
+    path.file_name()
+        .is_some_and(|n| n.to_string_lossy().starts_with("fluid_"))
+}
+
+fn mantaflow_metadata(grid: &[(String, vdb_sys::MetaValue)]) -> bool {
+    grid.iter().any(|(k, _)| k == MANTAFLOW_METADATA)
 }
 
 /// Where the voxel values of the frame at `path` sit when a shot or `plume convert` says

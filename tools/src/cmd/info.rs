@@ -51,6 +51,9 @@ struct GridJson {
 struct FileJson {
     path: String,
     bytes: u64,
+    /// A Mantaflow cache (by its name or its grids' metadata): what `auto` reads at cell
+    /// centres, z up.
+    mantaflow: bool,
     metadata: BTreeMap<String, serde_json::Value>,
     grids: Vec<GridJson>,
 }
@@ -84,6 +87,15 @@ struct FileReport {
     bytes: u64,
     metadata: Vec<(String, MetaValue)>,
     grids: Vec<(GridInfo, Vec<(String, MetaValue)>)>,
+}
+
+impl FileReport {
+    /// Whether it is a Mantaflow cache ([`plume_cli::frame::is_mantaflow`]), which
+    /// `voxel_center = "auto"` and the quick look read at cell centres, z up.
+    fn mantaflow(&self) -> bool {
+        let first = self.grids.first().map(|(_, m)| m.as_slice());
+        plume_cli::frame::is_mantaflow_read(&self.path, first)
+    }
 }
 
 fn read_report(path: &std::path::Path) -> Result<FileReport, VdbError> {
@@ -130,6 +142,7 @@ fn to_json(r: &FileReport) -> FileJson {
     FileJson {
         path: r.path.display().to_string(),
         bytes: r.bytes,
+        mantaflow: r.mantaflow(),
         metadata: meta_json(&r.metadata),
         grids: r
             .grids
@@ -236,10 +249,16 @@ fn print_table(rows: &[Vec<String>], indent: &str) {
 
 fn print_file(r: &FileReport, metadata: bool) {
     println!(
-        "{}  ({} grids, {} bytes)",
+        "{}  ({} grid{}, {} bytes{})",
         r.path.display(),
         r.grids.len(),
-        thousands(r.bytes)
+        if r.grids.len() == 1 { "" } else { "s" },
+        thousands(r.bytes),
+        if r.mantaflow() {
+            "; a Mantaflow cache: values at cell centres, z up"
+        } else {
+            ""
+        }
     );
     let mut rows = vec![[
         "name",

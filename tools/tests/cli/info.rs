@@ -196,6 +196,18 @@ fn info_json_agrees_with_vdb_print_on_every_shipped_file() {
     }
 }
 
+/// The first line `plume info FILE` prints: the file, its grids and bytes, and its origin.
+fn info_header(path: &Path) -> String {
+    let out = plume(&["info", path.to_str().expect("utf-8")]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    text.lines().next().unwrap_or("").to_string()
+}
+
 #[test]
 fn skewed_transform_reads_as_vdb_print_shows_it() {
     use vdb_sys::{GridSpec, LeafBlock, Writer};
@@ -237,6 +249,24 @@ fn skewed_transform_reads_as_vdb_print_shows_it() {
     }
     assert_eq!(doc["files"][0]["grids"][0]["active_voxels"], 1);
     assert_eq!(doc["files"][0]["grids"][0]["min"], 1.5);
+    // Not a Mantaflow cache, which the table's header would say; the same frame renamed
+    // from a shipped one is, by its grids' metadata.
+    assert_eq!(doc["files"][0]["mantaflow"], false);
+    let header = info_header(&path);
+    assert!(
+        header.contains("(1 grid, ") && header.ends_with(" bytes)"),
+        "{header}"
+    );
+    assert!(!header.contains("Mantaflow"), "{header}");
+    let renamed = dir.join("smoke.0020.vdb");
+    std::fs::copy(data().join("smoke/fluid_data_0020.vdb"), &renamed).expect("copy");
+    let doc = info_json(&[renamed.to_str().expect("utf-8")]);
+    assert_eq!(doc["files"][0]["mantaflow"], true);
+    let header = info_header(&renamed);
+    assert!(
+        header.ends_with("; a Mantaflow cache: values at cell centres, z up)"),
+        "{header}"
+    );
 }
 
 #[test]
