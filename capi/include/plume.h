@@ -695,7 +695,10 @@ PlumeStatus plume_volume_open(const char *path, PlumeVolume **out_volume);
  * Opens one frame of an OpenVDB cache (only in builds with the `vdb` feature, which links
  * OpenVDB; otherwise `PLUME_STATUS_UNSUPPORTED`). `map` may be NULL (Mantaflow's names for
  * every channel). `filter` is the lookup the majorants will bound; `cell_centered` 1 puts
- * voxel values at cell centres (Mantaflow, Blender), 0 at index points (OpenVDB).
+ * voxel values at cell centres (Mantaflow, Blender), 0 at index points (OpenVDB), and 2
+ * decides by the file as `plume convert --center auto` does: cell centres for a Mantaflow
+ * cache (a `fluid_*` name, or Mantaflow's `file_base_resolution` on its grids), index
+ * points for any other file.
  * Non-finite voxels are zeroed and negative density clamped (as `plume convert` does).
  *
  * # Safety

@@ -342,7 +342,10 @@ pub struct PlumeGridMap {
 /// Opens one frame of an OpenVDB cache (only in builds with the `vdb` feature, which links
 /// OpenVDB; otherwise `PLUME_STATUS_UNSUPPORTED`). `map` may be NULL (Mantaflow's names for
 /// every channel). `filter` is the lookup the majorants will bound; `cell_centered` 1 puts
-/// voxel values at cell centres (Mantaflow, Blender), 0 at index points (OpenVDB).
+/// voxel values at cell centres (Mantaflow, Blender), 0 at index points (OpenVDB), and 2
+/// decides by the file as `plume convert --center auto` does: cell centres for a Mantaflow
+/// cache (a `fluid_*` name, or Mantaflow's `file_base_resolution` on its grids), index
+/// points for any other file.
 /// Non-finite voxels are zeroed and negative density clamped (as `plume convert` does).
 ///
 /// # Safety
@@ -361,9 +364,14 @@ pub unsafe extern "C" fn plume_volume_open_vdb(
         let path = c_path(path, "path")?;
         let lookup = PlumeFilter::from_raw(filter, "filter")?;
         let center = match cell_centered {
-            0 => VoxelCenter::Index,
-            1 => VoxelCenter::Cell,
-            v => return Err(Error::invalid(format!("cell_centered: {v} is not 0 or 1"))),
+            0 => Some(VoxelCenter::Index),
+            1 => Some(VoxelCenter::Cell),
+            2 => None,
+            v => {
+                return Err(Error::invalid(format!(
+                    "cell_centered: {v} is not 0 (index points), 1 (cell centres) or 2 (auto)"
+                )))
+            }
         };
         let names: [Option<String>; 4] = match map.as_ref() {
             None => Default::default(),
@@ -390,16 +398,18 @@ pub unsafe extern "C" fn plume_volume_open_vdb(
     })
 }
 
+/// The frame at `path` with the channels `names` asks for, its majorants bounding `lookup`,
+/// its voxel values at `center` (`None`: by the file, [`vdb_frame::auto_center`]).
 #[cfg(feature = "vdb")]
 fn open_vdb(
     path: &Path,
     names: &[Option<String>; 4],
     lookup: Lookup,
-    center: VoxelCenter,
+    center: Option<VoxelCenter>,
 ) -> Result<VolumeData> {
     let mut settings = vdb_frame::FrameSettings {
         lookup,
-        center,
+        center: center.unwrap_or_else(|| vdb_frame::auto_center(path)),
         ..Default::default()
     };
     let mut keep = Vec::new();
@@ -420,7 +430,12 @@ fn open_vdb(
 }
 
 #[cfg(not(feature = "vdb"))]
-fn open_vdb(path: &Path, _: &[Option<String>; 4], _: Lookup, _: VoxelCenter) -> Result<VolumeData> {
+fn open_vdb(
+    path: &Path,
+    _: &[Option<String>; 4],
+    _: Lookup,
+    _: Option<VoxelCenter>,
+) -> Result<VolumeData> {
     Err(Error::new(
         PlumeStatus::Unsupported,
         format!(

@@ -31,6 +31,21 @@ pub fn shipped_vdb_files() -> Vec<PathBuf> {
     files
 }
 
+/// Writes an OpenVDB file of no Mantaflow origin at `path`: one 8³ leaf at the origin, every
+/// voxel active at density 1, in a fog grid `density` of voxel size 0.1, without the
+/// metadata Mantaflow puts on its grids.
+pub fn write_foreign_vdb(path: &Path) {
+    let mut block = vdb_sys::LeafBlock::<f32>::empty([0, 0, 0]);
+    for n in 0..512 {
+        block.values[n] = 1.0;
+        block.set_active(n, true);
+    }
+    let mut w = vdb_sys::Writer::new(path).expect("writer");
+    w.add_grid(&vdb_sys::GridSpec::fog("density", 0.1), 0.0, &[block], &[])
+        .expect("grid");
+    w.write().expect("write");
+}
+
 /// A scratch folder for one test, `plume-{name}-{pid}` under the system's temporary folder:
 /// emptied when made, removed when the test passes, and kept when it fails (its path on
 /// stderr) so that what the test wrote can be read. It derefs to its path.

@@ -459,8 +459,9 @@ fn a_vdb_frame_opened_through_the_abi_matches_its_asset() {
         }
         assert!(nonzero > 10, "{nonzero} of 200 points in smoke");
         let missing = CString::new("/nonexistent.vdb").expect("path");
+        let mut m = std::ptr::null_mut();
         assert_eq!(
-            plume::plume_volume_open_vdb(missing.as_ptr(), std::ptr::null(), 1, 1, &mut b),
+            plume::plume_volume_open_vdb(missing.as_ptr(), std::ptr::null(), 1, 1, &mut m),
             plume::PlumeStatus::Io
         );
         // A grid the host names must be in the frame: no channel is silently left out.
@@ -479,10 +480,50 @@ fn a_vdb_frame_opened_through_the_abi_matches_its_asset() {
             c.is_null() && e.contains("no grid 'nothere' for the density channel"),
             "{e}"
         );
+        // cell_centered 2 decides by the file: a Mantaflow frame, named so or renamed (by
+        // the metadata on its grids), at cell centres; a file of no Mantaflow origin (its
+        // grids without that metadata) at index
+        // points; 3 is no choice.
+        let renamed = dir.join("smoke.0024.vdb");
+        std::fs::copy(root().join("data/fire/fluid_data_0024.vdb"), &renamed).expect("copy");
+        let foreign = dir.join("cube.vdb");
+        plume_tests::write_foreign_vdb(&foreign);
+        for (file, want) in [
+            (vdb.clone(), 1),
+            (
+                CString::new(renamed.display().to_string()).expect("path"),
+                1,
+            ),
+            (
+                CString::new(foreign.display().to_string()).expect("path"),
+                0,
+            ),
+        ] {
+            let mut v = std::ptr::null_mut();
+            assert_eq!(
+                plume::plume_volume_open_vdb(file.as_ptr(), std::ptr::null(), 1, 2, &mut v),
+                plume::PlumeStatus::Ok
+            );
+            let mut info = std::mem::zeroed::<plume::PlumeVolumeInfo>();
+            plume::plume_volume_info(v, &mut info);
+            assert_eq!(info.cell_centered, want, "{file:?}");
+            plume::plume_volume_release(v);
+        }
+        let mut v = std::ptr::null_mut();
+        assert_eq!(
+            plume::plume_volume_open_vdb(vdb.as_ptr(), std::ptr::null(), 1, 3, &mut v),
+            plume::PlumeStatus::InvalidArgument
+        );
+        let e = std::ffi::CStr::from_ptr(plume::plume_last_error()).to_string_lossy();
+        assert!(
+            v.is_null() && e.contains("cell_centered: 3 is not 0"),
+            "{e}"
+        );
         for h in [sa, sb] {
             plume::plume_sampler_release(h);
         }
         plume::plume_volume_release(a);
+        plume::plume_volume_release(b);
     }
 }
 

@@ -57,7 +57,7 @@ int main(int argc, char **argv) {
     EXPECT(plume_volume_open_vdb(argv[3], NULL, PLUME_FILTER_TRILINEAR, 1, &v), PLUME_STATUS_UNSUPPORTED, "vdb");
 #endif
     EXPECT(plume_volume_open_vdb(argv[3], NULL, 9, 1, &v), PLUME_STATUS_INVALID_ARGUMENT, "filter");
-    EXPECT(plume_volume_open_vdb(argv[3], NULL, 0, 2, &v), PLUME_STATUS_INVALID_ARGUMENT, "cell_centered");
+    EXPECT(plume_volume_open_vdb(argv[3], NULL, 0, 3, &v), PLUME_STATUS_INVALID_ARGUMENT, "cell_centered");
     EXPECT(plume_volume_open(argv[1], &v), PLUME_STATUS_OK, NULL);
 
     /* Handles. */

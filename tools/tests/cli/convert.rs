@@ -471,17 +471,8 @@ fn the_voxel_centre_follows_where_a_cache_came_from() {
     let dir = tmp("convert-center");
     let renamed = dir.join("smoke.0020.vdb");
     std::fs::copy(data().join("smoke/fluid_data_0020.vdb"), &renamed).expect("copy");
-    // An OpenVDB file of no Mantaflow origin: one 8³ leaf, no metadata of Mantaflow's.
     let other = dir.join("cube.vdb");
-    let mut block = vdb_sys::LeafBlock::<f32>::empty([0, 0, 0]);
-    for n in 0..512 {
-        block.values[n] = 1.0;
-        block.set_active(n, true);
-    }
-    let mut w = vdb_sys::Writer::new(&other).expect("writer");
-    w.add_grid(&vdb_sys::GridSpec::fog("density", 0.1), 0.0, &[block], &[])
-        .expect("grid");
-    w.write().expect("write");
+    plume_tests::write_foreign_vdb(&other);
     for (input, extra, want) in [
         (data().join("smoke/fluid_data_0020.vdb"), None, "cell"),
         (renamed.clone(), None, "cell"),
