@@ -399,7 +399,7 @@ pub unsafe extern "C" fn plume_volume_open_vdb(
 }
 
 /// The frame at `path` with the channels `names` asks for, its majorants bounding `lookup`,
-/// its voxel values at `center` (`None`: by the file, [`vdb_frame::auto_center`]).
+/// its voxel values at `center` (`None`: by the file, as `vdb_frame::FrameSettings` says).
 #[cfg(feature = "vdb")]
 fn open_vdb(
     path: &Path,
@@ -409,7 +409,7 @@ fn open_vdb(
 ) -> Result<VolumeData> {
     let mut settings = vdb_frame::FrameSettings {
         lookup,
-        center: center.unwrap_or_else(|| vdb_frame::auto_center(path)),
+        center,
         ..Default::default()
     };
     let mut keep = Vec::new();

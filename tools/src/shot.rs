@@ -354,7 +354,7 @@ pub struct VolumeSection {
     /// Where voxel values sit: `index` (OpenVDB's: voxel i at index point i), `cell` (i + ½,
     /// where Mantaflow and Blender's Cycles put them; only under it do a frame's base and
     /// noise-upres grids line up), or `auto` (the default: `cell` for a Mantaflow cache,
-    /// `index` for any other file; [`crate::frame::auto_center`]). An asset keeps the
+    /// `index` for any other file; [`crate::frame::FrameSettings::center`]). An asset keeps the
     /// centre it was converted with: `auto` takes it, and naming the other is refused.
     #[serde(default = "default_voxel_center")]
     pub voxel_center: String,

@@ -64,7 +64,9 @@ pub struct FrameSettings {
     pub map: GridMap,
     pub precision: Precision,
     pub lookup: Lookup,
-    pub center: VoxelCenter,
+    /// Where voxel values sit; `None` decides by the frame ([`is_mantaflow_read`]): cell
+    /// centres for a Mantaflow cache, index points for any other file.
+    pub center: Option<VoxelCenter>,
     pub non_finite: NonFinitePolicy,
 }
 
@@ -75,7 +77,7 @@ impl Default for FrameSettings {
             map: GridMap::mantaflow(),
             precision: Precision::F32,
             lookup: Lookup::Trilinear,
-            center: VoxelCenter::Cell,
+            center: Some(VoxelCenter::Cell),
             non_finite: NonFinitePolicy::Zero,
         }
     }
@@ -220,6 +222,8 @@ pub fn load_frame(
         .collect::<Result<_, _>>()?;
     let mut channels = Vec::new();
     let mut sources = Vec::new();
+    // Whether a grid read carries Mantaflow's metadata, for `center: None`.
+    let mut mantaflow = mantaflow_named(path);
     for (kind, names) in &settings.map.entries {
         let found = names.iter().find_map(|n| {
             files
@@ -244,8 +248,16 @@ pub fn load_frame(
             continue;
         };
         let (channel, report) = match kind.components() {
-            3 => build_channel(*kind, &file.read::<[f32; 3]>(name)?, settings)?,
-            _ => build_channel(*kind, &file.read::<f32>(name)?, settings)?,
+            3 => {
+                let grid = file.read::<[f32; 3]>(name)?;
+                mantaflow |= mantaflow_metadata(grid.grid().metadata());
+                build_channel(*kind, &grid, settings)?
+            }
+            _ => {
+                let grid = file.read::<f32>(name)?;
+                mantaflow |= mantaflow_metadata(grid.grid().metadata());
+                build_channel(*kind, &grid, settings)?
+            }
         };
         channels.push(channel);
         sources.push(ChannelSource {
@@ -267,7 +279,12 @@ pub fn load_frame(
             wanted.join(", "),
         ));
     }
-    let volume = Volume::new(channels, settings.lookup, settings.center)
+    let center = settings.center.unwrap_or(if mantaflow {
+        VoxelCenter::Cell
+    } else {
+        VoxelCenter::Index
+    });
+    let volume = Volume::new(channels, settings.lookup, center)
         .map_err(|e| FrameError::Volume(path.display().to_string(), e))?;
     Ok((volume, sources))
 }
@@ -302,15 +319,4 @@ fn mantaflow_named(path: &Path) -> bool {
 
 fn mantaflow_metadata(grid: &[(String, vdb_sys::MetaValue)]) -> bool {
     grid.iter().any(|(k, _)| k == MANTAFLOW_METADATA)
-}
-
-/// Where the voxel values of the frame at `path` sit when a shot or `plume convert` says
-/// `auto`: at cell centres (i + ½) in Mantaflow's caches, as Blender and Cycles read them;
-/// at index points (OpenVDB's convention: Houdini, EmberGen) in any other file.
-pub fn auto_center(path: &Path) -> VoxelCenter {
-    if is_mantaflow(path) {
-        VoxelCenter::Cell
-    } else {
-        VoxelCenter::Index
-    }
 }

@@ -146,9 +146,9 @@ fn settings(a: &Args) -> Result<FrameSettings, CmdError> {
         } else {
             Precision::F32
         },
-        // clap checked both; `auto` centres are resolved per frame (convert_frame).
+        // clap checked both; `auto` (None) is decided by each frame as it is read.
         lookup: Lookup::from_name(&a.lookup).unwrap_or(Lookup::Trilinear),
-        center: VoxelCenter::from_name(&a.center).unwrap_or(VoxelCenter::Cell),
+        center: VoxelCenter::from_name(&a.center),
         non_finite: if a.reject_nonfinite {
             NonFinitePolicy::Reject
         } else {
@@ -199,12 +199,6 @@ fn convert_frame(
             path.display()
         )
     })?;
-    let center =
-        VoxelCenter::from_name(&a.center).unwrap_or_else(|| plume_cli::frame::auto_center(path));
-    let s = &FrameSettings {
-        center,
-        ..s.clone()
-    };
     let (volume, sources) = load_frame(path, s)?;
     let mut warnings = Vec::new();
     let mut metadata = vec![(
@@ -237,7 +231,7 @@ fn convert_frame(
     for (k, v) in [
         ("settings.precision", &a.precision),
         ("settings.lookup", &a.lookup),
-        ("settings.center", &center.name().to_string()),
+        ("settings.center", &volume.center().name().to_string()),
     ] {
         metadata.push((k.to_string(), v.clone()));
     }

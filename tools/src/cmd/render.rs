@@ -160,8 +160,7 @@ type Loaded = (Volume, Structure, Option<TemporalSet>);
 pub fn frame_settings(v: &VolumeSection) -> FrameSettings {
     let mut settings = FrameSettings {
         lookup: volume_core::Lookup::from_name(&v.lookup).unwrap_or(volume_core::Lookup::Trilinear),
-        center: VoxelCenter::from_name(&v.voxel_center)
-            .unwrap_or_else(|| plume_cli::frame::auto_center(&v.file)),
+        center: VoxelCenter::from_name(&v.voxel_center),
         ..FrameSettings::default()
     };
     for (channel, grid) in &v.grids {
@@ -528,11 +527,11 @@ fn quick_look(
         // Mantaflow's frames put values at cell centres; other OpenVDB files at index points.
         let up = Up::of_vdb(&file);
         let settings = FrameSettings {
-            center: if up == Up::Z {
+            center: Some(if up == Up::Z {
                 VoxelCenter::Cell
             } else {
                 VoxelCenter::Index
-            },
+            }),
             ..FrameSettings::default()
         };
         (load_frame(&file, &settings)?.0, up)
