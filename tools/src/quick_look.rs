@@ -124,6 +124,14 @@ pub fn flame_mapping(look: &Look) -> (f64, f64) {
     (t_max, FLAME_INTENSITY * y(t_max) / (peak * y(t1)))
 }
 
+/// The asset metadata that says where its frame came from: [`ORIGIN_MANTAFLOW`] or
+/// [`ORIGIN_OPENVDB`] (`plume convert` writes it).
+pub const ORIGIN_KEY: &str = "source_origin";
+/// [`ORIGIN_KEY`] of an asset converted from a Mantaflow cache.
+pub const ORIGIN_MANTAFLOW: &str = "mantaflow";
+/// [`ORIGIN_KEY`] of an asset converted from any other OpenVDB file.
+pub const ORIGIN_OPENVDB: &str = "openvdb";
+
 /// Which world axis is up in a cache, and so where the quick look's camera stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Up {
@@ -135,7 +143,8 @@ pub enum Up {
 
 impl Up {
     /// Mantaflow's caches z up ([`crate::frame::is_mantaflow`]), any other OpenVDB file
-    /// y up.
+    /// y up. An asset's is its [`ORIGIN_KEY`], or its `source.*` file's where an asset
+    /// converted before that key has none.
     pub fn of_vdb(file: &Path) -> Up {
         if crate::frame::is_mantaflow(file) {
             Up::Z

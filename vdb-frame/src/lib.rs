@@ -126,6 +126,9 @@ pub struct ChannelSource {
     pub path: PathBuf,
     pub grid: String,
     pub report: BuildReport,
+    /// Whether the grid came from a Mantaflow cache ([`is_mantaflow_read`]: the file's
+    /// name, or Mantaflow's metadata on the grid).
+    pub mantaflow: bool,
 }
 
 /// The files of the frame that `path` names: itself, and its `fluid_noise_`/`fluid_data_`
@@ -222,8 +225,6 @@ pub fn load_frame(
         .collect::<Result<_, _>>()?;
     let mut channels = Vec::new();
     let mut sources = Vec::new();
-    // Whether a grid read carries Mantaflow's metadata, for `center: None`.
-    let mut mantaflow = mantaflow_named(path);
     for (kind, names) in &settings.map.entries {
         let found = names.iter().find_map(|n| {
             files
@@ -247,16 +248,15 @@ pub fn load_frame(
             }
             continue;
         };
-        let (channel, report) = match kind.components() {
+        let origin = |g: &vdb_sys::Grid| is_mantaflow_read(file.path(), Some(g.metadata()));
+        let ((channel, report), mantaflow) = match kind.components() {
             3 => {
                 let grid = file.read::<[f32; 3]>(name)?;
-                mantaflow |= mantaflow_metadata(grid.grid().metadata());
-                build_channel(*kind, &grid, settings)?
+                (build_channel(*kind, &grid, settings)?, origin(grid.grid()))
             }
             _ => {
                 let grid = file.read::<f32>(name)?;
-                mantaflow |= mantaflow_metadata(grid.grid().metadata());
-                build_channel(*kind, &grid, settings)?
+                (build_channel(*kind, &grid, settings)?, origin(grid.grid()))
             }
         };
         channels.push(channel);
@@ -265,6 +265,7 @@ pub fn load_frame(
             path: file.path().to_path_buf(),
             grid: name.clone(),
             report,
+            mantaflow,
         });
     }
     if channels.is_empty() {
@@ -279,6 +280,7 @@ pub fn load_frame(
             wanted.join(", "),
         ));
     }
+    let mantaflow = mantaflow_named(path) || sources.iter().any(|s| s.mantaflow);
     let center = settings.center.unwrap_or(if mantaflow {
         VoxelCenter::Cell
     } else {

@@ -235,6 +235,17 @@ fn convert_frame(
     ] {
         metadata.push((k.to_string(), v.clone()));
     }
+    // Where the frame came from, for what the asset's quick look takes as up when the frame
+    // itself is gone.
+    let origin = if sources.iter().any(|s| s.mantaflow) {
+        plume_cli::quick_look::ORIGIN_MANTAFLOW
+    } else {
+        plume_cli::quick_look::ORIGIN_OPENVDB
+    };
+    metadata.push((
+        plume_cli::quick_look::ORIGIN_KEY.to_string(),
+        origin.to_string(),
+    ));
     let shutter = a.shutter;
     let temporal = match shutter {
         Some(sh) => {

@@ -515,13 +515,16 @@ fn quick_look(
     let file = absolute(probe);
     let (volume, up) = if kind == plume_cli::shot::ASSET_KIND {
         let asset = Asset::read(&file)?;
-        // An asset is up as the frame it was converted from.
-        let source = asset
-            .metadata
-            .iter()
-            .find(|(k, _)| k.starts_with("source."))
-            .map(|(_, v)| PathBuf::from(v.rsplit_once(':').map_or(v.as_str(), |(p, _)| p)));
-        let up = source.map_or(Up::Z, |s| Up::of_vdb(&s));
+        // An asset is up as the frame it was converted from: by the origin convert wrote,
+        // or (converted before that) by its source file.
+        let meta = |f: &dyn Fn(&str) -> bool| asset.metadata.iter().find(|(k, _)| f(k));
+        let up = match meta(&|k| k == plume_cli::quick_look::ORIGIN_KEY) {
+            Some((_, o)) if o == plume_cli::quick_look::ORIGIN_MANTAFLOW => Up::Z,
+            Some(_) => Up::Y,
+            None => meta(&|k| k.starts_with("source."))
+                .map(|(_, v)| PathBuf::from(v.rsplit_once(':').map_or(v.as_str(), |(p, _)| p)))
+                .map_or(Up::Z, |s| Up::of_vdb(&s)),
+        };
         (asset.volume, up)
     } else {
         // Mantaflow's frames put values at cell centres; other OpenVDB files at index points.

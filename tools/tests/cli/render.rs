@@ -1465,6 +1465,16 @@ fn a_volume_alone_renders_as_a_quick_look() {
         Some("cell"),
         "{text}"
     );
+    // Their assets keep the up axis after the frames are gone: convert records where each
+    // came from.
+    for (vdb, up) in [(&column, "y up"), (&renamed, "z up")] {
+        let asset = vdb.with_extension("plume");
+        let r = super::convert_file(vdb, &asset, &["--structures", "kdtree"]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        std::fs::remove_file(vdb).expect("remove the frame");
+        let said = quick_look_at(&asset, &dir.join("asset.exr"));
+        assert!(said.contains(&format!("(smoke, {up})")), "{said}");
+    }
     // A sequence by its pattern: looked at in its first frame, every frame under that look.
     let pattern = data().join("fire/fluid_data_####.vdb");
     let out = dir.join("seq_####.exr");
