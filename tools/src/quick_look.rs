@@ -142,11 +142,17 @@ pub enum Up {
 }
 
 impl Up {
-    /// Mantaflow's caches z up ([`crate::frame::is_mantaflow`]), any other OpenVDB file
-    /// y up. An asset's is its [`ORIGIN_KEY`], or its `source.*` file's where an asset
-    /// converted before that key has none.
+    /// The up axis of the OpenVDB file at `file`, opened to tell its origin
+    /// ([`crate::frame::is_mantaflow`]): what an asset converted before [`ORIGIN_KEY`]
+    /// existed takes from its `source.*` file. A frame being loaded gets its origin from the
+    /// reader ([`crate::frame::ChannelSource::mantaflow`]) instead.
     pub fn of_vdb(file: &Path) -> Up {
-        if crate::frame::is_mantaflow(file) {
+        Up::of_origin(crate::frame::is_mantaflow(file))
+    }
+
+    /// z for a Mantaflow cache, y for any other OpenVDB file.
+    pub fn of_origin(mantaflow: bool) -> Up {
+        if mantaflow {
             Up::Z
         } else {
             Up::Y

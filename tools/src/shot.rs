@@ -1122,10 +1122,10 @@ impl Shot {
         if !(m.g > -1.0 && m.g < 1.0) {
             return bad("medium.g must lie in (−1, 1)");
         }
-        if !(m.flame_density.is_finite() && m.flame_density >= 0.0) {
+        if !non_negative(m.flame_density) {
             return bad("medium.flame_density must be ≥ 0");
         }
-        if !(m.smoke_density.is_finite() && m.smoke_density >= 0.0) {
+        if !non_negative(m.smoke_density) {
             return bad("medium.smoke_density must be ≥ 0");
         }
         let c = &shot.camera;
@@ -1171,7 +1171,7 @@ impl Shot {
             }
         }
         if let Some(t) = shot.render.time_limit {
-            if !(t.is_finite() && t > 0.0) {
+            if !positive(t) {
                 return bad("render.time_limit must be a positive number of seconds");
             }
         }
@@ -1179,7 +1179,7 @@ impl Shot {
             return bad("render.spp must be at least 1");
         }
         let r = &shot.render;
-        if !(r.noise_threshold.is_finite() && r.noise_threshold >= 0.0) {
+        if !non_negative(r.noise_threshold) {
             return bad("render.noise_threshold must be ≥ 0 (0: no adaptive sampling)");
         }
         // (That it is at most render.spp is checked at render time, after --spp.)
@@ -1198,10 +1198,10 @@ impl Shot {
         if !["srgb", "acescg"].contains(&shot.output.colorspace.as_str()) {
             return bad("output.colorspace must be srgb or acescg");
         }
-        if !(shot.environment.map_intensity.is_finite() && shot.environment.map_intensity >= 0.0) {
+        if !non_negative(shot.environment.map_intensity) {
             return bad("environment.map_intensity must be ≥ 0");
         }
-        if !(shot.environment.intensity.is_finite() && shot.environment.intensity >= 0.0) {
+        if !non_negative(shot.environment.intensity) {
             return bad("environment.intensity must be ≥ 0");
         }
         if let Some(s) = &shot.sun {
@@ -1271,7 +1271,7 @@ impl Shot {
             if !non_negative(e.normalize_at) {
                 return bad("emission.normalize_at must be finite and ≥ 0 K (0: absolute Planck)");
             }
-            if !(e.near_field.is_finite() && e.near_field >= 0.0) {
+            if !non_negative(e.near_field) {
                 return bad(&format!(
                     "emission.near_field = {}: expected a finite distance ≥ 0 in voxel edges",
                     e.near_field
@@ -1327,7 +1327,7 @@ impl Shot {
             if !(mb.tolerance.is_finite() && (0.0..1.0).contains(&mb.tolerance)) {
                 return bad("motion_blur.tolerance must be in [0, 1)");
             }
-            if !(mb.time_per_frame.is_finite() && mb.time_per_frame > 0.0) {
+            if !positive(mb.time_per_frame) {
                 return bad("motion_blur.time_per_frame must be a positive number");
             }
         }
@@ -1377,7 +1377,7 @@ impl Shot {
                     key("scale")
                 ));
             }
-            if !(v.density_scale.is_finite() && v.density_scale >= 0.0) {
+            if !non_negative(v.density_scale) {
                 return bad(&format!("{} must be ≥ 0", key("density_scale")));
             }
             if v.g.is_some_and(|g| !(g > -1.0 && g < 1.0)) {

@@ -280,7 +280,8 @@ pub fn load_frame(
             wanted.join(", "),
         ));
     }
-    let mantaflow = mantaflow_named(path) || sources.iter().any(|s| s.mantaflow);
+    // Every source is judged by its file's name as well as its grid's metadata.
+    let mantaflow = sources.iter().any(|s| s.mantaflow);
     let center = settings.center.unwrap_or(if mantaflow {
         VoxelCenter::Cell
     } else {

@@ -517,27 +517,26 @@ fn quick_look(
         let asset = Asset::read(&file)?;
         // An asset is up as the frame it was converted from: by the origin convert wrote,
         // or (converted before that) by its source file.
-        let meta = |f: &dyn Fn(&str) -> bool| asset.metadata.iter().find(|(k, _)| f(k));
-        let up = match meta(&|k| k == plume_cli::quick_look::ORIGIN_KEY) {
-            Some((_, o)) if o == plume_cli::quick_look::ORIGIN_MANTAFLOW => Up::Z,
-            Some(_) => Up::Y,
-            None => meta(&|k| k.starts_with("source."))
-                .map(|(_, v)| PathBuf::from(v.rsplit_once(':').map_or(v.as_str(), |(p, _)| p)))
+        let value = |key: &dyn Fn(&str) -> bool| {
+            let mut m = asset.metadata.iter();
+            m.find(|(k, _)| key(k)).map(|(_, v)| v.as_str())
+        };
+        let up = match value(&|k| k == plume_cli::quick_look::ORIGIN_KEY) {
+            Some(origin) => Up::of_origin(origin == plume_cli::quick_look::ORIGIN_MANTAFLOW),
+            None => value(&|k| k.starts_with("source."))
+                .map(|v| PathBuf::from(v.rsplit_once(':').map_or(v, |(p, _)| p)))
                 .map_or(Up::Z, |s| Up::of_vdb(&s)),
         };
         (asset.volume, up)
     } else {
-        // Mantaflow's frames put values at cell centres; other OpenVDB files at index points.
-        let up = Up::of_vdb(&file);
+        // The reader decides the voxel centre by the frame's origin (Mantaflow's cell
+        // centres, OpenVDB's index points); the up axis follows the same origin.
         let settings = FrameSettings {
-            center: Some(if up == Up::Z {
-                VoxelCenter::Cell
-            } else {
-                VoxelCenter::Index
-            }),
+            center: None,
             ..FrameSettings::default()
         };
-        (load_frame(&file, &settings)?.0, up)
+        let (volume, sources) = load_frame(&file, &settings)?;
+        (volume, Up::of_origin(sources.iter().any(|s| s.mantaflow)))
     };
     let look = plume_cli::quick_look::look(&volume)
         .map_err(|e| format!("{}: no quick look: {e}", path.display()))?;
