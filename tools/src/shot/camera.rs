@@ -1,0 +1,76 @@
+//! `[camera]` and `[output]`: the view, the film and the files written.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+/// `[camera]`: a pinhole look-at camera, its film size, pixel filter, shutter and crop.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSection {
+    pub eye: [f64; 3],
+    pub look_at: [f64; 3],
+    #[serde(default = "default_up")]
+    pub up: [f64; 3],
+    #[serde(default = "default_fov")]
+    pub fov: f64,
+    pub width: u32,
+    pub height: u32,
+    /// `box` (default) or `gaussian`.
+    #[serde(default = "default_filter")]
+    pub filter: String,
+    /// The Gaussian's standard deviation, pixels.
+    #[serde(default = "default_filter_sigma")]
+    pub filter_sigma: f32,
+    /// Shutter open and close, in frames relative to the rendered frame (each path gets a
+    /// time between them; static volumes ignore it).
+    #[serde(default)]
+    pub shutter: [f32; 2],
+    /// Only the pixels `[x0, y0, x1, y1)`, from the top left, are rendered.
+    #[serde(default)]
+    pub crop: Option<[u32; 4]>,
+}
+
+fn default_filter() -> String {
+    "box".into()
+}
+
+fn default_filter_sigma() -> f32 {
+    0.5
+}
+
+fn default_up() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
+}
+
+fn default_fov() -> f64 {
+    40.0
+}
+
+/// `[output]`: the EXR and PNG written, the preview's exposure, and the EXR's colour space,
+/// compression and precision.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    pub exr: PathBuf,
+    pub png: Option<PathBuf>,
+    #[serde(default)]
+    pub exposure: f32,
+    /// The EXR's colour space: `srgb` (linear Rec.709) or `acescg`.
+    #[serde(default = "default_colorspace")]
+    pub colorspace: String,
+    /// The EXR's compression: `zip`, `piz`, `rle` or `none`.
+    #[serde(default = "default_compression")]
+    pub compression: String,
+    /// The EXR's colour, alpha and emission channels in half floats.
+    #[serde(default)]
+    pub half: bool,
+}
+
+fn default_compression() -> String {
+    "zip".into()
+}
+
+fn default_colorspace() -> String {
+    "srgb".into()
+}

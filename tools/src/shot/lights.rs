@@ -1,0 +1,70 @@
+//! `[environment]`, `[sun]` and `[[light]]`: what lights the volume.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+/// `[environment]`: a constant D65 sky, and an optional lat-long EXR map added to it.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentSection {
+    #[serde(default = "default_env")]
+    pub intensity: f32,
+    /// A lat-long RGB OpenEXR map added to the constant sky (relative to the shot file).
+    pub map: Option<PathBuf>,
+    /// Scale of the map's values.
+    #[serde(default = "default_map_intensity")]
+    pub map_intensity: f32,
+}
+
+fn default_map_intensity() -> f32 {
+    1.0
+}
+
+fn default_env() -> f32 {
+    0.3
+}
+
+impl Default for EnvironmentSection {
+    fn default() -> EnvironmentSection {
+        EnvironmentSection {
+            intensity: default_env(),
+            map: None,
+            map_intensity: default_map_intensity(),
+        }
+    }
+}
+
+/// `[sun]`: a distant blackbody light of a given angular radius (0: a delta light).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SunSection {
+    pub direction: [f64; 3],
+    pub intensity: f32,
+    #[serde(default = "default_temperature")]
+    pub temperature: f32,
+    /// Angular radius of the sun's disc in degrees (0: a delta light; the sun's is 0.27).
+    #[serde(default)]
+    pub angular_radius: f64,
+}
+
+fn default_temperature() -> f32 {
+    5800.0
+}
+
+/// A point (radius 0) or spherical light.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightSection {
+    pub position: [f64; 3],
+    /// Luminance of the radiant intensity (irradiance intensity / d² far away).
+    pub intensity: f32,
+    #[serde(default)]
+    pub radius: f64,
+    #[serde(default = "default_light_temperature")]
+    pub temperature: f32,
+}
+
+fn default_light_temperature() -> f32 {
+    3000.0
+}
