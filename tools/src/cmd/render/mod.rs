@@ -1,0 +1,486 @@
+//! `plume render SHOT.toml`: render a volume to EXR (+ PNG preview) with a summary line.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use super::CmdError;
+use plume_cli::shot::Shot;
+
+mod motion;
+mod quick_look;
+mod scene;
+mod volumes;
+
+pub use motion::{advect_settings, motion_scale, neighbour_volumes};
+use quick_look::quick_look;
+pub use scene::{render_film, render_film_with, Rendered};
+pub use volumes::{frame_settings, resolved_kinds};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The shot file (TOML); or a `.vdb` frame or `.plume` asset alone, for a quick look
+    /// (an extinction from its peak density, fire if it has flames, a camera framing it;
+    /// change camera.width and camera.height together, as the framing keeps their aspect).
+    pub shot: PathBuf,
+    /// The EXR to write (overrides the shot's output.exr); a shot with a PNG preview then
+    /// writes it beside the EXR, with the same name ending in .png.
+    #[arg(short = 'o', long = "output", value_name = "OUT.exr")]
+    pub output: Option<PathBuf>,
+    /// The PNG preview to write (overrides the shot's output.png, and the PNG beside the
+    /// EXR that `-o` implies).
+    #[arg(long, value_name = "OUT.png")]
+    pub png: Option<PathBuf>,
+    /// Samples per pixel (overrides the shot's).
+    #[arg(long, conflicts_with = "time_limit", value_parser = crate::cmd::args::count::<u32>)]
+    pub spp: Option<u32>,
+    /// Render progressively for about this many seconds (passes of the shot's spp, at least
+    /// one), then write what it has.
+    #[arg(long, value_name = "S", value_parser = crate::cmd::args::positive::<f64>)]
+    pub time_limit: Option<f64>,
+    /// The random seed (overrides the shot's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads (default: one per core).
+    #[arg(long, value_parser = crate::cmd::args::count::<usize>)]
+    pub threads: Option<usize>,
+    /// Writes the render's figures as JSON: seconds, paths, paths_per_second,
+    /// density_lookups_per_path, null_collisions_per_path, ….
+    #[arg(long, value_name = "FILE")]
+    pub stats_json: Option<PathBuf>,
+    /// Majorant structure (overrides the shot's): global, supervoxel or kdtree.
+    #[arg(long, value_parser = ["global", "supervoxel", "kdtree"])]
+    pub structure: Option<String>,
+    /// Render only the pixels `[X0, Y0, X1, Y1)` from the top left (as `--set
+    /// camera.crop=[X0,Y0,X1,Y1]`): the EXR's data window inside the full display window.
+    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = crop_override)]
+    pub crop: Option<plume_cli::overrides::Override>,
+    /// Render a frame range `A-B` (or one frame `A`) of a sequence: the shot's volume file
+    /// and outputs then carry a `####` that becomes each frame number.
+    #[arg(long, value_name = "A-B")]
+    pub frames: Option<String>,
+    /// Overrides one of the shot's settings, by its dotted key: `--set render.spectral=hero
+    /// --set camera.width=640 --set light.0.intensity=2`. The value is TOML (`64`, `0.5`,
+    /// `[0, 1, 2]`, `"text"`) or else taken as text; repeatable, applied in order before the
+    /// shot's checks (and before --spp, --seed and the other flags).
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = plume_cli::overrides::Override::parse)]
+    pub set: Vec<plume_cli::overrides::Override>,
+}
+
+pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
+    if let Some(n) = a.threads {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| format!("--threads {n}: {e}"))?;
+        return pool.install(|| run_shots(a));
+    }
+    run_shots(a)
+}
+
+/// `--crop X0,Y0,X1,Y1` as the override `camera.crop=[X0,Y0,X1,Y1]`.
+fn crop_override(arg: &str) -> Result<plume_cli::overrides::Override, String> {
+    let n: Vec<&str> = arg.split(',').map(str::trim).collect();
+    if n.len() != 4 || n.iter().any(|v| v.parse::<u32>().is_err()) {
+        return Err(format!("{arg}: expected four pixel numbers X0,Y0,X1,Y1"));
+    }
+    plume_cli::overrides::Override::parse(&format!("camera.crop=[{}]", n.join(",")))
+}
+
+/// The image format a render writes to an output: its extension and its name in messages.
+type Format = (&'static str, &'static str);
+
+/// The files a render writes, each with what named it (the flag when given, else the
+/// shot's key) and the image format written there (none for the figures).
+fn outputs<'s>(
+    a: &Args,
+    shot: &'s Shot,
+    stats_json: Option<&'s Path>,
+) -> Vec<(&'s Path, &'static str, Option<Format>)> {
+    let by = |flag: bool, flag_name, key| if flag { flag_name } else { key };
+    let mut files = vec![(
+        shot.output.exr.as_path(),
+        by(a.output.is_some(), "-o", "output.exr"),
+        Some(("exr", "an EXR")),
+    )];
+    if let Some(png) = &shot.output.png {
+        files.push((
+            png.as_path(),
+            by(a.png.is_some(), "--png", "output.png"),
+            Some(("png", "a PNG")),
+        ));
+    }
+    if let Some(json) = stats_json {
+        files.push((json, "--stats-json", None));
+    }
+    files
+}
+
+/// Refuses an output whose name says another image format than the one written to it (an
+/// EXR in `beauty.png`, a PNG preview in `beauty.exr`), before anything renders.
+fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
+    const IMAGES: [&str; 8] = ["exr", "png", "jpg", "jpeg", "tif", "tiff", "hdr", "dpx"];
+    for (path, by, format) in outputs(a, shot, None) {
+        let Some((want, written)) = format else {
+            continue;
+        };
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        if let Some(ext) = ext.filter(|e| IMAGES.contains(&e.as_str()) && e != want) {
+            return Err(format!(
+                "{}: {by} {}: plume writes {written} there, but the name ends in .{ext}",
+                a.shot.display(),
+                path.display(),
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// Refuses an output that cannot be written (its folder cannot be made, a folder in its
+/// place, no permission) before the render, which would otherwise run to the end and then
+/// have nowhere to go ([`volume_core::replace::check_writable`]: no output is touched).
+fn check_writable(a: &Args, shot: &Shot, stats_json: Option<&Path>) -> Result<(), CmdError> {
+    for (path, by, _) in outputs(a, shot, stats_json) {
+        volume_core::replace::check_writable(path).map_err(|e| {
+            format!(
+                "{}: {by} {}: cannot be written ({e}), so nothing was rendered",
+                a.shot.display(),
+                path.display()
+            )
+        })?;
+    }
+    Ok(())
+}
+
+fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
+    let sets: Vec<_> = a.set.iter().chain(&a.crop).cloned().collect();
+    let mut shot = match quick_look(&a.shot, a.frames.as_deref(), &sets)? {
+        Some(shot) => shot,
+        None => Shot::load_with(&a.shot, &sets)?,
+    };
+    if let Some(spp) = a.spp {
+        shot.render.spp = spp;
+    }
+    if let Some(seed) = a.seed {
+        shot.render.seed = seed;
+    }
+    if let Some(t) = a.time_limit {
+        shot.render.time_limit = Some(t);
+    } else if a.spp.is_some() {
+        shot.render.time_limit = None;
+    }
+    if let Some(o) = &a.output {
+        shot.output.exr = o.clone();
+        // The preview follows the EXR it previews: `-o shots/a.exr` writes `shots/a.png`,
+        // not the shot's own PNG, which two renders to different EXRs would both overwrite.
+        if shot.output.png.is_some() {
+            shot.output.png = Some(o.with_extension("png"));
+        }
+    }
+    if let Some(p) = &a.png {
+        shot.output.png = Some(p.clone());
+    }
+    if let Some(st) = &a.structure {
+        shot.volume.structure = st.clone();
+    }
+    check_image_names(&shot, a)?;
+    // Work that can stop cleanly catches interrupts: passes of a progressive render, the
+    // frames of a sequence (plume_cli::interrupt).
+    if progressive(&shot) {
+        plume_cli::interrupt::arm("the pass in hand");
+    } else if a.frames.is_some() {
+        plume_cli::interrupt::arm("the frame in hand");
+    }
+    let Some(range) = &a.frames else {
+        return render_shot(a, &shot, a.stats_json.as_deref());
+    };
+    let frames = plume_cli::inputs::parse_frames(range)?;
+    let pattern = |p: &std::path::Path, what: &str| -> Result<String, CmdError> {
+        let s = p.display().to_string();
+        if !s.contains('#') {
+            return Err(format!(
+                "{}: --frames needs a #### frame pattern in {what} ({s})",
+                a.shot.display()
+            )
+            .into());
+        }
+        Ok(s)
+    };
+    let vol = pattern(&shot.volume.file, "volume.file")?;
+    let exr = pattern(&shot.output.exr, "output.exr")?;
+    let png = shot
+        .output
+        .png
+        .as_deref()
+        .map(|p| pattern(p, "output.png"))
+        .transpose()?;
+    let stats_json = a
+        .stats_json
+        .as_deref()
+        .map(|p| pattern(p, "--stats-json"))
+        .transpose()?;
+    let t = Instant::now();
+    let mut failed = 0;
+    let mut done = 0;
+    for &n in &frames {
+        if plume_cli::interrupt::requested() {
+            break;
+        }
+        done += 1;
+        let mut f = shot.clone();
+        let fill = |p: &str| {
+            std::path::PathBuf::from(
+                plume_cli::inputs::fill_frame(p, n).unwrap_or_else(|| p.to_string()),
+            )
+        };
+        f.volume.file = fill(&vol);
+        for i in &mut f.instances {
+            // Instances follow the sequence where their file names a frame pattern.
+            i.file = fill(&i.file.display().to_string());
+        }
+        f.output.exr = fill(&exr);
+        f.output.png = png.as_deref().map(fill);
+        let stats = stats_json.as_deref().map(fill);
+        if let Err(e) = render_shot(a, &f, stats.as_deref()) {
+            eprintln!("plume: error: frame {n}: {e}");
+            failed += 1;
+        }
+    }
+    // Stopped short: frames left out, or the last frame's passes ended early. An interrupt
+    // during a fixed-sample last frame cut nothing.
+    plume_cli::interrupt::acknowledge();
+    let interrupted =
+        plume_cli::interrupt::signal().filter(|_| done < frames.len() || progressive(&shot));
+    println!(
+        "rendered {} of {} frames in {:.2} s{}",
+        done - failed,
+        frames.len(),
+        t.elapsed().as_secs_f64(),
+        interrupted.map_or(String::new(), |(name, _)| format!(
+            " (stopped by {name} after frame {})",
+            frames[done - 1]
+        ))
+    );
+    Ok(match interrupted {
+        Some((_, code)) => ExitCode::from(code),
+        None if failed > 0 => ExitCode::FAILURE,
+        None => ExitCode::SUCCESS,
+    })
+}
+
+/// User + system CPU seconds of this process so far, all threads (getrusage).
+pub fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage writes only into the struct it is given.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return 0.0;
+    }
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    tv(u.ru_utime) + tv(u.ru_stime)
+}
+
+/// A progress bar of `len` steps, or a hidden one.
+fn bar_or_hidden(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
+    if show {
+        plume_cli::progress::bar(len, what)
+    } else {
+        indicatif::ProgressBar::hidden()
+    }
+}
+
+/// Renders one shot (one frame), writes its outputs and prints its summary line.
+fn render_shot(
+    a: &Args,
+    shot: &Shot,
+    stats_json: Option<&std::path::Path>,
+) -> Result<ExitCode, CmdError> {
+    if shot.render.noise_threshold > 0.0 && shot.render.min_spp < 16 {
+        eprintln!(
+            "plume: warning: {}: render.min_spp {} is below 16: with so few samples a pixel's \
+             variance estimate is often near 0 and it stops early with a biased mean \
+             (BENCHMARKS.md, adaptive sampling)",
+            a.shot.display(),
+            shot.render.min_spp
+        );
+    }
+    check_writable(a, shot, stats_json)?;
+    let Rendered {
+        mut film,
+        stats,
+        secs,
+        cpu_secs,
+        load,
+        structure,
+        adaptive,
+    } = render_film(&a.shot, shot, true)?;
+    if progressive(shot) {
+        plume_cli::interrupt::acknowledge();
+    }
+    let c = &shot.camera;
+    film.compression =
+        integrator::film::ExrCompression::from_name(&shot.output.compression).unwrap_or_default();
+    film.half = shot.output.half;
+    film.settings = Some(shot.rendered_settings());
+    if shot.output.colorspace == "acescg" {
+        film.colorspace = integrator::film::ColorSpace::AcesCg;
+    }
+    film.write_exr(&shot.output.exr)?;
+    if let Some(png) = &shot.output.png {
+        film.write_png(png, shot.output.exposure)?;
+    }
+    let threads = rayon::current_num_threads();
+    let paths = stats.paths.max(1) as f64;
+    let spp = film.samples.first().copied().unwrap_or(0);
+    let (spp_min, spp_max) = film
+        .samples
+        .iter()
+        .fold((u32::MAX, 0), |(lo, hi), &n| (lo.min(n), hi.max(n)));
+    let spp_mean = stats.paths as f64 / film.samples.len().max(1) as f64;
+    // "48 spp", or adaptive: "16–256 spp (adaptive: mean 37.5, threshold 0.01, 0
+    // pixels above it)".
+    let spp_label = match &adaptive {
+        Some(r) => format!(
+            "{} spp (adaptive: mean {spp_mean:.1}, threshold {}, {} pixels above it)",
+            if spp_min == spp_max {
+                spp_min.to_string()
+            } else {
+                format!("{spp_min}–{spp_max}")
+            },
+            r.threshold,
+            r.unconverged
+        ),
+        None => format!("{spp} spp"),
+    };
+    if let Some(path) = stats_json {
+        let json = serde_json::json!({
+            "seconds": secs,
+            "cpu_seconds": cpu_secs,
+            "load_seconds": load,
+            "paths": stats.paths,
+            "paths_per_second": paths / secs,
+            "paths_per_second_per_core": paths / secs / threads as f64,
+            "density_lookups_per_path": stats.lookups as f64 / paths,
+            "null_collisions_per_path": stats.null_collisions as f64 / paths,
+            "non_finite_samples": stats.non_finite,
+            "wavelengths_dropped_per_path": stats.wavelengths_dropped as f64 / paths,
+            "spp": spp,
+            "spp_min": spp_min,
+            "spp_max": spp_max,
+            "spp_mean": spp_mean,
+            "noise_threshold": adaptive.map(|r| r.threshold),
+            "width": c.width,
+            "height": c.height,
+            "crop": c.crop,
+            "wavelengths": shot.render.wavelengths,
+            "tracking": shot.render.tracking,
+            "structure": structure,
+            "threads": threads,
+            // The signal that stopped a progressive render early, or null.
+            "interrupted": plume_cli::interrupt::signal()
+                .filter(|_| progressive(shot))
+                .map(|(name, _)| name),
+        });
+        volume_core::replace::write_bytes_replacing(path, format!("{json:#}\n").as_bytes())
+            .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    }
+    println!(
+        "rendered {}x{}{} at {}, {} wavelengths, {}{}, {} structure in {secs:.2} s ({threads} thread{}; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{}{} → {}{}",
+        c.width,
+        c.height,
+        c.crop.map_or(String::new(), |[x0, y0, x1, y1]| format!(
+            " (crop {x0},{y0}–{x1},{y1}: {}x{})",
+            x1 - x0,
+            y1 - y0
+        )),
+        spp_label,
+        shot.render.wavelengths,
+        tracking_label(shot),
+        estimators_label(shot),
+        structure,
+        if threads == 1 { "" } else { "s" },
+        paths / secs / 1e6,
+        paths / secs / 1e6 / threads as f64,
+        stats.lookups as f64 / paths,
+        stats.null_collisions as f64 / paths,
+        if stats.wavelengths_dropped > 0 { format!(", {:.2} wavelengths dropped per 100 paths", 100.0 * stats.wavelengths_dropped as f64 / paths) } else { String::new() },
+        if stats.non_finite > 0 { format!(", {} non-finite samples dropped", stats.non_finite) } else { String::new() },
+        shown(&shot.output.exr),
+        shot.output.png.as_ref().map_or(String::new(), |p| format!(", {}", shown(p))),
+    );
+    // An interrupted progressive render wrote what it had: say so, and exit as the signal
+    // would have (128 + its number), so that a farm sees the job as stopped.
+    if let Some((name, code)) = plume_cli::interrupt::signal().filter(|_| progressive(shot)) {
+        println!("stopped early by {name}: the images hold the passes rendered before it");
+        return Ok(ExitCode::from(code));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Whether the shot renders in passes that an interrupt can end between.
+fn progressive(shot: &Shot) -> bool {
+    shot.render.time_limit.is_some() || shot.render.noise_threshold > 0.0
+}
+
+/// A written file as the summary names it: its real path (symbolic links resolved, so no
+/// `shots/../..`), relative to the working directory when it lies below it; as given when
+/// it cannot be resolved.
+fn shown(path: &Path) -> String {
+    let real = std::fs::canonicalize(path);
+    let cwd = std::env::current_dir().and_then(std::fs::canonicalize);
+    match (real, cwd) {
+        (Ok(r), Ok(c)) => r.strip_prefix(&c).unwrap_or(&r).display().to_string(),
+        (Ok(r), Err(_)) => r.display().to_string(),
+        _ => path.display().to_string(),
+    }
+}
+
+/// What the summary line adds after the tracking: `, forced camera rays` under delta
+/// tracking with them, `, absorption events` with `render.absorption = "event"`, and `, ESTIMATOR emission` when the shot emits (the values `auto`
+/// resolved to, so that a log says what ran).
+fn estimators_label(shot: &Shot) -> String {
+    let mut label = String::new();
+    if shot.render.camera_rays == "forced" && shot.render.tracking == "delta" {
+        label.push_str(", forced camera rays");
+    }
+    if shot.render.absorption == "event" {
+        label.push_str(", absorption events");
+    }
+    if let Some(e) = &shot.emission {
+        label.push_str(&format!(", {} emission", e.estimator));
+    }
+    label
+}
+
+/// The free flights a shot's render uses, as the summary line names them: regular
+/// tracking, or delta tracking (by decomposition tracking when asked and some flights do
+/// not gather emission) and, for a chromatic medium, how its wavelengths share the flights.
+fn tracking_label(shot: &Shot) -> String {
+    let r = &shot.render;
+    if r.tracking == "regular" {
+        return "regular tracking".into();
+    }
+    // Flights that gather emission do not decompose: under collision gathering (and FNEE,
+    // which adds to it), none does.
+    let gathers_all = shot
+        .emission
+        .as_ref()
+        .is_some_and(|e| matches!(e.estimator.as_str(), "collision" | "fnee"));
+    let flights = if r.free_flight == "decomposition" && !gathers_all {
+        "decomposition tracking"
+    } else {
+        "delta tracking"
+    };
+    let chromatic = shot.chromatic();
+    match (chromatic, r.spectral.as_str()) {
+        (false, _) => flights.into(),
+        (true, "hero") => format!("{flights} with hero-wavelength MIS"),
+        (true, p) if r.wavelength_roulette => {
+            format!("{flights} with spectral tracking ({p} probabilities, wavelength roulette)")
+        }
+        (true, p) => format!("{flights} with spectral tracking ({p} probabilities)"),
+    }
+}

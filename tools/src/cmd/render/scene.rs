@@ -1,0 +1,486 @@
+//! A shot made into the integrator's scene and settings, and rendered to a film: one pass,
+//! progressive passes under a time limit, or adaptive sampling.
+
+use std::time::Instant;
+
+use glam::DVec3;
+use integrator::adaptive::AdaptiveReport;
+use integrator::camera::Camera;
+use integrator::emitters::EmissionSampler;
+use integrator::film::Film;
+use integrator::light::{Environment, PointLight, Sun};
+use integrator::motion::Motion;
+use integrator::phase::HenyeyGreenstein;
+use integrator::render::Coefficient;
+use integrator::render::{
+    render, render_for, Absorption, ChromaticFlights, Emission, EmissionEstimator, EmissionWeight,
+    Filter, Instance, Medium, Scene, Settings, Stats, Temperature, Tracking,
+};
+use integrator::track::{Control, EventProbabilities, Transmittance};
+use volume_core::walk::{Structure, VoxelGrid};
+use volume_core::{ChannelKind, Mix, Volume};
+
+use super::motion::{cells_over_time, motion_scale, resolve_motion, stored_motion, velocity_of};
+use super::volumes::{build_structure, place, volume_of};
+use super::CmdError;
+use plume_cli::shot::{Shot, VolumeSection};
+
+use super::{bar_or_hidden, cpu_seconds};
+
+/// The shot's emission model.
+fn emission_of(e: &plume_cli::shot::EmissionSection) -> Emission {
+    let model = if e.model == "physical" {
+        Emission::with(
+            EmissionWeight::Absorption,
+            Temperature::Channel {
+                offset: e.temperature_offset,
+                scale: e.temperature_scale,
+                cutoff: e.temperature_cutoff,
+            },
+            e.intensity,
+            (e.normalize_at > 0.0).then_some(e.normalize_at),
+            e.sampling_rate,
+        )
+    } else {
+        Emission::with(
+            EmissionWeight::Flame,
+            Temperature::FromFlame {
+                t_min: e.temperature_min,
+                t_max: e.temperature_max,
+                cutoff: e.flame_cutoff,
+            },
+            e.intensity,
+            Some(e.temperature_max),
+            e.sampling_rate,
+        )
+    };
+    model.with_near_field(e.near_field)
+}
+
+/// Refuses an `[emission]` none of whose volumes has the grid it emits from (the flame for
+/// Blender's form, the temperature for pbrt's), which would render no fire without a word.
+fn emission_channel_of(
+    shot_path: &std::path::Path,
+    shot: &Shot,
+    e: &plume_cli::shot::EmissionSection,
+    loaded: &[(Volume, Structure)],
+) -> Result<(), CmdError> {
+    let kind = if e.model == "physical" {
+        ChannelKind::Temperature
+    } else {
+        ChannelKind::Flame
+    };
+    if loaded.iter().any(|(v, _)| v.channel(kind).is_some()) {
+        return Ok(());
+    }
+    let files: Vec<String> = std::iter::once(&shot.volume)
+        .chain(&shot.instances)
+        .zip(loaded)
+        .map(|(sec, (v, _))| {
+            let have: Vec<&str> = v.channels().iter().map(|c| c.kind().name()).collect();
+            format!("{} has {}", sec.file.display(), have.join(", "))
+        })
+        .collect();
+    Err(format!(
+        "{}: [emission] (model {}) emits from the {} channel, and no volume has one ({})",
+        shot_path.display(),
+        e.model,
+        kind.name(),
+        files.join("; ")
+    )
+    .into())
+}
+
+/// A finished render: the film, its cost, seconds rendering and loading, the structure used.
+pub struct Rendered {
+    pub film: integrator::film::Film,
+    pub stats: Stats,
+    pub secs: f64,
+    /// CPU seconds of the render, all threads.
+    pub cpu_secs: f64,
+    pub load: f64,
+    pub structure: &'static str,
+    /// What adaptive sampling did, when the shot asked for it.
+    pub adaptive: Option<integrator::adaptive::AdaptiveReport>,
+}
+
+/// Loads the shot's volume and renders it (no files written).
+pub fn render_film(
+    shot_path: &std::path::Path,
+    shot: &Shot,
+    progress_bar: bool,
+) -> Result<Rendered, CmdError> {
+    render_film_with(shot_path, shot, progress_bar, None)
+}
+
+/// [`render_film`], with the shot's volume replaced by `volume` when given.
+pub fn render_film_with(
+    shot_path: &std::path::Path,
+    shot: &Shot,
+    progress_bar: bool,
+    volume: Option<Volume>,
+) -> Result<Rendered, CmdError> {
+    let t_load = Instant::now();
+    let (first, stored) = match volume {
+        Some(v) => {
+            let v = place(v, &shot.volume, &shot.volume.file)?;
+            let kd = shot.kd_params(&shot.volume, &v);
+            let s = build_structure(&v, &shot.volume.structure, kd);
+            ((v, s), None)
+        }
+        None => {
+            let (v, s, t) = volume_of(shot, &shot.volume)?;
+            ((v, s), t)
+        }
+    };
+    let mut loaded = vec![first];
+    for i in &shot.instances {
+        let (v, s, t) = volume_of(shot, i)?;
+        if t.is_some() {
+            return Err(format!(
+                "{}: {}: only the first volume may be time-resolved",
+                shot_path.display(),
+                i.file.display()
+            )
+            .into());
+        }
+        loaded.push((v, s));
+    }
+    if let Some(e) = &shot.emission {
+        emission_channel_of(shot_path, shot, e, &loaded)?;
+    }
+    let resolved = match stored {
+        Some(tc) => Some(stored_motion(shot_path, shot, tc)?),
+        None => resolve_motion(shot_path, shot, &mut loaded[0])?,
+    };
+    let load = t_load.elapsed().as_secs_f64();
+    let c = &shot.camera;
+    let camera = Camera::look_at(
+        DVec3::from(c.eye),
+        DVec3::from(c.look_at),
+        DVec3::from(c.up),
+        c.fov,
+        c.width,
+        c.height,
+    )
+    .ok_or_else(|| {
+        format!(
+            "{}: camera: eye equals look_at, or up is parallel to the view",
+            shot_path.display()
+        )
+    })?;
+    let sun = match &shot.sun {
+        Some(s) => Some(
+            Sun::new(DVec3::from(s.direction), s.temperature, s.intensity)
+                .ok_or_else(|| format!("{}: sun.direction is zero", shot_path.display()))?
+                .with_angular_radius(s.angular_radius.to_radians()),
+        ),
+        None => None,
+    };
+    let m = &shot.medium;
+    let (sigma_t, albedo) = m
+        .coefficients()
+        .ok_or_else(|| format!("{}: medium: bad coefficients", shot_path.display()))?;
+    let env_map = match &shot.environment.map {
+        Some(p) => Some(integrator::envmap::EnvMap::load(
+            p,
+            shot.environment.map_intensity,
+        )?),
+        None => None,
+    };
+    let tracking = if shot.render.tracking == "regular" {
+        Tracking::Regular
+    } else {
+        Tracking::DeltaRatio
+    };
+    // Regular tracking's voxel walk; a time-resolved volume's covers it over the shutter.
+    let voxels: Vec<Option<VoxelGrid>> = loaded
+        .iter()
+        .enumerate()
+        .map(|(k, (v, _))| {
+            if tracking != Tracking::Regular {
+                return Ok(None);
+            }
+            let set = resolved.as_ref().filter(|_| k == 0);
+            Ok(Some(VoxelGrid::build(&cells_over_time(v, set)?)))
+        })
+        .collect::<Result<_, volume_core::VolumeError>>()
+        .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))?;
+    let media = media_of(shot, sigma_t, albedo);
+    let estimator = estimator_of(shot);
+    // Eulerian motion blur of the (one) volume over the camera's shutter.
+    let motion = match &shot.motion_blur {
+        Some(mb) if mb.mode == "eulerian" => {
+            let v = &loaded[0].0;
+            let vel = velocity_of(shot_path, shot, v)?;
+            let reach = c.shutter[0].abs().max(c.shutter[1].abs());
+            integrator::motion::EulerianMotion::new(v, reach, motion_scale(vel, mb.time_per_frame))
+        }
+        _ => None,
+    };
+    // Only the first volume moves (Scene::check refuses more).
+    let first_motion = match (&resolved, &motion) {
+        (Some(tc), _) => Some(Motion::Resolved(tc)),
+        (None, Some(m)) => Some(Motion::Eulerian(m)),
+        (None, None) => None,
+    };
+    let motion_of = |k: usize| if k == 0 { first_motion } else { None };
+    // Where each instance emits, for the next-event estimators (a moving volume's emitter
+    // covers where its emission goes over the shutter).
+    let emitters: Vec<Option<EmissionSampler>> = loaded
+        .iter()
+        .zip(&media)
+        .enumerate()
+        .map(|(k, ((v, _), med))| {
+            if matches!(
+                estimator,
+                EmissionEstimator::Collision | EmissionEstimator::Line
+            ) {
+                return Ok(None);
+            }
+            EmissionSampler::build_moving(v, med, motion_of(k))
+                .map_err(|e| format!("{}: motion_blur: {e}", shot_path.display()))
+        })
+        .collect::<Result<_, String>>()?;
+    let instances = loaded
+        .iter()
+        .zip(&voxels)
+        .zip(media)
+        .zip(&emitters)
+        .enumerate()
+        .map(
+            |(k, ((((volume, structure), voxels), medium), emitter))| Instance {
+                volume,
+                walk: structure,
+                voxels: voxels.as_ref(),
+                medium,
+                emitter: emitter.as_ref(),
+                motion: motion_of(k),
+            },
+        )
+        .collect::<Vec<_>>();
+    let scene = Scene {
+        instances,
+        tracking,
+        emission: estimator,
+        decomposition: shot.render.free_flight == "decomposition",
+        forced_first: shot.render.camera_rays == "forced",
+        chromatic: chromatic_of(shot),
+        transmittance: transmittance_of(shot),
+        camera,
+        environment: Environment {
+            intensity: shot.environment.intensity,
+        },
+        sun,
+        env_map: env_map.as_ref(),
+        equiangular: shot.render.light_sampling == "equiangular",
+        lights: shot
+            .light
+            .iter()
+            .map(|l| {
+                PointLight::new(
+                    DVec3::from(l.position),
+                    l.radius,
+                    l.temperature,
+                    l.intensity,
+                )
+            })
+            .collect(),
+    };
+    let settings = settings_of(shot);
+    scene
+        .check()
+        .map_err(|e| format!("{}: {e}", shot_path.display()))?;
+    let t = Instant::now();
+    let cpu0 = cpu_seconds();
+    let r = &shot.render;
+    if r.noise_threshold > 0.0 && r.time_limit.is_none() && r.min_spp > r.spp {
+        return Err(format!(
+            "{}: render.min_spp ({}) must be at most render.spp ({}), each pixel's most under adaptive sampling",
+            shot_path.display(),
+            r.min_spp,
+            r.spp
+        )
+        .into());
+    }
+    let (film, stats, adaptive_report) = render_scene(&scene, &settings, shot, progress_bar)?;
+    let secs = t.elapsed().as_secs_f64();
+    let cpu_secs = cpu_seconds() - cpu0;
+    Ok(Rendered {
+        film,
+        stats,
+        secs,
+        cpu_secs,
+        load,
+        structure: loaded[0].1.kind(),
+        adaptive: adaptive_report,
+    })
+}
+
+/// The volumes' media: `[medium]`'s coefficients `sigma_t` and `albedo`, phase function,
+/// channel weights and emission, with each `[volume]` or `[[instance]]`'s overrides (albedo,
+/// g, density scale).
+fn media_of(shot: &Shot, sigma_t: Coefficient, albedo: Coefficient) -> Vec<Medium> {
+    let m = &shot.medium;
+    let base = Medium {
+        sigma_t,
+        albedo,
+        phase: HenyeyGreenstein { g: m.g },
+        mix: Mix {
+            weights: [m.smoke_density, m.flame_density],
+        },
+        emission: shot.emission.as_ref().map(emission_of),
+    };
+    let sections: Vec<&VolumeSection> = std::iter::once(&shot.volume)
+        .chain(&shot.instances)
+        .collect();
+    let media: Vec<Medium> = sections
+        .iter()
+        .map(|sec| Medium {
+            albedo: sec
+                .albedo
+                .as_ref()
+                .and_then(|a| a.coefficient(true))
+                .unwrap_or_else(|| base.albedo.clone()),
+            phase: HenyeyGreenstein {
+                g: sec.g.unwrap_or(m.g),
+            },
+            mix: Mix {
+                weights: base.mix.weights.map(|w| w * sec.density_scale),
+            },
+            ..base.clone()
+        })
+        .collect();
+    media
+}
+
+/// `emission.estimator` as the integrator's (collision without emission).
+fn estimator_of(shot: &Shot) -> EmissionEstimator {
+    match shot.emission.as_ref().map(|e| e.estimator.as_str()) {
+        Some("nee") => EmissionEstimator::Nee,
+        Some("line") => EmissionEstimator::Line,
+        Some("line_nee") => EmissionEstimator::LineNee,
+        Some("line_fnee") => EmissionEstimator::LineFnee,
+        Some("fnee") => EmissionEstimator::Fnee,
+        _ => EmissionEstimator::Collision,
+    }
+}
+
+/// `render.spectral`: how a chromatic medium's flights are tracked.
+fn chromatic_of(shot: &Shot) -> ChromaticFlights {
+    match shot.render.spectral.as_str() {
+        "hero" => ChromaticFlights::HeroMis,
+        p => ChromaticFlights::Spectral {
+            events: if p == "max" {
+                EventProbabilities::Max
+            } else {
+                EventProbabilities::History
+            },
+            roulette: shot.render.wavelength_roulette,
+        },
+    }
+}
+
+/// `render.transmittance`: the shadow rays' estimator under delta tracking.
+fn transmittance_of(shot: &Shot) -> Transmittance {
+    match shot.render.transmittance.as_str() {
+        "residual_minorant" => Transmittance::ResidualRatio(Control::Minorant),
+        "residual_mean" => Transmittance::ResidualRatio(Control::Mean),
+        "track_length" => Transmittance::TrackLength,
+        _ => Transmittance::ResidualRatio(Control::Zero),
+    }
+}
+
+/// The film's size, pixel filter, shutter and crop, and the sample counts and path settings.
+fn settings_of(shot: &Shot) -> Settings {
+    let c = &shot.camera;
+    let filter = if c.filter == "gaussian" {
+        Filter::Gaussian {
+            sigma: c.filter_sigma,
+        }
+    } else {
+        Filter::Box
+    };
+    Settings {
+        width: c.width,
+        height: c.height,
+        spp: shot.render.spp,
+        seed: shot.render.seed,
+        max_depth: shot.render.max_depth,
+        rr_depth: shot.render.rr_depth,
+        absorption: if shot.render.absorption == "event" {
+            Absorption::Event
+        } else {
+            Absorption::Weight
+        },
+        filter,
+        shutter: (c.shutter[0], c.shutter[1]),
+        crop: c.crop,
+    }
+}
+
+/// Renders `scene` as the shot says: adaptive sampling, progressive passes under
+/// `render.time_limit`, or one pass of `render.spp`; with a progress bar when `progress_bar`.
+/// Adaptive sampling also reports what it did.
+fn render_scene(
+    scene: &Scene<'_, Structure>,
+    settings: &Settings,
+    shot: &Shot,
+    progress_bar: bool,
+) -> Result<(Film, Stats, Option<AdaptiveReport>), CmdError> {
+    Ok(if shot.render.noise_threshold > 0.0 {
+        let adaptive = integrator::adaptive::Adaptive {
+            threshold: shot.render.noise_threshold,
+            min_spp: shot.render.min_spp,
+        };
+        let limit = shot
+            .render
+            .time_limit
+            .map(std::time::Duration::from_secs_f64);
+        // The bar counts thousandths: of the pixels converged, or of the time budget.
+        let bar = bar_or_hidden(progress_bar, 1000, "render");
+        let progress = |f: f64| {
+            bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+            !plume_cli::interrupt::requested()
+        };
+        use integrator::adaptive::render_adaptive;
+        let (film, stats, report) = match shot.render.wavelengths {
+            1 => render_adaptive::<_, 1>(scene, settings, &adaptive, limit, &progress),
+            8 => render_adaptive::<_, 8>(scene, settings, &adaptive, limit, &progress),
+            _ => render_adaptive::<_, 4>(scene, settings, &adaptive, limit, &progress),
+        }?;
+        bar.finish_and_clear();
+        (film, stats, Some(report))
+    } else if let Some(limit) = shot.render.time_limit {
+        // One sample per pixel per pass, so the budget is met closely.
+        let settings = &Settings {
+            spp: 1,
+            ..*settings
+        };
+        // Progressive: the bar counts tenths of the time budget.
+        let bar = bar_or_hidden(progress_bar, (limit * 10.0).ceil() as u64, "render");
+        let progress = |secs: f64| {
+            bar.set_position((secs * 10.0) as u64);
+            !plume_cli::interrupt::requested()
+        };
+        let limit = std::time::Duration::from_secs_f64(limit);
+        let (film, stats, _passes) = match shot.render.wavelengths {
+            1 => render_for::<_, 1>(scene, settings, limit, &progress),
+            8 => render_for::<_, 8>(scene, settings, limit, &progress),
+            _ => render_for::<_, 4>(scene, settings, limit, &progress),
+        }?;
+        bar.finish_and_clear();
+        (film, stats, None)
+    } else {
+        let [_, y0, _, y1] = settings.window();
+        let bar = bar_or_hidden(progress_bar, u64::from(y1 - y0), "render");
+        let progress = || bar.inc(1);
+        let r = match shot.render.wavelengths {
+            1 => render::<_, 1>(scene, settings, &progress),
+            8 => render::<_, 8>(scene, settings, &progress),
+            _ => render::<_, 4>(scene, settings, &progress),
+        }?;
+        bar.finish_and_clear();
+        (r.0, r.1, None)
+    })
+}
