@@ -1,0 +1,335 @@
+//! What a render writes: a sensible EXR and PNG, environment maps, AOVs, half floats, the
+//! settings attribute, crops' data windows.
+
+use super::{exr_channels, exr_windows, plume, render_body, shot, shot_attribute, smoke_shot, tmp};
+use plume_tests::data;
+
+#[test]
+fn a_shipped_frame_renders_to_a_sensible_exr_and_png() {
+    let dir = tmp("ok");
+    let s = smoke_shot(&dir, "");
+    let r = plume(&["render", s.to_str().expect("utf-8")]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        out.contains("rendered 48x48 at 8 spp") && out.contains("paths/s"),
+        "{out}"
+    );
+    assert!(dir.join("out.png").is_file());
+    let img = super::read_exr(&dir.join("out.exr"));
+    assert_eq!((img.width, img.height), (48, 48));
+    let px: Vec<Vec<[f32; 4]>> = (0..48)
+        .map(|y| (0..48).map(|x| img.rgba(x, y)).collect())
+        .collect();
+    for row in &px {
+        for &[r, g, b, a] in row {
+            // Spectral noise may put a few colours a hair outside the sRGB gamut; nothing
+            // may be NaN, infinite or far negative.
+            assert!(
+                [r, g, b, a].iter().all(|v| v.is_finite() && *v > -0.05),
+                "bad pixel {r} {g} {b} {a}"
+            );
+        }
+    }
+    // The top rows see only the sky: alpha 0, and on average the sky's grey (D65 at
+    // Y = 0.25 is sRGB 0.25). Single pixels carry spectral noise (σ ≈ 0.06 in R at 8 spp).
+    let sky: Vec<[f32; 4]> = px[..4].iter().flatten().copied().collect();
+    assert!(sky.iter().all(|p| p[3] == 0.0), "sky alpha");
+    let n = sky.len() as f32;
+    let mean = [
+        sky.iter().map(|p| p[0]).sum::<f32>() / n,
+        sky.iter().map(|p| p[1]).sum::<f32>() / n,
+        sky.iter().map(|p| p[2]).sum::<f32>() / n,
+    ];
+    for c in mean {
+        assert!((c - 0.25).abs() < 0.03, "sky mean {mean:?}");
+    }
+    // The plume's middle (a little below the centre of the frame) is opaque.
+    let mid = px[28][24];
+    assert!(mid[3] > 0.9, "plume pixel {mid:?}");
+}
+
+#[test]
+fn an_environment_map_lights_the_shot_and_shows_behind_it() {
+    // A uniform blue-ish lat-long map written with the exr crate: the sky behind the plume
+    // must come out in the map's colour (RGB → spectrum → RGB round trip through rendering).
+    let dir = tmp("envmap");
+    let map = dir.join("sky.exr");
+    exr::prelude::write_rgb_file(&map, 32, 16, |_x, _y| (0.2f32, 0.3f32, 0.6f32))
+        .expect("write map");
+    let s = smoke_shot(&dir, "");
+    let body = std::fs::read_to_string(&s).expect("read").replace(
+        "[environment]\nintensity = 0.25",
+        &format!(
+            "[environment]\nintensity = 0.0\nmap = \"{}\"",
+            map.display()
+        ),
+    );
+    let px = render_body(&dir, &body);
+    let sky: Vec<[f64; 3]> = px[..48 * 4].to_vec();
+    let n = sky.len() as f64;
+    let mean = [0, 1, 2].map(|c| sky.iter().map(|p| p[c]).sum::<f64>() / n);
+    for (c, want) in mean.iter().zip([0.2, 0.3, 0.6]) {
+        assert!((c - want).abs() < 0.03, "sky {mean:?}, map (0.2, 0.3, 0.6)");
+    }
+    let bad = body.replace("sky.exr", "nowhere.exr");
+    std::fs::write(&s, bad).expect("write");
+    let r = plume(&["render", s.to_str().expect("utf-8")]);
+    assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("nowhere.exr"));
+}
+
+#[test]
+fn the_exr_carries_emission_and_sample_count_aovs() {
+    let dir = tmp("aov");
+    // With emission and no other light, the emission AOV is the whole image.
+    let s = smoke_shot(&dir, "");
+    let body = std::fs::read_to_string(&s)
+        .expect("read")
+        .replace(
+            "[environment]\nintensity = 0.25",
+            "[environment]\nintensity = 0.0",
+        )
+        .replace(
+            "[sun]\ndirection = [-0.6, -0.5, 0.8]\nintensity = 2.5",
+            "[emission]\nintensity = 5.0",
+        )
+        .replace(
+            &data()
+                .join("smoke/fluid_data_0020.vdb")
+                .display()
+                .to_string(),
+            &data()
+                .join("fire/fluid_data_0024.vdb")
+                .display()
+                .to_string(),
+        );
+    let s = shot(&dir, &body);
+    let r = plume(&["render", s.to_str().expect("utf-8")]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let ch = exr_channels(&dir.join("out.exr"));
+    for name in [
+        "R",
+        "G",
+        "B",
+        "A",
+        "emission.R",
+        "emission.G",
+        "emission.B",
+        "samples",
+    ] {
+        assert!(
+            ch.contains_key(name),
+            "channel {name} missing: {:?}",
+            ch.keys().collect::<Vec<_>>()
+        );
+    }
+    assert!(ch["samples"].iter().all(|&v| v == 8.0), "samples AOV");
+    for c in ["R", "G", "B"] {
+        let (total, emitted) = (&ch[c], &ch[&format!("emission.{c}")]);
+        let sum: f32 = emitted.iter().sum();
+        assert!(sum > 0.0, "no emission in {c}");
+        for (t, e) in total.iter().zip(emitted) {
+            assert!(
+                (t - e).abs() <= 1e-5 * t.abs().max(1.0),
+                "{c}: total {t} vs emitted {e} with no other light"
+            );
+        }
+    }
+}
+
+/// `output.half` and `output.compression` as OpenEXR's own `exrheader` reads them: the
+/// picture's channels in 16 bits, the statistics AOVs in 32, PIZ; the same render in full
+/// floats matches it within a half's rounding. And the summary line names what it wrote by
+/// its real path.
+#[test]
+fn half_float_output_is_what_openexr_reads() {
+    let dir = tmp("half");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    let out = |n: &str| dir.join(n).display().to_string();
+    for (name, sets) in [
+        ("half.exr", ["output.half=true", "output.compression=piz"]),
+        ("full.exr", ["output.half=false", "output.compression=zip"]),
+    ] {
+        let r = plume(&[
+            "render",
+            s,
+            "-o",
+            &out(name),
+            "--spp",
+            "2",
+            "--set",
+            sets[0],
+            "--set",
+            sets[1],
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    // The summary names a written file by its real path: no `sub/..` left in it.
+    let winding = dir.join("sub").join("..").join("wound.exr");
+    let r = plume(&[
+        "render",
+        s,
+        "-o",
+        winding.to_str().expect("utf-8"),
+        "--spp",
+        "1",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let real = std::fs::canonicalize(dir.join("wound.exr")).expect("written");
+    let said = String::from_utf8_lossy(&r.stdout);
+    assert!(said.contains(&format!("→ {},", real.display())), "{said}");
+    let header = std::process::Command::new("exrheader")
+        .arg(dir.join("half.exr"))
+        .output()
+        .expect("exrheader runs (Debian's openexr; scripts/setup.sh installs it)");
+    let text = String::from_utf8_lossy(&header.stdout);
+    for c in ["R", "G", "B", "A", "emission.R"] {
+        assert!(
+            text.contains(&format!("    {c}, 16-bit floating-point")),
+            "{c}: {text}"
+        );
+    }
+    for c in ["samples", "variance", "lookups"] {
+        assert!(
+            text.contains(&format!("    {c}, 32-bit floating-point")),
+            "{c}: {text}"
+        );
+    }
+    assert!(
+        text.contains("compression (type compression): piz"),
+        "{text}"
+    );
+    let (half, full) = (
+        exr_channels(&dir.join("half.exr")),
+        exr_channels(&dir.join("full.exr")),
+    );
+    for c in ["R", "G", "B", "A"] {
+        for (h, f) in half[c].iter().zip(&full[c]) {
+            assert!(
+                (h - f).abs() <= f.abs() * 4.9e-4 + 1e-7,
+                "{c}: {h} against {f}"
+            );
+        }
+    }
+    assert_eq!(half["samples"], full["samples"]);
+}
+
+/// The EXR says how it was rendered: its `plume/shot` attribute holds the settings after
+/// `--set` and the flags, and given an output path it renders the same pixels again, from
+/// another folder (its input files are absolute).
+#[test]
+fn the_exr_carries_the_settings_that_render_it_again() {
+    let dir = tmp("settings");
+    let s = smoke_shot(&dir, "");
+    let first = dir.join("first.exr");
+    let r = plume(&[
+        "render",
+        s.to_str().expect("utf-8"),
+        "-o",
+        first.to_str().expect("utf-8"),
+        "--spp",
+        "3",
+        "--seed",
+        "11",
+        "--set",
+        "medium.g=0.5",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (text, mut table) = shot_attribute(&first);
+    let render = table["render"].as_table().expect("[render]");
+    assert_eq!(render["spp"].as_integer(), Some(3), "{text}");
+    assert_eq!(render["seed"].as_integer(), Some(11), "{text}");
+    assert_eq!(table["medium"]["g"].as_float(), Some(0.5), "{text}");
+    assert!(!text.contains("first.exr"), "{text}");
+    // Written as a shot in another folder, with an output, it renders the same image.
+    let again = dir.join("elsewhere");
+    std::fs::create_dir_all(&again).expect("dir");
+    let output = table["output"].as_table_mut().expect("[output]");
+    output.insert("exr".into(), toml::Value::String("again.exr".into()));
+    std::fs::write(
+        again.join("shot.toml"),
+        toml::to_string(&table).expect("toml"),
+    )
+    .expect("write");
+    let r = plume(&["render", again.join("shot.toml").to_str().expect("utf-8")]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (a, b) = (exr_channels(&first), exr_channels(&again.join("again.exr")));
+    assert!(
+        a["R"] == b["R"] && a["A"] == b["A"],
+        "the settings rendered another image"
+    );
+}
+
+#[test]
+fn a_crop_renders_the_full_frames_pixels_in_its_data_window() {
+    let dir = tmp("crop");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    let path = |n: &str| dir.join(n).display().to_string();
+    let r = plume(&["render", s, "-o", &path("full.exr")]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // Two crops that tile the frame's lower part, one by the flag, one by --set.
+    let crops = [
+        ("a.exr", "--crop", "5,20,31,48", [5usize, 20, 31, 48]),
+        (
+            "b.exr",
+            "--set",
+            "camera.crop=[31,20,48,48]",
+            [31, 20, 48, 48],
+        ),
+    ];
+    let full = super::read_exr(&dir.join("full.exr"));
+    assert_eq!(
+        exr_windows(&dir.join("full.exr")),
+        ("(0 0) - (47 47)".into(), "(0 0) - (47 47)".into())
+    );
+    for (name, flag, value, [x0, y0, x1, y1]) in crops {
+        let r = plume(&["render", s, "-o", &path(name), flag, value]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let out = String::from_utf8_lossy(&r.stdout);
+        let (w, h) = (x1 - x0, y1 - y0);
+        assert!(
+            out.contains(&format!(
+                "rendered 48x48 (crop {x0},{y0}–{x1},{y1}: {w}x{h}) at 8 spp"
+            )),
+            "{out}"
+        );
+        // OpenEXR reads the crop as a data window inside the full display window.
+        assert_eq!(
+            exr_windows(&dir.join(name)),
+            (
+                format!("({x0} {y0}) - ({} {})", x1 - 1, y1 - 1),
+                "(0 0) - (47 47)".into()
+            )
+        );
+        // Every pixel of every channel is the full render's, bit for bit.
+        let crop = super::read_exr(&dir.join(name));
+        assert_eq!((crop.width, crop.height), (w, h));
+        for (channel, values) in &full.channels {
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let (a, b) = (
+                        values[y * 48 + x],
+                        crop.channels[channel][(y - y0) * w + (x - x0)],
+                    );
+                    assert!(
+                        a.to_bits() == b.to_bits(),
+                        "{channel} at ({x}, {y}): {a} vs {b}"
+                    );
+                }
+            }
+        }
+    }
+    // A crop outside the frame, or empty, is an error that names the key.
+    // (Exit status 2: clap's for a malformed argument.)
+    for (bad, status) in [("0,0,49,10", 1), ("10,10,10,20", 1), ("1,2,3", 2)] {
+        let r = plume(&["render", s, "--crop", bad]);
+        assert_eq!(r.status.code(), Some(status), "{bad}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            err.contains("crop") && !err.contains("panicked"),
+            "{bad}: {err}"
+        );
+    }
+}
