@@ -90,6 +90,10 @@ pub struct Film {
     pub settings: Option<String>,
     /// The camera that rendered it: the EXR carries its `worldToCamera` and `worldToNDC`.
     pub camera: Option<crate::camera::Camera>,
+    /// Rendered over a transparent background (the camera did not see the environment):
+    /// its colour is the volume's alone, premultiplied by its alpha, and the PNG preview
+    /// carries the alpha too.
+    pub transparent: bool,
 }
 
 /// A film write that failed.
@@ -119,6 +123,7 @@ impl Film {
             half: false,
             settings: None,
             camera: None,
+            transparent: false,
         }
     }
 
@@ -294,19 +299,38 @@ impl Film {
         })
     }
 
-    /// Writes an 8-bit sRGB PNG preview, scaled by 2^`exposure`.
+    /// Writes an 8-bit sRGB PNG preview, scaled by 2^`exposure`. A [`Film::transparent`]
+    /// film's is RGBA: PNG's alpha is straight, so its colour is the film's over its alpha
+    /// (black where the alpha is 0).
     pub fn write_png(&self, path: &Path, exposure: f32) -> Result<(), FilmError> {
         let scale = 2f32.powf(exposure);
-        let mut data = Vec::with_capacity(self.xyz.len() * 3);
+        let channels = if self.transparent { 4 } else { 3 };
+        let code = |v: f32| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+        let mut data = Vec::with_capacity(self.xyz.len() * channels);
         for i in 0..self.xyz.len() {
+            let alpha = self.alpha(i).clamp(0.0, 1.0);
+            let over = if !self.transparent {
+                1.0
+            } else if alpha > 0.0 {
+                1.0 / alpha
+            } else {
+                0.0
+            };
             for c in self.rgb(i) {
-                data.push((srgb_transfer(c * scale).clamp(0.0, 1.0) * 255.0 + 0.5) as u8);
+                data.push(code(srgb_transfer(c * scale * over)));
+            }
+            if self.transparent {
+                data.push(code(alpha));
             }
         }
         write_replacing(path, |file| {
             let mut buffered = std::io::BufWriter::new(file);
             let mut enc = png::Encoder::new(&mut buffered, self.width, self.height);
-            enc.set_color(png::ColorType::Rgb);
+            enc.set_color(if self.transparent {
+                png::ColorType::Rgba
+            } else {
+                png::ColorType::Rgb
+            });
             enc.set_depth(png::BitDepth::Eight);
             let mut writer = enc.write_header().map_err(|e| e.to_string())?;
             writer.write_image_data(&data).map_err(|e| e.to_string())?;

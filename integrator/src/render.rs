@@ -136,6 +136,11 @@ pub struct Scene<'a, W> {
     pub forced_first: bool,
     pub camera: Camera,
     pub environment: Environment,
+    /// Whether camera rays that escape see the environment and its map (as a backdrop).
+    /// Without, the film holds the volume's light alone over a transparent background,
+    /// premultiplied by its alpha (1 − the camera ray's transmittance), ready to composite
+    /// over a plate: `rgb + (1 − alpha) · plate`. The environment still lights the volume.
+    pub camera_sees_environment: bool,
     pub sun: Option<Sun>,
     /// Point and spherical lights.
     pub lights: Vec<PointLight>,
@@ -495,6 +500,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         .collect();
     let mut film = Film::window([wd, ht], window);
     film.camera = Some(scene.camera);
+    film.transparent = !scene.camera_sees_environment;
     let mut stats = Stats::default();
     for (y, (xyz, exyz, tr, y2, cost, taken, st)) in rows.into_iter().enumerate() {
         let o = y * cols;

@@ -197,10 +197,12 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 delta_tracking_emissive(media, &along, gather, Span::Whole, Some(&mut f), rng, st);
             st.null_collisions += u64::from(walk.null_collisions - u32::from(f.chosen.is_some()));
             path.escaped_first = f.w.iter().sum::<f32>() / N as f32;
-            let seen: Spectrum<N> = std::array::from_fn(|j| path.beta[j] * f.w[j]);
-            add(&mut path.l, &seen, &self.env);
-            if let Some(map) = s.env_map {
-                add(&mut path.l, &seen, &map.radiance(world.dir, w));
+            if s.camera_sees_environment {
+                let seen: Spectrum<N> = std::array::from_fn(|j| path.beta[j] * f.w[j]);
+                add(&mut path.l, &seen, &self.env);
+                if let Some(map) = s.env_map {
+                    add(&mut path.l, &seen, &map.radiance(world.dir, w));
+                }
             }
             let (t, share) = f.chosen?;
             for (b, a) in path.beta.iter_mut().zip(share) {
@@ -323,11 +325,15 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
 
     /// A path that escapes along `dir`: the environment it sees (a map balance-weighted
     /// against its next-event estimation; camera rays were not phase-sampled and take it
-    /// whole), and on the camera ray its transmittance estimate.
+    /// whole, unless the camera does not see the environment), and on the camera ray its
+    /// transmittance estimate.
     pub(super) fn escape(&self, dir: DVec3, path: &mut PathState<N>) {
         let thr = throughput(&path.beta, &path.ratio);
         if path.depth == 0 {
             path.escaped_first = thr.iter().sum::<f32>() / N as f32;
+            if !self.s.camera_sees_environment {
+                return;
+            }
         }
         add(&mut path.l, &thr, &self.env);
         if let Some(map) = self.s.env_map {

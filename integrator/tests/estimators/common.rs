@@ -92,6 +92,7 @@ pub fn scene<'a>(
         ),
         camera,
         environment: Environment { intensity: sky },
+        camera_sees_environment: true,
         sun: None,
         lights: Vec::new(),
         equiangular: false,

@@ -15,6 +15,15 @@ pub struct EnvironmentSection {
     /// Scale of the map's values.
     #[serde(default = "default_map_intensity")]
     pub map_intensity: f32,
+    /// Whether camera rays that escape see the sky and the map. `false`: the volume alone
+    /// over a transparent background (premultiplied, for compositing with the alpha); the
+    /// environment still lights it.
+    #[serde(default = "default_visible")]
+    pub visible_to_camera: bool,
+}
+
+fn default_visible() -> bool {
+    true
 }
 
 fn default_map_intensity() -> f32 {
@@ -31,6 +40,7 @@ impl Default for EnvironmentSection {
             intensity: default_env(),
             map: None,
             map_intensity: default_map_intensity(),
+            visible_to_camera: default_visible(),
         }
     }
 }

@@ -271,6 +271,7 @@ pub fn render_film_with(
         environment: Environment {
             intensity: shot.environment.intensity,
         },
+        camera_sees_environment: shot.environment.visible_to_camera,
         sun,
         env_map: env_map.as_ref(),
         equiangular: shot.render.light_sampling == "equiangular",

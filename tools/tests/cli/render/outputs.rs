@@ -333,3 +333,85 @@ fn a_crop_renders_the_full_frames_pixels_in_its_data_window() {
         );
     }
 }
+
+/// `environment.visible_to_camera = false` renders the volume alone over a transparent
+/// background: with the same seed the paths are the same, only the camera rays' escapes see
+/// nothing, so the alpha is the visible render's, a pixel every camera ray crossed unscattered
+/// is exactly 0, and the volume composited over the sky, `rgb + (1 − alpha) · sky`, is the
+/// visible render within the sky's colour noise (4 standard errors over the pixels). The
+/// PNG preview carries the alpha.
+#[test]
+fn a_transparent_background_composites_back_into_the_visible_render() {
+    let dir = tmp("transparent");
+    let s = smoke_shot(&dir, "");
+    let render = |name: &str, extra: &[&str]| {
+        let exr = dir.join(format!("{name}.exr"));
+        let mut args = vec!["render", s.to_str().expect("utf-8"), "-o"];
+        args.push(exr.to_str().expect("utf-8"));
+        args.extend_from_slice(&["--spp", "16", "--seed", "5"]);
+        args.extend_from_slice(extra);
+        let r = plume(&args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        (
+            exr_channels(&exr),
+            std::fs::read(exr.with_extension("png")).expect("png"),
+        )
+    };
+    // Analog camera rays (the shot's, as it does not emit) and forced ones, whose
+    // ratio-tracked background share is what the camera then does not see.
+    for rays in ["analog", "forced"] {
+        let mode = format!("render.camera_rays={rays}");
+        let (seen, seen_png) = render("seen", &["--set", &mode]);
+        let hidden = [
+            "--set",
+            &mode,
+            "--set",
+            "environment.visible_to_camera=false",
+        ];
+        let (alone, alone_png) = render("alone", &hidden);
+        assert_eq!(
+            seen["A"], alone["A"],
+            "{rays}: the same paths, so the same alpha"
+        );
+        // PNG's IHDR colour type: 2 RGB, 6 RGBA.
+        assert_eq!((seen_png[25], alone_png[25]), (2, 6));
+        let sky = 0.25; // the test shot's D65 sky: linear Rec.709 (0.25, 0.25, 0.25)
+        let n = alone["A"].len();
+        let clear = (0..n).filter(|&i| alone["A"][i] == 0.0).collect::<Vec<_>>();
+        assert!(
+            clear.len() > n / 10,
+            "{rays}: {} of {n} pixels see only sky",
+            clear.len()
+        );
+        for c in ["R", "G", "B"] {
+            // (A forced camera ray through a wisp keeps a vertex of weight below f32's
+            // resolution of 1 − w: its light is ~1e-9 where the alpha rounds to 0.)
+            let most = clear
+                .iter()
+                .map(|&i| alone[c][i].abs())
+                .fold(0.0f32, f32::max);
+            assert!(
+                most < 1e-6,
+                "{rays} {c}: {most} where nothing is in front of the sky"
+            );
+            assert!(
+                clear.iter().all(|&i| seen[c][i] > 0.0),
+                "{rays} {c}: no sky behind"
+            );
+            let d: Vec<f64> = (0..n)
+                .map(|i| {
+                    let over = f64::from(alone[c][i]) + (1.0 - f64::from(alone["A"][i])) * sky;
+                    f64::from(seen[c][i]) - over
+                })
+                .collect();
+            let mean = d.iter().sum::<f64>() / n as f64;
+            let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+            let se = (var / n as f64).sqrt();
+            assert!(se > 0.0 && se < 0.01, "{rays} {c}: standard error {se}");
+            assert!(
+                mean.abs() < 4.0 * se,
+                "{rays} {c}: composite off by {mean} (se {se})"
+            );
+        }
+    }
+}
