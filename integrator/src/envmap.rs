@@ -106,6 +106,18 @@ impl EnvMap {
         w.nm.map(|l| crate::spectrum::rgb_illuminant_from_coefficients(c, l))
     }
 
+    /// The XYZ of [`EnvMap::radiance`] in direction `d`, integrated over the spectrum: its
+    /// texel's band coefficients times the bands' XYZ.
+    pub fn xyz(&self, d: DVec3) -> [f32; 3] {
+        let (x, y, _) = self.pixel_of(d);
+        let c = self.coeffs[y * self.width + x];
+        let b = crate::spectrum::band_xyz();
+        [0, 1, 2].map(|a| {
+            (b[a][0] * f64::from(c[0]) + b[a][1] * f64::from(c[1]) + b[a][2] * f64::from(c[2]))
+                as f32
+        })
+    }
+
     /// The solid-angle density of sampling direction `d`.
     pub fn pdf(&self, d: DVec3) -> f64 {
         let (x, y, sin) = self.pixel_of(d);

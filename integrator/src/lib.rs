@@ -8,6 +8,7 @@
 
 pub mod adaptive;
 pub mod camera;
+pub mod colour;
 pub mod emitters;
 pub mod envmap;
 pub mod equiangular;

@@ -271,14 +271,14 @@ impl Emission {
 
     /// `ε(x, λ)` from the values at `x`: `flame`, the temperature channel's `heat`, and
     /// `sigma_a` (the absorption coefficient per wavelength there, for that weight), at the
-    /// wavelengths of `planck`.
+    /// wavelengths of `planck` (or, for exact colour, as its proxy).
     #[inline]
     pub(crate) fn radiance<const N: usize>(
         &self,
         flame: f32,
         heat: f32,
         sigma_a: &Spectrum<N>,
-        planck: &crate::spectrum::PlanckAt<N>,
+        planck: &crate::colour::BlackbodyAt<N>,
     ) -> Spectrum<N> {
         let Some(t) = self.kelvin(flame, heat) else {
             return [0.0; N];
@@ -294,7 +294,7 @@ impl Emission {
     /// `ε(x, λ)` at one wavelength `nm` from the values at `x` (see `Emission::radiance`;
     /// `sigma_a` matters only under [`EmissionWeight::Absorption`]).
     pub fn radiance_at(&self, flame: f32, heat: f32, sigma_a: f32, nm: f32) -> f32 {
-        let planck = crate::spectrum::PlanckAt::new(&[nm]);
+        let planck = crate::colour::BlackbodyAt::Sampled(crate::spectrum::PlanckAt::new(&[nm]));
         self.radiance(flame, heat, &[sigma_a], &planck)[0]
     }
 

@@ -141,6 +141,11 @@ pub struct Scene<'a, W> {
     /// premultiplied by its alpha (1 − the camera ray's transmittance), ready to composite
     /// over a plate: `rgb + (1 − alpha) · plate`. The environment still lights the volume.
     pub camera_sees_environment: bool,
+    /// Exact colour in grey media ([`crate::colour`]): where every instance's extinction and
+    /// albedo are grey, each light's and flame's spectrum is integrated exactly against the
+    /// colour-matching functions instead of estimated from the path's wavelengths (with
+    /// `N` ≥ 4; one wavelength keeps the spectral estimate). No effect on chromatic media.
+    pub exact_colour: bool,
     pub sun: Option<Sun>,
     /// Point and spherical lights.
     pub lights: Vec<PointLight>,

@@ -152,6 +152,38 @@ pub fn cmf(nm: f32) -> [f32; 3] {
     ]
 }
 
+/// `∫ f(λ) c̄(λ) dλ / ∫ ȳ dλ` over 360–830 nm on the tables' 1 nm grid (the sums that
+/// normalise D65 and the blackbodies): the XYZ whose Monte Carlo estimate
+/// [`XyzWeights::xyz`] makes from `f` at a path's wavelengths.
+pub fn xyz_of(f: impl Fn(f32) -> f64) -> [f64; 3] {
+    let t = tables();
+    let mut s = [0.0f64; 3];
+    for (i, c) in t.cmf.iter().enumerate() {
+        let v = f(LAMBDA_MIN + i as f32);
+        for (a, c) in s.iter_mut().zip(c) {
+            *a += v * f64::from(*c);
+        }
+    }
+    s.map(|x| x / f64::from(t.y_integral))
+}
+
+/// The RGB illuminant bands times D65 ([`rgb_illuminant`]) as XYZ: column `b` is band `b`'s.
+pub(crate) fn band_xyz() -> &'static [[f64; 3]; 3] {
+    static B: OnceLock<[[f64; 3]; 3]> = OnceLock::new();
+    B.get_or_init(|| {
+        let col = |b: usize| xyz_of(|nm| f64::from(d65(nm, 1.0) * rgb_bands(nm)[b]));
+        let (r, g, bl) = (col(0), col(1), col(2));
+        [0, 1, 2].map(|a| [r[a], g[a], bl[a]])
+    })
+}
+
+/// The XYZ of [`d65`] at luminance `y` ([`xyz_of`]; Y = y).
+pub fn d65_xyz(y: f32) -> [f32; 3] {
+    static D: OnceLock<[f64; 3]> = OnceLock::new();
+    let d = D.get_or_init(|| xyz_of(|nm| f64::from(d65(nm, 1.0))));
+    d.map(|v| (v * f64::from(y)) as f32)
+}
+
 /// CIE D65 scaled to luminance `y` (Y = y): the colour of daylight, white in sRGB.
 pub fn d65(nm: f32, y: f32) -> f32 {
     let t = tables();
@@ -205,6 +237,8 @@ impl<const N: usize> PlanckAt<N> {
 pub struct Blackbody {
     pub kelvin: f32,
     scale: f32,
+    /// Its XYZ ([`xyz_of`]): Y is its luminance.
+    xyz: [f32; 3],
 }
 
 impl Blackbody {
@@ -214,10 +248,18 @@ impl Blackbody {
         let lum: f32 = (0..=470)
             .map(|i| planck(360.0 + i as f32, kelvin) * t.cmf[i][1])
             .sum();
+        let scale = y * t.y_integral / lum.max(f32::MIN_POSITIVE);
+        let xyz = xyz_of(|nm| f64::from(scale * planck(nm, kelvin)));
         Blackbody {
             kelvin,
-            scale: y * t.y_integral / lum.max(f32::MIN_POSITIVE),
+            scale,
+            xyz: xyz.map(|v| v as f32),
         }
+    }
+
+    /// Its XYZ, integrated over the spectrum ([`xyz_of`]).
+    pub fn xyz(&self) -> [f32; 3] {
+        self.xyz
     }
 
     /// Its value at `nm`.
@@ -236,7 +278,7 @@ pub fn to_xyz<const N: usize>(l: &Spectrum<N>, w: &Wavelengths<N>) -> [f32; 3] {
 /// The factors that turn radiance at a path's wavelengths into XYZ (see [`to_xyz`]),
 /// computed once per path for all the spectra it estimates.
 pub struct XyzWeights<const N: usize> {
-    k: [[f32; 3]; N],
+    pub(crate) k: [[f32; 3]; N],
 }
 
 impl<const N: usize> XyzWeights<N> {

@@ -159,7 +159,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
         rng: &mut Pcg32,
         st: &mut Stats,
     ) -> Option<(Option<f32>, f32)> {
-        let (s, media, w) = (self.s, &self.media, self.w);
+        let (s, media) = (self.s, &self.media);
         let (emits, voxels, spectral) = (self.emits, self.voxels, self.spectral);
         let c0 = &media.coeff[0];
         let wr = seg.wr;
@@ -201,7 +201,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 let seen: Spectrum<N> = std::array::from_fn(|j| path.beta[j] * f.w[j]);
                 add(&mut path.l, &seen, &self.env);
                 if let Some(map) = s.env_map {
-                    add(&mut path.l, &seen, &map.radiance(world.dir, w));
+                    add(&mut path.l, &seen, &self.map_radiance(map, world.dir));
                 }
             }
             let (t, share) = f.chosen?;
@@ -344,7 +344,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             add(
                 &mut path.l,
                 &thr.map(|b| b * wt),
-                &map.radiance(dir, self.w),
+                &self.map_radiance(map, dir),
             );
         }
     }

@@ -7,10 +7,11 @@ use glam::DVec3;
 use volume_core::walk::MajorantWalk;
 use volume_core::{Mix, WorldRay};
 
+use crate::colour::BlackbodyAt;
 use crate::motion::Motion;
 use crate::render::{Instance, Scene, Stats, Tracking};
 use crate::rng::Pcg32;
-use crate::spectrum::{PlanckAt, Spectrum};
+use crate::spectrum::Spectrum;
 use crate::track::{
     hero_ratio_tracking_in, optical_depth, spectral_ratio_tracking, Extinction, Flight, SingleRay,
 };
@@ -51,7 +52,7 @@ pub(super) struct Coefficients<const N: usize> {
     pub(super) near_field: f32,
     /// Planck's law at the path's wavelengths, for an instance that emits (computed once a
     /// path, not at every collision in a flame; `None` for the others).
-    pub(super) planck: Option<PlanckAt<N>>,
+    pub(super) planck: Option<BlackbodyAt<N>>,
 }
 
 impl<const N: usize> Coefficients<N> {

@@ -34,9 +34,11 @@ use glam::DVec3;
 use volume_core::walk::{MajorantWalk, VoxelGrid};
 use volume_core::WorldRay;
 
+use crate::colour::{BlackbodyAt, XyzProxy};
+use crate::envmap::EnvMap;
 use crate::render::{ChromaticFlights, Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
-use crate::spectrum::{PlanckAt, Spectrum, Wavelengths};
+use crate::spectrum::{d65_xyz, PlanckAt, Spectrum, Wavelengths, XyzWeights};
 use crate::track::EventProbabilities;
 
 use self::media::{near_field, Coefficients, PathMedia};
@@ -90,6 +92,8 @@ struct Tracer<'m, 's, 'a, W, const N: usize> {
     /// Equi-angular sampling towards the point and sphere lights, MIS-combined with the
     /// distance sampling of regular tracking (which has the PDF).
     equiangular: Option<&'a VoxelGrid>,
+    /// Exact colour in a grey scene: the proxy every light's and flame's spectrum becomes.
+    exact: Option<XyzProxy<N>>,
     /// The lights' spectra at this path's wavelengths, evaluated once (Planck's exp is dear).
     env: Spectrum<N>,
     sun_irradiance: Option<Spectrum<N>>,
@@ -109,6 +113,19 @@ impl<'m, 's, 'a, W: MajorantWalk, const N: usize> Tracer<'m, 's, 'a, W, N> {
             ChromaticFlights::Spectral { events, roulette } => (Some(events), false, roulette),
             ChromaticFlights::HeroMis => (None, true, false),
         };
+        // Exact colour: every instance grey (its extinction and albedo alike at every
+        // wavelength), so nothing the path samples depends on them.
+        let grey = s
+            .instances
+            .iter()
+            .all(|i| i.medium.sigma_t.is_constant() && i.medium.albedo.is_constant());
+        let exact = (s.exact_colour && grey)
+            .then(|| XyzProxy::new(&XyzWeights::new(w)))
+            .flatten();
+        let blackbody = match exact {
+            Some(x) => BlackbodyAt::Exact(x),
+            None => BlackbodyAt::Sampled(PlanckAt::new(&w.nm)),
+        };
         let media = PathMedia {
             s,
             coeff: s
@@ -119,7 +136,7 @@ impl<'m, 's, 'a, W: MajorantWalk, const N: usize> Tracer<'m, 's, 'a, W, N> {
                     albedo: i.medium.albedo.eval(w),
                     chromatic: i.medium.chromatic(),
                     near_field: near_field(i),
-                    planck: i.medium.emission.as_ref().map(|_| PlanckAt::new(&w.nm)),
+                    planck: i.medium.emission.as_ref().map(|_| blackbody),
                 })
                 .collect(),
             time,
@@ -139,9 +156,32 @@ impl<'m, 's, 'a, W: MajorantWalk, const N: usize> Tracer<'m, 's, 'a, W, N> {
             roulette,
             emits,
             equiangular: voxels.filter(|_| s.equiangular && !emits),
-            env: s.environment.radiance(w),
-            sun_irradiance: s.sun.map(|sun| sun.irradiance(w)),
-            light_spectra: s.lights.iter().map(|li| li.spectrum(w)).collect(),
+            exact,
+            env: match exact {
+                Some(x) => x.of(d65_xyz(s.environment.intensity)),
+                None => s.environment.radiance(w),
+            },
+            sun_irradiance: s.sun.map(|sun| match exact {
+                Some(x) => x.of(sun.spectrum.xyz()),
+                None => sun.irradiance(w),
+            }),
+            light_spectra: s
+                .lights
+                .iter()
+                .map(|li| match exact {
+                    Some(x) => x.of(li.spectrum.xyz()),
+                    None => li.spectrum(w),
+                })
+                .collect(),
+        }
+    }
+
+    /// The environment map's radiance towards `dir` at the path's wavelengths (or its
+    /// proxy).
+    fn map_radiance(&self, map: &EnvMap, dir: DVec3) -> Spectrum<N> {
+        match self.exact {
+            Some(x) => x.of(map.xyz(dir)),
+            None => map.radiance(dir, self.w),
         }
     }
 }

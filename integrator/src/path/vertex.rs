@@ -144,7 +144,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 let f = phase.eval(wi, dir_l.as_vec3());
                 let wt = pdf_l as f32 / (pdf_l as f32 + f);
                 let k = f * wt / pdf_l as f32;
-                add(l, &lt.map(|v| v * k), &map.radiance(dir_l, self.w));
+                add(l, &lt.map(|v| v * k), &self.map_radiance(map, dir_l));
             }
         }
         if self.emits

@@ -93,6 +93,7 @@ pub fn scene<'a>(
         camera,
         environment: Environment { intensity: sky },
         camera_sees_environment: true,
+        exact_colour: true,
         sun: None,
         lights: Vec::new(),
         equiangular: false,

@@ -67,6 +67,9 @@
 //!                       # sampled (up to spp) while the standard error of its sRGB-encoded
 //!                       # luminance exceeds this (0.01 ≈ 2.5 of 255 code values)
 //! min_spp = 16          # adaptive sampling: every pixel's first samples
+//! exact_colour = true   # grey media, 4 or 8 wavelengths: each light's and flame's
+//!                       # spectrum integrated exactly (no colour noise); false: estimated
+//!                       # from the path's wavelengths
 //! light_sampling = "nee" # or "equiangular" (with regular tracking): point and sphere
 //!                        # lights also sampled along each segment, MIS-combined
 //!

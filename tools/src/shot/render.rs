@@ -54,6 +54,11 @@ pub struct RenderSection {
     /// majorant of the wavelengths the path still carries.
     #[serde(default = "default_true")]
     pub wavelength_roulette: bool,
+    /// Grey media (4 or 8 wavelengths): each light's and flame's spectrum integrated exactly
+    /// against the colour-matching functions, so no colour noise; `false` estimates it from
+    /// the path's wavelengths (the spectral estimate).
+    #[serde(default = "default_true")]
+    pub exact_colour: bool,
     /// Point and sphere lights by next-event estimation at collisions (`nee`), or also by
     /// equi-angular sampling along each segment, MIS-combined (`equiangular`; regular
     /// tracking only).
@@ -136,6 +141,7 @@ impl Default for RenderSection {
             transmittance: default_transmittance(),
             spectral: default_spectral(),
             wavelength_roulette: true,
+            exact_colour: true,
             free_flight: default_free_flight(),
             camera_rays: default_camera_rays(),
             noise_threshold: 0.0,

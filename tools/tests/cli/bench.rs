@@ -338,7 +338,8 @@ fn bench_render_and_wavelengths_measure_against_a_reference_whose_noise_they_pri
         }
     }
     // bench wavelengths: N = 1, 4, 8 on the chromatic shot; 4 wavelengths carry less colour
-    // noise than 1 (the point of hero wavelengths).
+    // noise than 1 (the point of hero wavelengths), and exact colour (grey media only)
+    // changes nothing there.
     let out = bench_shot(
         "wavelengths",
         "chromatic",
@@ -354,16 +355,21 @@ fn bench_render_and_wavelengths_measure_against_a_reference_whose_noise_they_pri
         ],
     );
     assert!(reference_noise(&out) > 0.0, "{out}");
-    let colour: Vec<f64> = out
+    // Rows: N = 1 sampled, 4 sampled, 4 exact, 8 sampled, 8 exact (RMSE, colour RMSE).
+    let rows: Vec<(f64, f64)> = out
         .lines()
         .filter_map(|l| {
             let c: Vec<&str> = l.split_whitespace().collect();
-            (c.len() == 6 && ["1", "4", "8"].contains(&c[0]))
-                .then(|| c[4].parse().expect("colour RMSE"))
+            (c.len() == 8 && ["1", "4", "8"].contains(&c[0])).then(|| {
+                let num = |k: usize| c[k].parse::<f64>().expect("a number");
+                (num(4), num(5))
+            })
         })
         .collect();
-    assert_eq!(colour.len(), 3, "{out}");
-    assert!(colour[1] < colour[0], "colour RMSE N = 1, 4: {colour:?}");
+    assert_eq!(rows.len(), 5, "{out}");
+    assert!(rows[1].1 < rows[0].1, "colour RMSE N = 1, 4: {rows:?}");
+    // Exact colour leaves a chromatic medium's estimate as it was: the same image.
+    assert_eq!((rows[1], rows[3]), (rows[2], rows[4]), "{out}");
 }
 
 #[test]

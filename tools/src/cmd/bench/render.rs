@@ -173,16 +173,17 @@ pub(super) fn wavelengths(
 ) -> Result<ExitCode, CmdError> {
     use crate::cmd::render::render_film;
     let shot = load_resized(path, sets, width)?;
-    let with = |n: u32, spp: u32, seed: u64| {
+    let with = |n: u32, exact: bool, spp: u32, seed: u64| {
         let mut s = shot.clone();
         s.render.wavelengths = n;
+        s.render.exact_colour = exact;
         s.render.spp = spp;
         s.render.seed = seed;
         s
     };
-    let reference = super::reference(path, &with(8, reference_spp, 0), reference_spp)?;
+    let reference = super::reference(path, &with(8, true, reference_spp, 0), reference_spp)?;
     println!(
-        "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (N = 8; its own RMSE {:.5}); {} threads, fastest of {repeat}",
+        "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (N = 8, exact colour; its own RMSE {:.5}); {} threads, fastest of {repeat}",
         path.display(),
         shot.camera.width,
         shot.camera.height,
@@ -190,14 +191,17 @@ pub(super) fn wavelengths(
         rayon::current_num_threads()
     );
     println!(
-        "  {:<3} {:>9} {:>10} {:>10} {:>12} {:>13}",
-        "N", "CPU s", "vs N = 1", "RMSE", "colour RMSE", "RMSE·√CPU s"
+        "  {:<3} {:<8} {:>9} {:>10} {:>10} {:>12} {:>13} {:>12}",
+        "N", "colour", "CPU s", "vs N = 1", "RMSE", "colour RMSE", "RMSE·√CPU s", "efficiency"
     );
+    // Efficiency, 1 / (MSE · CPU s), relative to N = 4 with the spectral estimate of colour
+    // (the default before exact colour).
     let mut base = None;
-    for n in [1u32, 4, 8] {
+    let mut rows = Vec::new();
+    for (n, exact) in [(1u32, false), (4, false), (4, true), (8, false), (8, true)] {
         let mut best: Option<crate::cmd::render::Rendered> = None;
         for _ in 0..repeat {
-            let r = render_film(path, &with(n, spp, 1), false)?;
+            let r = render_film(path, &with(n, exact, spp, 1), false)?;
             if best.as_ref().is_none_or(|b| r.cpu_secs < b.cpu_secs) {
                 best = Some(r);
             }
@@ -206,14 +210,25 @@ pub(super) fn wavelengths(
         let img = super::film_rgb(&r.film);
         let b = *base.get_or_insert(r.cpu_secs);
         let e = super::rmse(&img, &reference.rgb);
+        let c = super::colour_rmse(&img, &reference.rgb);
+        rows.push((n, exact, r.cpu_secs, r.cpu_secs / b, e, c));
+    }
+    let eff = |e: f64, secs: f64| 1.0 / (e * e * secs);
+    let base_eff = rows
+        .iter()
+        .find(|r| r.0 == 4 && !r.1)
+        .map_or(1.0, |r| eff(r.4, r.2));
+    for (n, exact, secs, vs, e, c) in rows {
         println!(
-            "  {:<3} {:>9.2} {:>9.3}x {:>10.5} {:>12.5} {:>13.5}",
+            "  {:<3} {:<8} {:>9.2} {:>9.3}x {:>10.5} {:>12.5} {:>13.5} {:>11.2}x",
             n,
-            r.cpu_secs,
-            r.cpu_secs / b,
+            if exact { "exact" } else { "sampled" },
+            secs,
+            vs,
             e,
-            super::colour_rmse(&img, &reference.rgb),
-            e * r.cpu_secs.sqrt()
+            c,
+            e * secs.sqrt(),
+            eff(e, secs) / base_eff
         );
     }
     Ok(ExitCode::SUCCESS)

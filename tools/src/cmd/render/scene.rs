@@ -272,6 +272,7 @@ pub fn render_film_with(
             intensity: shot.environment.intensity,
         },
         camera_sees_environment: shot.environment.visible_to_camera,
+        exact_colour: shot.render.exact_colour,
         sun,
         env_map: env_map.as_ref(),
         equiangular: shot.render.light_sampling == "equiangular",

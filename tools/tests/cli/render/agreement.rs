@@ -315,3 +315,81 @@ fn a_shot_reads_a_mantaflow_frame_at_cell_centres_by_default() {
         }
     }
 }
+
+/// Exact colour in grey media (`render.exact_colour`, the default) integrates each light's
+/// and flame's spectrum exactly instead of estimating it from the path's wavelengths: on the
+/// sun- and sky-lit smoke frame (with an RGB environment map) and on the burning fire frame
+/// (collision gathering and FNEE), each channel's block means agree with the spectral
+/// estimate's over six seeds, and the chromaticity noise between two seeds falls: to under
+/// half the spectral estimate's on the smoke, under 0.85 of it in the fire.
+#[test]
+fn exact_colour_keeps_the_mean_and_loses_the_colour_noise() {
+    let dir = tmp("exact_colour");
+    let map = dir.join("sky.exr");
+    exr::prelude::write_rgb_file(&map, 32, 16, |x, _y| {
+        (0.1 + 0.01 * x as f32, 0.2f32, 0.3f32)
+    })
+    .expect("write map");
+    let smoke = |seed: u64, exact: bool| {
+        smoke_body(&dir, &format!("seed = {seed}\nexact_colour = {exact}")).replace(
+            "[environment]\nintensity = 0.25",
+            &format!(
+                "[environment]\nintensity = 0.1\nmap = \"{}\"",
+                map.display()
+            ),
+        )
+    };
+    let fire = |seed: u64, exact: bool, estimator: &str| {
+        fire_body(&dir, seed, "delta", estimator)
+            .replace("spp = 16", &format!("spp = 16\nexact_colour = {exact}"))
+    };
+    type Body<'a> = Box<dyn Fn(u64, bool) -> String + 'a>;
+    // The largest ratio of colour noise, exact over sampled: in the fire the chromaticity
+    // also varies with which flames a path reaches, which no wavelength choice removes.
+    let scenes: [(&str, Body, f64); 3] = [
+        ("smoke", Box::new(smoke), 0.5),
+        (
+            "fire, collision",
+            Box::new(|s, e| fire(s, e, "collision")),
+            0.85,
+        ),
+        ("fire, fnee", Box::new(|s, e| fire(s, e, "fnee")), 0.85),
+    ];
+    for (what, body, most) in &scenes {
+        assert!(
+            body(1, true).contains("exact_colour = true"),
+            "{what}: the setting is in"
+        );
+        for (c, rgb) in [
+            ("R", [1.0, 0.0, 0.0]),
+            ("G", [0.0, 1.0, 0.0]),
+            ("B", [0.0, 0.0, 1.0]),
+        ] {
+            let exact = block_stats_of(&dir, rgb, |seed| body(seed, true));
+            let sampled = block_stats_of(&dir, rgb, |seed| body(seed, false));
+            assert_blocks_agree(&sampled, &exact, &format!("{what}, {c}, exact colour"));
+        }
+        // Colour noise: the mean square difference between two seeds' chroma.
+        let chroma_noise = |exact: bool| {
+            let (a, b) = (
+                render_body(&dir, &body(1, exact)),
+                render_body(&dir, &body(2, exact)),
+            );
+            // Chromaticity (r, b over the sum), free of the luminance's own noise.
+            let d = |p: &[f64; 3], q: &[f64; 3]| {
+                let (sp, sq) = (p.iter().sum::<f64>(), q.iter().sum::<f64>());
+                if sp <= 1e-3 || sq <= 1e-3 {
+                    return 0.0;
+                }
+                (p[0] / sp - q[0] / sq).powi(2) + (p[2] / sp - q[2] / sq).powi(2)
+            };
+            a.iter().zip(&b).map(|(p, q)| d(p, q)).sum::<f64>() / a.len() as f64
+        };
+        let (exact, sampled) = (chroma_noise(true), chroma_noise(false));
+        eprintln!("{what}: colour noise {exact:.3e} exact, {sampled:.3e} sampled");
+        assert!(
+            exact < most * sampled,
+            "{what}: colour noise {exact} against {sampled}"
+        );
+    }
+}

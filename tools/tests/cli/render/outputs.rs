@@ -337,9 +337,9 @@ fn a_crop_renders_the_full_frames_pixels_in_its_data_window() {
 /// `environment.visible_to_camera = false` renders the volume alone over a transparent
 /// background: with the same seed the paths are the same, only the camera rays' escapes see
 /// nothing, so the alpha is the visible render's, a pixel every camera ray crossed unscattered
-/// is exactly 0, and the volume composited over the sky, `rgb + (1 − alpha) · sky`, is the
-/// visible render within the sky's colour noise (4 standard errors over the pixels). The
-/// PNG preview carries the alpha.
+/// is 0, and the volume composited over the sky, `rgb + (1 − alpha) · sky`, is the visible
+/// render (within 4 standard errors over the pixels, and the f32 film's rounding). The PNG
+/// preview carries the alpha.
 #[test]
 fn a_transparent_background_composites_back_into_the_visible_render() {
     let dir = tmp("transparent");
@@ -375,7 +375,6 @@ fn a_transparent_background_composites_back_into_the_visible_render() {
         );
         // PNG's IHDR colour type: 2 RGB, 6 RGBA.
         assert_eq!((seen_png[25], alone_png[25]), (2, 6));
-        let sky = 0.25; // the test shot's D65 sky: linear Rec.709 (0.25, 0.25, 0.25)
         let n = alone["A"].len();
         let clear = (0..n).filter(|&i| alone["A"][i] == 0.0).collect::<Vec<_>>();
         assert!(
@@ -394,10 +393,14 @@ fn a_transparent_background_composites_back_into_the_visible_render() {
                 most < 1e-6,
                 "{rays} {c}: {most} where nothing is in front of the sky"
             );
-            assert!(
-                clear.iter().all(|&i| seen[c][i] > 0.0),
-                "{rays} {c}: no sky behind"
-            );
+            // The sky behind: the test shot's D65 sky of luminance 0.25, linear Rec.709 (0.25,
+            // 0.25, 0.25) up to the tables' white point, the same in every clear pixel as exact
+            // colour integrates its spectrum.
+            let behind: Vec<f64> = clear.iter().map(|&i| f64::from(seen[c][i])).collect();
+            let sky = behind.iter().sum::<f64>() / behind.len() as f64;
+            let spread = behind.iter().map(|v| (v - sky).abs()).fold(0.0, f64::max);
+            assert!((sky - 0.25).abs() < 1e-3, "{rays} {c}: the sky is {sky}");
+            assert!(spread < 1e-6, "{rays} {c}: the sky varies by {spread}");
             let d: Vec<f64> = (0..n)
                 .map(|i| {
                     let over = f64::from(alone[c][i]) + (1.0 - f64::from(alone["A"][i])) * sky;
@@ -407,9 +410,9 @@ fn a_transparent_background_composites_back_into_the_visible_render() {
             let mean = d.iter().sum::<f64>() / n as f64;
             let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
             let se = (var / n as f64).sqrt();
-            assert!(se > 0.0 && se < 0.01, "{rays} {c}: standard error {se}");
+            assert!(se < 0.01, "{rays} {c}: standard error {se}");
             assert!(
-                mean.abs() < 4.0 * se,
+                mean.abs() < 4.0 * se + 1e-5 * sky,
                 "{rays} {c}: composite off by {mean} (se {se})"
             );
         }
