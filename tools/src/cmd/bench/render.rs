@@ -183,7 +183,7 @@ pub(super) fn wavelengths(
     };
     let reference = super::reference(path, &with(8, true, reference_spp, 0), reference_spp)?;
     println!(
-        "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (N = 8, exact colour; its own RMSE {:.5}); {} threads, fastest of {repeat}",
+        "{}: {}x{}, {spp} spp against a {reference_spp}-spp reference (N = 8, exact colour; its own RMSE {:.5}); {} threads, fastest of {repeat} interleaved",
         path.display(),
         shot.camera.width,
         shot.camera.height,
@@ -198,15 +198,21 @@ pub(super) fn wavelengths(
     // (the default before exact colour).
     let mut base = None;
     let mut rows = Vec::new();
-    for (n, exact) in [(1u32, false), (4, false), (4, true), (8, false), (8, true)] {
-        let mut best: Option<crate::cmd::render::Rendered> = None;
-        for _ in 0..repeat {
-            let r = render_film(path, &with(n, exact, spp, 1), false)?;
-            if best.as_ref().is_none_or(|b| r.cpu_secs < b.cpu_secs) {
-                best = Some(r);
+    let configs = [(1u32, false), (4, false), (4, true), (8, false), (8, true)];
+    // The repetitions interleave the configurations, so that a slow spell of the machine
+    // does not fall on one row.
+    let mut best: Vec<Option<crate::cmd::render::Rendered>> =
+        configs.iter().map(|_| None).collect();
+    for _ in 0..repeat {
+        for ((n, exact), kept) in configs.iter().zip(&mut best) {
+            let r = render_film(path, &with(*n, *exact, spp, 1), false)?;
+            if kept.as_ref().is_none_or(|b| r.cpu_secs < b.cpu_secs) {
+                *kept = Some(r);
             }
         }
-        let r = best.ok_or("no render")?;
+    }
+    for ((n, exact), r) in configs.into_iter().zip(best) {
+        let r = r.ok_or("no render")?;
         let img = super::film_rgb(&r.film);
         let b = *base.get_or_insert(r.cpu_secs);
         let e = super::rmse(&img, &reference.rgb);
