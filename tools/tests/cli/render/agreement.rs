@@ -319,7 +319,8 @@ fn a_shot_reads_a_mantaflow_frame_at_cell_centres_by_default() {
 /// Exact colour in grey media (`render.exact_colour`, the default) integrates each light's
 /// and flame's spectrum exactly instead of estimating it from the path's wavelengths: on the
 /// sun- and sky-lit smoke frame (with an RGB environment map) and on the burning fire frame
-/// (collision gathering and FNEE), each channel's block means agree with the spectral
+/// (collision gathering and FNEE; Blender's flame model and pbrt's physical one, which reads
+/// the temperature grid), each channel's block means agree with the spectral
 /// estimate's over six seeds, and the chromaticity noise between two seeds falls: to under
 /// half the spectral estimate's on the smoke, under 0.85 of it in the fire.
 #[test]
@@ -346,7 +347,7 @@ fn exact_colour_keeps_the_mean_and_loses_the_colour_noise() {
     type Body<'a> = Box<dyn Fn(u64, bool) -> String + 'a>;
     // The largest ratio of colour noise, exact over sampled: in the fire the chromaticity
     // also varies with which flames a path reaches, which no wavelength choice removes.
-    let scenes: [(&str, Body, f64); 3] = [
+    let scenes: [(&str, Body, f64); 4] = [
         ("smoke", Box::new(smoke), 0.5),
         (
             "fire, collision",
@@ -354,6 +355,16 @@ fn exact_colour_keeps_the_mean_and_loses_the_colour_noise() {
             0.85,
         ),
         ("fire, fnee", Box::new(|s, e| fire(s, e, "fnee")), 0.85),
+        (
+            "fire, physical",
+            Box::new(|s, e| {
+                fire(s, e, "fnee").replace(
+                    "[emission]\n",
+                    "[emission]\nmodel = \"physical\"\ntemperature_scale = 1000.0\nnormalize_at = 1500.0\n",
+                )
+            }),
+            0.85,
+        ),
     ];
     for (what, body, most) in &scenes {
         assert!(
