@@ -482,9 +482,10 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                     } else {
                         open
                     };
-                    let (l, le, escaped) = trace(scene, settings, ray, time, &w, &mut rng, &mut st);
-                    st.paths += 1;
                     let k = XyzWeights::new(&w);
+                    let (l, le, escaped) =
+                        trace(scene, settings, ray, time, &w, &k, &mut rng, &mut st);
+                    st.paths += 1;
                     let (c, ce) = (k.xyz(&l), k.xyz(&le));
                     if c.iter().chain(&ce).all(|v| v.is_finite()) {
                         for a in 0..3 {

@@ -101,7 +101,13 @@ struct Tracer<'m, 's, 'a, W, const N: usize> {
 }
 
 impl<'m, 's, 'a, W: MajorantWalk, const N: usize> Tracer<'m, 's, 'a, W, N> {
-    fn new(s: &'s Scene<'a, W>, settings: &'m Settings, time: f32, w: &'m Wavelengths<N>) -> Self {
+    fn new(
+        s: &'s Scene<'a, W>,
+        settings: &'m Settings,
+        time: f32,
+        w: &'m Wavelengths<N>,
+        xyz: &XyzWeights<N>,
+    ) -> Self {
         let voxels = match s.tracking {
             Tracking::Regular => s.instances[0].voxels,
             Tracking::DeltaRatio => None,
@@ -120,7 +126,7 @@ impl<'m, 's, 'a, W: MajorantWalk, const N: usize> Tracer<'m, 's, 'a, W, N> {
             .iter()
             .all(|i| i.medium.sigma_t.is_constant() && i.medium.albedo.is_constant());
         let exact = (s.exact_colour && grey)
-            .then(|| XyzProxy::new(&XyzWeights::new(w)))
+            .then(|| XyzProxy::new(xyz))
             .flatten();
         let blackbody = match exact {
             Some(x) => BlackbodyAt::Exact(x),
@@ -188,6 +194,7 @@ impl<'m, 's, 'a, W: MajorantWalk, const N: usize> Tracer<'m, 's, 'a, W, N> {
 
 /// One path's radiance at `N` wavelengths, its emitted part, and its camera ray's
 /// transmittance estimate (the first flight's escape, weighted).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     s: &Scene<'_, W>,
     settings: &Settings,
@@ -196,10 +203,12 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     // read at it, static ones do not depend on it.
     time: f32,
     w: &Wavelengths<N>,
+    // The film's XYZ weights of the path's wavelengths (exact colour's proxy needs them).
+    xyz: &XyzWeights<N>,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> (Spectrum<N>, Spectrum<N>, f32) {
-    let tr = Tracer::new(s, settings, time, w);
+    let tr = Tracer::new(s, settings, time, w, xyz);
     let mut path = PathState {
         beta: [1.0; N],
         ratio: [1.0; N],
