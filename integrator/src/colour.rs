@@ -110,7 +110,9 @@ pub fn planck_xyz(kelvin: f32) -> [f32; 3] {
     [y * lerp(1), y, y * lerp(2)]
 }
 
-/// Planck's law in f64 with [`PlanckAt`]'s units (W·sr⁻¹·m⁻²·nm⁻¹, λ in nm), for the table.
+/// Planck's law in f64 with [`PlanckAt`]'s units (W·sr⁻¹·m⁻²·nm⁻¹, λ in nm), for the table:
+/// [`crate::spectrum::planck`] is f32, whose `exp` overflows below ~540 nm at 300 K and whose
+/// rounding at large `c2/(λT)` would put 4·10⁻⁵ of error into the table's cool end (measured).
 fn planck_f64(nm: f64, kelvin: f64) -> f64 {
     const C1: f64 = 1.191_042_972e20;
     const C2: f64 = 1.438_776_877e7;

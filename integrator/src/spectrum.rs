@@ -244,16 +244,13 @@ pub struct Blackbody {
 impl Blackbody {
     /// The blackbody at `kelvin` whose luminance (Y) is `y`.
     pub fn new(kelvin: f32, y: f32) -> Blackbody {
-        let t = tables();
-        let lum: f32 = (0..=470)
-            .map(|i| planck(360.0 + i as f32, kelvin) * t.cmf[i][1])
-            .sum();
-        let scale = y * t.y_integral / lum.max(f32::MIN_POSITIVE);
-        let xyz = xyz_of(|nm| f64::from(scale * planck(nm, kelvin)));
+        // Planck's XYZ at `kelvin`, scaled so that Y = y.
+        let raw = xyz_of(|nm| f64::from(planck(nm, kelvin)));
+        let scale = f64::from(y) / raw[1].max(f64::from(f32::MIN_POSITIVE));
         Blackbody {
             kelvin,
-            scale,
-            xyz: xyz.map(|v| v as f32),
+            scale: scale as f32,
+            xyz: raw.map(|v| (v * scale) as f32),
         }
     }
 
