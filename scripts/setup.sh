@@ -5,6 +5,8 @@
 #   libopenvdb-dev    OpenVDB 10 headers and library (vdb-sys links it)
 #   libboost-dev      Boost headers, which OpenVDB's headers include (the -dev package
 #                     does not depend on it)
+#   libopenimageio-dev OpenImageIO 2.4 headers and library (oiio-sys links it: environment
+#                     maps in .hdr, TIFF, PNG, …; the tests' second reader of plume's EXRs)
 #   libclang-dev      a loadable libclang for bindgen
 #   g++               the C++17 compiler the cc crate drives
 #   libopenvdb-tools  vdb_print, the independent oracle of the tests
@@ -13,7 +15,7 @@
 #   valgrind          one C host run under memcheck in the tests
 set -euo pipefail
 
-packages=(libopenvdb-dev libboost-dev libclang-dev g++ libopenvdb-tools openexr pkg-config valgrind)
+packages=(libopenvdb-dev libboost-dev libopenimageio-dev libclang-dev g++ libopenvdb-tools openexr pkg-config valgrind)
 
 missing=()
 for p in "${packages[@]}"; do

@@ -1,4 +1,5 @@
-//! A lat-long environment map (an RGB OpenEXR image) with importance sampling.
+//! A lat-long environment map (linear Rec.709 RGB: an OpenEXR image, or any image the
+//! `plume` CLI reads through OpenImageIO) with importance sampling.
 //!
 //! Direction ↔ image: `θ = acos(z)` (z up) runs down the rows, `φ = atan2(y, x)` across the
 //! columns, `u = φ / 2π`, `v = θ / π`. Pixels are drawn with probability proportional to
@@ -57,8 +58,30 @@ impl EnvMap {
         negatives: Negatives,
     ) -> Result<(EnvMap, usize, f32), EnvMapError> {
         let name = path.display().to_string();
-        let (w, h, mut rgb) =
+        let (w, h, rgb) =
             crate::film::read_rgb(path).map_err(|e| EnvMapError::Read(name.clone(), e))?;
+        EnvMap::checked(&name, w, h, rgb, scale, negatives)
+    }
+
+    /// A map from linear Rec.709 pixels read from the file `name` (rows from the top),
+    /// scaled by `scale`, after the checks [`EnvMap::load`] makes: NaN and Inf are refused,
+    /// negative components refused or clamped as `negatives` says. With the number of
+    /// components clamped and the lowest of them (0 when none).
+    pub fn checked(
+        name: &str,
+        width: usize,
+        height: usize,
+        mut rgb: Vec<[f32; 3]>,
+        scale: f32,
+        negatives: Negatives,
+    ) -> Result<(EnvMap, usize, f32), EnvMapError> {
+        let name = name.to_string();
+        if width == 0 || height == 0 || rgb.len() != width * height {
+            return Err(EnvMapError::Read(
+                name,
+                format!("{width}×{height} pixels with {} values", rgb.len()),
+            ));
+        }
         let values = || rgb.iter().flatten();
         let non_finite = values().filter(|v| !v.is_finite()).count();
         if non_finite > 0 {
@@ -70,7 +93,11 @@ impl EnvMap {
             return Err(EnvMapError::Negative(name, negative, lowest));
         }
         rgb.iter_mut().flatten().for_each(|v| *v = v.max(0.0));
-        Ok((EnvMap::from_rgb(w, h, &rgb, scale), negative, lowest))
+        Ok((
+            EnvMap::from_rgb(width, height, &rgb, scale),
+            negative,
+            lowest,
+        ))
     }
 
     /// A map from linear Rec.709 pixels, rows from the top (θ = 0).

@@ -385,6 +385,15 @@ pub fn srgb_transfer(x: f32) -> f32 {
     }
 }
 
+/// The inverse of [`srgb_transfer`]: the linear value of an sRGB-encoded one in [0, 1].
+pub fn srgb_to_linear(v: f32) -> f32 {
+    if v <= 0.040_45 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -46,6 +46,62 @@ pub fn write_foreign_vdb(path: &Path) {
     w.write().expect("write");
 }
 
+/// Writes a Radiance RGBE (`.hdr`) image of `rgb(x, y)` at `path`, rows from the top, in
+/// flat scanlines (no run-length encoding; Ward's format allows both), and returns the
+/// values it stores: each pixel's three 8-bit mantissas under the exponent of its largest
+/// component, `m · 2^(e − 136)`. An image writer independent of every reader under test.
+pub fn write_radiance_hdr(
+    path: &Path,
+    width: usize,
+    height: usize,
+    rgb: impl Fn(usize, usize) -> [f32; 3],
+) -> Vec<[f32; 3]> {
+    let mut bytes =
+        format!("#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y {height} +X {width}\n").into_bytes();
+    let mut stored = Vec::with_capacity(width * height);
+    for y in 0..height {
+        for x in 0..width {
+            let c = rgb(x, y);
+            let top = c[0].max(c[1]).max(c[2]);
+            if top < 1e-32 {
+                bytes.extend_from_slice(&[0, 0, 0, 0]);
+                stored.push([0.0; 3]);
+                continue;
+            }
+            // top = f · 2^e with f in [0.5, 1): mantissas c · 256 / 2^e.
+            let e = top.log2().floor() as i32 + 1;
+            let unit = 2f32.powi(e - 8);
+            let m = c.map(|v| (v / unit).floor().clamp(0.0, 255.0) as u8);
+            bytes.extend_from_slice(&[m[0], m[1], m[2], (e + 128) as u8]);
+            stored.push(m.map(|v| f32::from(v) * unit));
+        }
+    }
+    std::fs::write(path, bytes).expect("write the .hdr");
+    stored
+}
+
+/// Writes an 8-bit RGB PNG of the codes `rgb(x, y)` at `path`, rows from the top, with the
+/// `png` crate (no colour chunk, so readers take it as sRGB).
+pub fn write_png_rgb8(
+    path: &Path,
+    width: usize,
+    height: usize,
+    rgb: impl Fn(usize, usize) -> [u8; 3],
+) {
+    let file = std::fs::File::create(path).expect("create the PNG");
+    let mut e = png::Encoder::new(std::io::BufWriter::new(file), width as u32, height as u32);
+    e.set_color(png::ColorType::Rgb);
+    e.set_depth(png::BitDepth::Eight);
+    let rgb = &rgb;
+    let data: Vec<u8> = (0..height)
+        .flat_map(|y| (0..width).flat_map(move |x| rgb(x, y)))
+        .collect();
+    e.write_header()
+        .expect("PNG header")
+        .write_image_data(&data)
+        .expect("PNG pixels");
+}
+
 /// A scratch folder for one test, `plume-{name}-{pid}` under the system's temporary folder:
 /// emptied when made, removed when the test passes, and kept when it fails (its path on
 /// stderr) so that what the test wrote can be read. It derefs to its path.

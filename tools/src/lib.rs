@@ -2,6 +2,7 @@
 //! simulation caches into volumes) for the CLI, and later the C ABI.
 
 pub mod frame;
+pub mod image;
 pub mod inputs;
 pub mod interrupt;
 pub mod overrides;

@@ -10,7 +10,9 @@ use serde::{Deserialize, Serialize};
 pub struct EnvironmentSection {
     #[serde(default = "default_env")]
     pub intensity: f32,
-    /// A lat-long RGB OpenEXR map added to the constant sky (relative to the shot file).
+    /// A lat-long RGB map added to the constant sky (relative to the shot file): OpenEXR
+    /// (read by the `exr` crate), or any format OpenImageIO reads (`plume_cli::image`:
+    /// Radiance `.hdr`, float TIFF; 8- and 16-bit images that say they are sRGB or linear).
     pub map: Option<PathBuf>,
     /// Scale of the map's values.
     #[serde(default = "default_map_intensity")]

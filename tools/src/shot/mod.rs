@@ -75,7 +75,8 @@
 //!
 //! [environment]
 //! intensity = 0.3     # luminance of a constant D65 sky
-//! # map = "sky.exr"   # optional lat-long RGB EXR added to it (z up), importance-sampled
+//! # map = "sky.exr"   # optional lat-long RGB map added to it (z up), importance-sampled:
+//! #                   # OpenEXR, or any image OpenImageIO reads (.hdr, float TIFF, PNG, …)
 //! # map_intensity = 1.0
 //! # map_clamp_negative = false  # true: clamp out-of-gamut (negative) components to 0
 //! # visible_to_camera = true  # false: a transparent background (the volume alone,

@@ -91,6 +91,118 @@ fn an_environment_map_lights_the_shot_and_shows_behind_it() {
     assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("nowhere.exr"));
 }
 
+/// An environment map in a format plume does not write, read through OpenImageIO, lights
+/// the shot as the same pixels in an EXR do: a Radiance `.hdr` (from an independent writer)
+/// renders the same image, bit for bit, as the EXR of the values it stores; an 8-bit sRGB
+/// PNG, decoded to linear and scaled by `map_intensity`, renders as its linear EXR twin and
+/// is warned about; a truncated `.hdr` is refused by name and writes nothing.
+#[test]
+fn a_map_in_another_format_lights_the_shot_as_its_pixels_in_an_exr_do() {
+    let dir = tmp("envmap_formats");
+    let (map, s, body) = map_shot(&dir, [0.0; 3]);
+    let (w, h) = (32, 16);
+    // Rows unlike columns and values above 1, so that a flip or a clamp shows.
+    let sky = |x: usize, y: usize| {
+        [
+            0.2 + 0.02 * x as f32,
+            1.6 - 0.08 * y as f32,
+            0.3 + 0.01 * (x + y) as f32,
+        ]
+    };
+    let write_exr = |path: &std::path::Path, px: &[[f32; 3]]| {
+        exr::prelude::write_rgb_file(path, w, h, |x, y| {
+            let p = px[y * w + x];
+            (p[0], p[1], p[2])
+        })
+        .expect("write map");
+    };
+    let render_with = |file: &std::path::Path, intensity: f32| {
+        let b = body.replace(&map.display().to_string(), &file.display().to_string());
+        let b = b.replace(
+            "intensity = 0.0\nmap",
+            &format!("intensity = 0.0\nmap_intensity = {intensity}\nmap"),
+        );
+        std::fs::write(&s, &b).expect("write");
+        let r = plume(&["render", s.to_str().expect("utf-8")]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let rgb = exr_channels(&dir.join("out.exr"));
+        (
+            ["R", "G", "B"].map(|c| rgb[c].clone()),
+            String::from_utf8_lossy(&r.stderr).into_owned(),
+        )
+    };
+
+    let hdr = dir.join("sky.hdr");
+    let stored = plume_tests::write_radiance_hdr(&hdr, w, h, sky);
+    let twin = dir.join("hdr_twin.exr");
+    write_exr(&twin, &stored);
+    let (from_hdr, said) = render_with(&hdr, 1.0);
+    assert!(said.is_empty(), "a float map warned: {said}");
+    assert_eq!(
+        from_hdr,
+        render_with(&twin, 1.0).0,
+        ".hdr and EXR renders differ"
+    );
+    // The sky seen behind the plume is the map a little above the horizon (θ ≈ 78°, row
+    // 6.9 of 16, looking along +y: column 8): G ≈ 1.05 and R ≈ 0.36; flipped, G would be
+    // 0.87.
+    let top = sky_mean(
+        &(0..48 * 48)
+            .map(|i| [0, 1, 2].map(|c| f64::from(from_hdr[c][i])))
+            .collect::<Vec<_>>(),
+    );
+    assert!(
+        (top[1] - 1.05).abs() < 0.08 && (top[0] - 0.36).abs() < 0.05,
+        "sky {top:?}"
+    );
+
+    // The PNG holds the sky at half brightness in sRGB codes; map_intensity 2 restores it.
+    let code =
+        |v: f32| (integrator::film::srgb_transfer(v / 2.0).clamp(0.0, 1.0) * 255.0).round() as u8;
+    let png_path = dir.join("sky.png");
+    plume_tests::write_png_rgb8(&png_path, w, h, |x, y| sky(x, y).map(code));
+    let linear: Vec<[f32; 3]> = (0..w * h)
+        .map(|i| {
+            sky(i % w, i / w).map(|v| integrator::film::srgb_to_linear(f32::from(code(v)) / 255.0))
+        })
+        .collect();
+    let png_twin = dir.join("png_twin.exr");
+    write_exr(&png_twin, &linear);
+    let (from_png, said) = render_with(&png_path, 2.0);
+    assert!(
+        said.contains("sky.png") && said.contains("8 bits a channel"),
+        "{said}"
+    );
+    let (from_twin, _) = render_with(&png_twin, 2.0);
+    for c in 0..3 {
+        let (a, b) = (&from_png[c], &from_twin[c]);
+        let mean = |v: &[f32]| v.iter().map(|x| f64::from(*x)).sum::<f64>() / v.len() as f64;
+        assert!(
+            (mean(a) - mean(b)).abs() <= 1e-3 * mean(b),
+            "channel {c}: PNG {} against its EXR twin {}",
+            mean(a),
+            mean(b)
+        );
+    }
+
+    let cut = dir.join("cut.hdr");
+    let bytes = std::fs::read(&hdr).expect("read");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).expect("write");
+    std::fs::remove_file(dir.join("out.exr")).expect("remove");
+    let b = body.replace(&map.display().to_string(), &cut.display().to_string());
+    std::fs::write(&s, &b).expect("write");
+    let r = plume(&["render", s.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("cut.hdr") && err.contains("truncated"),
+        "{err}"
+    );
+    assert!(
+        !dir.join("out.exr").exists(),
+        "a refused map wrote an image"
+    );
+}
+
 /// A map with colours outside Rec.709's gamut (negative components, as an ACEScg plate
 /// converted to Rec.709 has) is refused, naming the map and the key that clamps it; with
 /// `environment.map_clamp_negative` it lights the shot as the clamped map would. A NaN is
@@ -327,6 +439,22 @@ fn half_float_output_is_what_openexr_reads() {
         }
     }
     assert_eq!(half["samples"], full["samples"]);
+    // OpenImageIO, on the OpenEXR library, reads every channel of both files as the exr
+    // crate does, value for value: names, row order and half floats alike.
+    for (name, ours) in [("half.exr", &half), ("full.exr", &full)] {
+        let theirs = oiio_sys::read(&dir.join(name)).expect("OpenImageIO reads plume's EXR");
+        assert_eq!((theirs.width, theirs.height), (48, 48), "{name}");
+        let mut names = theirs.channels.clone();
+        names.sort();
+        let mut want: Vec<&String> = ours.keys().collect();
+        want.sort();
+        assert_eq!(names.iter().collect::<Vec<_>>(), want, "{name}: channels");
+        let n = theirs.channels.len();
+        for (k, c) in theirs.channels.iter().enumerate() {
+            let read: Vec<f32> = theirs.pixels.iter().skip(k).step_by(n).copied().collect();
+            assert!(read == ours[c], "{name}: channel {c} differs");
+        }
+    }
 }
 
 /// The EXR says how it was rendered: its `plume/shot` attribute holds the settings after

@@ -1,0 +1,228 @@
+//! # oiio-sys
+//!
+//! OpenImageIO 2.4 (Debian's `libopenimageio-dev`) through a small C++17 shim
+//! (`shim/plume_oiio.cpp`, built by `cc`; bindings generated from `shim/plume_oiio.h` by
+//! `bindgen`), with one safe call: [`read`] opens an image in any format OpenImageIO has a
+//! reader for (Radiance HDR, TIFF, PNG, JPEG, OpenEXR, …) and returns its first subimage
+//! as float pixels, with its channel names and the colour space OpenImageIO gives it.
+//!
+//! plume reads and writes its own EXRs with the `exr` crate; OpenImageIO reads the other
+//! formats a pipeline hands it (environment maps from HDRI libraries come as `.hdr`), and
+//! its OpenEXR reader, on the OpenEXR C++ library, is the tests' independent reader of the
+//! EXRs plume writes.
+//!
+//! Every failure is an [`ImageError`] naming the file and the cause; no C++ exception
+//! crosses the shim.
+
+mod ffi;
+
+use std::ffi::{c_char, CStr, CString};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// What went wrong, one variant per shim status.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The path does not exist, is a directory, or cannot be read.
+    NotFound,
+    /// The file has zero bytes.
+    Empty,
+    /// No OpenImageIO reader recognises the file.
+    NotImage,
+    /// A reader recognised the file and failed on it: truncated or damaged.
+    Corrupt,
+    /// A deep or volume image, or one without pixels.
+    Unsupported,
+    /// A bad argument (a path with a NUL byte, ...).
+    InvalidArgument,
+    /// Anything else (out of memory, an unexpected C++ exception).
+    Internal,
+}
+
+impl ErrorKind {
+    fn from_status(status: ffi::PoStatus) -> ErrorKind {
+        match status {
+            ffi::PoStatus::PO_ERR_NOT_FOUND => ErrorKind::NotFound,
+            ffi::PoStatus::PO_ERR_EMPTY => ErrorKind::Empty,
+            ffi::PoStatus::PO_ERR_NOT_IMAGE => ErrorKind::NotImage,
+            ffi::PoStatus::PO_ERR_CORRUPT => ErrorKind::Corrupt,
+            ffi::PoStatus::PO_ERR_UNSUPPORTED => ErrorKind::Unsupported,
+            ffi::PoStatus::PO_ERR_INVALID_ARGUMENT => ErrorKind::InvalidArgument,
+            _ => ErrorKind::Internal,
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            ErrorKind::NotFound => "cannot read",
+            ErrorKind::Empty => "empty file",
+            ErrorKind::NotImage => "not an image",
+            ErrorKind::Corrupt => "corrupt or truncated",
+            ErrorKind::Unsupported => "unsupported image",
+            ErrorKind::InvalidArgument => "invalid argument",
+            ErrorKind::Internal => "internal error",
+        }
+    }
+}
+
+/// A failed read: the file, what kind of failure, and OpenImageIO's or the shim's words.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ImageError {
+    pub kind: ErrorKind,
+    pub path: PathBuf,
+    pub message: String,
+}
+
+impl ImageError {
+    /// What kind of failure, in words ("corrupt or truncated", "not an image", …).
+    pub fn kind_label(&self) -> &'static str {
+        self.kind.label()
+    }
+}
+
+impl fmt::Display for ImageError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}: {}: {}",
+            self.path.display(),
+            self.kind.label(),
+            self.message
+        )
+    }
+}
+
+impl std::error::Error for ImageError {}
+
+/// An image's first subimage at full resolution, every channel as f32.
+#[derive(Debug, Clone)]
+pub struct Image {
+    pub width: usize,
+    pub height: usize,
+    /// Channel names as the file gives them ("R", "G", "B", "A", "Y", …).
+    pub channels: Vec<String>,
+    /// `width × height × channels` values, interleaved, rows from the top.
+    pub pixels: Vec<f32>,
+    /// OpenImageIO's reader ("hdr", "png", "openexr", "tiff", …).
+    pub format: String,
+    /// The colour space OpenImageIO assigns (`oiio:ColorSpace`: "sRGB", "linear", …; "" if
+    /// it gives none).
+    pub colorspace: String,
+    /// The file stores floating-point values (half, float or double).
+    pub is_float: bool,
+    /// Bits per channel as stored.
+    pub bits: u32,
+}
+
+impl Image {
+    /// The index of the channel named `name`, if there is one.
+    pub fn channel(&self, name: &str) -> Option<usize> {
+        self.channels.iter().position(|c| c == name)
+    }
+}
+
+/// The OpenImageIO version the shim links, e.g. `"2.4.7"`.
+pub fn openimageio_version() -> String {
+    // SAFETY: returns a pointer to a static NUL-terminated string.
+    unsafe { cstr(ffi::po_openimageio_version()) }
+}
+
+/// Reads `path` with whichever OpenImageIO reader recognises it.
+pub fn read(path: &Path) -> Result<Image, ImageError> {
+    let error = |kind, message: String| ImageError {
+        kind,
+        path: path.to_path_buf(),
+        message,
+    };
+    let c_path = {
+        use std::os::unix::ffi::OsStrExt;
+        CString::new(path.as_os_str().as_bytes()).map_err(|_| {
+            error(
+                ErrorKind::InvalidArgument,
+                "path contains a NUL byte".into(),
+            )
+        })?
+    };
+    let failed = |status: ffi::PoStatus| {
+        // SAFETY: po_last_error returns the calling thread's message, NUL-terminated.
+        error(ErrorKind::from_status(status), unsafe {
+            cstr(ffi::po_last_error())
+        })
+    };
+    let mut handle: *mut ffi::PoImage = std::ptr::null_mut();
+    let mut info = ffi::PoImageInfo::default();
+    // SAFETY: c_path is NUL-terminated; handle and info are valid for writes.
+    let status = unsafe { ffi::po_image_open(c_path.as_ptr(), &mut handle, &mut info) };
+    if status != ffi::PoStatus::PO_OK {
+        return Err(failed(status));
+    }
+    let open = Handle(handle);
+    let (width, height, count) = (
+        info.width as usize,
+        info.height as usize,
+        info.channels as usize,
+    );
+    // SAFETY: the handle is open; the strings live as long as it does and are copied here.
+    let (format, colorspace, channels) = unsafe {
+        (
+            cstr(ffi::po_image_format(open.0)),
+            cstr(ffi::po_image_colorspace(open.0)),
+            (0..info.channels)
+                .map(|c| cstr(ffi::po_image_channel_name(open.0, c)))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let values = width
+        .checked_mul(height)
+        .and_then(|n| n.checked_mul(count))
+        .ok_or_else(|| {
+            error(
+                ErrorKind::Unsupported,
+                format!("{width}×{height}×{count} values overflow"),
+            )
+        })?;
+    let mut pixels = Vec::new();
+    pixels.try_reserve_exact(values).map_err(|_| {
+        error(
+            ErrorKind::Internal,
+            format!("out of memory for {values} floats"),
+        )
+    })?;
+    pixels.resize(values, 0.0f32);
+    // SAFETY: pixels holds exactly `values` floats, the count the shim checks against.
+    let status = unsafe { ffi::po_image_read(open.0, pixels.as_mut_ptr(), values) };
+    if status != ffi::PoStatus::PO_OK {
+        return Err(failed(status));
+    }
+    Ok(Image {
+        width,
+        height,
+        channels,
+        pixels,
+        format,
+        colorspace,
+        is_float: info.is_float != 0,
+        bits: info.bits.max(0) as u32,
+    })
+}
+
+/// Closes the shim's handle however [`read`] returns.
+struct Handle(*mut ffi::PoImage);
+
+impl Drop for Handle {
+    fn drop(&mut self) {
+        // SAFETY: the pointer came from po_image_open and is closed exactly once.
+        unsafe { ffi::po_image_close(self.0) }
+    }
+}
+
+/// Copies a shim string; NULL gives "".
+///
+/// # Safety
+/// `p` must be NULL or point to a NUL-terminated string valid for the call.
+unsafe fn cstr(p: *const c_char) -> String {
+    if p.is_null() {
+        return String::new();
+    }
+    CStr::from_ptr(p).to_string_lossy().into_owned()
+}
