@@ -2,8 +2,8 @@
 //! transmittance estimators, instances, emission estimators, chromatic modes, voxel centres.
 
 use super::{
-    assert_blocks_agree, block_stats, block_stats_of, fire_body, plume, render_body, shot,
-    smoke_body, smoke_shot, tmp,
+    assert_blocks_agree, block_stats, block_stats_from, fire_body, plume, render_body,
+    seed_renders, shot, smoke_body, smoke_shot, tmp,
 };
 use plume_tests::data;
 
@@ -210,23 +210,25 @@ fn a_fire_in_chromatic_soot_renders_like_single_wavelength_paths() {
             )
     };
     // The red and the blue apart: the luminance alone hides a wavelength mix-up, whose
-    // errors of opposite sign at the two ends of the spectrum nearly cancel in it.
-    for (channel, rgb) in [("R", [1.0, 0.0, 0.0]), ("B", [0.0, 0.0, 1.0])] {
-        let one = block_stats_of(&dir, rgb, |seed| body(seed, "regular", "line", 1, "hero"));
-        assert!(one[5].0 > 0.01, "the fire should glow: {:?}", one[5]);
-        for (tracking, estimator, spectral) in [
-            ("regular", "line_nee", "hero"),
-            ("regular", "line_fnee", "hero"),
-            ("delta", "collision", "history"),
-            ("delta", "collision", "hero"),
-            ("forced", "fnee", "history"),
-            ("forced", "fnee", "hero"),
-            ("forced", "fnee", "hero+event"),
-        ] {
-            let r = block_stats_of(&dir, rgb, |seed| {
-                body(seed, tracking, estimator, 4, spectral)
-            });
-            assert_blocks_agree(&one, &r, &format!("{estimator}, {spectral}, {channel}"));
+    // errors of opposite sign at the two ends of the spectrum nearly cancel in it. Each
+    // configuration renders its six seeds once, weighed for both channels.
+    let channels = [("R", [1.0, 0.0, 0.0]), ("B", [0.0, 0.0, 1.0])];
+    let one = seed_renders(&dir, |seed| body(seed, "regular", "line", 1, "hero"));
+    let one = channels.map(|(_, rgb)| block_stats_from(&one, rgb));
+    assert!(one[0][5].0 > 0.01, "the fire should glow: {:?}", one[0][5]);
+    for (tracking, estimator, spectral) in [
+        ("regular", "line_nee", "hero"),
+        ("regular", "line_fnee", "hero"),
+        ("delta", "collision", "history"),
+        ("delta", "collision", "hero"),
+        ("forced", "fnee", "history"),
+        ("forced", "fnee", "hero"),
+        ("forced", "fnee", "hero+event"),
+    ] {
+        let runs = seed_renders(&dir, |seed| body(seed, tracking, estimator, 4, spectral));
+        for ((channel, rgb), one) in channels.iter().zip(&one) {
+            let r = block_stats_from(&runs, *rgb);
+            assert_blocks_agree(one, &r, &format!("{estimator}, {spectral}, {channel}"));
         }
     }
     // The summary line names how the wavelengths share the flights.
@@ -371,21 +373,24 @@ fn exact_colour_keeps_the_mean_and_loses_the_colour_noise() {
             body(1, true).contains("exact_colour = true"),
             "{what}: the setting is in"
         );
+        // Six seeds each way, rendered once: weighed for every channel, and seeds 1 and 2
+        // for the colour noise.
+        let exact = seed_renders(&dir, |seed| body(seed, true));
+        let sampled = seed_renders(&dir, |seed| body(seed, false));
         for (c, rgb) in [
             ("R", [1.0, 0.0, 0.0]),
             ("G", [0.0, 1.0, 0.0]),
             ("B", [0.0, 0.0, 1.0]),
         ] {
-            let exact = block_stats_of(&dir, rgb, |seed| body(seed, true));
-            let sampled = block_stats_of(&dir, rgb, |seed| body(seed, false));
-            assert_blocks_agree(&sampled, &exact, &format!("{what}, {c}, exact colour"));
+            assert_blocks_agree(
+                &block_stats_from(&sampled, rgb),
+                &block_stats_from(&exact, rgb),
+                &format!("{what}, {c}, exact colour"),
+            );
         }
         // Colour noise: the mean square difference between two seeds' chroma.
-        let chroma_noise = |exact: bool| {
-            let (a, b) = (
-                render_body(&dir, &body(1, exact)),
-                render_body(&dir, &body(2, exact)),
-            );
+        let chroma_noise = |runs: &[Vec<[f64; 3]>]| {
+            let (a, b) = (&runs[0], &runs[1]);
             // Chromaticity (r, b over the sum), free of the luminance's own noise.
             let d = |p: &[f64; 3], q: &[f64; 3]| {
                 let (sp, sq) = (p.iter().sum::<f64>(), q.iter().sum::<f64>());
@@ -394,9 +399,9 @@ fn exact_colour_keeps_the_mean_and_loses_the_colour_noise() {
                 }
                 (p[0] / sp - q[0] / sq).powi(2) + (p[2] / sp - q[2] / sq).powi(2)
             };
-            a.iter().zip(&b).map(|(p, q)| d(p, q)).sum::<f64>() / a.len() as f64
+            a.iter().zip(b).map(|(p, q)| d(p, q)).sum::<f64>() / a.len() as f64
         };
-        let (exact, sampled) = (chroma_noise(true), chroma_noise(false));
+        let (exact, sampled) = (chroma_noise(&exact), chroma_noise(&sampled));
         eprintln!("{what}: colour noise {exact:.3e} exact, {sampled:.3e} sampled");
         assert!(
             exact < most * sampled,

@@ -66,15 +66,21 @@ pub(super) fn render_body(dir: &std::path::Path, body: &str) -> Vec<[f64; 3]> {
 /// Means over 4 × 4 blocks of 12 × 12 pixels of the 48 × 48 smoke shot, over six seeds:
 /// each block's mean and the variance of that mean. `body(seed)` is the shot file.
 pub(super) fn block_stats(dir: &std::path::Path, body: impl Fn(u64) -> String) -> Vec<(f64, f64)> {
-    block_stats_of(dir, [1.0 / 3.0; 3], body)
+    block_stats_from(&seed_renders(dir, body), [1.0 / 3.0; 3])
 }
 
-/// [`block_stats`] of the pixels' RGB weighted by `rgb` (the mean by default).
-pub(super) fn block_stats_of(
+/// The shot `body(seed)` rendered at seeds 1 to 6: each run's pixels, for
+/// [`block_stats_from`] to weigh as often as a test needs without rendering again.
+pub(super) fn seed_renders(
     dir: &std::path::Path,
-    rgb: [f64; 3],
     body: impl Fn(u64) -> String,
-) -> Vec<(f64, f64)> {
+) -> Vec<Vec<[f64; 3]>> {
+    (1..=6).map(|seed| render_body(dir, &body(seed))).collect()
+}
+
+/// [`block_stats`] of runs already rendered ([`seed_renders`]), of their RGB weighted by
+/// `rgb`.
+pub(super) fn block_stats_from(runs: &[Vec<[f64; 3]>], rgb: [f64; 3]) -> Vec<(f64, f64)> {
     let block_means = |px: &[[f64; 3]]| -> Vec<f64> {
         let mut out = vec![0.0; 16];
         for (i, p) in px.iter().enumerate() {
@@ -83,14 +89,13 @@ pub(super) fn block_stats_of(
         }
         out
     };
-    let runs: Vec<Vec<f64>> = (1..=6)
-        .map(|seed| block_means(&render_body(dir, &body(seed))))
-        .collect();
+    let runs: Vec<Vec<f64>> = runs.iter().map(|px| block_means(px)).collect();
+    let n = runs.len() as f64;
     (0..16)
         .map(|k| {
             let xs: Vec<f64> = runs.iter().map(|r| r[k]).collect();
-            let m = xs.iter().sum::<f64>() / 6.0;
-            let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 5.0 / 6.0;
+            let m = xs.iter().sum::<f64>() / n;
+            let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n;
             (m, v)
         })
         .collect()
