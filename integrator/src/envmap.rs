@@ -26,6 +26,9 @@ pub struct EnvMap {
     col_cdf: Vec<f64>,
     /// Per pixel, its probability.
     prob: Vec<f64>,
+    /// The map's turn about +z, as (cos, sin): what the unturned map shows at azimuth φ
+    /// is seen at φ + the angle ([`EnvMap::rotated`]).
+    turn: (f64, f64),
 }
 
 /// Why a map could not be used.
@@ -140,10 +143,34 @@ impl EnvMap {
             row_cdf,
             col_cdf,
             prob,
+            turn: (1.0, 0.0),
         }
     }
 
+    /// The map turned about the up axis (+z) by `degrees`, counterclockwise seen from
+    /// above: what it showed at azimuth φ = atan2(y, x) it shows at φ + `degrees`. A turn
+    /// keeps solid angles, so the sampling densities move with the directions unchanged.
+    pub fn rotated(mut self, degrees: f64) -> EnvMap {
+        let r = degrees.to_radians();
+        self.turn = (r.cos(), r.sin());
+        self
+    }
+
+    /// A world direction in the map's own frame (turned back).
+    fn to_map(&self, d: DVec3) -> DVec3 {
+        let (c, s) = self.turn;
+        DVec3::new(c * d.x + s * d.y, -s * d.x + c * d.y, d.z)
+    }
+
+    /// A direction of the map's own frame in the world (turned).
+    fn to_world(&self, d: DVec3) -> DVec3 {
+        let (c, s) = self.turn;
+        DVec3::new(c * d.x - s * d.y, s * d.x + c * d.y, d.z)
+    }
+
+    /// The texel that world direction `d` sees, and sin θ there.
     fn pixel_of(&self, d: DVec3) -> (usize, usize, f64) {
+        let d = self.to_map(d);
         let theta = d.z.clamp(-1.0, 1.0).acos();
         let phi = d.y.atan2(d.x).rem_euclid(std::f64::consts::TAU);
         let x = ((phi / std::f64::consts::TAU) * self.width as f64) as usize;
@@ -193,11 +220,11 @@ impl EnvMap {
         let uu = (x as f64 + f64::from(u[2])) / self.width as f64;
         let vv = (y as f64 + f64::from(u[3])) / self.height as f64;
         let (theta, phi) = (vv * std::f64::consts::PI, uu * std::f64::consts::TAU);
-        let d = DVec3::new(
+        let d = self.to_world(DVec3::new(
             theta.sin() * phi.cos(),
             theta.sin() * phi.sin(),
             theta.cos(),
-        );
+        ));
         let sin = theta.sin();
         let pdf = if sin > 0.0 {
             self.prob[y * self.width + x] * (self.width * self.height) as f64
@@ -240,30 +267,59 @@ mod tests {
                 exact += lum(rgb[y * w + x]) * d_omega;
             }
         }
-        let mut rng = Pcg32::new(2, 2);
-        let n = 200_000;
-        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
-        for _ in 0..n {
-            let (d, pdf) = m.sample([
-                rng.next_f32(),
-                rng.next_f32(),
-                rng.next_f32(),
-                rng.next_f32(),
-            ]);
+        // Turned or not: a turn moves the samples with the map and keeps their densities.
+        for turn in [0.0, 90.0, -33.3] {
+            let m = m.clone().rotated(turn);
+            let mut rng = Pcg32::new(2, 2);
+            let n = 200_000;
+            let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+            for _ in 0..n {
+                let (d, pdf) = m.sample([
+                    rng.next_f32(),
+                    rng.next_f32(),
+                    rng.next_f32(),
+                    rng.next_f32(),
+                ]);
+                assert!(
+                    (m.pdf(d) - pdf).abs() <= 1e-6 * pdf.max(1.0),
+                    "turn {turn}: pdf of a sample disagrees"
+                );
+                let (x, y, _) = m.pixel_of(d);
+                let v = lum(rgb[y * w + x]) / pdf;
+                sum += v;
+                sum2 += v * v;
+            }
+            let mean = sum / n as f64;
+            let se = ((sum2 / n as f64 - mean * mean) / n as f64).sqrt();
             assert!(
-                (m.pdf(d) - pdf).abs() <= 1e-6 * pdf.max(1.0),
-                "pdf of a sample disagrees"
+                (mean - exact).abs() < 4.0 * se + 1e-3 * exact,
+                "turn {turn}: E[L/p] {mean} vs ∫L dω {exact}"
             );
-            let (x, y, _) = m.pixel_of(d);
-            let v = lum(rgb[y * w + x]) / pdf;
-            sum += v;
-            sum2 += v * v;
         }
-        let mean = sum / n as f64;
-        let se = ((sum2 / n as f64 - mean * mean) / n as f64).sqrt();
-        assert!(
-            (mean - exact).abs() < 4.0 * se + 1e-3 * exact,
-            "E[L/p] {mean} vs ∫L dω {exact}"
-        );
+    }
+
+    /// A turn of 90° shows at +y what the map showed at +x, counterclockwise from above,
+    /// and leaves the zenith where it was.
+    #[test]
+    fn a_turned_map_shows_each_azimuth_turned() {
+        let (w, h) = (8usize, 4usize);
+        // Column x holds x + 1 in red: every azimuth its own value.
+        let rgb: Vec<[f32; 3]> = (0..w * h).map(|i| [(i % w + 1) as f32, 0.0, 0.0]).collect();
+        let m = EnvMap::from_rgb(w, h, &rgb, 1.0);
+        let turned = m.clone().rotated(90.0);
+        let horizon = |phi: f64| DVec3::new(phi.cos(), phi.sin(), 0.05);
+        for k in 0..w {
+            let phi = (k as f64 + 0.5) / w as f64 * std::f64::consts::TAU;
+            let quarter = phi + std::f64::consts::FRAC_PI_2;
+            assert_eq!(
+                m.xyz(horizon(phi)),
+                turned.xyz(horizon(quarter)),
+                "column {k}"
+            );
+            assert_ne!(m.xyz(horizon(phi)), turned.xyz(horizon(phi)), "column {k}");
+            assert!((m.pdf(horizon(phi)) - turned.pdf(horizon(quarter))).abs() < 1e-12);
+        }
+        let up = DVec3::new(0.0, 0.0, 1.0);
+        assert_eq!(m.pixel_of(up).1, turned.pixel_of(up).1);
     }
 }

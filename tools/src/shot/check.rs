@@ -195,6 +195,9 @@ fn lights(shot: &Shot) -> Result<(), String> {
     if !non_negative(shot.environment.map_intensity) {
         return Err("environment.map_intensity must be ≥ 0".into());
     }
+    if !shot.environment.map_rotation.is_finite() {
+        return Err("environment.map_rotation must be a finite number of degrees".into());
+    }
     if !non_negative(shot.environment.intensity) {
         return Err("environment.intensity must be ≥ 0".into());
     }

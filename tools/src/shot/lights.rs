@@ -17,6 +17,11 @@ pub struct EnvironmentSection {
     /// Scale of the map's values.
     #[serde(default = "default_map_intensity")]
     pub map_intensity: f32,
+    /// Degrees the map turns about the up axis (+z), counterclockwise seen from above:
+    /// what the map shows at azimuth φ = atan2(y, x) is seen at φ + `map_rotation` (to put
+    /// an HDRI's sun where the shot wants it).
+    #[serde(default)]
+    pub map_rotation: f64,
     /// Clamps the map's negative components (colours outside Rec.709's gamut) to 0, with a
     /// warning, where by default a map with any is refused.
     #[serde(default)]
@@ -46,6 +51,7 @@ impl Default for EnvironmentSection {
             intensity: default_env(),
             map: None,
             map_intensity: default_map_intensity(),
+            map_rotation: 0.0,
             map_clamp_negative: false,
             visible_to_camera: default_visible(),
         }

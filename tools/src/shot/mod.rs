@@ -78,6 +78,7 @@
 //! # map = "sky.exr"   # optional lat-long RGB map added to it (z up), importance-sampled:
 //! #                   # OpenEXR, or any image OpenImageIO reads (.hdr, float TIFF, PNG, …)
 //! # map_intensity = 1.0
+//! # map_rotation = 0.0  # degrees about z, counterclockwise from above
 //! # map_clamp_negative = false  # true: clamp out-of-gamut (negative) components to 0
 //! # visible_to_camera = true  # false: a transparent background (the volume alone,
 //! #                   # premultiplied; composite as rgb + (1 − alpha) · plate)

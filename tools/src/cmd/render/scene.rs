@@ -453,6 +453,7 @@ fn env_map(
     };
     match loaded {
         Ok((map, clamped, lowest)) => {
+            let map = map.rotated(e.map_rotation);
             if clamped > 0 {
                 eprintln!(
                     "plume: warning: {}: clamped the environment map's {clamped} negative \

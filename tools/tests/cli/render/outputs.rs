@@ -95,7 +95,8 @@ fn an_environment_map_lights_the_shot_and_shows_behind_it() {
 /// the shot as the same pixels in an EXR do: a Radiance `.hdr` (from an independent writer)
 /// renders the same image, bit for bit, as the EXR of the values it stores; an 8-bit sRGB
 /// PNG, decoded to linear and scaled by `map_intensity`, renders as its linear EXR twin and
-/// is warned about; a truncated `.hdr` is refused by name and writes nothing.
+/// is warned about; a truncated `.hdr` is refused by name and writes nothing. And
+/// `environment.map_rotation` turns the map about the up axis.
 #[test]
 fn a_map_in_another_format_lights_the_shot_as_its_pixels_in_an_exr_do() {
     let dir = tmp("envmap_formats");
@@ -154,6 +155,29 @@ fn a_map_in_another_format_lights_the_shot_as_its_pixels_in_an_exr_do() {
     assert!(
         (top[1] - 1.05).abs() < 0.08 && (top[0] - 0.36).abs() < 0.05,
         "sky {top:?}"
+    );
+    // Turned by 180° about z, the camera (looking along +y, azimuth 90°) sees the map's
+    // azimuth 270°, column 24: R ≈ 0.69. A non-finite turn is refused by its key.
+    let turned = body.replace(&map.display().to_string(), &hdr.display().to_string());
+    let turned = turned.replace(
+        "intensity = 0.0\nmap",
+        "intensity = 0.0\nmap_rotation = 180.0\nmap",
+    );
+    let top = sky_mean(&render_body(&dir, &turned));
+    assert!(
+        (top[0] - 0.69).abs() < 0.05 && (top[1] - 1.05).abs() < 0.08,
+        "turned sky {top:?}"
+    );
+    let r = plume(&[
+        "render",
+        s.to_str().expect("utf-8"),
+        "--set",
+        "environment.map_rotation=nan",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("environment.map_rotation"),
+        "{err}"
     );
 
     // The PNG holds the sky at half brightness in sRGB codes; map_intensity 2 restores it.
