@@ -1,6 +1,12 @@
-//! Builds the C++17 shim over Debian's OpenImageIO 2.4 with `cc` and generates the Rust
-//! bindings of its C header with `bindgen`. `scripts/setup.sh` installs
-//! `libopenimageio-dev`, whose pkg-config file names the libraries.
+//! Builds the C++17 shim over Debian's OpenImageIO 2.4 into a shared library of its own,
+//! `libplume_oiio.so` in `OUT_DIR`, linked against OpenImageIO, and generates Rust bindings
+//! of its C header with `bindgen` that load it at run time (`libloading`).
+//!
+//! OpenImageIO drags about 250 shared libraries behind it (FFmpeg, GDAL, GStreamer, …):
+//! linked into `plume`, loading them took every command 0.45 s and 130 MB before it did
+//! anything (0.06 s and 35 MB without). Loaded on the first image that needs it, they cost
+//! only the renders that read such a map. `scripts/setup.sh` installs
+//! `libopenimageio-dev`.
 
 use std::env;
 use std::path::PathBuf;
@@ -16,20 +22,31 @@ fn main() {
             "cargo:warning=OpenImageIO headers not found in /usr/include/OpenImageIO: run `bash scripts/setup.sh` (installs libopenimageio-dev)"
         );
     }
+    let out = PathBuf::from(env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
 
-    cc::Build::new()
+    let mut build = cc::Build::new();
+    build
         .cpp(true)
         .std("c++17")
+        .pic(true)
         .file(source)
         .include("shim")
         .include("/usr/include/Imath")
         .flag_if_supported("-Wno-deprecated-declarations")
-        .opt_level(2)
-        .compile("plume_oiio_shim");
-
-    for lib in ["OpenImageIO", "OpenImageIO_Util"] {
-        println!("cargo:rustc-link-lib=dylib={lib}");
-    }
+        .opt_level(2);
+    let objects = build.compile_intermediates();
+    let library = out.join("libplume_oiio.so");
+    let status = build
+        .get_compiler()
+        .to_command()
+        .arg("-shared")
+        .arg("-o")
+        .arg(&library)
+        .args(&objects)
+        .args(["-lOpenImageIO", "-lOpenImageIO_Util"])
+        .status()
+        .expect("run the C++ compiler to link libplume_oiio.so");
+    assert!(status.success(), "linking libplume_oiio.so failed");
 
     let bindings = bindgen::Builder::default()
         .header(header)
@@ -38,9 +55,10 @@ fn main() {
         .newtype_enum("PoStatus")
         .derive_default(true)
         .layout_tests(false)
+        .dynamic_library_name("Shim")
+        .dynamic_link_require_all(true)
         .generate()
         .expect("bindgen could not parse shim/plume_oiio.h (is libclang installed? run scripts/setup.sh)");
-    let out = PathBuf::from(env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     bindings
         .write_to_file(out.join("bindings.rs"))
         .expect("cannot write bindings.rs into OUT_DIR");

@@ -13,6 +13,12 @@
 //!
 //! Every failure is an [`ImageError`] naming the file and the cause; no C++ exception
 //! crosses the shim.
+//!
+//! The shim is a shared library of its own, `libplume_oiio.so`, loaded on the first
+//! [`read`]: OpenImageIO brings about 250 shared libraries with it, which linked into
+//! `plume` cost every command 0.45 s of start-up (build.rs). It is looked for beside the
+//! running executable, then where the build wrote it; a machine without it (or without
+//! OpenImageIO) gets [`ErrorKind::Unavailable`] for such files and nothing else changes.
 
 mod ffi;
 
@@ -37,6 +43,8 @@ pub enum ErrorKind {
     InvalidArgument,
     /// Anything else (out of memory, an unexpected C++ exception).
     Internal,
+    /// The shim or OpenImageIO could not be loaded.
+    Unavailable,
 }
 
 impl ErrorKind {
@@ -61,6 +69,7 @@ impl ErrorKind {
             ErrorKind::Unsupported => "unsupported image",
             ErrorKind::InvalidArgument => "invalid argument",
             ErrorKind::Internal => "internal error",
+            ErrorKind::Unavailable => "OpenImageIO is not available",
         }
     }
 }
@@ -121,10 +130,46 @@ impl Image {
     }
 }
 
-/// The OpenImageIO version the shim links, e.g. `"2.4.7"`.
-pub fn openimageio_version() -> String {
+/// The shim's file name, beside the executable or in the build's `OUT_DIR`.
+const SHIM: &str = "libplume_oiio.so";
+
+/// The shim, loaded once, or why it could not be.
+fn shim() -> Result<&'static ffi::Shim, String> {
+    static LOADED: std::sync::OnceLock<Result<ffi::Shim, String>> = std::sync::OnceLock::new();
+    LOADED
+        .get_or_init(|| {
+            let beside = std::env::current_exe()
+                .ok()
+                .and_then(|e| e.parent().map(|d| d.join(SHIM)));
+            let built = Path::new(env!("OUT_DIR")).join(SHIM);
+            let mut why = Vec::new();
+            for candidate in beside.into_iter().chain([built]) {
+                if !candidate.is_file() {
+                    why.push(format!("no {}", candidate.display()));
+                    continue;
+                }
+                // SAFETY: the library is plume's own shim, whose initialisers only set up
+                // OpenImageIO; every symbol is checked against the header's signatures.
+                match unsafe { ffi::Shim::new(&candidate) } {
+                    Ok(shim) => return Ok(shim),
+                    Err(e) => why.push(format!("{}: {e}", candidate.display())),
+                }
+            }
+            Err(format!(
+                "{SHIM} (plume's shim over OpenImageIO; scripts/setup.sh installs \
+                 libopenimageio-dev) could not be loaded: {}",
+                why.join("; ")
+            ))
+        })
+        .as_ref()
+        .map_err(Clone::clone)
+}
+
+/// The OpenImageIO version the shim links, e.g. `"2.4.7"`, or why it cannot be loaded.
+pub fn openimageio_version() -> Result<String, String> {
+    let shim = shim()?;
     // SAFETY: returns a pointer to a static NUL-terminated string.
-    unsafe { cstr(ffi::po_openimageio_version()) }
+    Ok(unsafe { cstr(shim.po_openimageio_version()) })
 }
 
 /// Reads `path` with whichever OpenImageIO reader recognises it.
@@ -143,20 +188,21 @@ pub fn read(path: &Path) -> Result<Image, ImageError> {
             )
         })?
     };
+    let shim = shim().map_err(|why| error(ErrorKind::Unavailable, why))?;
     let failed = |status: ffi::PoStatus| {
         // SAFETY: po_last_error returns the calling thread's message, NUL-terminated.
         error(ErrorKind::from_status(status), unsafe {
-            cstr(ffi::po_last_error())
+            cstr(shim.po_last_error())
         })
     };
     let mut handle: *mut ffi::PoImage = std::ptr::null_mut();
     let mut info = ffi::PoImageInfo::default();
     // SAFETY: c_path is NUL-terminated; handle and info are valid for writes.
-    let status = unsafe { ffi::po_image_open(c_path.as_ptr(), &mut handle, &mut info) };
+    let status = unsafe { shim.po_image_open(c_path.as_ptr(), &mut handle, &mut info) };
     if status != ffi::PoStatus::PO_OK {
         return Err(failed(status));
     }
-    let open = Handle(handle);
+    let open = Handle(shim, handle);
     let (width, height, count) = (
         info.width as usize,
         info.height as usize,
@@ -165,10 +211,10 @@ pub fn read(path: &Path) -> Result<Image, ImageError> {
     // SAFETY: the handle is open; the strings live as long as it does and are copied here.
     let (format, colorspace, channels) = unsafe {
         (
-            cstr(ffi::po_image_format(open.0)),
-            cstr(ffi::po_image_colorspace(open.0)),
+            cstr(shim.po_image_format(open.1)),
+            cstr(shim.po_image_colorspace(open.1)),
             (0..info.channels)
-                .map(|c| cstr(ffi::po_image_channel_name(open.0, c)))
+                .map(|c| cstr(shim.po_image_channel_name(open.1, c)))
                 .collect::<Vec<_>>(),
         )
     };
@@ -190,7 +236,7 @@ pub fn read(path: &Path) -> Result<Image, ImageError> {
     })?;
     pixels.resize(values, 0.0f32);
     // SAFETY: pixels holds exactly `values` floats, the count the shim checks against.
-    let status = unsafe { ffi::po_image_read(open.0, pixels.as_mut_ptr(), values) };
+    let status = unsafe { shim.po_image_read(open.1, pixels.as_mut_ptr(), values) };
     if status != ffi::PoStatus::PO_OK {
         return Err(failed(status));
     }
@@ -207,12 +253,12 @@ pub fn read(path: &Path) -> Result<Image, ImageError> {
 }
 
 /// Closes the shim's handle however [`read`] returns.
-struct Handle(*mut ffi::PoImage);
+struct Handle(&'static ffi::Shim, *mut ffi::PoImage);
 
 impl Drop for Handle {
     fn drop(&mut self) {
         // SAFETY: the pointer came from po_image_open and is closed exactly once.
-        unsafe { ffi::po_image_close(self.0) }
+        unsafe { self.0.po_image_close(self.1) }
     }
 }
 
