@@ -260,10 +260,14 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         done - failed,
         frames.len(),
         t.elapsed().as_secs_f64(),
-        interrupted.map_or(String::new(), |(name, _)| format!(
-            " (stopped by {name} after frame {})",
-            frames[done - 1]
-        ))
+        interrupted.map_or(String::new(), |(name, _)| match done.checked_sub(1) {
+            Some(last) => format!(" (stopped by {name} after frame {})", frames[last]),
+            // The signal came before the first frame began: nothing was started.
+            None => format!(
+                " (stopped by {name} before frame {})",
+                frames.first().map_or(String::new(), |f| f.to_string())
+            ),
+        })
     );
     Ok(match interrupted {
         Some((_, code)) => ExitCode::from(code),

@@ -625,12 +625,26 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
         &["render", &seq, "--frames", "20-21", "--time-limit", "60"],
         libc::SIGTERM,
     );
-    let out = String::from_utf8_lossy(&r.stdout);
-    assert_eq!(r.status.code(), Some(143), "{out}");
-    assert!(
-        out.contains("rendered 1 of 2 frames")
-            && out.contains("(stopped by SIGTERM after frame 20)"),
-        "{out}"
+    let (out, err) = (
+        String::from_utf8_lossy(&r.stdout),
+        String::from_utf8_lossy(&r.stderr),
     );
-    assert!(dir.join("seq_0020.exr").exists() && !dir.join("seq_0021.exr").exists());
+    assert_eq!(r.status.code(), Some(143), "{out}{err}");
+    // On a loaded machine the signal can land after plume catches it but before the first
+    // frame begins: then no frame is started (and until 2026-12-20 the summary line
+    // panicked on it). Either way the summary says what was done and nothing more is.
+    if out.contains("rendered 0 of 2 frames") {
+        assert!(
+            out.contains("(stopped by SIGTERM before frame 20)"),
+            "{out}"
+        );
+        assert!(!dir.join("seq_0020.exr").exists() && !dir.join("seq_0021.exr").exists());
+    } else {
+        assert!(
+            out.contains("rendered 1 of 2 frames")
+                && out.contains("(stopped by SIGTERM after frame 20)"),
+            "{out}{err}"
+        );
+        assert!(dir.join("seq_0020.exr").exists() && !dir.join("seq_0021.exr").exists());
+    }
 }
