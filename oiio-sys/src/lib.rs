@@ -17,7 +17,8 @@
 //! The shim is a shared library of its own, `libplume_oiio.so`, loaded on the first
 //! [`read`]: OpenImageIO brings about 250 shared libraries with it, which linked into
 //! `plume` cost every command 0.45 s of start-up (build.rs). It is looked for beside the
-//! running executable, then where the build wrote it; a machine without it (or without
+//! running executable, in `../lib/plume/` from it (an installed tree), then where the
+//! build wrote it; a machine without it (or without
 //! OpenImageIO) gets [`ErrorKind::Unavailable`] for such files and nothing else changes.
 
 mod ffi;
@@ -138,12 +139,17 @@ fn shim() -> Result<&'static ffi::Shim, String> {
     static LOADED: std::sync::OnceLock<Result<ffi::Shim, String>> = std::sync::OnceLock::new();
     LOADED
         .get_or_init(|| {
-            let beside = std::env::current_exe()
+            // Beside the executable, in an installed tree's lib/plume
+            // (scripts/install-plume.sh), then where the build wrote it.
+            let dir = std::env::current_exe()
                 .ok()
-                .and_then(|e| e.parent().map(|d| d.join(SHIM)));
+                .and_then(|e| e.parent().map(Path::to_path_buf));
+            let installed = dir
+                .iter()
+                .flat_map(|d| [d.join(SHIM), d.join("../lib/plume").join(SHIM)]);
             let built = Path::new(env!("OUT_DIR")).join(SHIM);
             let mut why = Vec::new();
-            for candidate in beside.into_iter().chain([built]) {
+            for candidate in installed.chain([built]) {
                 if !candidate.is_file() {
                     why.push(format!("no {}", candidate.display()));
                     continue;
@@ -156,8 +162,9 @@ fn shim() -> Result<&'static ffi::Shim, String> {
                 }
             }
             Err(format!(
-                "{SHIM} (plume's shim over OpenImageIO; scripts/setup.sh installs \
-                 libopenimageio-dev) could not be loaded: {}",
+                "{SHIM} (plume's shim over OpenImageIO, which scripts/install-plume.sh \
+                 installs with plume; OpenImageIO itself is Debian's libopenimageio2.4) \
+                 could not be loaded: {}",
                 why.join("; ")
             ))
         })
