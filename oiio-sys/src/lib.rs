@@ -18,7 +18,7 @@
 //! [`read`]: OpenImageIO brings about 250 shared libraries with it, which linked into
 //! `plume` cost every command 0.45 s of start-up (build.rs). It is looked for beside the
 //! running executable, in `../lib/plume/` from it (an installed tree), then where the
-//! build wrote it; a machine without it (or without
+//! build wrote it, unless `PLUME_OIIO_SHIM` names the one file to load; a machine without it (or without
 //! OpenImageIO) gets [`ErrorKind::Unavailable`] for such files and nothing else changes.
 
 mod ffi;
@@ -148,8 +148,13 @@ fn shim() -> Result<&'static ffi::Shim, String> {
                 .iter()
                 .flat_map(|d| [d.join(SHIM), d.join("../lib/plume").join(SHIM)]);
             let built = Path::new(env!("OUT_DIR")).join(SHIM);
+            // PLUME_OIIO_SHIM names the one file to load, for trees laid out otherwise.
+            let candidates: Vec<PathBuf> = match std::env::var_os("PLUME_OIIO_SHIM") {
+                Some(path) => vec![PathBuf::from(path)],
+                None => installed.chain([built]).collect(),
+            };
             let mut why = Vec::new();
-            for candidate in installed.chain([built]) {
+            for candidate in candidates {
                 if !candidate.is_file() {
                     why.push(format!("no {}", candidate.display()));
                     continue;

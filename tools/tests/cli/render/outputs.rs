@@ -95,7 +95,8 @@ fn an_environment_map_lights_the_shot_and_shows_behind_it() {
 /// the shot as the same pixels in an EXR do: a Radiance `.hdr` (from an independent writer)
 /// renders the same image, bit for bit, as the EXR of the values it stores; an 8-bit sRGB
 /// PNG, decoded to linear and scaled by `map_intensity`, renders as its linear EXR twin and
-/// is warned about; a truncated `.hdr` is refused by name and writes nothing. And
+/// is warned about; a truncated `.hdr` is refused by name and writes nothing, and so is
+/// any `.hdr` where OpenImageIO's shim cannot be loaded, while EXR maps render. And
 /// `environment.map_rotation` turns the map about the up axis.
 #[test]
 fn a_map_in_another_format_lights_the_shot_as_its_pixels_in_an_exr_do() {
@@ -208,6 +209,30 @@ fn a_map_in_another_format_lights_the_shot_as_its_pixels_in_an_exr_do() {
             mean(b)
         );
     }
+
+    // Where the shim cannot be loaded (PLUME_OIIO_SHIM names a file that is not there),
+    // a .hdr map is refused naming the file it looked for; an EXR map renders as before.
+    let nowhere = dir.join("no_shim.so");
+    let without_shim = |file: &std::path::Path| {
+        let b = body.replace(&map.display().to_string(), &file.display().to_string());
+        std::fs::write(&s, &b).expect("write");
+        std::process::Command::new(super::super::PLUME)
+            .args(["render", s.to_str().expect("utf-8")])
+            .env("PLUME_OIIO_SHIM", &nowhere)
+            .output()
+            .expect("run plume")
+    };
+    let r = without_shim(&hdr);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && err.contains("sky.hdr")
+            && err.contains("OpenImageIO is not available")
+            && err.contains(&nowhere.display().to_string()),
+        "{err}"
+    );
+    let r = without_shim(&twin);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 
     let cut = dir.join("cut.hdr");
     let bytes = std::fs::read(&hdr).expect("read");
