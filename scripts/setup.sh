@@ -5,8 +5,9 @@
 #   libopenvdb-dev    OpenVDB 10 headers and library (vdb-sys links it)
 #   libboost-dev      Boost headers, which OpenVDB's headers include (the -dev package
 #                     does not depend on it)
-#   libopenimageio-dev OpenImageIO 2.4 headers and library (oiio-sys links it: environment
-#                     maps in .hdr, TIFF, PNG, …; the tests' second reader of plume's EXRs)
+#   libopenimageio-dev OpenImageIO 2.4 headers and library (oiio-sys's shim links it, loaded
+#                     on first use: environment maps in .hdr, TIFF, PNG, …; the tests'
+#                     second reader of plume's EXRs)
 #   libclang-dev      a loadable libclang for bindgen
 #   g++               the C++17 compiler the cc crate drives
 #   libopenvdb-tools  vdb_print, the independent oracle of the tests

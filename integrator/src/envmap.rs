@@ -1,13 +1,11 @@
-//! A lat-long environment map (linear Rec.709 RGB: an OpenEXR image, or any image the
-//! `plume` CLI reads through OpenImageIO) with importance sampling.
+//! A lat-long environment map (linear Rec.709 RGB pixels, which the `plume` CLI reads from
+//! OpenEXR or through OpenImageIO) with importance sampling.
 //!
 //! Direction ↔ image: `θ = acos(z)` (z up) runs down the rows, `φ = atan2(y, x)` across the
 //! columns, `u = φ / 2π`, `v = θ / π`. Pixels are drawn with probability proportional to
 //! luminance × sin θ (a marginal distribution over rows, a conditional one over columns),
 //! then uniformly inside, so the solid-angle density is
 //! `p(ω) = P(pixel) · W · H / (2π² sin θ)`.
-
-use std::path::Path;
 
 use glam::DVec3;
 
@@ -42,7 +40,7 @@ pub enum EnvMapError {
     Negative(String, usize, f32),
 }
 
-/// What [`EnvMap::load`] does with negative values: components outside Rec.709's gamut,
+/// What [`EnvMap::checked`] does with negative values: components outside Rec.709's gamut,
 /// which a colour-space conversion (ACEScg to Rec.709) or a render of saturated flames
 /// leaves. A light cannot emit negative radiance, so they are refused unless clamped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -53,21 +51,8 @@ pub enum Negatives {
 }
 
 impl EnvMap {
-    /// Reads an RGB(A) OpenEXR lat-long map and scales it by `scale`; with the number of
-    /// components `negatives` clamped to 0 and the lowest of them (0 when none).
-    pub fn load(
-        path: &Path,
-        scale: f32,
-        negatives: Negatives,
-    ) -> Result<(EnvMap, usize, f32), EnvMapError> {
-        let name = path.display().to_string();
-        let (w, h, rgb) =
-            crate::film::read_rgb(path).map_err(|e| EnvMapError::Read(name.clone(), e))?;
-        EnvMap::checked(&name, w, h, rgb, scale, negatives)
-    }
-
     /// A map from linear Rec.709 pixels read from the file `name` (rows from the top),
-    /// scaled by `scale`, after the checks [`EnvMap::load`] makes: NaN and Inf are refused,
+    /// scaled by `scale`, after the checks every map gets: NaN and Inf are refused,
     /// negative components refused or clamped as `negatives` says. With the number of
     /// components clamped and the lowest of them (0 when none).
     pub fn checked(

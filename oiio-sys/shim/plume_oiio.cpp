@@ -58,8 +58,6 @@ extern "C" {
 
 const char *po_last_error(void) { return last_error.c_str(); }
 
-const char *po_openimageio_version(void) { return OIIO_VERSION_STRING; }
-
 PoStatus po_image_open(const char *path, PoImage **out, PoImageInfo *info) {
     return guarded([&]() -> PoStatus {
         if (path == nullptr || out == nullptr || info == nullptr) {

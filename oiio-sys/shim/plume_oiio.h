@@ -56,9 +56,6 @@ typedef struct PoImage PoImage;
 /** The message of the calling thread's last failed call ("" if none). */
 const char *po_last_error(void);
 
-/** The OpenImageIO version the shim links, e.g. "2.4.7". Static storage. */
-const char *po_openimageio_version(void);
-
 /** Opens `path` and fills `info`; `*out` is a handle to close with po_image_close. */
 PoStatus po_image_open(const char *path, PoImage **out, PoImageInfo *info);
 

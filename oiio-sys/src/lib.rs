@@ -177,13 +177,6 @@ fn shim() -> Result<&'static ffi::Shim, String> {
         .map_err(Clone::clone)
 }
 
-/// The OpenImageIO version the shim links, e.g. `"2.4.7"`, or why it cannot be loaded.
-pub fn openimageio_version() -> Result<String, String> {
-    let shim = shim()?;
-    // SAFETY: returns a pointer to a static NUL-terminated string.
-    Ok(unsafe { cstr(shim.po_openimageio_version()) })
-}
-
 /// Reads `path` with whichever OpenImageIO reader recognises it.
 pub fn read(path: &Path) -> Result<Image, ImageError> {
     let error = |kind, message: String| ImageError {

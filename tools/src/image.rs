@@ -1,7 +1,7 @@
-//! Images a shot names that plume did not write: an environment map in any format
-//! OpenImageIO reads (Radiance `.hdr` from HDRI libraries, float TIFF, PNG, …), turned
-//! into linear Rec.709 RGB. OpenEXR files keep to the `exr` crate (`EnvMap::load`), as
-//! every EXR plume reads and writes does; [`is_openexr`] tells them apart by content.
+//! Images a shot names: an environment map as linear Rec.709 RGB, from OpenEXR through
+//! the `exr` crate (as every EXR plume reads and writes), or from any other format
+//! OpenImageIO reads (Radiance `.hdr` from HDRI libraries, float TIFF, PNG, …);
+//! [`is_openexr`] tells them apart by content.
 
 use std::io::Read;
 use std::path::Path;
@@ -16,13 +16,12 @@ pub struct LinearImage {
     pub notes: Vec<String>,
 }
 
-/// The file starts with OpenEXR's magic number (0x762f3101, little-endian).
-pub fn is_openexr(path: &Path) -> bool {
+/// Whether the file starts with OpenEXR's magic number (0x762f3101, little-endian); a file
+/// that cannot be opened is its own error, whatever reader would have followed.
+fn is_openexr(path: &Path) -> Result<bool, String> {
+    let mut file = std::fs::File::open(path).map_err(|e| e.to_string())?;
     let mut magic = [0u8; 4];
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_exact(&mut magic))
-        .is_ok()
-        && magic == [0x76, 0x2f, 0x31, 0x01]
+    Ok(file.read_exact(&mut magic).is_ok() && magic == [0x76, 0x2f, 0x31, 0x01])
 }
 
 /// How an image's values relate to linear light.
@@ -55,10 +54,20 @@ fn transfer_of(image: &oiio_sys::Image) -> Result<Transfer, String> {
     }
 }
 
-/// Reads `path` through OpenImageIO as linear Rec.709 RGB: channels R, G and B by name, or
-/// a grey image's first channel for all three; sRGB-encoded values decoded. The error is
-/// the cause alone (the caller names the file and what it is for).
+/// Reads `path` as linear Rec.709 RGB: an OpenEXR file's RGB with the `exr` crate; any
+/// other image through OpenImageIO, channels R, G and B by name, or a grey image's first
+/// channel for all three, sRGB-encoded values decoded. The error is the cause alone (the
+/// caller names the file and what it is for).
 pub fn read_linear_rgb(path: &Path) -> Result<LinearImage, String> {
+    if is_openexr(path)? {
+        let (width, height, rgb) = integrator::film::read_rgb(path)?;
+        return Ok(LinearImage {
+            width,
+            height,
+            rgb,
+            notes: Vec::new(),
+        });
+    }
     let image = oiio_sys::read(path).map_err(|e| match e.kind {
         oiio_sys::ErrorKind::NotFound => e.message,
         _ => format!("{}: {}", e.kind_label(), e.message),

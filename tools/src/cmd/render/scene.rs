@@ -431,26 +431,22 @@ fn env_map(
     } else {
         Negatives::Refuse
     };
-    let loaded = if plume_cli::image::is_openexr(p) {
-        EnvMap::load(p, e.map_intensity, negatives)
-    } else {
-        let name = p.display().to_string();
-        plume_cli::image::read_linear_rgb(p)
-            .map_err(|why| EnvMapError::Read(name.clone(), why))
-            .and_then(|image| {
-                for note in &image.notes {
-                    eprintln!("plume: warning: {name}: {note}");
-                }
-                EnvMap::checked(
-                    &name,
-                    image.width,
-                    image.height,
-                    image.rgb,
-                    e.map_intensity,
-                    negatives,
-                )
-            })
-    };
+    let name = p.display().to_string();
+    let loaded = plume_cli::image::read_linear_rgb(p)
+        .map_err(|why| EnvMapError::Read(name.clone(), why))
+        .and_then(|image| {
+            for note in &image.notes {
+                eprintln!("plume: warning: {name}: {note}");
+            }
+            EnvMap::checked(
+                &name,
+                image.width,
+                image.height,
+                image.rgb,
+                e.map_intensity,
+                negatives,
+            )
+        });
     match loaded {
         Ok((map, clamped, lowest)) => {
             let map = map.rotated(e.map_rotation);

@@ -118,9 +118,12 @@ fn a_map_in_another_format_lights_the_shot_as_its_pixels_in_an_exr_do() {
         })
         .expect("write map");
     };
+    // The shot lit by the map `file` instead.
+    let with_map = |file: &std::path::Path| {
+        body.replace(&map.display().to_string(), &file.display().to_string())
+    };
     let render_with = |file: &std::path::Path, intensity: f32| {
-        let b = body.replace(&map.display().to_string(), &file.display().to_string());
-        let b = b.replace(
+        let b = with_map(file).replace(
             "intensity = 0.0\nmap",
             &format!("intensity = 0.0\nmap_intensity = {intensity}\nmap"),
         );
@@ -159,8 +162,7 @@ fn a_map_in_another_format_lights_the_shot_as_its_pixels_in_an_exr_do() {
     );
     // Turned by 180° about z, the camera (looking along +y, azimuth 90°) sees the map's
     // azimuth 270°, column 24: R ≈ 0.69. A non-finite turn is refused by its key.
-    let turned = body.replace(&map.display().to_string(), &hdr.display().to_string());
-    let turned = turned.replace(
+    let turned = with_map(&hdr).replace(
         "intensity = 0.0\nmap",
         "intensity = 0.0\nmap_rotation = 180.0\nmap",
     );
@@ -214,8 +216,7 @@ fn a_map_in_another_format_lights_the_shot_as_its_pixels_in_an_exr_do() {
     // a .hdr map is refused naming the file it looked for; an EXR map renders as before.
     let nowhere = dir.join("no_shim.so");
     let without_shim = |file: &std::path::Path| {
-        let b = body.replace(&map.display().to_string(), &file.display().to_string());
-        std::fs::write(&s, &b).expect("write");
+        std::fs::write(&s, with_map(file)).expect("write");
         std::process::Command::new(super::super::PLUME)
             .args(["render", s.to_str().expect("utf-8")])
             .env("PLUME_OIIO_SHIM", &nowhere)
@@ -238,8 +239,7 @@ fn a_map_in_another_format_lights_the_shot_as_its_pixels_in_an_exr_do() {
     let bytes = std::fs::read(&hdr).expect("read");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).expect("write");
     std::fs::remove_file(dir.join("out.exr")).expect("remove");
-    let b = body.replace(&map.display().to_string(), &cut.display().to_string());
-    std::fs::write(&s, &b).expect("write");
+    std::fs::write(&s, with_map(&cut)).expect("write");
     let r = plume(&["render", s.to_str().expect("utf-8")]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(
