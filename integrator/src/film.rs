@@ -16,6 +16,36 @@ pub enum ColorSpace {
     AcesCg,
 }
 
+impl ColorSpace {
+    /// The names a shot's `output.colorspace` gives: `srgb`, `acescg`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "srgb" => Some(Self::LinearSrgb),
+            "acescg" => Some(Self::AcesCg),
+            _ => None,
+        }
+    }
+
+    /// CIE XYZ in this space.
+    pub fn from_xyz(self, xyz: [f32; 3]) -> [f32; 3] {
+        match self {
+            Self::LinearSrgb => xyz_to_linear_srgb(xyz),
+            Self::AcesCg => xyz_to_acescg(xyz),
+        }
+    }
+
+    /// The matrix that takes this space's RGB to CIE XYZ: the inverse of [`Self::from_xyz`]'s,
+    /// so that a colour read back from a render's EXR goes back to what the film held.
+    pub fn to_xyz_matrix(self) -> glam::DMat3 {
+        let column = |i: usize| {
+            let mut e = [0.0f32; 3];
+            e[i] = 1.0;
+            glam::DVec3::from(self.from_xyz(e).map(f64::from))
+        };
+        glam::DMat3::from_cols(column(0), column(1), column(2)).inverse()
+    }
+}
+
 /// The EXR's lossless compression, applied to each 64 × 64 tile: ZIP (zlib, OpenEXR's
 /// `ZIP_COMPRESSION`), PIZ (wavelet and Huffman, which wins on half-float photographs but
 /// not on these renders' noisy float channels), RLE (fast, small only on flat areas) or
@@ -175,10 +205,7 @@ impl Film {
 
     /// Pixel `i` in the film's colour space.
     pub fn output_rgb(&self, i: usize) -> [f32; 3] {
-        match self.colorspace {
-            ColorSpace::LinearSrgb => self.rgb(i),
-            ColorSpace::AcesCg => xyz_to_acescg(self.mean_xyz(i)),
-        }
+        self.colorspace.from_xyz(self.mean_xyz(i))
     }
 
     /// The variance of pixel `i`'s mean luminance (Y), estimated from its samples: the
@@ -201,11 +228,8 @@ impl Film {
     /// The emission AOV of pixel `i` in the film's colour space.
     pub fn output_emission(&self, i: usize) -> [f32; 3] {
         let n = f64::from(self.samples[i].max(1));
-        let xyz = self.emission[i].map(|c| (c / n) as f32);
-        match self.colorspace {
-            ColorSpace::LinearSrgb => xyz_to_linear_srgb(xyz),
-            ColorSpace::AcesCg => xyz_to_acescg(xyz),
-        }
+        self.colorspace
+            .from_xyz(self.emission[i].map(|c| (c / n) as f32))
     }
 
     /// Writes an OpenEXR file: R, G, B (the film's colour space) and A (1 − transmittance of
@@ -216,87 +240,48 @@ impl Film {
     /// full frame and the data window the film's, so a crop sits where it belongs; with a
     /// camera, the header has OpenEXR's `worldToCamera` and `worldToNDC`.
     pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
-        use exr::prelude::*;
-        let (w, h) = (self.width as usize, self.height as usize);
-        let n = w * h;
+        let n = (self.width as usize) * (self.height as usize);
         let rgb: Vec<[f32; 3]> = (0..n).map(|i| self.output_rgb(i)).collect();
         let em: Vec<[f32; 3]> = (0..n).map(|i| self.output_emission(i)).collect();
-        // Every channel is linear (not perceptually uniform): OpenEXR's pLinear flag off,
-        // which the exr crate would guess on for names other than R, G and B.
-        let chan = |name: &str, v: Vec<f32>| AnyChannel {
-            quantize_linearly: false,
-            ..AnyChannel::new(name, FlatSamples::F32(v))
-        };
+        let pick = |src: &[[f32; 3]], c: usize| src.iter().map(|p| p[c]).collect::<Vec<f32>>();
         // The picture's channels (colour, alpha, emission) in half floats when asked; the
         // statistics AOVs always in full floats (a half's integers stop at 2048 samples).
-        let picture = |name: &str, v: Vec<f32>| {
-            if self.half {
-                AnyChannel {
-                    quantize_linearly: false,
-                    ..AnyChannel::new(
-                        name,
-                        FlatSamples::F16(v.into_iter().map(f16::from_f32).collect()),
-                    )
-                }
-            } else {
-                chan(name, v)
-            }
+        let picture = |name: &str, values| ExrChannel::new(name, values, self.half);
+        let stat = |name: &str, values| ExrChannel::new(name, values, false);
+        let layer = ExrLayer {
+            size: [self.width, self.height],
+            origin: self.origin,
+            full: self.full,
+            channels: vec![
+                picture("R", pick(&rgb, 0)),
+                picture("G", pick(&rgb, 1)),
+                picture("B", pick(&rgb, 2)),
+                picture("A", (0..n).map(|i| self.alpha(i)).collect()),
+                picture("emission.R", pick(&em, 0)),
+                picture("emission.G", pick(&em, 1)),
+                picture("emission.B", pick(&em, 2)),
+                stat("samples", self.samples.iter().map(|&s| s as f32).collect()),
+                stat(
+                    "variance",
+                    (0..n).map(|i| self.mean_y_variance(i) as f32).collect(),
+                ),
+                stat(
+                    "lookups",
+                    (0..n)
+                        .map(|i| (self.lookups[i] / f64::from(self.samples[i].max(1))) as f32)
+                        .collect(),
+                ),
+            ],
+            settings: self.settings.clone(),
+            camera: self.camera.as_ref().map(|c| {
+                (
+                    c.world_to_camera().map(|x| x as f32),
+                    c.world_to_ndc().map(|x| x as f32),
+                )
+            }),
+            compression: self.compression,
         };
-        let pick = |src: &[[f32; 3]], c: usize| src.iter().map(|p| p[c]).collect::<Vec<f32>>();
-        let channels = AnyChannels::sort(SmallVec::from_vec(vec![
-            picture("R", pick(&rgb, 0)),
-            picture("G", pick(&rgb, 1)),
-            picture("B", pick(&rgb, 2)),
-            picture("A", (0..n).map(|i| self.alpha(i)).collect()),
-            picture("emission.R", pick(&em, 0)),
-            picture("emission.G", pick(&em, 1)),
-            picture("emission.B", pick(&em, 2)),
-            chan("samples", self.samples.iter().map(|&s| s as f32).collect()),
-            chan(
-                "variance",
-                (0..n).map(|i| self.mean_y_variance(i) as f32).collect(),
-            ),
-            chan(
-                "lookups",
-                (0..n)
-                    .map(|i| (self.lookups[i] / f64::from(self.samples[i].max(1))) as f32)
-                    .collect(),
-            ),
-        ]));
-        let mut attributes = LayerAttributes::named("plume");
-        attributes.software_name = Some(Text::from(SOFTWARE));
-        if let Some(settings) = &self.settings {
-            // One attribute only: the crate keeps these in a hash map, whose order would
-            // change the file's bytes from one run to the next.
-            attributes.other.insert(
-                Text::from("plume/shot"),
-                AttributeValue::Text(Text::from_slice_unchecked(settings.as_bytes())),
-            );
-        }
-        attributes.layer_position = Vec2(self.origin[0] as i32, self.origin[1] as i32);
-        if let Some(c) = &self.camera {
-            // OpenEXR's standard camera attributes (M44f, row vectors), which compositors
-            // read to line 3D work up with the render.
-            attributes.world_to_camera = Some(c.world_to_camera().map(|x| x as f32));
-            attributes.world_to_normalized_device = Some(c.world_to_ndc().map(|x| x as f32));
-        }
-        // Increasing line order makes the parallel writer put the blocks in file order, so
-        // the same film always writes the same bytes (with `Unspecified` they land in the
-        // order the threads finish them).
-        let encoding = Encoding {
-            compression: self.compression.exr(),
-            line_order: LineOrder::Increasing,
-            ..Encoding::FAST_LOSSLESS
-        };
-        let display =
-            IntegerBounds::from_dimensions((self.full[0] as usize, self.full[1] as usize));
-        let image = Image::new(
-            ImageAttributes::new(display),
-            Layer::new((w, h), attributes, encoding, channels),
-        );
-        write_replacing(path, |file| {
-            image.write().to_unbuffered(file).map_err(|e| e.to_string())
-        })
+        layer.write(path)
     }
 
     /// Writes an 8-bit sRGB PNG preview, scaled by 2^`exposure`. A [`Film::transparent`]
@@ -339,6 +324,104 @@ impl Film {
         })
     }
 }
+
+/// One channel of an [`ExrLayer`]: its name and values (row-major from the top), stored in
+/// half floats or full ones.
+#[derive(Debug, Clone)]
+pub struct ExrChannel {
+    pub name: String,
+    pub values: Vec<f32>,
+    pub half: bool,
+}
+
+impl ExrChannel {
+    pub fn new(name: &str, values: Vec<f32>, half: bool) -> ExrChannel {
+        ExrChannel {
+            name: name.to_string(),
+            values,
+            half,
+        }
+    }
+}
+
+/// A render as plume writes it to OpenEXR: one layer named `plume` of `size` pixels at
+/// `origin` (the data window) in a display window of `full` pixels, its channels, the
+/// `plume/shot` settings text, and the camera's `worldToCamera` and `worldToNDC`. A
+/// [`Film`] writes itself as one; `plume merge` writes the renders it combines as one.
+#[derive(Debug, Clone)]
+pub struct ExrLayer {
+    pub size: [u32; 2],
+    pub origin: [u32; 2],
+    pub full: [u32; 2],
+    pub channels: Vec<ExrChannel>,
+    pub settings: Option<String>,
+    /// `worldToCamera` and `worldToNDC` (M44f, row vectors).
+    pub camera: Option<([f32; 16], [f32; 16])>,
+    pub compression: ExrCompression,
+}
+
+impl ExrLayer {
+    /// Writes the layer to `path` (by rename, so an existing file is whole before and
+    /// after). Every channel is marked linear (OpenEXR's pLinear off, which the exr crate
+    /// would guess on for names other than R, G and B), and the blocks go in file order, so
+    /// the same layer always writes the same bytes.
+    pub fn write(&self, path: &Path) -> Result<(), FilmError> {
+        use exr::prelude::*;
+        let (w, h) = (self.size[0] as usize, self.size[1] as usize);
+        let channels = self
+            .channels
+            .iter()
+            .map(|c| {
+                let samples = if c.half {
+                    FlatSamples::F16(c.values.iter().copied().map(f16::from_f32).collect())
+                } else {
+                    FlatSamples::F32(c.values.clone())
+                };
+                AnyChannel {
+                    quantize_linearly: false,
+                    ..AnyChannel::new(c.name.as_str(), samples)
+                }
+            })
+            .collect();
+        let channels = AnyChannels::sort(channels);
+        let mut attributes = LayerAttributes::named("plume");
+        attributes.software_name = Some(Text::from(SOFTWARE));
+        if let Some(settings) = &self.settings {
+            // One attribute only: the crate keeps these in a hash map, whose order would
+            // change the file's bytes from one run to the next.
+            attributes.other.insert(
+                Text::from(SHOT_ATTRIBUTE),
+                AttributeValue::Text(Text::from_slice_unchecked(settings.as_bytes())),
+            );
+        }
+        attributes.layer_position = Vec2(self.origin[0] as i32, self.origin[1] as i32);
+        if let Some((to_camera, to_ndc)) = self.camera {
+            // OpenEXR's standard camera attributes, which compositors read to line 3D work
+            // up with the render.
+            attributes.world_to_camera = Some(to_camera);
+            attributes.world_to_normalized_device = Some(to_ndc);
+        }
+        // Increasing line order makes the parallel writer put the blocks in file order (with
+        // `Unspecified` they land in the order the threads finish them).
+        let encoding = Encoding {
+            compression: self.compression.exr(),
+            line_order: LineOrder::Increasing,
+            ..Encoding::FAST_LOSSLESS
+        };
+        let display =
+            IntegerBounds::from_dimensions((self.full[0] as usize, self.full[1] as usize));
+        let image = Image::new(
+            ImageAttributes::new(display),
+            Layer::new((w, h), attributes, encoding, channels),
+        );
+        write_replacing(path, |file| {
+            image.write().to_unbuffered(file).map_err(|e| e.to_string())
+        })
+    }
+}
+
+/// The EXR string attribute that holds the settings a render was made with.
+pub const SHOT_ATTRIBUTE: &str = "plume/shot";
 
 /// What the EXR header's `software` attribute names.
 const SOFTWARE: &str = concat!("plume ", env!("CARGO_PKG_VERSION"));

@@ -38,6 +38,19 @@ pub struct Sequence {
     pub from_pattern: bool,
 }
 
+/// `path` made absolute through its folder, which must exist; the file itself need not (an
+/// output not written yet, a frame pattern). Unchanged when the folder cannot be resolved.
+pub fn absolute(path: &Path) -> PathBuf {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    match (
+        std::fs::canonicalize(dir.unwrap_or(Path::new("."))),
+        path.file_name(),
+    ) {
+        (Ok(d), Some(n)) => d.join(n),
+        _ => path.to_path_buf(),
+    }
+}
+
 /// Splits a file name around its last run of ASCII digits: (prefix, digits, suffix).
 pub fn split_frame_number(name: &str) -> Option<(&str, &str, &str)> {
     let bytes = name.as_bytes();

@@ -5,6 +5,7 @@ pub mod frame;
 pub mod image;
 pub mod inputs;
 pub mod interrupt;
+pub mod merge;
 pub mod overrides;
 pub mod progress;
 pub mod quick_look;

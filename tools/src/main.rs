@@ -1,8 +1,8 @@
 //! `plume`: inspect, convert and render OpenVDB volume caches.
 //!
 //! Subcommands: `info` (what a cache holds), `convert` (frames → `.plume` assets), `stats`
-//! (what an asset's structures cost), `render` (a shot file to EXR and PNG) and `bench`
-//! (measurements).
+//! (what an asset's structures cost), `render` (a shot file to EXR and PNG), `merge` (renders
+//! of one shot into one EXR) and `bench` (measurements).
 
 mod cmd;
 
@@ -29,6 +29,9 @@ enum Command {
     Convert(cmd::convert::Args),
     /// Render a shot file (TOML), or a volume alone, to EXR and a PNG preview.
     Render(cmd::render::Args),
+    /// Merge renders of one shot into one EXR: crops that tile a frame, renders under other
+    /// seeds (each pixel weighed by its samples).
+    Merge(cmd::merge::Args),
     /// What an asset holds and what its majorant structures cost.
     Stats(cmd::stats::Args),
     /// Measure plume's building blocks.
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
         Command::Convert(args) => cmd::convert::run(&args),
         Command::Stats(args) => cmd::stats::run(&args),
         Command::Render(args) => cmd::render::run(&args),
+        Command::Merge(args) => cmd::merge::run(&args),
         Command::Bench(b) => cmd::bench::run(&b),
     };
     match result {

@@ -4,6 +4,7 @@ pub mod args;
 pub mod bench;
 pub mod convert;
 pub mod info;
+pub mod merge;
 pub mod render;
 pub mod stats;
 

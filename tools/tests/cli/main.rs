@@ -5,6 +5,7 @@
 mod bench;
 mod convert;
 mod info;
+mod merge;
 mod render;
 
 use std::collections::HashMap;

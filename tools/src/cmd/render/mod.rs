@@ -329,9 +329,8 @@ fn render_shot(
         integrator::film::ExrCompression::from_name(&shot.output.compression).unwrap_or_default();
     film.half = shot.output.half;
     film.settings = Some(shot.rendered_settings());
-    if shot.output.colorspace == "acescg" {
-        film.colorspace = integrator::film::ColorSpace::AcesCg;
-    }
+    film.colorspace =
+        integrator::film::ColorSpace::from_name(&shot.output.colorspace).unwrap_or_default();
     film.write_exr(&shot.output.exr)?;
     if let Some(png) = &shot.output.png {
         film.write_png(png, shot.output.exposure)?;

@@ -39,15 +39,7 @@ pub(super) fn quick_look(
     };
     // Absolute, so that the shot in the EXR renders from anywhere (the pattern's folder
     // exists; a pattern itself names no file).
-    let absolute = |p: &std::path::Path| {
-        let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
-        let dir = std::fs::canonicalize(dir.unwrap_or(std::path::Path::new(".")));
-        match (dir, p.file_name()) {
-            (Ok(d), Some(n)) => d.join(n),
-            _ => p.to_path_buf(),
-        }
-    };
-    let file = absolute(probe);
+    let file = plume_cli::inputs::absolute(probe);
     let (volume, up) = if kind == plume_cli::shot::ASSET_KIND {
         let asset = Asset::read(&file)?;
         // An asset is up as the frame it was converted from: by the origin convert wrote,
@@ -75,7 +67,8 @@ pub(super) fn quick_look(
     };
     let look = plume_cli::quick_look::look(&volume)
         .map_err(|e| format!("{}: no quick look: {e}", path.display()))?;
-    let text = plume_cli::quick_look::shot_text(&absolute(path), &volume, &look, up);
+    let text =
+        plume_cli::quick_look::shot_text(&plume_cli::inputs::absolute(path), &volume, &look, up);
     let name = format!("{} (quick look)", path.display());
     let shot = Shot::from_text(&name, text, std::path::Path::new(""), sets)?;
     let collisions = plume_cli::quick_look::peak_collisions(&look);

@@ -1,0 +1,113 @@
+//! `plume merge`: renders of one shot (crops that tile a frame, renders under other seeds)
+//! into one EXR, each pixel weighed by its samples (plume_cli::merge).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::CmdError;
+use plume_cli::inputs::absolute;
+use plume_cli::merge::{merge, Render};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The EXRs `plume render` wrote: crops of one frame, renders of it under other seeds,
+    /// or both. Every pixel of the box around their data windows must be in one of them.
+    #[arg(required = true, value_name = "IN.exr")]
+    pub inputs: Vec<PathBuf>,
+    /// The merged EXR (not one of the inputs).
+    #[arg(short = 'o', long = "output", value_name = "OUT.exr")]
+    pub output: PathBuf,
+    /// A PNG preview of the merged render (sRGB, with the shot's exposure).
+    #[arg(long, value_name = "OUT.png")]
+    pub png: Option<PathBuf>,
+}
+
+pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
+    let t = Instant::now();
+    let outputs =
+        std::iter::once((&a.output, "-o", "exr")).chain(a.png.iter().map(|p| (p, "--png", "png")));
+    for (path, flag, ext) in outputs {
+        if a.inputs.iter().any(|i| absolute(i) == absolute(path)) {
+            return Err(format!(
+                "{flag} {}: is one of the inputs, which merging into it would lose",
+                path.display()
+            )
+            .into());
+        }
+        let named = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        if named
+            .as_deref()
+            .is_some_and(|e| e != ext && ["exr", "png"].contains(&e))
+        {
+            return Err(format!(
+                "{flag} {}: plume writes {} there, but the name ends in .{}",
+                path.display(),
+                if ext == "exr" { "an EXR" } else { "a PNG" },
+                named.unwrap_or_default()
+            )
+            .into());
+        }
+        volume_core::replace::check_writable(path).map_err(|e| {
+            format!(
+                "{flag} {}: cannot be written ({e}), so nothing was merged",
+                path.display()
+            )
+        })?;
+    }
+    let bar = plume_cli::progress::bar(a.inputs.len() as u64, "read");
+    let renders = a
+        .inputs
+        .par_iter()
+        .map(|p| {
+            let r = Render::read(p);
+            bar.inc(1);
+            r
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    bar.finish_and_clear();
+    let merged = merge(&renders)?;
+    merged.layer.write(&a.output)?;
+    if let Some(png) = &a.png {
+        merged.write_png(png)?;
+    }
+    let l = &merged.layer;
+    let (lo, hi) = merged.spp;
+    let spp = if lo == hi {
+        format!("{lo}")
+    } else {
+        format!("{lo}–{hi}")
+    };
+    let window = if l.size == l.full {
+        String::new()
+    } else {
+        let [x0, y0] = l.origin;
+        format!(
+            " (window {x0},{y0}–{},{}: {}x{})",
+            x0 + l.size[0],
+            y0 + l.size[1],
+            l.size[0],
+            l.size[1]
+        )
+    };
+    println!(
+        "merged {} render{} under {} seed{} into {}x{}{window} at {spp} spp in {:.2} s → {}{}",
+        renders.len(),
+        if renders.len() == 1 { "" } else { "s" },
+        merged.seeds,
+        if merged.seeds == 1 { "" } else { "s" },
+        l.full[0],
+        l.full[1],
+        t.elapsed().as_secs_f64(),
+        a.output.display(),
+        a.png
+            .as_ref()
+            .map_or(String::new(), |p| format!(", {}", p.display()))
+    );
+    Ok(ExitCode::SUCCESS)
+}

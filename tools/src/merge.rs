@@ -1,0 +1,551 @@
+//! Merging renders of one shot into one EXR (`plume merge`): crops that tile a frame, as a
+//! farm splits it, and renders of the same pixels under other seeds, which add samples.
+//!
+//! Every pixel draws from its own random streams, keyed by the seed
+//! ([`integrator::render`]): a crop's pixels are the full render's, and renders under two
+//! seeds hold independent samples of a pixel. A merged pixel is then:
+//! - `samples`: the sum of its inputs' sample counts;
+//! - every other channel but `variance` (colour, alpha, emission, lookups): its inputs'
+//!   means weighted by their sample counts, which is the mean over all their samples;
+//! - `variance` (of the mean luminance): pooled from each input's sample variance and the
+//!   spread of their means about the merged mean, the parallel form of the sample variance
+//!   (Chan, Golub & LeVeque 1979, "Updating formulae and a pairwise algorithm for computing
+//!   sample variances", eq. 2.1, over k groups): [`pooled_variance`].
+//!
+//! A pixel that one input alone covers keeps that input's values bit for bit, so crops that
+//! tile a frame assemble into the full render exactly. What would make a wrong image is
+//! refused, naming the files: renders of different shots (any setting but the seed, the
+//! sample count, the time limit, the adaptive threshold and the crop), other display
+//! windows or channels, two renders under the same seed that share pixels (their samples
+//! are the same ones, so they would count twice), and pixels of the merged window that no
+//! input covers.
+
+use std::path::{Path, PathBuf};
+
+use integrator::film::{ColorSpace, ExrChannel, ExrCompression, ExrLayer, Film, SHOT_ATTRIBUTE};
+
+/// The shot settings that may differ between the renders merged: what decides how many
+/// samples a pixel has and which ones (the seed), and which pixels (the crop).
+pub const FREE_KEYS: [&str; 6] = [
+    "render.seed",
+    "render.spp",
+    "render.time_limit",
+    "render.noise_threshold",
+    "render.min_spp",
+    "camera.crop",
+];
+
+/// One render as read from its EXR.
+#[derive(Debug, Clone)]
+pub struct Render {
+    pub path: PathBuf,
+    /// The display window's size (the full frame).
+    pub full: [u32; 2],
+    /// The data window's top-left pixel and size.
+    pub origin: [u32; 2],
+    pub size: [u32; 2],
+    pub channels: Vec<ExrChannel>,
+    /// The `plume/shot` settings it was rendered with.
+    pub shot: toml::Table,
+    pub camera: Option<([f32; 16], [f32; 16])>,
+}
+
+impl Render {
+    /// Reads a render plume wrote: its `plume` layer with a `samples` channel and the
+    /// `plume/shot` attribute. The error names the file and what is wrong.
+    pub fn read(path: &Path) -> Result<Render, String> {
+        use exr::prelude::*;
+        let name = path.display();
+        let meta = std::fs::metadata(path).map_err(|e| format!("{name}: cannot read: {e}"))?;
+        if meta.is_dir() {
+            return Err(format!("{name}: a directory, not an EXR"));
+        }
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .all_layers()
+            .all_attributes()
+            .from_file(path)
+            .map_err(|e| format!("{name}: not a readable OpenEXR file: {e}"))?;
+        let not_plume = |why: &str| {
+            format!(
+                "{name}: not a plume render ({why}): plume merge weighs each pixel by the \
+                 samples AOV and checks the plume/shot settings that plume render writes"
+            )
+        };
+        let Some(layer) = image
+            .layer_data
+            .iter()
+            .find(|l| l.channel_data.list.iter().any(|c| c.name.eq("samples")))
+        else {
+            return Err(not_plume("no samples channel"));
+        };
+        let text = match layer.attributes.other.get(&Text::from(SHOT_ATTRIBUTE)) {
+            Some(AttributeValue::Text(t)) => String::from_utf8_lossy(t.bytes()).into_owned(),
+            _ => return Err(not_plume("no plume/shot attribute")),
+        };
+        let shot: toml::Table = text
+            .parse()
+            .map_err(|e| format!("{name}: its plume/shot attribute is not a shot: {e}"))?;
+        let display = image.attributes.display_window;
+        let position = layer.attributes.layer_position;
+        if display.position != Vec2(0, 0) || position.0 < 0 || position.1 < 0 {
+            return Err(format!(
+                "{name}: a display window at ({}, {}) or a data window at ({}, {}): plume's \
+                 renders start both at (0, 0)",
+                display.position.0, display.position.1, position.0, position.1
+            ));
+        }
+        let to_u32 = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
+        let channels = layer
+            .channel_data
+            .list
+            .iter()
+            .map(|c| {
+                let (values, half) = match &c.sample_data {
+                    FlatSamples::F16(v) => (v.iter().map(|h| h.to_f32()).collect(), true),
+                    FlatSamples::F32(v) => (v.clone(), false),
+                    FlatSamples::U32(v) => (v.iter().map(|&u| u as f32).collect(), false),
+                };
+                ExrChannel::new(&c.name.to_string(), values, half)
+            })
+            .collect();
+        Ok(Render {
+            path: path.to_path_buf(),
+            full: [to_u32(display.size.0), to_u32(display.size.1)],
+            origin: [position.0 as u32, position.1 as u32],
+            size: [to_u32(layer.size.0), to_u32(layer.size.1)],
+            channels,
+            shot,
+            camera: layer
+                .attributes
+                .world_to_camera
+                .zip(layer.attributes.world_to_normalized_device),
+        })
+    }
+
+    /// The data window `[x0, y0, x1, y1)` in the full frame.
+    pub fn window(&self) -> [u32; 4] {
+        let [x, y] = self.origin;
+        [x, y, x + self.size[0], y + self.size[1]]
+    }
+
+    /// The render's seed (`render.seed`), as its shot gives it.
+    pub fn seed(&self) -> Option<&toml::Value> {
+        value_at(&self.shot, "render.seed")
+    }
+
+    fn channel(&self, name: &str) -> Option<&[f32]> {
+        self.channels
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| c.values.as_slice())
+    }
+}
+
+/// The value at a dotted key of a shot.
+fn value_at<'t>(table: &'t toml::Table, key: &str) -> Option<&'t toml::Value> {
+    let (head, rest) = key.split_once('.').unwrap_or((key, ""));
+    let v = table.get(head)?;
+    match (rest, v) {
+        ("", v) => Some(v),
+        (rest, toml::Value::Table(t)) => value_at(t, rest),
+        _ => None,
+    }
+}
+
+/// The first dotted key (not among [`FREE_KEYS`]) at which two shots differ, with each
+/// one's value (`None`: absent).
+fn first_difference(
+    a: &toml::Table,
+    b: &toml::Table,
+    prefix: &str,
+) -> Option<(String, Option<toml::Value>, Option<toml::Value>)> {
+    let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    for k in keys {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        if FREE_KEYS.contains(&key.as_str()) {
+            continue;
+        }
+        match (a.get(k), b.get(k)) {
+            (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
+                if let Some(d) = first_difference(x, y, &key) {
+                    return Some(d);
+                }
+            }
+            (x, y) if x != y => return Some((key, x.cloned(), y.cloned())),
+            _ => {}
+        }
+    }
+    None
+}
+
+/// The variance of the mean of `N = Σ nₖ` samples made of groups of `nₖ` samples, each
+/// given by its mean `mₖ` and the variance of that mean `vₖ = sₖ² / nₖ` (what a render's
+/// `variance` AOV holds): the sample variance `s² = (Σ (nₖ − 1) sₖ² + Σ nₖ (mₖ − M)²) /
+/// (N − 1)` about the overall mean `M = Σ nₖ mₖ / N` (Chan, Golub & LeVeque 1979, eq. 2.1),
+/// over `N`. 0 below two samples, as the film gives.
+pub fn pooled_variance(groups: &[(f64, f64, f64)]) -> f64 {
+    let n: f64 = groups.iter().map(|g| g.0).sum();
+    if n < 2.0 {
+        return 0.0;
+    }
+    let mean = groups.iter().map(|&(nk, mk, _)| nk * mk).sum::<f64>() / n;
+    let squares: f64 = groups
+        .iter()
+        .map(|&(nk, mk, vk)| (nk - 1.0).max(0.0) * vk * nk + nk * (mk - mean) * (mk - mean))
+        .sum();
+    squares / (n - 1.0) / n
+}
+
+/// The merged render: its layer, and what the summary line and the PNG need.
+pub struct Merged {
+    pub layer: ExrLayer,
+    /// The distinct seeds merged.
+    pub seeds: usize,
+    /// The fewest and most samples of a pixel.
+    pub spp: (u32, u32),
+    pub colorspace: ColorSpace,
+    /// The shot's PNG exposure and whether it rendered over a transparent background.
+    pub exposure: f32,
+    pub transparent: bool,
+}
+
+/// Merges `renders` (at least one), or says why they cannot be.
+pub fn merge(renders: &[Render]) -> Result<Merged, String> {
+    let Some(first) = renders.first() else {
+        return Err("nothing to merge".into());
+    };
+    let name = |r: &Render| r.path.display().to_string();
+    for r in &renders[1..] {
+        if r.full != first.full {
+            return Err(format!(
+                "{} is a {}x{} frame and {} a {}x{} one",
+                name(first),
+                first.full[0],
+                first.full[1],
+                name(r),
+                r.full[0],
+                r.full[1]
+            ));
+        }
+        let layout = |r: &Render| {
+            let mut c: Vec<(String, bool)> = r
+                .channels
+                .iter()
+                .map(|c| (c.name.clone(), c.half))
+                .collect();
+            c.sort();
+            c
+        };
+        if layout(r) != layout(first) {
+            return Err(format!(
+                "{} and {} have other channels (or half floats in one): {:?} and {:?}",
+                name(first),
+                name(r),
+                layout(first),
+                layout(r)
+            ));
+        }
+        if let Some((key, a, b)) = first_difference(&first.shot, &r.shot, "") {
+            let show = |v: Option<toml::Value>| v.map_or("absent".into(), |v| v.to_string());
+            return Err(format!(
+                "{} and {} are renders of different shots: {key} is {} in one and {} in the \
+                 other (only {} may differ)",
+                name(first),
+                name(r),
+                show(a),
+                show(b),
+                FREE_KEYS.join(", ")
+            ));
+        }
+    }
+    for (i, a) in renders.iter().enumerate() {
+        for b in &renders[i + 1..] {
+            let ([ax0, ay0, ax1, ay1], [bx0, by0, bx1, by1]) = (a.window(), b.window());
+            let (x0, y0, x1, y1) = (ax0.max(bx0), ay0.max(by0), ax1.min(bx1), ay1.min(by1));
+            if x0 < x1 && y0 < y1 && a.seed() == b.seed() {
+                return Err(format!(
+                    "{} and {} share pixels [{x0}, {y0}, {x1}, {y1}) rendered under the same \
+                     seed ({}): their samples are the same ones and would count twice (render \
+                     one of them with another --seed)",
+                    name(a),
+                    name(b),
+                    a.seed().map_or("none".into(), |s| s.to_string())
+                ));
+            }
+        }
+    }
+    // The merged data window: the box around every input's.
+    let [mut x0, mut y0, mut x1, mut y1] = first.window();
+    for r in renders {
+        let [a, b, c, d] = r.window();
+        (x0, y0, x1, y1) = (x0.min(a), y0.min(b), x1.max(c), y1.max(d));
+    }
+    let (w, h) = ((x1 - x0) as usize, (y1 - y0) as usize);
+    let npx = w * h;
+    let colorspace = value_at(&first.shot, "output.colorspace")
+        .and_then(|v| v.as_str())
+        .and_then(ColorSpace::from_name)
+        .unwrap_or_default();
+    let y_row = colorspace.to_xyz_matrix().row(1);
+    let luminance = |r: &Render, j: usize| -> Option<f64> {
+        let c = |n| r.channel(n).map(|v| f64::from(v[j]));
+        Some(y_row.dot(glam::DVec3::new(c("R")?, c("G")?, c("B")?)))
+    };
+    let names: Vec<&str> = first.channels.iter().map(|c| c.name.as_str()).collect();
+    let index = |n: &str| names.iter().position(|&c| c == n);
+    let (samples_at, variance_at) = (index("samples"), index("variance"));
+    // Pass 1: coverage, sample counts, count-weighted sums and luminance sums.
+    let mut covered = vec![0u32; npx];
+    let mut only = vec![(0usize, 0usize); npx];
+    let mut total = vec![0.0f64; npx];
+    let mut sums = vec![vec![0.0f64; npx]; names.len()];
+    let mut y_sum = vec![0.0f64; npx];
+    let pixels = |r: &Render| {
+        let [rx0, ry0, rx1, ry1] = r.window();
+        (ry0..ry1).flat_map(move |y| {
+            (rx0..rx1).map(move |x| {
+                let local = ((y - ry0) * (rx1 - rx0) + (x - rx0)) as usize;
+                let merged = ((y - y0) as usize) * w + (x - x0) as usize;
+                (local, merged)
+            })
+        })
+    };
+    let count = |r: &Render, j: usize| r.channel("samples").map_or(0.0, |s| f64::from(s[j]));
+    for (k, r) in renders.iter().enumerate() {
+        for (j, i) in pixels(r) {
+            if covered[i] == 0 {
+                only[i] = (k, j);
+            }
+            covered[i] += 1;
+            let n = count(r, j);
+            total[i] += n;
+            for (c, name) in names.iter().enumerate() {
+                if let Some(v) = r.channel(name) {
+                    sums[c][i] += n * f64::from(v[j]);
+                }
+            }
+            y_sum[i] += n * luminance(r, j).unwrap_or(0.0);
+        }
+    }
+    let gaps = covered.iter().filter(|&&c| c == 0).count();
+    if let Some(g) = covered.iter().position(|&c| c == 0) {
+        return Err(format!(
+            "no input covers {gaps} of the {npx} pixels of the merged window [{x0}, {y0}, {x1}, \
+             {y1}), the first at ({}, {}): a crop is missing",
+            x0 as usize + g % w,
+            y0 as usize + g / w
+        ));
+    }
+    // Pass 2: each input's sample variance and the spread of its mean about the merged one.
+    let mut squares = vec![0.0f64; npx];
+    if let Some(v) = variance_at {
+        for r in renders {
+            let var = r.channel(names[v]).unwrap_or_default();
+            for (j, i) in pixels(r) {
+                let n = count(r, j);
+                let d = luminance(r, j).unwrap_or(0.0) - y_sum[i] / total[i].max(1.0);
+                squares[i] += (n - 1.0).max(0.0) * f64::from(var[j]) * n + n * d * d;
+            }
+        }
+    }
+    let channels = first
+        .channels
+        .iter()
+        .enumerate()
+        .map(|(c, ch)| {
+            let values = (0..npx)
+                .map(|i| {
+                    let (k, j) = only[i];
+                    let n = total[i];
+                    if covered[i] == 1 {
+                        renders[k].channel(&ch.name).map_or(0.0, |v| v[j])
+                    } else if Some(c) == samples_at {
+                        n as f32
+                    } else if Some(c) == variance_at {
+                        if n < 2.0 {
+                            0.0
+                        } else {
+                            (squares[i] / (n - 1.0) / n) as f32
+                        }
+                    } else if n > 0.0 {
+                        (sums[c][i] / n) as f32
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            ExrChannel::new(&ch.name, values, ch.half)
+        })
+        .collect();
+    let mut seeds: Vec<String> = renders
+        .iter()
+        .map(|r| r.seed().map_or(String::new(), |s| s.to_string()))
+        .collect();
+    seeds.sort();
+    seeds.dedup();
+    let spp = total.iter().fold((u32::MAX, 0), |(lo, hi), &n| {
+        (lo.min(n as u32), hi.max(n as u32))
+    });
+    Ok(Merged {
+        layer: ExrLayer {
+            size: [w as u32, h as u32],
+            origin: [x0, y0],
+            full: first.full,
+            channels,
+            settings: Some(merged_settings(renders, [x0, y0, x1, y1])),
+            camera: first.camera,
+            compression: value_at(&first.shot, "output.compression")
+                .and_then(|v| v.as_str())
+                .and_then(ExrCompression::from_name)
+                .unwrap_or_default(),
+        },
+        seeds: seeds.len(),
+        spp,
+        colorspace,
+        exposure: value_at(&first.shot, "output.exposure")
+            .and_then(|v| v.as_float())
+            .unwrap_or(0.0) as f32,
+        transparent: value_at(&first.shot, "environment.visible_to_camera")
+            .and_then(|v| v.as_bool())
+            == Some(false),
+    })
+}
+
+/// The merged EXR's `plume/shot`: the first input's settings with the merged window as its
+/// crop (none for the whole frame), after comment lines that list what was merged.
+fn merged_settings(renders: &[Render], window: [u32; 4]) -> String {
+    let mut shot = renders[0].shot.clone();
+    if let Some(toml::Value::Table(camera)) = shot.get_mut("camera") {
+        if window == [0, 0, renders[0].full[0], renders[0].full[1]] {
+            camera.remove("crop");
+        } else {
+            camera.insert(
+                "crop".into(),
+                toml::Value::Array(window.map(|v| toml::Value::from(i64::from(v))).into()),
+            );
+        }
+    }
+    let mut text = format!("# plume merge of {} renders:\n", renders.len());
+    for r in renders {
+        let [a, b, c, d] = r.window();
+        text += &format!(
+            "#   {}: seed {}, pixels [{a}, {b}, {c}, {d})\n",
+            r.path.display(),
+            r.seed().map_or("none".into(), |s| s.to_string()),
+        );
+    }
+    text + &toml::to_string(&shot).unwrap_or_default()
+}
+
+impl Merged {
+    /// The sRGB PNG preview of the merged colour and alpha, as `plume render` writes one.
+    pub fn write_png(&self, path: &Path) -> Result<(), String> {
+        let l = &self.layer;
+        let [x0, y0] = l.origin;
+        let mut film = Film::window(l.full, [x0, y0, x0 + l.size[0], y0 + l.size[1]]);
+        let to_xyz = self.colorspace.to_xyz_matrix();
+        let channel = |n: &str| l.channels.iter().find(|c| c.name == n).map(|c| &c.values);
+        let (Some(r), Some(g), Some(b)) = (channel("R"), channel("G"), channel("B")) else {
+            return Err(format!("{}: no R, G and B to preview", path.display()));
+        };
+        for i in 0..film.xyz.len() {
+            let rgb = glam::DVec3::new(r[i].into(), g[i].into(), b[i].into());
+            film.xyz[i] = (to_xyz * rgb).to_array();
+            film.samples[i] = 1;
+            film.transmittance[i] = channel("A").map_or(0.0, |a| 1.0 - f64::from(a[i]));
+        }
+        film.transparent = self.transparent;
+        film.write_png(path, self.exposure)
+            .map_err(|e| e.to_string())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The mean and the variance of the mean of `x`, as a film reports them.
+    fn group(x: &[f64]) -> (f64, f64, f64) {
+        let n = x.len() as f64;
+        let m = x.iter().sum::<f64>() / n;
+        let s2 = if n < 2.0 {
+            0.0
+        } else {
+            x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0)
+        };
+        (n, m, s2 / n)
+    }
+
+    #[test]
+    fn pooled_variance_is_the_variance_of_the_mean_of_all_samples() {
+        // Groups of 1, 2, 7 and 16 samples of a skewed variable, with different means.
+        let mut rng = integrator::rng::Pcg32::new(7, 3);
+        let groups: Vec<Vec<f64>> = [1usize, 2, 7, 16]
+            .iter()
+            .enumerate()
+            .map(|(k, &n)| {
+                (0..n)
+                    .map(|_| (k as f64) + f64::from(rng.next_f32()).powi(3) * 10.0)
+                    .collect()
+            })
+            .collect();
+        let all: Vec<f64> = groups.iter().flatten().copied().collect();
+        let direct = group(&all).2;
+        let pooled = pooled_variance(&groups.iter().map(|g| group(g)).collect::<Vec<_>>());
+        assert!(
+            (pooled - direct).abs() <= 1e-12 * direct,
+            "{pooled} vs {direct}"
+        );
+        // One group is its own variance; no samples or one give 0.
+        assert_eq!(pooled_variance(&[group(&groups[3])]), group(&groups[3]).2);
+        assert_eq!(pooled_variance(&[group(&groups[0])]), 0.0);
+        assert_eq!(pooled_variance(&[]), 0.0);
+    }
+
+    #[test]
+    fn shots_differ_only_outside_the_free_keys() {
+        let a: toml::Table = "[render]\nseed = 1\nspp = 8\n[camera]\ncrop = [0, 0, 4, 4]\nfov = 30.0\n[medium]\nsigma_t = 60.0"
+            .parse()
+            .expect("toml");
+        let b: toml::Table = "[render]\nseed = 2\nspp = 16\ntime_limit = 3.0\n[camera]\nfov = 30.0\n[medium]\nsigma_t = 60.0"
+            .parse()
+            .expect("toml");
+        assert_eq!(first_difference(&a, &b, ""), None);
+        let c: toml::Table = "[render]\nseed = 1\n[camera]\nfov = 30.0\n[medium]\nsigma_t = 40.0"
+            .parse()
+            .expect("toml");
+        let d = first_difference(&a, &c, "").expect("a difference");
+        assert_eq!(
+            (d.0.as_str(), d.1, d.2),
+            (
+                "medium.sigma_t",
+                Some(toml::Value::Float(60.0)),
+                Some(toml::Value::Float(40.0))
+            )
+        );
+    }
+
+    #[test]
+    fn a_colour_read_back_goes_to_the_xyz_it_came_from() {
+        for space in [ColorSpace::LinearSrgb, ColorSpace::AcesCg] {
+            let xyz = [0.3f32, 0.5, 0.2];
+            let back =
+                space.to_xyz_matrix() * glam::DVec3::from(space.from_xyz(xyz).map(f64::from));
+            for c in 0..3 {
+                assert!(
+                    (back[c] - f64::from(xyz[c])).abs() < 1e-6,
+                    "{space:?}: {back}"
+                );
+            }
+        }
+    }
+}

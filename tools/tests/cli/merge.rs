@@ -1,0 +1,304 @@
+//! `plume merge`: crops that tile a frame assemble into its full render bit for bit; renders
+//! under other seeds merge into one whose mean is their sample-weighted mean and whose
+//! variance AOV is the merged mean's real variance; and what would make a wrong image is
+//! refused by name, with nothing written.
+
+use super::render::smoke_shot;
+use super::{plume, read_exr, tmp};
+use std::path::{Path, PathBuf};
+
+/// `plume render SHOT -o DIR/NAME extra…`, which must succeed: the EXR's path.
+fn render(shot: &Path, dir: &Path, name: &str, extra: &[&str]) -> PathBuf {
+    let out = dir.join(name);
+    let mut args = vec![
+        "render",
+        shot.to_str().expect("utf-8"),
+        "-o",
+        out.to_str().expect("utf-8"),
+    ];
+    args.extend_from_slice(extra);
+    let r = plume(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    out
+}
+
+/// `plume merge INPUTS… -o OUT extra…`.
+fn merge(inputs: &[&Path], out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec!["merge"];
+    args.extend(inputs.iter().map(|p| p.to_str().expect("utf-8")));
+    args.extend_from_slice(&["-o", out.to_str().expect("utf-8")]);
+    args.extend_from_slice(extra);
+    plume(&args)
+}
+
+/// An 8-bit PNG's size and bytes.
+fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .expect("png header");
+    let mut buf = vec![0; reader.output_buffer_size().expect("png size")];
+    let info = reader.next_frame(&mut buf).expect("png data");
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+#[test]
+fn crops_that_tile_a_frame_merge_into_its_full_render_bit_for_bit() {
+    let dir = tmp("merge-crops");
+    let s = smoke_shot(&dir, "");
+    // Full and half floats: a pixel one crop alone covers keeps its bits either way.
+    for half in ["false", "true"] {
+        let set = format!("output.half={half}");
+        let full = render(&s, &dir, "full.exr", &["--set", &set]);
+        // Three crops of unequal shapes that tile the frame (and meet inside the plume).
+        let crops = ["0,0,48,17", "0,17,29,48", "29,17,48,48"];
+        let parts: Vec<PathBuf> = crops
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                render(
+                    &s,
+                    &dir,
+                    &format!("crop{k}.exr"),
+                    &["--crop", c, "--set", &set],
+                )
+            })
+            .collect();
+        let out = dir.join("merged.exr");
+        let png = dir.join("merged.png");
+        let inputs: Vec<&Path> = parts.iter().map(PathBuf::as_path).collect();
+        let r = merge(&inputs, &out, &["--png", png.to_str().expect("utf-8")]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let said = String::from_utf8_lossy(&r.stdout);
+        assert!(
+            said.contains("merged 3 renders under 1 seed into 48x48 at 8 spp"),
+            "{said}"
+        );
+        // OpenEXR's own reader sees the whole frame as the data window.
+        assert_eq!(
+            super::render::exr_windows(&out),
+            ("(0 0) - (47 47)".into(), "(0 0) - (47 47)".into())
+        );
+        let (a, b) = (read_exr(&full), read_exr(&out));
+        assert_eq!((b.width, b.height), (48, 48));
+        let mut names: Vec<&String> = a.channels.keys().collect();
+        names.sort();
+        let mut merged_names: Vec<&String> = b.channels.keys().collect();
+        merged_names.sort();
+        assert_eq!(names, merged_names);
+        for name in names {
+            for (i, (x, y)) in a.channels[name].iter().zip(&b.channels[name]).enumerate() {
+                assert!(
+                    x.to_bits() == y.to_bits(),
+                    "half {half}: {name} at pixel {i}: {x} vs {y}"
+                );
+            }
+        }
+        // The preview is the full render's (its colour goes back through XYZ in floats, so
+        // a code on a rounding edge may move by one).
+        let (fw, fh, f) = read_png(&full.with_extension("png"));
+        let (mw, mh, m) = read_png(&png);
+        assert_eq!((fw, fh, f.len()), (mw, mh, m.len()));
+        let moved = f.iter().zip(&m).filter(|(p, q)| p != q).count();
+        assert!(
+            f.iter().zip(&m).all(|(p, q)| p.abs_diff(*q) <= 1) && moved * 100 < f.len(),
+            "half {half}: {moved} of {} PNG codes differ",
+            f.len()
+        );
+        // The merged shot says the whole frame (no crop) and lists what was merged.
+        let (text, table) = super::render::shot_attribute(&out);
+        assert!(table["camera"].get("crop").is_none(), "{text}");
+        assert!(
+            text.starts_with("# plume merge of 3 renders:") && text.contains("crop2.exr: seed 1"),
+            "{text}"
+        );
+    }
+}
+
+/// The Y of linear Rec.709 RGB (the shot's EXR colour space), as plume's film holds it.
+fn luminance(r: f32, g: f32, b: f32) -> f64 {
+    0.212_672_9 * f64::from(r) + 0.715_152_2 * f64::from(g) + 0.072_175 * f64::from(b)
+}
+
+/// Ten renders under ten seeds, eight of 1 sample a pixel and two of 4 (16 in all), merge
+/// into one that holds 16 samples, whose colour is their sample-weighted mean, and whose
+/// variance AOV is the variance of its luminance: against an independent 256-sample render,
+/// the squared error of each pixel's Y less both AOVs' variances averages 0 within 4
+/// standard errors. 60% of that variance is the spread of the inputs' means (a film reports
+/// 0 for one sample), and the test resolves a third of it.
+#[test]
+fn renders_under_other_seeds_merge_into_their_samples_with_their_variance() {
+    let dir = tmp("merge-seeds");
+    let s = smoke_shot(&dir, "");
+    let runs = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10].map(|seed| (seed, if seed > 8 { 4 } else { 1 }));
+    let size = ["--set", "camera.width=64", "--set", "camera.height=64"];
+    let parts: Vec<PathBuf> = runs
+        .iter()
+        .map(|(seed, spp)| {
+            let (seed, spp) = (seed.to_string(), spp.to_string());
+            render(
+                &s,
+                &dir,
+                &format!("seed{seed}.exr"),
+                &[&["--seed", &seed, "--spp", &spp][..], &size].concat(),
+            )
+        })
+        .collect();
+    let reference = render(
+        &s,
+        &dir,
+        "reference.exr",
+        &[&["--seed", "99", "--spp", "256"][..], &size].concat(),
+    );
+    let out = dir.join("merged.exr");
+    let inputs: Vec<&Path> = parts.iter().map(PathBuf::as_path).collect();
+    let r = merge(&inputs, &out, &[]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let said = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        said.contains("merged 10 renders under 10 seeds into 64x64 at 16 spp"),
+        "{said}"
+    );
+    let m = read_exr(&out);
+    let parts: Vec<_> = parts.iter().map(|p| read_exr(p)).collect();
+    let n = 64 * 64;
+    for i in 0..n {
+        assert_eq!(m.channels["samples"][i], 16.0, "pixel {i}");
+        for c in ["R", "G", "B", "A", "emission.R", "lookups"] {
+            let want = runs
+                .iter()
+                .zip(&parts)
+                .map(|(&(_, spp), p)| f64::from(spp) * f64::from(p.channels[c][i]))
+                .sum::<f64>()
+                / 16.0;
+            let got = f64::from(m.channels[c][i]);
+            assert!(
+                (got - want).abs() <= 1e-6 * want.abs().max(1.0),
+                "{c} at pixel {i}: {got} vs the weighted mean {want}"
+            );
+        }
+    }
+    let reference = read_exr(&reference);
+    let y = |e: &super::Exr, i: usize| {
+        luminance(e.channels["R"][i], e.channels["G"][i], e.channels["B"][i])
+    };
+    // Pixels whose luminance varies (the plume; the sky is exact, of variance 0).
+    let d: Vec<f64> = (0..n)
+        .filter(|&i| m.channels["variance"][i] > 0.0)
+        .map(|i| {
+            let e = y(&m, i) - y(&reference, i);
+            e * e
+                - f64::from(m.channels["variance"][i])
+                - f64::from(reference.channels["variance"][i])
+        })
+        .collect();
+    assert!(d.len() > n / 4, "{} pixels vary", d.len());
+    let k = d.len() as f64;
+    let mean = d.iter().sum::<f64>() / k;
+    let se = (d.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (k - 1.0) / k).sqrt();
+    let variance: f64 = (0..n)
+        .map(|i| f64::from(m.channels["variance"][i]))
+        .sum::<f64>()
+        / k;
+    assert!(
+        mean.abs() < 4.0 * se,
+        "squared error less variances: {mean:.3e} ± {se:.3e} (merged variance {variance:.3e} a pixel)"
+    );
+    // The test can tell: a third of the variance missing would be over 4 standard errors.
+    assert!(variance / 3.0 > 4.0 * se, "{variance:.3e} vs {se:.3e}");
+}
+
+#[test]
+fn merge_refuses_what_would_make_a_wrong_image_and_writes_nothing() {
+    let dir = tmp("merge-refusals");
+    let s = smoke_shot(&dir, "");
+    let top = render(&s, &dir, "top.exr", &["--crop", "0,0,48,24"]);
+    let bottom = render(&s, &dir, "bottom.exr", &["--crop", "0,24,48,48"]);
+    let overlap = render(&s, &dir, "overlap.exr", &["--crop", "0,20,48,48"]);
+    let other_seed = render(
+        &s,
+        &dir,
+        "seed2.exr",
+        &["--crop", "0,20,48,48", "--seed", "2"],
+    );
+    let denser = render(&s, &dir, "denser.exr", &["--set", "medium.sigma_t=80"]);
+    let smaller = render(
+        &s,
+        &dir,
+        "smaller.exr",
+        &["--set", "camera.width=40", "--set", "camera.height=40"],
+    );
+    let foreign = dir.join("foreign.exr");
+    exr::prelude::write_rgb_file(&foreign, 48, 48, |_, _| (0.5f32, 0.5, 0.5)).expect("write");
+    let truncated = dir.join("truncated.exr");
+    let bytes = std::fs::read(&top).expect("read");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).expect("write");
+    let text = dir.join("shot.toml");
+    let missing = dir.join("missing.exr");
+    let gap = render(&s, &dir, "gap.exr", &["--crop", "0,30,48,48"]);
+    // What each case must name in its one error line.
+    let cases: Vec<(Vec<&Path>, Vec<&str>)> = vec![
+        (
+            vec![&top, &overlap],
+            vec!["top.exr", "overlap.exr", "[0, 20, 48, 24)", "same seed (1)"],
+        ),
+        (
+            vec![&top, &denser],
+            vec!["different shots", "medium.sigma_t is 60.0 in one and 80.0"],
+        ),
+        (
+            vec![&top, &smaller],
+            vec!["top.exr is a 48x48 frame", "smaller.exr a 40x40"],
+        ),
+        (
+            vec![&top, &foreign],
+            vec!["foreign.exr", "not a plume render", "samples"],
+        ),
+        (
+            vec![&top, &truncated],
+            vec!["truncated.exr", "not a readable OpenEXR file"],
+        ),
+        (
+            vec![&top, &text],
+            vec!["shot.toml", "not a readable OpenEXR file"],
+        ),
+        (vec![&top, &missing], vec!["missing.exr", "cannot read"]),
+        (
+            vec![&top, &gap],
+            vec![
+                "no input covers 288 of the 2304 pixels",
+                "the first at (0, 24)",
+            ],
+        ),
+    ];
+    let out = dir.join("merged.exr");
+    std::fs::write(&out, b"kept").expect("write");
+    for (inputs, names) in &cases {
+        let r = merge(inputs, &out, &[]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(1), "{inputs:?}: {err}");
+        for name in names {
+            assert!(err.contains(name), "{inputs:?}: no {name:?} in {err}");
+        }
+        assert!(!err.contains("panicked"), "{err}");
+        assert_eq!(std::fs::read(&out).expect("read"), b"kept", "{inputs:?}");
+    }
+    // Merging into an input would lose it.
+    let r = merge(&[&top, &bottom], &top, &[]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("is one of the inputs"), "{err}");
+    assert_eq!(std::fs::read(&top).expect("read"), bytes);
+    // The same overlap under another seed is more samples of those rows: 16 there, 8 above.
+    let r = merge(&[&top, &bottom, &other_seed], &out, &[]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(
+        String::from_utf8_lossy(&r.stdout).contains("under 2 seeds into 48x48 at 8–16 spp"),
+        "{}",
+        String::from_utf8_lossy(&r.stdout)
+    );
+    let samples = &read_exr(&out).channels["samples"];
+    for (i, &n) in samples.iter().enumerate() {
+        assert_eq!(n, if i / 48 < 20 { 8.0 } else { 16.0 }, "pixel {i}");
+    }
+}
