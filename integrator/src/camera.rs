@@ -1,9 +1,10 @@
-//! A pinhole camera looking from `eye` at `target`, with a vertical field of view.
+//! A look-at camera from `eye` towards `target` with a vertical field of view: a pinhole, or
+//! a thin lens of some radius focused on a plane (depth of field).
 
 use glam::DVec3;
 use volume_core::WorldRay;
 
-/// A pinhole look-at camera (world space).
+/// A look-at camera (world space): a pinhole unless [`Camera::with_lens`] gives it a lens.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
     eye: DVec3,
@@ -12,6 +13,10 @@ pub struct Camera {
     up: DVec3,
     tan_half: f64,
     aspect: f64,
+    /// The thin lens's radius (world units; 0: a pinhole) and the distance along the view
+    /// direction of the plane it focuses on.
+    lens_radius: f64,
+    focus_distance: f64,
 }
 
 impl Camera {
@@ -38,7 +43,28 @@ impl Camera {
             up,
             tan_half: (0.5 * fov_deg).to_radians().tan(),
             aspect: f64::from(width) / f64::from(height),
+            lens_radius: 0.0,
+            focus_distance: (target - eye).length(),
         })
+    }
+
+    /// The camera as a thin lens of `radius` (world units) centred on the eye, in the plane
+    /// normal to the view, focused on the plane `focus_distance` along the view (pbrt's
+    /// thin-lens model, Pharr, Jakob & Humphreys, *Physically Based Rendering*, 4th ed.,
+    /// §5.2.3). A radius of 0 keeps the pinhole; `None` when either is negative, not finite,
+    /// or the focus distance is 0.
+    pub fn with_lens(self, radius: f64, focus_distance: f64) -> Option<Camera> {
+        let ok = radius.is_finite() && radius >= 0.0 && focus_distance.is_finite();
+        (ok && focus_distance > 0.0).then_some(Camera {
+            lens_radius: radius,
+            focus_distance,
+            ..self
+        })
+    }
+
+    /// Whether rays start on a lens (and [`Camera::ray_through_lens`] needs a lens sample).
+    pub fn has_lens(&self) -> bool {
+        self.lens_radius > 0.0
     }
 
     /// OpenEXR's `worldToCamera`: row-major, for row vectors (`[p, 1] · M`), into the
@@ -85,7 +111,31 @@ impl Camera {
         })
     }
 
-    /// The ray through film point `(x, y)` in [0, 1]² (y down), unit direction.
+    /// The ray through film point `(x, y)` from lens point `lens` in [0, 1)²: from the
+    /// point of the lens disk that `lens` maps to (uniformly over its area, by polar
+    /// coordinates r = R√u, φ = 2πv) towards where the pinhole ray through `(x, y)` meets
+    /// the plane of focus, so that the plane is sharp and every other depth blurs by the
+    /// circle of confusion. The pinhole ray when the camera has no lens.
+    pub fn ray_through_lens(&self, x: f64, y: f64, lens: (f64, f64)) -> WorldRay {
+        let pinhole = self.ray(x, y);
+        if !self.has_lens() {
+            return pinhole;
+        }
+        let focus =
+            pinhole.origin + pinhole.dir * (self.focus_distance / pinhole.dir.dot(self.forward));
+        let (r, phi) = (
+            self.lens_radius * lens.0.sqrt(),
+            std::f64::consts::TAU * lens.1,
+        );
+        let origin = self.eye + r * (phi.cos() * self.right + phi.sin() * self.up);
+        WorldRay {
+            origin,
+            dir: (focus - origin).normalize(),
+        }
+    }
+
+    /// The ray through film point `(x, y)` in [0, 1]² (y down) from the eye (the pinhole),
+    /// unit direction.
     pub fn ray(&self, x: f64, y: f64) -> WorldRay {
         let sx = (2.0 * x - 1.0) * self.tan_half * self.aspect;
         let sy = (1.0 - 2.0 * y) * self.tan_half;
@@ -103,6 +153,72 @@ mod tests {
     fn apply(m: &[f64; 16], p: DVec3) -> [f64; 4] {
         let v = [p.x, p.y, p.z, 1.0];
         std::array::from_fn(|j| (0..4).map(|i| v[i] * m[i * 4 + j]).sum())
+    }
+
+    /// Every lens ray through a film point meets the pinhole ray through it on the plane of
+    /// focus, starts on the lens disk, and the lens samples cover the disk uniformly: over a
+    /// stratified grid of samples the mean squared radius is R²/2 and the mean offset 0.
+    #[test]
+    fn lens_rays_meet_on_the_plane_of_focus_from_a_uniform_disk() {
+        let eye = DVec3::new(0.5, -4.0, 1.0);
+        let pinhole = Camera::look_at(eye, DVec3::new(0.2, 0.3, 1.4), DVec3::Z, 35.0, 300, 200)
+            .expect("camera");
+        let (radius, focus) = (0.08, 3.0);
+        let c = pinhole.with_lens(radius, focus).expect("lens");
+        assert!(c.has_lens() && !pinhole.has_lens());
+        let n = 64;
+        for (x, y) in [(0.5, 0.5), (0.0, 0.0), (0.93, 0.12), (0.3, 0.77)] {
+            let p = pinhole.ray(x, y);
+            let on_plane = p.origin + p.dir * (focus / p.dir.dot(c.forward));
+            let (mut r2, mut mean) = (0.0, DVec3::ZERO);
+            for i in 0..n {
+                for j in 0..n {
+                    let u = (
+                        (f64::from(i) + 0.5) / f64::from(n),
+                        (f64::from(j) + 0.5) / f64::from(n),
+                    );
+                    let r = c.ray_through_lens(x, y, u);
+                    let off = r.origin - eye;
+                    // On the lens: in the plane normal to the view, within its radius.
+                    assert!(
+                        off.dot(c.forward).abs() < 1e-12 && off.length() <= radius * (1.0 + 1e-12)
+                    );
+                    // Towards the focus point, with a unit direction.
+                    let t = (on_plane - r.origin).dot(r.dir);
+                    assert!(
+                        (r.origin + t * r.dir - on_plane).length() < 1e-9,
+                        "({x}, {y}) {u:?}"
+                    );
+                    assert!((r.dir.length() - 1.0).abs() < 1e-12);
+                    r2 += off.length_squared();
+                    mean += off;
+                }
+            }
+            let k = f64::from(n * n);
+            assert!(
+                (r2 / k / (radius * radius) - 0.5).abs() < 1e-3,
+                "{}",
+                r2 / k
+            );
+            assert!((mean / k).length() < 1e-3 * radius, "{:?}", mean / k);
+        }
+        // Without a lens the rays are the pinhole's; a bad lens is refused.
+        assert_eq!(
+            pinhole.ray_through_lens(0.2, 0.7, (0.4, 0.9)),
+            pinhole.ray(0.2, 0.7)
+        );
+        assert_eq!(
+            pinhole.with_lens(0.0, 1.0).map(|c| c.has_lens()),
+            Some(false)
+        );
+        for (r, f) in [
+            (-0.1, 1.0),
+            (0.1, 0.0),
+            (f64::NAN, 1.0),
+            (0.1, f64::INFINITY),
+        ] {
+            assert!(pinhole.with_lens(r, f).is_none(), "{r} {f}");
+        }
     }
 
     #[test]

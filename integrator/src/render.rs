@@ -472,9 +472,17 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                     let n = start + k;
                     let w = Wavelengths::<N>::sample((radical_inverse(n) + rotation).fract());
                     let (jx, jy) = settings.filter.sample(&mut rng);
-                    let ray = scene.camera.ray(
+                    // A lens point only for a lens, so that a pinhole's streams stay as
+                    // they were.
+                    let lens = if scene.camera.has_lens() {
+                        (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
+                    } else {
+                        (0.0, 0.0)
+                    };
+                    let ray = scene.camera.ray_through_lens(
                         (f64::from(x) + 0.5 + f64::from(jx)) / f64::from(wd),
                         (f64::from(y) + 0.5 + f64::from(jy)) / f64::from(ht),
+                        lens,
                     );
                     // A shutter that is open for a while gives each path its own time.
                     let time = if close > open {

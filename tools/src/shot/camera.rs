@@ -29,6 +29,13 @@ pub struct CameraSection {
     /// Only the pixels `[x0, y0, x1, y1)`, from the top left, are rendered.
     #[serde(default)]
     pub crop: Option<[u32; 4]>,
+    /// Depth of field: the thin lens's radius in world units (0, the default: a pinhole).
+    #[serde(default)]
+    pub aperture_radius: f64,
+    /// The distance along the view of the plane in focus, world units (default: from the eye
+    /// to look_at).
+    #[serde(default)]
+    pub focus_distance: Option<f64>,
 }
 
 fn default_filter() -> String {

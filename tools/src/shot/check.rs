@@ -74,8 +74,8 @@ fn medium(m: &MediumSection) -> Result<(), String> {
     Ok(())
 }
 
-/// `[camera]`: its size, filter, field of view, a frame its vectors define, the crop and the
-/// shutter.
+/// `[camera]`: its size, filter, field of view, a frame its vectors define, the crop, the
+/// lens and the shutter.
 fn camera(c: &CameraSection) -> Result<(), String> {
     for (key, n) in [("camera.width", c.width), ("camera.height", c.height)] {
         if !(1..=16384).contains(&n) {
@@ -112,6 +112,14 @@ fn camera(c: &CameraSection) -> Result<(), String> {
         if !(x0 < x1 && x1 <= c.width && y0 < y1 && y1 <= c.height) {
             return Err("camera.crop must be [x0, y0, x1, y1] pixels with x0 < x1 ≤ camera.width and y0 < y1 ≤ camera.height".into());
         }
+    }
+    if !(c.aperture_radius.is_finite() && c.aperture_radius >= 0.0) {
+        return Err("camera.aperture_radius must be ≥ 0 world units (0: a pinhole)".into());
+    }
+    if c.focus_distance
+        .is_some_and(|f| !(f.is_finite() && f > 0.0))
+    {
+        return Err("camera.focus_distance must be > 0 world units".into());
     }
     if !volume_core::temporal::valid_shutter(c.shutter) {
         return Err(

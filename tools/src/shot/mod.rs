@@ -38,6 +38,9 @@
 //! shutter = [0.0, 0.0] # open, close in frames (e.g. [-0.25, 0.25] for 180°)
 //! # crop = [0, 0, 160, 200] # render only pixels [x0, y0, x1, y1) from the top left (the
 //! #                         # EXR's data window; its display window is width × height)
+//! # aperture_radius = 0.0   # depth of field: a thin lens of this radius (world units;
+//! #                         # 0: a pinhole), focused at
+//! # focus_distance = 4.0    # world units along the view (default: |look_at − eye|)
 //!
 //! [render]
 //! spp = 64

@@ -4,6 +4,7 @@
 
 mod agreement;
 mod errors;
+mod lens;
 mod motion;
 mod options;
 mod outputs;
