@@ -319,9 +319,12 @@ fn white_furnace_returns_the_environment() {
                 "{tracking:?} ({flights:?}), σ_t {sigma_t:?}, shadow rays {shadow:?}, g {g}, forced {forced}"
             );
             let film = furnace(g, 2, tracking, sigma_t.clone(), shadow, flights, forced);
-            // Every pixel's mean luminance is 1 (sRGB white at Y = 1): check the image mean
-            // and each pixel against the spread of pixel means (6σ: the chromatic paths'
-            // per-wavelength weights, bounded by N, skew the pixel distribution).
+            // Every pixel's mean luminance is 1 (sRGB white at Y = 1): check the image mean,
+            // and the mean of every 4 × 4 block against the spread of pixel means (within
+            // 5σ/4). Blocks, not pixels: a pixel's 64 samples can hold one path of dozens of
+            // bounces worth 10–40 (track-length shadow rays in the grey cube: 12–14 pixels in
+            // 40 seeds lie beyond 1.3, under either seeding of the generator), which puts a
+            // pixel 8σ out, while a block of 1024 samples stays near normal.
             let lum: Vec<f64> = (0..film.xyz.len())
                 .map(|i| film.xyz[i][1] / f64::from(film.samples[i]))
                 .collect();
@@ -332,10 +335,14 @@ fn white_furnace_returns_the_environment() {
                 (mean - 1.0).abs() < 4.0 * sd / (lum.len() as f64).sqrt() + 1e-3,
                 "{what}: mean Y {mean} (pixel σ {sd})"
             );
-            for (i, y) in lum.iter().enumerate() {
+            for (by, bx) in (0..4).flat_map(|by| (0..4).map(move |bx| (by, bx))) {
+                let block = (0..16)
+                    .map(|k| lum[(4 * by + k / 4) * 16 + 4 * bx + k % 4])
+                    .sum::<f64>()
+                    / 16.0;
                 assert!(
-                    (y - 1.0).abs() < 6.0 * sd + 1e-3,
-                    "{what}: pixel {i} Y {y} (mean {mean}, σ {sd})"
+                    (block - 1.0).abs() < 5.0 * sd / 4.0 + 1e-3,
+                    "{what}: block ({bx}, {by}) Y {block} (mean {mean}, pixel σ {sd})"
                 );
             }
             // White: the image's mean colour.

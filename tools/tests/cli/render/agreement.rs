@@ -117,15 +117,26 @@ fn two_coincident_instances_at_half_density_render_like_one() {
 fn every_emission_estimator_agrees_on_a_shipped_fire_frame() {
     // The fire frame lit by its own flames (and a dim sky): collision, nee, fnee, line,
     // line_nee and line_fnee, and collision and fnee (the shipped fire's) with forced
-    // first scattering on the camera rays, six seeds each, per 12 × 12 block.
+    // first scattering on the camera rays, six seeds each, per 12 × 12 block. nee and
+    // line_nee render four times the samples: their block means are right-skewed by
+    // fireflies from vertices near the flame (block 6 over 24 seeds at 16 spp: 0.105–0.164,
+    // collision's 0.114–0.128), so that six seeds at 16 spp often miss the tail, and with it
+    // their own variance (seeds 1–6 read 9% low at 4.5 σ̂; all 24 agree).
     let dir = tmp("emission");
     // `forced` in the tracking column: delta tracking with forced camera rays.
-    let body = |seed: u64, tracking: &str, estimator: &str| match tracking {
-        "forced" => fire_body(&dir, seed, "delta", estimator).replace(
-            "tracking = \"delta\"",
-            "tracking = \"delta\"\ncamera_rays = \"forced\"",
-        ),
-        _ => fire_body(&dir, seed, tracking, estimator),
+    let body = |seed: u64, tracking: &str, estimator: &str| {
+        let b = match tracking {
+            "forced" => fire_body(&dir, seed, "delta", estimator).replace(
+                "tracking = \"delta\"",
+                "tracking = \"delta\"\ncamera_rays = \"forced\"",
+            ),
+            _ => fire_body(&dir, seed, tracking, estimator),
+        };
+        if estimator.ends_with("nee") && !estimator.ends_with("fnee") {
+            b.replace("spp = 16", "spp = 64")
+        } else {
+            b
+        }
     };
     let reference = block_stats(&dir, |seed| body(seed, "delta", "collision"));
     assert!(

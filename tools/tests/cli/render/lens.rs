@@ -55,7 +55,8 @@ fn disk_kernel(radius: f64) -> Vec<(i32, i32, f64)> {
 /// pixel is the sky's luminance 0.25 times the fraction of its camera rays that escape: a
 /// binomial estimate, whose variance under the hypothesis is known from the expected
 /// fraction, also where a blurred edge makes escapes rare and a sample variance would be
-/// near 0. The pinhole is rendered at twice the resolution, convolved with a disk of 2ρ and
+/// near 0 (blocks that expect fewer than 25 rays either way are left out, as a normal z
+/// does not describe so few). The pinhole is rendered at twice the resolution, convolved with a disk of 2ρ and
 /// averaged 2 × 2; 4 × 4 blocks of the lens render then agree with it within 4.5 standard
 /// errors (the lens render's from the binomial variance, the pinhole's from its AOV), and
 /// the mean z² within 4 of its own standard errors of 1. The pinhole image unblurred, or
@@ -148,6 +149,7 @@ fn a_thin_lens_blurs_what_is_off_its_focus_plane_by_the_circle_of_confusion() {
         for by in 1..11 {
             for bx in 1..11 {
                 let (mut a, mut va, mut b, mut vb) = (0.0, 0.0, 0.0, 0.0);
+                let (mut hits, mut escapes) = (0.0, 0.0);
                 for y in 4 * by..4 * by + 4 {
                     for x in 4 * bx..4 * bx + 4 {
                         let p = y * 48 + x;
@@ -155,6 +157,7 @@ fn a_thin_lens_blurs_what_is_off_its_focus_plane_by_the_circle_of_confusion() {
                         let t = (model / sky).clamp(0.0, 1.0);
                         a += lens[p] / 16.0;
                         va += sky * sky * t * (1.0 - t) / spp / 256.0;
+                        (hits, escapes) = (hits + spp * (1.0 - t), escapes + spp * t);
                         b += model / 16.0;
                         vb += weights[p]
                             .iter()
@@ -163,9 +166,11 @@ fn a_thin_lens_blurs_what_is_off_its_focus_plane_by_the_circle_of_confusion() {
                             / 256.0;
                     }
                 }
-                // (A block of clear sky has no variance, and its pixels are the sky's
-                // luminance to float rounding.)
-                if va > 1e-10 {
+                // Only blocks where the hypothesis expects at least 25 camera rays to end in
+                // the smoke and 25 to escape, for the binomial count to be near normal: a
+                // block at the blur's rim expecting 2 hits sees 5 about 5% of the time,
+                // which a normal z would call 6σ. (Clear sky, with no variance, drops out.)
+                if hits >= 25.0 && escapes >= 25.0 {
                     z.push((a - b) / (va + vb).sqrt());
                 }
             }
@@ -180,7 +185,7 @@ fn a_thin_lens_blurs_what_is_off_its_focus_plane_by_the_circle_of_confusion() {
         (worst, mean_sq, 1.0 + 4.0 * (2.0 / z.len() as f64).sqrt())
     };
     let z = z_scores(radius_px);
-    assert!(z.len() > 50, "{} blocks hold smoke", z.len());
+    assert!(z.len() > 30, "{} blocks hold smoke", z.len());
     let (worst, mean_sq, allowed) = summary(&z);
     assert!(
         worst < 4.5 && mean_sq < allowed,

@@ -80,26 +80,24 @@ pub(super) fn seed_renders(
 }
 
 /// [`block_stats`] of runs already rendered ([`seed_renders`]), of their RGB weighted by
-/// `rgb`.
+/// `rgb`. A block's variance is pooled over its 144 pixels: each pixel's variance across the
+/// runs (5 degrees of freedom with six seeds) summed, as pixels draw from independent
+/// streams (`integrator::rng`), which gives the block's about 700. A variance from the six
+/// block means alone has 5, and at 4 of its σ̂ the 112 comparisons of the emission test
+/// would fail about one time in two.
 pub(super) fn block_stats_from(runs: &[Vec<[f64; 3]>], rgb: [f64; 3]) -> Vec<(f64, f64)> {
-    let block_means = |px: &[[f64; 3]]| -> Vec<f64> {
-        let mut out = vec![0.0; 16];
-        for (i, p) in px.iter().enumerate() {
-            let (x, y) = (i % 48, i / 48);
-            out[(y / 12) * 4 + x / 12] += (rgb[0] * p[0] + rgb[1] * p[1] + rgb[2] * p[2]) / 144.0;
-        }
-        out
-    };
-    let runs: Vec<Vec<f64>> = runs.iter().map(|px| block_means(px)).collect();
     let n = runs.len() as f64;
-    (0..16)
-        .map(|k| {
-            let xs: Vec<f64> = runs.iter().map(|r| r[k]).collect();
-            let m = xs.iter().sum::<f64>() / n;
-            let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n;
-            (m, v)
-        })
-        .collect()
+    let value = |p: &[f64; 3]| rgb[0] * p[0] + rgb[1] * p[1] + rgb[2] * p[2];
+    let (mut mean, mut var) = (vec![0.0; 16], vec![0.0; 16]);
+    for i in 0..48 * 48 {
+        let k = (i / 48 / 12) * 4 + (i % 48) / 12;
+        let xs: Vec<f64> = runs.iter().map(|px| value(&px[i])).collect();
+        let m = xs.iter().sum::<f64>() / n;
+        let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+        mean[k] += m / 144.0;
+        var[k] += v / (144.0 * 144.0) / n;
+    }
+    mean.into_iter().zip(var).collect()
 }
 
 /// Each block of `a` and `b` within 4 σ̂ plus 0.5%.
