@@ -216,6 +216,27 @@ pub struct Merged {
     /// The shot's PNG exposure and whether it rendered over a transparent background.
     pub exposure: f32,
     pub transparent: bool,
+    /// What the merge could do but the user should know.
+    pub warnings: Vec<String>,
+}
+
+/// Whether the renders include crops of an adaptive render that meet: adaptive sampling
+/// decides on each pixel's 3 × 3 neighbourhood, which a crop cuts at its border, so such a
+/// crop is a render of its own and the merged frame may show where they meet.
+fn adaptive_crops_meet(renders: &[Render]) -> bool {
+    let adaptive = |r: &Render| {
+        value_at(&r.shot, "render.noise_threshold")
+            .and_then(|v| v.as_float())
+            .is_some_and(|t| t > 0.0)
+    };
+    let mut windows: Vec<[u32; 4]> = renders
+        .iter()
+        .filter(|r| adaptive(r))
+        .map(Render::window)
+        .collect();
+    windows.sort();
+    windows.dedup();
+    windows.len() > 1
 }
 
 /// Merges `renders` (at least one), or says why they cannot be.
@@ -417,6 +438,17 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
         transparent: value_at(&first.shot, "environment.visible_to_camera")
             .and_then(|v| v.as_bool())
             == Some(false),
+        warnings: if adaptive_crops_meet(renders) {
+            vec![
+                "crops of an adaptive render (render.noise_threshold > 0) are merged: \
+                  adaptive sampling decides on 3 × 3 neighbourhoods, which each crop cut at \
+                  its border, so the merged frame is not the full render and may show where \
+                  the crops meet"
+                    .to_string(),
+            ]
+        } else {
+            Vec::new()
+        },
     })
 }
 

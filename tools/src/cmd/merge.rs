@@ -72,6 +72,9 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
         .collect::<Result<Vec<_>, String>>()?;
     bar.finish_and_clear();
     let merged = merge(&renders)?;
+    for w in &merged.warnings {
+        eprintln!("plume: warning: {w}");
+    }
     merged.layer.write(&a.output)?;
     if let Some(png) = &a.png {
         merged.write_png(png)?;

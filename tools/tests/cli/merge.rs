@@ -301,4 +301,25 @@ fn merge_refuses_what_would_make_a_wrong_image_and_writes_nothing() {
     for (i, &n) in samples.iter().enumerate() {
         assert_eq!(n, if i / 48 < 20 { 8.0 } else { 16.0 }, "pixel {i}");
     }
+    assert!(!String::from_utf8_lossy(&r.stderr).contains("warning"));
+    // Crops of an adaptive render merge, with a warning that they are renders of their own.
+    let adaptive = [
+        "--set",
+        "render.noise_threshold=0.02",
+        "--set",
+        "render.spp=32",
+    ];
+    let crop =
+        |name: &str, c: &str| render(&s, &dir, name, &[&["--crop", c][..], &adaptive].concat());
+    let (a, b) = (
+        crop("ad_top.exr", "0,0,48,24"),
+        crop("ad_bottom.exr", "0,24,48,48"),
+    );
+    let r = merge(&[&a, &b], &out, &[]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("warning: crops of an adaptive render"),
+        "{err}"
+    );
 }
