@@ -16,8 +16,10 @@ use signal_hook::consts::{SIGINT, SIGTERM};
 struct State {
     signal: Arc<AtomicUsize>,
     stop: Arc<AtomicBool>,
-    /// What the note says is being finished; whether it has been said.
+    /// What the note says is being finished; whether any of it has begun ([`begin`]);
+    /// whether the note has been said.
     what: &'static str,
+    begun: AtomicBool,
     noted: AtomicBool,
 }
 
@@ -25,11 +27,15 @@ impl State {
     /// The note on stderr, once.
     fn note(&self) {
         if !self.noted.swap(true, Ordering::SeqCst) {
-            eprintln!(
-                "plume: interrupted: finishing {} and writing what it has (interrupt again to \
-                 stop at once)",
-                self.what
-            );
+            if self.begun.load(Ordering::SeqCst) {
+                eprintln!(
+                    "plume: interrupted: finishing {} and writing what it has (interrupt again \
+                     to stop at once)",
+                    self.what
+                );
+            } else {
+                eprintln!("plume: interrupted before any work began: stopping");
+            }
         }
     }
 }
@@ -75,9 +81,18 @@ pub fn arm(what: &'static str) {
             signal,
             stop,
             what,
+            begun: AtomicBool::new(false),
             noted: AtomicBool::new(false),
         })
     });
+}
+
+/// Marks that the work [`arm`] named has begun (a pass, a frame), so that an interrupt's
+/// note says it is being finished; before, the note says nothing was in hand.
+pub fn begin() {
+    if let Some(Some(s)) = STATE.get() {
+        s.begun.store(true, Ordering::SeqCst);
+    }
 }
 
 /// Says on stderr that an interrupt is being acted on, unless that has been said: for the

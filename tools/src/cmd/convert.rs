@@ -531,6 +531,7 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
             if plume_cli::interrupt::requested() {
                 return None;
             }
+            plume_cli::interrupt::begin();
             // One frame: the bar follows its advection (the long part of `--shutter`).
             let step = (!several).then_some(&bar);
             let r = convert_frame(inp, out, a, &s, shot.as_ref(), step).map_err(|e| e.to_string());

@@ -196,6 +196,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         plume_cli::interrupt::arm("the frame in hand");
     }
     let Some(range) = &a.frames else {
+        plume_cli::interrupt::begin();
         return render_shot(a, &shot, a.stats_json.as_deref());
     };
     let frames = plume_cli::inputs::parse_frames(range)?;
@@ -230,6 +231,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         if plume_cli::interrupt::requested() {
             break;
         }
+        plume_cli::interrupt::begin();
         done += 1;
         let mut f = shot.clone();
         let fill = |p: &str| {

@@ -635,14 +635,17 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
     // panicked on it). Either way the summary says what was done and nothing more is.
     if out.contains("rendered 0 of 2 frames") {
         assert!(
-            out.contains("(stopped by SIGTERM before frame 20)"),
-            "{out}"
+            out.contains("(stopped by SIGTERM before frame 20)")
+                && err.contains("interrupted before any work began")
+                && !err.contains("finishing"),
+            "{out}{err}"
         );
         assert!(!dir.join("seq_0020.exr").exists() && !dir.join("seq_0021.exr").exists());
     } else {
         assert!(
             out.contains("rendered 1 of 2 frames")
-                && out.contains("(stopped by SIGTERM after frame 20)"),
+                && out.contains("(stopped by SIGTERM after frame 20)")
+                && err.contains("finishing the pass in hand"),
             "{out}{err}"
         );
         assert!(dir.join("seq_0020.exr").exists() && !dir.join("seq_0021.exr").exists());
