@@ -49,11 +49,12 @@ impl Camera {
     }
 
     /// The camera as a thin lens of `radius` (world units) centred on the eye, in the plane
-    /// normal to the view, focused on the plane `focus_distance` along the view (pbrt's
-    /// thin-lens model, Pharr, Jakob & Humphreys, *Physically Based Rendering*, 4th ed.,
-    /// §5.2.3). A radius of 0 keeps the pinhole; `None` when either is negative, not finite,
-    /// or the focus distance is 0.
-    pub fn with_lens(self, radius: f64, focus_distance: f64) -> Option<Camera> {
+    /// normal to the view, focused on the plane `focus_distance` along the view, by default
+    /// the one through the target (pbrt's thin-lens model, Pharr, Jakob & Humphreys,
+    /// *Physically Based Rendering*, 4th ed., §5.2.3). A radius of 0 keeps the pinhole;
+    /// `None` when either is negative, not finite, or the focus distance is 0.
+    pub fn with_lens(self, radius: f64, focus_distance: Option<f64>) -> Option<Camera> {
+        let focus_distance = focus_distance.unwrap_or(self.focus_distance);
         let ok = radius.is_finite() && radius >= 0.0 && focus_distance.is_finite();
         (ok && focus_distance > 0.0).then_some(Camera {
             lens_radius: radius,
@@ -164,7 +165,7 @@ mod tests {
         let pinhole = Camera::look_at(eye, DVec3::new(0.2, 0.3, 1.4), DVec3::Z, 35.0, 300, 200)
             .expect("camera");
         let (radius, focus) = (0.08, 3.0);
-        let c = pinhole.with_lens(radius, focus).expect("lens");
+        let c = pinhole.with_lens(radius, Some(focus)).expect("lens");
         assert!(c.has_lens() && !pinhole.has_lens());
         let n = 64;
         for (x, y) in [(0.5, 0.5), (0.0, 0.0), (0.93, 0.12), (0.3, 0.77)] {
@@ -208,7 +209,7 @@ mod tests {
             pinhole.ray(0.2, 0.7)
         );
         assert_eq!(
-            pinhole.with_lens(0.0, 1.0).map(|c| c.has_lens()),
+            pinhole.with_lens(0.0, None).map(|c| c.has_lens()),
             Some(false)
         );
         for (r, f) in [
@@ -217,7 +218,7 @@ mod tests {
             (f64::NAN, 1.0),
             (0.1, f64::INFINITY),
         ] {
-            assert!(pinhole.with_lens(r, f).is_none(), "{r} {f}");
+            assert!(pinhole.with_lens(r, Some(f)).is_none(), "{r} {f}");
         }
     }
 

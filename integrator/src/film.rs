@@ -364,18 +364,19 @@ impl ExrLayer {
     /// Writes the layer to `path` (by rename, so an existing file is whole before and
     /// after). Every channel is marked linear (OpenEXR's pLinear off, which the exr crate
     /// would guess on for names other than R, G and B), and the blocks go in file order, so
-    /// the same layer always writes the same bytes.
-    pub fn write(&self, path: &Path) -> Result<(), FilmError> {
+    /// the same layer always writes the same bytes. The layer's values move into the
+    /// writer rather than being copied for it.
+    pub fn write(self, path: &Path) -> Result<(), FilmError> {
         use exr::prelude::*;
         let (w, h) = (self.size[0] as usize, self.size[1] as usize);
         let channels = self
             .channels
-            .iter()
+            .into_iter()
             .map(|c| {
                 let samples = if c.half {
-                    FlatSamples::F16(c.values.iter().copied().map(f16::from_f32).collect())
+                    FlatSamples::F16(c.values.into_iter().map(f16::from_f32).collect())
                 } else {
-                    FlatSamples::F32(c.values.clone())
+                    FlatSamples::F32(c.values)
                 };
                 AnyChannel {
                     quantize_linearly: false,

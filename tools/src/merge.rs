@@ -191,18 +191,32 @@ fn first_difference(
 /// given by its mean `mₖ` and the variance of that mean `vₖ = sₖ² / nₖ` (what a render's
 /// `variance` AOV holds): the sample variance `s² = (Σ (nₖ − 1) sₖ² + Σ nₖ (mₖ − M)²) /
 /// (N − 1)` about the overall mean `M = Σ nₖ mₖ / N` (Chan, Golub & LeVeque 1979, eq. 2.1),
-/// over `N`. 0 below two samples, as the film gives.
+/// over `N`. 0 below two samples, as the film gives. [`merge`] sums [`group_squares`] pixel
+/// by pixel and ends with [`variance_of_mean`], as this does.
 pub fn pooled_variance(groups: &[(f64, f64, f64)]) -> f64 {
     let n: f64 = groups.iter().map(|g| g.0).sum();
-    if n < 2.0 {
-        return 0.0;
-    }
-    let mean = groups.iter().map(|&(nk, mk, _)| nk * mk).sum::<f64>() / n;
-    let squares: f64 = groups
+    let mean = groups.iter().map(|&(nk, mk, _)| nk * mk).sum::<f64>() / n.max(1.0);
+    let squares = groups
         .iter()
-        .map(|&(nk, mk, vk)| (nk - 1.0).max(0.0) * vk * nk + nk * (mk - mean) * (mk - mean))
+        .map(|&(nk, mk, vk)| group_squares(nk, mk, vk, mean))
         .sum();
-    squares / (n - 1.0) / n
+    variance_of_mean(squares, n)
+}
+
+/// One group's share of the pooled sum of squares about the overall mean `mean`:
+/// `(nₖ − 1) sₖ² + nₖ (mₖ − M)²`, with `sₖ² = nₖ vₖ` ([`pooled_variance`]).
+fn group_squares(nk: f64, mk: f64, vk: f64, mean: f64) -> f64 {
+    (nk - 1.0).max(0.0) * vk * nk + nk * (mk - mean) * (mk - mean)
+}
+
+/// The variance of the mean of `n` samples whose sum of squares about their mean is
+/// `squares` (0 below two samples).
+fn variance_of_mean(squares: f64, n: f64) -> f64 {
+    if n < 2.0 {
+        0.0
+    } else {
+        squares / (n - 1.0) / n
+    }
 }
 
 /// The merged render: its layer, and what the summary line and the PNG need.
@@ -317,13 +331,25 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
         .and_then(ColorSpace::from_name)
         .unwrap_or_default();
     let y_row = colorspace.to_xyz_matrix().row(1);
-    let luminance = |r: &Render, j: usize| -> Option<f64> {
-        let c = |n| r.channel(n).map(|v| f64::from(v[j]));
-        Some(y_row.dot(glam::DVec3::new(c("R")?, c("G")?, c("B")?)))
-    };
     let names: Vec<&str> = first.channels.iter().map(|c| c.name.as_str()).collect();
     let index = |n: &str| names.iter().position(|&c| c == n);
     let (samples_at, variance_at) = (index("samples"), index("variance"));
+    // Each input's channels in the first's order (the layouts are the same), looked up once.
+    let columns: Vec<Vec<&[f32]>> = renders
+        .iter()
+        .map(|r| {
+            names
+                .iter()
+                .map(|n| r.channel(n).unwrap_or_default())
+                .collect()
+        })
+        .collect();
+    let rgb_at = [index("R"), index("G"), index("B")];
+    let luminance = |cols: &[&[f32]], j: usize| -> f64 {
+        let c = |at: Option<usize>| at.map_or(0.0, |a| f64::from(cols[a][j]));
+        y_row.dot(glam::DVec3::new(c(rgb_at[0]), c(rgb_at[1]), c(rgb_at[2])))
+    };
+    let count = |cols: &[&[f32]], j: usize| samples_at.map_or(0.0, |a| f64::from(cols[a][j]));
     // Pass 1: coverage, sample counts, count-weighted sums and luminance sums.
     let mut covered = vec![0u32; npx];
     let mut only = vec![(0usize, 0usize); npx];
@@ -340,21 +366,18 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
             })
         })
     };
-    let count = |r: &Render, j: usize| r.channel("samples").map_or(0.0, |s| f64::from(s[j]));
-    for (k, r) in renders.iter().enumerate() {
+    for (k, (r, cols)) in renders.iter().zip(&columns).enumerate() {
         for (j, i) in pixels(r) {
             if covered[i] == 0 {
                 only[i] = (k, j);
             }
             covered[i] += 1;
-            let n = count(r, j);
+            let n = count(cols, j);
             total[i] += n;
-            for (c, name) in names.iter().enumerate() {
-                if let Some(v) = r.channel(name) {
-                    sums[c][i] += n * f64::from(v[j]);
-                }
+            for (sum, col) in sums.iter_mut().zip(cols) {
+                sum[i] += n * f64::from(col[j]);
             }
-            y_sum[i] += n * luminance(r, j).unwrap_or(0.0);
+            y_sum[i] += n * luminance(cols, j);
         }
     }
     let gaps = covered.iter().filter(|&&c| c == 0).count();
@@ -369,12 +392,11 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
     // Pass 2: each input's sample variance and the spread of its mean about the merged one.
     let mut squares = vec![0.0f64; npx];
     if let Some(v) = variance_at {
-        for r in renders {
-            let var = r.channel(names[v]).unwrap_or_default();
+        for (r, cols) in renders.iter().zip(&columns) {
             for (j, i) in pixels(r) {
-                let n = count(r, j);
-                let d = luminance(r, j).unwrap_or(0.0) - y_sum[i] / total[i].max(1.0);
-                squares[i] += (n - 1.0).max(0.0) * f64::from(var[j]) * n + n * d * d;
+                let mean = y_sum[i] / total[i].max(1.0);
+                let vk = f64::from(cols[v][j]);
+                squares[i] += group_squares(count(cols, j), luminance(cols, j), vk, mean);
             }
         }
     }
@@ -388,15 +410,11 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
                     let (k, j) = only[i];
                     let n = total[i];
                     if covered[i] == 1 {
-                        renders[k].channel(&ch.name).map_or(0.0, |v| v[j])
+                        columns[k][c][j]
                     } else if Some(c) == samples_at {
                         n as f32
                     } else if Some(c) == variance_at {
-                        if n < 2.0 {
-                            0.0
-                        } else {
-                            (squares[i] / (n - 1.0) / n) as f32
-                        }
+                        variance_of_mean(squares[i], n) as f32
                     } else if n > 0.0 {
                         (sums[c][i] / n) as f32
                     } else {
@@ -479,25 +497,26 @@ fn merged_settings(renders: &[Render], window: [u32; 4]) -> String {
 }
 
 impl Merged {
-    /// The sRGB PNG preview of the merged colour and alpha, as `plume render` writes one.
-    pub fn write_png(&self, path: &Path) -> Result<(), String> {
+    /// The film of the merged colour and alpha, for the sRGB PNG preview `plume render`
+    /// writes ([`Film::write_png`] with [`Merged::exposure`]).
+    pub fn preview(&self) -> Result<Film, String> {
         let l = &self.layer;
         let [x0, y0] = l.origin;
         let mut film = Film::window(l.full, [x0, y0, x0 + l.size[0], y0 + l.size[1]]);
         let to_xyz = self.colorspace.to_xyz_matrix();
         let channel = |n: &str| l.channels.iter().find(|c| c.name == n).map(|c| &c.values);
         let (Some(r), Some(g), Some(b)) = (channel("R"), channel("G"), channel("B")) else {
-            return Err(format!("{}: no R, G and B to preview", path.display()));
+            return Err("the merged render has no R, G and B to preview".into());
         };
+        let alpha = channel("A");
         for i in 0..film.xyz.len() {
             let rgb = glam::DVec3::new(r[i].into(), g[i].into(), b[i].into());
             film.xyz[i] = (to_xyz * rgb).to_array();
             film.samples[i] = 1;
-            film.transmittance[i] = channel("A").map_or(0.0, |a| 1.0 - f64::from(a[i]));
+            film.transmittance[i] = alpha.map_or(0.0, |a| 1.0 - f64::from(a[i]));
         }
         film.transparent = self.transparent;
-        film.write_png(path, self.exposure)
-            .map_err(|e| e.to_string())
+        Ok(film)
     }
 }
 

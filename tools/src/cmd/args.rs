@@ -75,6 +75,15 @@ pub fn shutter(s: &str) -> Result<[f32; 2], String> {
     Ok([open, close])
 }
 
+/// The image format an output's name says when it is another than the one `plume` writes
+/// there (`want`, `exr` or `png`): `-o beauty.png` for an EXR. Such an output is refused
+/// before any work, so that a file never holds what its name does not say.
+pub fn other_image_format(path: &std::path::Path, want: &str) -> Option<String> {
+    const IMAGES: [&str; 8] = ["exr", "png", "jpg", "jpeg", "tif", "tiff", "hdr", "dpx"];
+    let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+    (IMAGES.contains(&ext.as_str()) && ext != want).then_some(ext)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

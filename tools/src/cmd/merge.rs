@@ -37,19 +37,11 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
             )
             .into());
         }
-        let named = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
-        if named
-            .as_deref()
-            .is_some_and(|e| e != ext && ["exr", "png"].contains(&e))
-        {
+        if let Some(named) = super::args::other_image_format(path, ext) {
             return Err(format!(
-                "{flag} {}: plume writes {} there, but the name ends in .{}",
+                "{flag} {}: plume writes {} there, but the name ends in .{named}",
                 path.display(),
                 if ext == "exr" { "an EXR" } else { "a PNG" },
-                named.unwrap_or_default()
             )
             .into());
         }
@@ -75,27 +67,28 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
     for w in &merged.warnings {
         eprintln!("plume: warning: {w}");
     }
+    let preview = a.png.as_ref().map(|_| merged.preview()).transpose()?;
+    let (size, origin, full) = (merged.layer.size, merged.layer.origin, merged.layer.full);
     merged.layer.write(&a.output)?;
-    if let Some(png) = &a.png {
-        merged.write_png(png)?;
+    if let (Some(png), Some(film)) = (&a.png, preview) {
+        film.write_png(png, merged.exposure)?;
     }
-    let l = &merged.layer;
     let (lo, hi) = merged.spp;
     let spp = if lo == hi {
         format!("{lo}")
     } else {
         format!("{lo}–{hi}")
     };
-    let window = if l.size == l.full {
+    let window = if size == full {
         String::new()
     } else {
-        let [x0, y0] = l.origin;
+        let [x0, y0] = origin;
         format!(
             " (window {x0},{y0}–{},{}: {}x{})",
-            x0 + l.size[0],
-            y0 + l.size[1],
-            l.size[0],
-            l.size[1]
+            x0 + size[0],
+            y0 + size[1],
+            size[0],
+            size[1]
         )
     };
     println!(
@@ -104,8 +97,8 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
         if renders.len() == 1 { "" } else { "s" },
         merged.seeds,
         if merged.seeds == 1 { "" } else { "s" },
-        l.full[0],
-        l.full[1],
+        full[0],
+        full[1],
         t.elapsed().as_secs_f64(),
         a.output.display(),
         a.png

@@ -119,16 +119,11 @@ fn outputs<'s>(
 /// Refuses an output whose name says another image format than the one written to it (an
 /// EXR in `beauty.png`, a PNG preview in `beauty.exr`), before anything renders.
 fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
-    const IMAGES: [&str; 8] = ["exr", "png", "jpg", "jpeg", "tif", "tiff", "hdr", "dpx"];
     for (path, by, format) in outputs(a, shot, None) {
         let Some((want, written)) = format else {
             continue;
         };
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
-        if let Some(ext) = ext.filter(|e| IMAGES.contains(&e.as_str()) && e != want) {
+        if let Some(ext) = crate::cmd::args::other_image_format(path, want) {
             return Err(format!(
                 "{}: {by} {}: plume writes {written} there, but the name ends in .{ext}",
                 a.shot.display(),

@@ -163,12 +163,7 @@ pub fn render_film_with(
         c.width,
         c.height,
     )
-    .and_then(|cam| {
-        let focus = c
-            .focus_distance
-            .unwrap_or_else(|| (DVec3::from(c.look_at) - DVec3::from(c.eye)).length());
-        cam.with_lens(c.aperture_radius, focus)
-    })
+    .and_then(|cam| cam.with_lens(c.aperture_radius, c.focus_distance))
     .ok_or_else(|| {
         format!(
             "{}: camera: eye equals look_at, or up is parallel to the view",
