@@ -9,4 +9,5 @@ pub mod merge;
 pub mod overrides;
 pub mod progress;
 pub mod quick_look;
+pub mod rendered;
 pub mod shot;

@@ -20,9 +20,10 @@
 //! are the same ones, so they would count twice), and pixels of the merged window that no
 //! input covers.
 
-use std::path::{Path, PathBuf};
+use integrator::film::{ColorSpace, ExrChannel, ExrCompression, ExrLayer, Film};
 
-use integrator::film::{ColorSpace, ExrChannel, ExrCompression, ExrLayer, Film, SHOT_ATTRIBUTE};
+use crate::rendered::value_at;
+pub use crate::rendered::Render;
 
 /// The shot settings that may differ between the renders merged: what decides how many
 /// samples a pixel has and which ones (the seed), and which pixels (the crop).
@@ -34,126 +35,6 @@ pub const FREE_KEYS: [&str; 6] = [
     "render.min_spp",
     "camera.crop",
 ];
-
-/// One render as read from its EXR.
-#[derive(Debug, Clone)]
-pub struct Render {
-    pub path: PathBuf,
-    /// The display window's size (the full frame).
-    pub full: [u32; 2],
-    /// The data window's top-left pixel and size.
-    pub origin: [u32; 2],
-    pub size: [u32; 2],
-    pub channels: Vec<ExrChannel>,
-    /// The `plume/shot` settings it was rendered with.
-    pub shot: toml::Table,
-    pub camera: Option<([f32; 16], [f32; 16])>,
-}
-
-impl Render {
-    /// Reads a render plume wrote: its `plume` layer with a `samples` channel and the
-    /// `plume/shot` attribute. The error names the file and what is wrong.
-    pub fn read(path: &Path) -> Result<Render, String> {
-        use exr::prelude::*;
-        let name = path.display();
-        let meta = std::fs::metadata(path).map_err(|e| format!("{name}: cannot read: {e}"))?;
-        if meta.is_dir() {
-            return Err(format!("{name}: a directory, not an EXR"));
-        }
-        let image = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .all_layers()
-            .all_attributes()
-            .from_file(path)
-            .map_err(|e| format!("{name}: not a readable OpenEXR file: {e}"))?;
-        let not_plume = |why: &str| {
-            format!(
-                "{name}: not a plume render ({why}): plume merge weighs each pixel by the \
-                 samples AOV and checks the plume/shot settings that plume render writes"
-            )
-        };
-        let Some(layer) = image
-            .layer_data
-            .iter()
-            .find(|l| l.channel_data.list.iter().any(|c| c.name.eq("samples")))
-        else {
-            return Err(not_plume("no samples channel"));
-        };
-        let text = match layer.attributes.other.get(&Text::from(SHOT_ATTRIBUTE)) {
-            Some(AttributeValue::Text(t)) => String::from_utf8_lossy(t.bytes()).into_owned(),
-            _ => return Err(not_plume("no plume/shot attribute")),
-        };
-        let shot: toml::Table = text
-            .parse()
-            .map_err(|e| format!("{name}: its plume/shot attribute is not a shot: {e}"))?;
-        let display = image.attributes.display_window;
-        let position = layer.attributes.layer_position;
-        if display.position != Vec2(0, 0) || position.0 < 0 || position.1 < 0 {
-            return Err(format!(
-                "{name}: a display window at ({}, {}) or a data window at ({}, {}): plume's \
-                 renders start both at (0, 0)",
-                display.position.0, display.position.1, position.0, position.1
-            ));
-        }
-        let to_u32 = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
-        let channels = layer
-            .channel_data
-            .list
-            .iter()
-            .map(|c| {
-                let (values, half) = match &c.sample_data {
-                    FlatSamples::F16(v) => (v.iter().map(|h| h.to_f32()).collect(), true),
-                    FlatSamples::F32(v) => (v.clone(), false),
-                    FlatSamples::U32(v) => (v.iter().map(|&u| u as f32).collect(), false),
-                };
-                ExrChannel::new(&c.name.to_string(), values, half)
-            })
-            .collect();
-        Ok(Render {
-            path: path.to_path_buf(),
-            full: [to_u32(display.size.0), to_u32(display.size.1)],
-            origin: [position.0 as u32, position.1 as u32],
-            size: [to_u32(layer.size.0), to_u32(layer.size.1)],
-            channels,
-            shot,
-            camera: layer
-                .attributes
-                .world_to_camera
-                .zip(layer.attributes.world_to_normalized_device),
-        })
-    }
-
-    /// The data window `[x0, y0, x1, y1)` in the full frame.
-    pub fn window(&self) -> [u32; 4] {
-        let [x, y] = self.origin;
-        [x, y, x + self.size[0], y + self.size[1]]
-    }
-
-    /// The render's seed (`render.seed`), as its shot gives it.
-    pub fn seed(&self) -> Option<&toml::Value> {
-        value_at(&self.shot, "render.seed")
-    }
-
-    fn channel(&self, name: &str) -> Option<&[f32]> {
-        self.channels
-            .iter()
-            .find(|c| c.name == name)
-            .map(|c| c.values.as_slice())
-    }
-}
-
-/// The value at a dotted key of a shot.
-fn value_at<'t>(table: &'t toml::Table, key: &str) -> Option<&'t toml::Value> {
-    let (head, rest) = key.split_once('.').unwrap_or((key, ""));
-    let v = table.get(head)?;
-    match (rest, v) {
-        ("", v) => Some(v),
-        (rest, toml::Value::Table(t)) => value_at(t, rest),
-        _ => None,
-    }
-}
 
 /// The first dotted key (not among [`FREE_KEYS`]) at which two shots differ, with each
 /// one's value (`None`: absent).

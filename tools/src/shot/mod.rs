@@ -201,10 +201,15 @@ impl Shot {
         if let Some(m) = shot.environment.map.as_mut() {
             absolute(m);
         }
-        let mut table = match toml::Table::try_from(&shot) {
-            Ok(t) => t,
-            Err(e) => return format!("# the settings could not be written: {e}\n"),
-        };
+        shot.settings_table()
+            .and_then(|t| toml::to_string(&t))
+            .unwrap_or_else(|e| format!("# the settings could not be written: {e}\n"))
+    }
+
+    /// The shot as [`Shot::rendered_settings`] writes it, as a table (its paths as they
+    /// are): every key, the defaults included, without the output paths.
+    fn settings_table(&self) -> Result<toml::Table, toml::ser::Error> {
+        let mut table = toml::Table::try_from(self)?;
         if let Some(toml::Value::Table(out)) = table.get_mut("output") {
             out.remove("exr");
             out.remove("png");
@@ -214,8 +219,17 @@ impl Shot {
         for (_, v) in table.iter_mut() {
             shortest_floats(v);
         }
-        toml::to_string(&table)
-            .unwrap_or_else(|e| format!("# the settings could not be written: {e}\n"))
+        Ok(table)
+    }
+
+    /// A render's `plume/shot` settings in today's form: every key this version knows,
+    /// with its default where the render's text has none (a key added since it was
+    /// rendered, such as `camera.aperture_radius`, is then its default, which is what that
+    /// render had). `None` when the text is not a shot this version reads (a key it no
+    /// longer knows); the text's own table is then all there is.
+    pub fn settings_in_todays_form(table: &toml::Table) -> Option<toml::Table> {
+        let shot: Shot = table.clone().try_into().ok()?;
+        shot.settings_table().ok()
     }
 }
 
@@ -317,6 +331,18 @@ impl Shot {
     pub fn load_with(path: &Path, sets: &[crate::overrides::Override]) -> Result<Shot, ShotError> {
         let file = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|e| ShotError::Read(file.clone(), e))?;
+        // A render plume wrote carries its shot: that shot, whose input files are absolute.
+        if crate::rendered::is_openexr(&bytes) {
+            let text = crate::rendered::shot_text(path).map_err(|e| {
+                let why = e
+                    .strip_prefix(&format!("{file}: "))
+                    .unwrap_or(&e)
+                    .to_string();
+                ShotError::Invalid(file.clone(), why)
+            })?;
+            let name = format!("{file} (the shot it carries)");
+            return Shot::from_text(&name, text, path.parent().unwrap_or(Path::new(".")), sets);
+        }
         if let Some(what) = volume_file_kind(&bytes) {
             return Err(ShotError::Invalid(
                 file,
@@ -436,7 +462,29 @@ impl Shot {
 
 #[cfg(test)]
 mod tests {
-    use super::shortest_floats;
+    use super::{shortest_floats, Shot};
+
+    /// A render's settings from before a key existed read as today's with that key's
+    /// default, so the two compare equal; a key this version does not know leaves the text
+    /// as it is (`None`).
+    #[test]
+    fn settings_from_before_a_key_existed_read_with_its_default() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/shots/smoke.toml");
+        let shot = Shot::load(&path).expect("the shipped smoke shot");
+        let today: toml::Table = shot.rendered_settings().parse().expect("toml");
+        let mut old = today.clone();
+        let Some(toml::Value::Table(camera)) = old.get_mut("camera") else {
+            panic!("no [camera] in {today}");
+        };
+        assert!(camera.remove("aperture_radius").is_some());
+        assert_ne!(old, today);
+        assert_eq!(Shot::settings_in_todays_form(&old), Some(today.clone()));
+        assert_eq!(Shot::settings_in_todays_form(&today), Some(today.clone()));
+        let mut unknown = today;
+        unknown.insert("lens_flare".into(), toml::Value::Boolean(true));
+        assert_eq!(Shot::settings_in_todays_form(&unknown), None);
+    }
 
     /// An f32 key widened by the serializer is written as its shortest decimal; an f64
     /// keeps every digit, even one an f32 would round.

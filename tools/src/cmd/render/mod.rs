@@ -19,7 +19,8 @@ pub use volumes::{frame_settings, resolved_kinds};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The shot file (TOML); or a `.vdb` frame or `.plume` asset alone, for a quick look
+    /// The shot file (TOML), or a render plume wrote (an EXR: the shot it carries, which
+    /// then needs -o); or a `.vdb` frame or `.plume` asset alone, for a quick look
     /// (an extinction from its peak density, fire if it has flames, a camera framing it;
     /// change camera.width and camera.height together, as the framing keeps their aspect).
     pub shot: PathBuf,
@@ -116,9 +117,23 @@ fn outputs<'s>(
     files
 }
 
-/// Refuses an output whose name says another image format than the one written to it (an
-/// EXR in `beauty.png`, a PNG preview in `beauty.exr`), before anything renders.
+/// Refuses, before anything renders, an output that is the file rendered from (a render
+/// whose shot renders again, by default to its own name), and one whose name says another
+/// image format than the one written to it (an EXR in `beauty.png`, a PNG preview in
+/// `beauty.exr`).
 fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
+    let source = plume_cli::inputs::absolute(&a.shot);
+    for (path, by, _) in outputs(a, shot, a.stats_json.as_deref()) {
+        if plume_cli::inputs::absolute(path) == source {
+            return Err(format!(
+                "{}: {by} {}: is the file rendered from, which the render would write over \
+                 (give -o OUT.exr to write elsewhere)",
+                a.shot.display(),
+                path.display(),
+            )
+            .into());
+        }
+    }
     for (path, by, format) in outputs(a, shot, None) {
         let Some((want, written)) = format else {
             continue;

@@ -74,7 +74,7 @@ pub(super) fn quick_look(
     let collisions = plume_cli::quick_look::peak_collisions(&look);
     println!(
         "quick look at {} ({}, {}): σ_t {:.4} per density unit, {collisions} collision{} a \
-         voxel at the peak density {:.4} (the shot is in the EXR's plume/shot attribute)",
+         voxel at the peak density {:.4} (plume info --shot on the EXR prints the shot)",
         path.display(),
         if look.fire { "fire" } else { "smoke" },
         up.label(),

@@ -4,6 +4,7 @@
 
 mod agreement;
 mod errors;
+mod from_render;
 mod lens;
 mod motion;
 mod options;

@@ -1,5 +1,6 @@
 //! `plume info`: what a VDB cache holds, as `vdb_print -l` tells it, a frame sequence one
-//! line per frame, or one JSON document for pipelines (`--json`).
+//! line per frame, what a render plume wrote holds (`render`), or one JSON document for
+//! pipelines (`--json`).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -11,6 +12,9 @@ use vdb_sys::{GridInfo, MetaValue, VdbError, VdbFile};
 
 use super::CmdError;
 use plume_cli::inputs::{self, Sequence};
+use plume_cli::rendered::{is_openexr_file, Render};
+
+mod render;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -20,9 +24,14 @@ pub struct Args {
     /// Print one JSON document: {"files":[{"path","grids":[...]}]}.
     #[arg(long)]
     pub json: bool,
-    /// Also list file and grid metadata (tables only; JSON always has it).
+    /// Also list file and grid metadata, and a render's whole shot (tables only; JSON
+    /// always has them).
     #[arg(short, long)]
     pub metadata: bool,
+    /// Print the shot a render (an EXR plume wrote) was rendered with, alone: a shot file
+    /// to save and edit (`plume info --shot out/fire.exr > look.toml`). One input.
+    #[arg(long, conflicts_with_all = ["json", "metadata"])]
+    pub shot: bool,
 }
 
 /// One grid as `--json` prints it.
@@ -79,6 +88,9 @@ mod tests {
 struct Document {
     openvdb: String,
     files: Vec<FileJson>,
+    /// The renders (EXRs plume wrote) among the inputs; absent when there are none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    renders: Vec<render::RenderJson>,
 }
 
 /// A file read whole: its grids' info and metadata.
@@ -355,6 +367,47 @@ fn print_sequence(seq: &Sequence, reports: &[Option<FileReport>]) {
     print_table(&rows, "  ");
 }
 
+/// `--shot`: the one render's shot text alone, as the file holds it.
+fn print_shot(
+    args: &Args,
+    exrs: &[PathBuf],
+    caches: &[Sequence],
+    failed: bool,
+) -> Result<ExitCode, CmdError> {
+    if failed {
+        return Ok(ExitCode::FAILURE);
+    }
+    let [path] = exrs else {
+        return Err(format!(
+            "--shot prints the shot of one render (an EXR plume wrote), and {} name{} {} \
+             renders{}",
+            args.inputs.join(" "),
+            if args.inputs.len() == 1 { "s" } else { "" },
+            exrs.len(),
+            if caches.is_empty() {
+                String::new()
+            } else {
+                " besides other files".into()
+            }
+        )
+        .into());
+    };
+    if !caches.is_empty() {
+        return Err(format!(
+            "--shot prints the shot of one render, and {} names other files besides {}",
+            args.inputs.join(" "),
+            path.display()
+        )
+        .into());
+    }
+    let text = plume_cli::rendered::shot_text(path)?;
+    print!("{text}");
+    if !text.ends_with('\n') {
+        println!();
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 pub fn run(args: &Args) -> Result<ExitCode, CmdError> {
     let mut failed = false;
     let mut sequences = Vec::new();
@@ -367,10 +420,34 @@ pub fn run(args: &Args) -> Result<ExitCode, CmdError> {
             }
         }
     }
+    // Renders (EXRs, by their first bytes) are described as renders, the rest as caches.
+    let mut exrs = Vec::new();
+    for seq in &mut sequences {
+        let (e, vdb): (Vec<_>, Vec<_>) = std::mem::take(&mut seq.frames)
+            .into_iter()
+            .partition(|f| is_openexr_file(&f.path));
+        exrs.extend(e.into_iter().map(|f| f.path));
+        seq.frames = vdb;
+    }
+    sequences.retain(|s| !s.frames.is_empty());
+    if args.shot {
+        return print_shot(args, &exrs, &sequences, failed);
+    }
     let mut doc = Document {
         openvdb: vdb_sys::openvdb_version(),
         files: Vec::new(),
+        renders: Vec::new(),
     };
+    for r in exrs.par_iter().map(|p| Render::read(p)).collect::<Vec<_>>() {
+        match r {
+            Ok(r) if args.json => doc.renders.push(render::to_json(&r)),
+            Ok(r) => render::print(&r, args.metadata),
+            Err(e) => {
+                eprintln!("plume: error: {e}");
+                failed = true;
+            }
+        }
+    }
     for seq in &sequences {
         let reports: Vec<Option<FileReport>> = seq
             .frames

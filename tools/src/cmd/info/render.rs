@@ -1,0 +1,121 @@
+//! `plume info RENDER.exr`: what a render plume wrote holds — its frame and window, its
+//! samples, its seed, its channels and the shot it was rendered with
+//! ([`plume_cli::rendered::Render`]).
+
+use serde::Serialize;
+
+use plume_cli::rendered::Render;
+
+/// One render as `--json` prints it.
+#[derive(Serialize)]
+pub(super) struct RenderJson {
+    path: String,
+    bytes: u64,
+    /// The full frame (the display window).
+    width: u32,
+    height: u32,
+    /// The data window `[x0, y0, x1, y1)`, from the top left.
+    window: [u32; 4],
+    spp_min: u32,
+    spp_max: u32,
+    /// `render.seed`; null when the shot has none.
+    seed: Option<u64>,
+    /// The channels in the file's order, and which of them are half floats.
+    channels: Vec<String>,
+    half: Vec<String>,
+    /// The `plume/shot` text as the file holds it: a shot file.
+    shot: String,
+}
+
+pub(super) fn to_json(r: &Render) -> RenderJson {
+    let (spp_min, spp_max) = r.spp().unwrap_or((0, 0));
+    RenderJson {
+        path: r.path.display().to_string(),
+        bytes: r.bytes,
+        width: r.full[0],
+        height: r.full[1],
+        window: r.window(),
+        spp_min,
+        spp_max,
+        seed: r.seed().and_then(toml::Value::as_integer).map(|s| s as u64),
+        channels: r.channels.iter().map(|c| c.name.clone()).collect(),
+        half: r
+            .channels
+            .iter()
+            .filter(|c| c.half)
+            .map(|c| c.name.clone())
+            .collect(),
+        shot: r.shot_text.clone(),
+    }
+}
+
+/// The render's lines: what it is, and with `metadata` the shot it was rendered with.
+pub(super) fn print(r: &Render, metadata: bool) {
+    let [w, h] = r.full;
+    let [x0, y0, x1, y1] = r.window();
+    let window = if [x0, y0, x1, y1] == [0, 0, w, h] {
+        String::new()
+    } else {
+        format!(", pixels [{x0}, {y0}, {x1}, {y1}) of it")
+    };
+    let spp = match r.spp() {
+        Some((lo, hi)) if lo == hi => format!("{lo} spp"),
+        Some((lo, hi)) => format!("{lo}–{hi} spp"),
+        None => "no samples".into(),
+    };
+    let seed = r.seed().map_or("none".into(), |s| s.to_string());
+    let merged = r
+        .shot_text
+        .lines()
+        .next()
+        .and_then(|l| l.strip_prefix("# plume merge of "))
+        .map_or(String::new(), |n| {
+            format!(", a merge of {}", n.trim_end_matches(':'))
+        });
+    println!(
+        "{}  (a plume render{merged}, {} bytes)",
+        r.path.display(),
+        super::thousands(r.bytes)
+    );
+    let string = |key| {
+        plume_cli::rendered::value_at(&r.shot, key)
+            .and_then(toml::Value::as_str)
+            .unwrap_or("?")
+            .to_string()
+    };
+    println!(
+        "  {w}x{h}{window} at {spp}, seed {seed}, {} tracking, from {}",
+        string("render.tracking"),
+        string("volume.file")
+    );
+    let half: Vec<&str> = r
+        .channels
+        .iter()
+        .filter(|c| c.half)
+        .map(|c| c.name.as_str())
+        .collect();
+    println!(
+        "  channels {}{}",
+        r.channels
+            .iter()
+            .map(|c| c.name.as_str())
+            .collect::<Vec<_>>()
+            .join(" "),
+        if half.is_empty() {
+            String::new()
+        } else {
+            format!(" (half floats: {})", half.join(" "))
+        }
+    );
+    if metadata {
+        println!("  the shot it was rendered with (plume info --shot prints it alone):");
+        for line in r.shot_text.lines() {
+            println!("    {line}");
+        }
+    } else {
+        println!(
+            "  its shot: plume info --shot {} (plume render {0} -o OUT.exr renders it again)",
+            r.path.display()
+        );
+    }
+}

@@ -1,0 +1,186 @@
+//! A render plume wrote, read back from its EXR: its windows, channels, camera and the
+//! `plume/shot` settings it was rendered with. `plume merge` merges such renders, `plume
+//! info` describes them, and `plume render` (and every command that takes a shot) renders
+//! the shot one carries again ([`shot_text`]).
+
+use std::path::{Path, PathBuf};
+
+use exr::meta::attribute::{AttributeValue, Text};
+use exr::meta::header::LayerAttributes;
+use integrator::film::{ExrChannel, SHOT_ATTRIBUTE};
+
+use crate::shot::Shot;
+
+/// Whether `bytes` start as an OpenEXR file does: the magic number 20000630
+/// (`76 2f 31 01`).
+pub fn is_openexr(bytes: &[u8]) -> bool {
+    bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01])
+}
+
+/// [`is_openexr`] of the file at `path` (`false` when it cannot be read).
+pub fn is_openexr_file(path: &Path) -> bool {
+    use std::io::Read;
+    let mut head = [0u8; 4];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .is_ok_and(|()| is_openexr(&head))
+}
+
+/// The `plume/shot` text of a layer's attributes.
+fn shot_attribute(attributes: &LayerAttributes) -> Option<String> {
+    match attributes.other.get(&Text::from(SHOT_ATTRIBUTE)) {
+        Some(AttributeValue::Text(t)) => Some(String::from_utf8_lossy(t.bytes()).into_owned()),
+        _ => None,
+    }
+}
+
+/// Why an EXR is not a plume render, as the errors say it.
+fn not_plume(name: &str, why: &str) -> String {
+    format!(
+        "{name}: not a plume render ({why}): plume reads back the EXRs plume render and \
+         plume merge write, which carry the plume/shot settings and a samples AOV"
+    )
+}
+
+/// The `plume/shot` settings text of the EXR at `path`, from its header alone (the pixels
+/// are not read). The error names the file and says what is wrong: not a readable EXR
+/// (missing, truncated, foreign), or an EXR that is not plume's.
+pub fn shot_text(path: &Path) -> Result<String, String> {
+    let name = path.display().to_string();
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| format!("{name}: not a readable OpenEXR file: {e}"))?;
+    meta.headers
+        .iter()
+        .find_map(|h| shot_attribute(&h.own_attributes))
+        .ok_or_else(|| not_plume(&name, "no plume/shot attribute"))
+}
+
+/// One render as read from its EXR.
+#[derive(Debug, Clone)]
+pub struct Render {
+    pub path: PathBuf,
+    /// The display window's size (the full frame).
+    pub full: [u32; 2],
+    /// The data window's top-left pixel and size.
+    pub origin: [u32; 2],
+    pub size: [u32; 2],
+    pub channels: Vec<ExrChannel>,
+    /// The `plume/shot` settings it was rendered with, in today's form
+    /// ([`Shot::settings_in_todays_form`]: a key added since it was rendered has its
+    /// default), or as written when this version cannot read them as a shot.
+    pub shot: toml::Table,
+    /// The `plume/shot` text as the file holds it.
+    pub shot_text: String,
+    pub camera: Option<([f32; 16], [f32; 16])>,
+    /// The file's size in bytes.
+    pub bytes: u64,
+}
+
+impl Render {
+    /// Reads a render plume wrote: its `plume` layer with a `samples` channel and the
+    /// `plume/shot` attribute. The error names the file and what is wrong.
+    pub fn read(path: &Path) -> Result<Render, String> {
+        use exr::prelude::*;
+        let name = path.display().to_string();
+        let meta = std::fs::metadata(path).map_err(|e| format!("{name}: cannot read: {e}"))?;
+        if meta.is_dir() {
+            return Err(format!("{name}: a directory, not an EXR"));
+        }
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .all_layers()
+            .all_attributes()
+            .from_file(path)
+            .map_err(|e| format!("{name}: not a readable OpenEXR file: {e}"))?;
+        let Some((layer, text)) = image
+            .layer_data
+            .iter()
+            .find_map(|l| shot_attribute(&l.attributes).map(|t| (l, t)))
+        else {
+            return Err(not_plume(&name, "no plume/shot attribute"));
+        };
+        if !layer.channel_data.list.iter().any(|c| c.name.eq("samples")) {
+            return Err(not_plume(&name, "no samples channel"));
+        }
+        let written: toml::Table = text
+            .parse()
+            .map_err(|e| format!("{name}: its plume/shot attribute is not a shot: {e}"))?;
+        let display = image.attributes.display_window;
+        let position = layer.attributes.layer_position;
+        if display.position != Vec2(0, 0) || position.0 < 0 || position.1 < 0 {
+            return Err(format!(
+                "{name}: a display window at ({}, {}) or a data window at ({}, {}): plume's \
+                 renders start both at (0, 0)",
+                display.position.0, display.position.1, position.0, position.1
+            ));
+        }
+        let to_u32 = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
+        let channels = layer
+            .channel_data
+            .list
+            .iter()
+            .map(|c| {
+                let (values, half) = match &c.sample_data {
+                    FlatSamples::F16(v) => (v.iter().map(|h| h.to_f32()).collect(), true),
+                    FlatSamples::F32(v) => (v.clone(), false),
+                    FlatSamples::U32(v) => (v.iter().map(|&u| u as f32).collect(), false),
+                };
+                ExrChannel::new(&c.name.to_string(), values, half)
+            })
+            .collect();
+        Ok(Render {
+            path: path.to_path_buf(),
+            full: [to_u32(display.size.0), to_u32(display.size.1)],
+            origin: [position.0 as u32, position.1 as u32],
+            size: [to_u32(layer.size.0), to_u32(layer.size.1)],
+            channels,
+            shot: Shot::settings_in_todays_form(&written).unwrap_or(written),
+            shot_text: text,
+            camera: layer
+                .attributes
+                .world_to_camera
+                .zip(layer.attributes.world_to_normalized_device),
+            bytes: meta.len(),
+        })
+    }
+
+    /// The data window `[x0, y0, x1, y1)` in the full frame.
+    pub fn window(&self) -> [u32; 4] {
+        let [x, y] = self.origin;
+        [x, y, x + self.size[0], y + self.size[1]]
+    }
+
+    /// The render's seed (`render.seed`), as its shot gives it.
+    pub fn seed(&self) -> Option<&toml::Value> {
+        value_at(&self.shot, "render.seed")
+    }
+
+    /// The values of the channel `name`.
+    pub fn channel(&self, name: &str) -> Option<&[f32]> {
+        self.channels
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| c.values.as_slice())
+    }
+
+    /// The fewest and the most samples of a pixel (`None` without a samples channel).
+    pub fn spp(&self) -> Option<(u32, u32)> {
+        let samples = self.channel("samples")?;
+        Some(samples.iter().fold((u32::MAX, 0), |(lo, hi), &n| {
+            (lo.min(n as u32), hi.max(n as u32))
+        }))
+    }
+}
+
+/// The value at a dotted key of a shot.
+pub fn value_at<'t>(table: &'t toml::Table, key: &str) -> Option<&'t toml::Value> {
+    let (head, rest) = key.split_once('.').unwrap_or((key, ""));
+    let v = table.get(head)?;
+    match (rest, v) {
+        ("", v) => Some(v),
+        (rest, toml::Value::Table(t)) => value_at(t, rest),
+        _ => None,
+    }
+}

@@ -1,0 +1,147 @@
+//! A render carries its shot: `plume render OUT.exr -o AGAIN.exr` renders it again bit for
+//! bit, under another seed it adds samples that `plume merge` pools, `plume info` says what
+//! the render is and `plume info --shot` gives the shot as a file that renders it again.
+//! What is not a plume render is refused by name, and a render never writes over itself.
+
+use super::smoke_shot;
+use crate::{plume, tmp};
+use std::path::Path;
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8")
+}
+
+fn ok(r: &std::process::Output) -> String {
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    String::from_utf8_lossy(&r.stdout).into_owned()
+}
+
+fn bytes(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn a_render_renders_again_from_its_exr_and_its_shot_bit_for_bit() {
+    let dir = tmp("from-render");
+    let shot = smoke_shot(&dir, "");
+    let a = dir.join("a.exr");
+    ok(&plume(&["render", s(&shot), "--spp", "4", "-o", s(&a)]));
+    let original = bytes(&a);
+
+    // Its EXR as the shot: the same bytes (its plume/shot attribute included).
+    let b = dir.join("b.exr");
+    let said = ok(&plume(&["render", s(&a), "-o", s(&b)]));
+    assert!(said.contains("48x48 at 4 spp"), "{said}");
+    assert_eq!(
+        bytes(&b),
+        original,
+        "the render's own shot renders it again"
+    );
+
+    // Without -o the shot's EXR is the render itself: refused, the render untouched.
+    let r = plume(&["render", s(&a)]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("is the file rendered from") && err.contains("-o"),
+        "{err}"
+    );
+    assert_eq!(bytes(&a), original);
+
+    // `plume info --shot` saves the shot as a file, which renders the same bytes again.
+    let text = ok(&plume(&["info", "--shot", s(&a)]));
+    assert!(
+        text.contains("[render]") && text.contains("spp = 4"),
+        "{text}"
+    );
+    let look = dir.join("look.toml");
+    std::fs::write(&look, &text).expect("write look.toml");
+    let c = dir.join("c.exr");
+    ok(&plume(&["render", s(&look), "-o", s(&c)]));
+    assert_eq!(bytes(&c), original, "the saved shot renders it again");
+
+    // Under another seed it adds samples: merged, 8 spp a pixel under 2 seeds.
+    let d = dir.join("d.exr");
+    ok(&plume(&["render", s(&a), "--seed", "2", "-o", s(&d)]));
+    assert_ne!(bytes(&d), original);
+    let m = dir.join("m.exr");
+    let said = ok(&plume(&["merge", s(&a), s(&d), "-o", s(&m)]));
+    assert!(
+        said.contains("merged 2 renders under 2 seeds into 48x48 at 8 spp"),
+        "{said}"
+    );
+
+    // `plume info` describes renders and caches side by side; --json lists the renders.
+    let vdb = plume_tests::data().join("smoke/fluid_data_0020.vdb");
+    let said = ok(&plume(&["info", s(&a), s(&m), s(&vdb)]));
+    assert!(
+        said.contains("a.exr  (a plume render, ")
+            && said.contains("48x48 at 4 spp, seed 1, delta tracking")
+            && said.contains("m.exr  (a plume render, a merge of 2 renders, ")
+            && said.contains("48x48 at 8 spp, seed 1")
+            && said.contains("density"),
+        "{said}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(&plume(&["info", "--json", s(&d), s(&vdb)]))).expect("json");
+    let render = &json["renders"][0];
+    assert_eq!(render["window"], serde_json::json!([0, 0, 48, 48]));
+    assert_eq!(
+        (render["spp_min"].as_u64(), render["seed"].as_u64()),
+        (Some(4), Some(2))
+    );
+    assert!(render["shot"]
+        .as_str()
+        .is_some_and(|t| t.contains("seed = 2")));
+    assert_eq!(json["files"].as_array().map(Vec::len), Some(1));
+    // No `renders` key where there are none: the caches' document is as it was.
+    let caches: serde_json::Value =
+        serde_json::from_str(&ok(&plume(&["info", "--json", s(&vdb)]))).expect("json");
+    assert!(caches.get("renders").is_none(), "{caches}");
+}
+
+#[test]
+fn what_is_not_a_plume_render_is_refused_by_name() {
+    let dir = tmp("from-render-refused");
+    let shot = smoke_shot(&dir, "");
+    let a = dir.join("a.exr");
+    ok(&plume(&["render", s(&shot), "--spp", "1", "-o", s(&a)]));
+    // Another program's EXR: no plume/shot.
+    let foreign = dir.join("foreign.exr");
+    exr::prelude::write_rgb_file(&foreign, 8, 4, |_, _| (0.5f32, 0.5f32, 0.5f32))
+        .expect("write foreign");
+    // A render cut inside its header.
+    let cut = dir.join("cut.exr");
+    std::fs::write(&cut, &bytes(&a)[..200]).expect("write cut");
+    let out = dir.join("out.exr");
+    for (file, says) in [
+        (&foreign, "not a plume render (no plume/shot attribute)"),
+        (&cut, "not a readable OpenEXR file"),
+    ] {
+        for args in [
+            vec!["render", s(file), "-o", s(&out)],
+            vec!["info", "--shot", s(file)],
+            vec!["info", s(file)],
+        ] {
+            let r = plume(&args);
+            let err = String::from_utf8_lossy(&r.stderr);
+            assert!(
+                !r.status.success() && err.contains(s(file)) && err.contains(says),
+                "{args:?}: {err}"
+            );
+        }
+    }
+    assert!(!out.exists(), "nothing was rendered");
+    // A render's shot is checked as a file's is: an edit out of range names the render.
+    let r = plume(&["render", s(&a), "--set", "medium.g=2", "-o", s(&out)]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && err.contains("a.exr (the shot it carries) (with --set medium.g)")
+            && err.contains("medium.g"),
+        "{err}"
+    );
+    // --shot describes one render, and says so.
+    let r = plume(&["info", "--shot", s(&a), s(&a)]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && err.contains("one render"), "{err}");
+}
