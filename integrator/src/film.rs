@@ -108,6 +108,10 @@ pub struct Film {
     /// Density lookups per pixel, summed over its samples (the `lookups` AOV: where the
     /// render's time goes).
     pub lookups: Vec<f64>,
+    /// XYZ sums per pixel of each light group's part of the radiance, in the order of
+    /// [`crate::LightGroup::ALL`] (the light-group AOVs `sky`, `sun`, `lights`); empty
+    /// when the render does not keep them.
+    pub light_groups: Vec<[[f64; 3]; 3]>,
     /// The EXR's colour space.
     pub colorspace: ColorSpace,
     /// The EXR's compression.
@@ -148,6 +152,7 @@ impl Film {
             emission: vec![[0.0; 3]; n],
             y_squared: vec![0.0; n],
             lookups: vec![0.0; n],
+            light_groups: Vec::new(),
             colorspace: ColorSpace::LinearSrgb,
             compression: ExrCompression::default(),
             half: false,
@@ -190,6 +195,11 @@ impl Film {
         for (a, b) in self.samples.iter_mut().zip(&o.samples) {
             *a += b;
         }
+        for (a, b) in self.light_groups.iter_mut().zip(&o.light_groups) {
+            for (a, b) in a.iter_mut().zip(b) {
+                *a = [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+            }
+        }
     }
 
     /// Mean linear sRGB of pixel `i`.
@@ -225,18 +235,30 @@ impl Film {
         (1.0 - self.transmittance[i] / f64::from(self.samples[i].max(1))) as f32
     }
 
+    /// The mean of the XYZ sums `sum` of pixel `i`, in the film's colour space.
+    fn output_mean(&self, i: usize, sum: [f64; 3]) -> [f32; 3] {
+        let n = f64::from(self.samples[i].max(1));
+        self.colorspace.from_xyz(sum.map(|c| (c / n) as f32))
+    }
+
     /// The emission AOV of pixel `i` in the film's colour space.
     pub fn output_emission(&self, i: usize) -> [f32; 3] {
-        let n = f64::from(self.samples[i].max(1));
-        self.colorspace
-            .from_xyz(self.emission[i].map(|c| (c / n) as f32))
+        self.output_mean(i, self.emission[i])
+    }
+
+    /// Light group `g`'s AOV of pixel `i` in the film's colour space
+    /// ([`Film::light_groups`], which must be kept).
+    pub fn output_light_group(&self, i: usize, g: usize) -> [f32; 3] {
+        self.output_mean(i, self.light_groups[i][g])
     }
 
     /// Writes an OpenEXR file: R, G, B (the film's colour space) and A (1 − transmittance of
     /// the camera ray), plus the AOVs `emission.R`, `emission.G`, `emission.B` (the emitted
-    /// part of the radiance), `samples` (samples per pixel), `variance` (the estimated
-    /// variance of the pixel's mean luminance, Y of XYZ) and `lookups` (density lookups per
-    /// sample: the pixel's cost). The display window is the
+    /// part of the radiance), with [`Film::light_groups`] kept `sky.R/G/B`, `sun.R/G/B` and
+    /// `lights.R/G/B` (each light group's part: the four sum to the colour), `samples`
+    /// (samples per pixel), `variance` (the estimated variance of the pixel's mean
+    /// luminance, Y of XYZ) and `lookups` (density lookups per sample: the pixel's cost).
+    /// The display window is the
     /// full frame and the data window the film's, so a crop sits where it belongs; with a
     /// camera, the header has OpenEXR's `worldToCamera` and `worldToNDC`.
     pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
@@ -248,30 +270,42 @@ impl Film {
         // statistics AOVs always in full floats (a half's integers stop at 2048 samples).
         let picture = |name: &str, values| ExrChannel::new(name, values, self.half);
         let stat = |name: &str, values| ExrChannel::new(name, values, false);
+        let mut channels = vec![
+            picture("R", pick(&rgb, 0)),
+            picture("G", pick(&rgb, 1)),
+            picture("B", pick(&rgb, 2)),
+            picture("A", (0..n).map(|i| self.alpha(i)).collect()),
+        ];
+        let mut colour = |prefix: &str, values: &[[f32; 3]]| {
+            for (c, name) in ["R", "G", "B"].iter().enumerate() {
+                channels.push(picture(&format!("{prefix}.{name}"), pick(values, c)));
+            }
+        };
+        colour("emission", &em);
+        if !self.light_groups.is_empty() {
+            for (g, (_, prefix)) in crate::LightGroup::ALL.iter().enumerate() {
+                let values: Vec<[f32; 3]> = (0..n).map(|i| self.output_light_group(i, g)).collect();
+                colour(prefix, &values);
+            }
+        }
+        channels.extend([
+            stat("samples", self.samples.iter().map(|&s| s as f32).collect()),
+            stat(
+                "variance",
+                (0..n).map(|i| self.mean_y_variance(i) as f32).collect(),
+            ),
+            stat(
+                "lookups",
+                (0..n)
+                    .map(|i| (self.lookups[i] / f64::from(self.samples[i].max(1))) as f32)
+                    .collect(),
+            ),
+        ]);
         let layer = ExrLayer {
             size: [self.width, self.height],
             origin: self.origin,
             full: self.full,
-            channels: vec![
-                picture("R", pick(&rgb, 0)),
-                picture("G", pick(&rgb, 1)),
-                picture("B", pick(&rgb, 2)),
-                picture("A", (0..n).map(|i| self.alpha(i)).collect()),
-                picture("emission.R", pick(&em, 0)),
-                picture("emission.G", pick(&em, 1)),
-                picture("emission.B", pick(&em, 2)),
-                stat("samples", self.samples.iter().map(|&s| s as f32).collect()),
-                stat(
-                    "variance",
-                    (0..n).map(|i| self.mean_y_variance(i) as f32).collect(),
-                ),
-                stat(
-                    "lookups",
-                    (0..n)
-                        .map(|i| (self.lookups[i] / f64::from(self.samples[i].max(1))) as f32)
-                        .collect(),
-                ),
-            ],
+            channels,
             settings: self.settings.clone(),
             camera: self.camera.as_ref().map(|c| {
                 (

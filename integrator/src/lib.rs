@@ -23,3 +23,5 @@ pub mod render;
 pub mod rng;
 pub mod spectrum;
 pub mod track;
+
+pub use path::LightGroup;

@@ -281,6 +281,9 @@ pub struct Settings {
     /// of them). Every pixel draws from its own streams, so a crop's pixels are the full
     /// render's, bit for bit.
     pub crop: Option<[u32; 4]>,
+    /// Keep each light group's part of the radiance on the film (the sky and map, the sun,
+    /// the point and sphere lights: [`crate::LightGroup`]), for the light-group AOVs.
+    pub light_groups: bool,
 }
 
 impl Settings {
@@ -444,6 +447,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         Vec<f64>,
         Vec<f64>,
         Vec<u32>,
+        Vec<[[f64; 3]; 3]>,
         Stats,
     );
     let rows: Vec<Row> = (y0..y1)
@@ -455,6 +459,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
             let mut y2 = vec![0.0f64; cols];
             let mut taken = vec![0u32; cols];
             let mut cost = vec![0.0f64; cols];
+            let mut groups = vec![[[0.0f64; 3]; 3]; if settings.light_groups { cols } else { 0 }];
             let mut st = Stats::default();
             for x in x0..x1 {
                 let i = (x - x0) as usize;
@@ -491,32 +496,43 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                         open
                     };
                     let k = XyzWeights::new(&w);
-                    let (l, le, escaped) =
-                        trace(scene, settings, ray, time, &w, &k, &mut rng, &mut st);
+                    let r = trace(scene, settings, ray, time, &w, &k, &mut rng, &mut st);
                     st.paths += 1;
-                    let (c, ce) = (k.xyz(&l), k.xyz(&le));
+                    let (c, ce) = (k.xyz(&r.l), k.xyz(&r.le));
                     if c.iter().chain(&ce).all(|v| v.is_finite()) {
                         for a in 0..3 {
                             xyz[i][a] += f64::from(c[a]);
                             exyz[i][a] += f64::from(ce[a]);
                         }
                         y2[i] += f64::from(c[1]) * f64::from(c[1]);
+                        // The groups' parts are finite where the whole is.
+                        if let Some(sums) = groups.get_mut(i) {
+                            for (sum, part) in sums.iter_mut().zip(&r.groups) {
+                                let g = k.xyz(part);
+                                for a in 0..3 {
+                                    sum[a] += f64::from(g[a]);
+                                }
+                            }
+                        }
                     } else {
                         st.non_finite += 1;
                     }
-                    tr[i] += f64::from(escaped);
+                    tr[i] += f64::from(r.escaped);
                 }
                 cost[i] = (st.lookups - lookups_before) as f64;
             }
             progress();
-            (xyz, exyz, tr, y2, cost, taken, st)
+            (xyz, exyz, tr, y2, cost, taken, groups, st)
         })
         .collect();
     let mut film = Film::window([wd, ht], window);
+    if settings.light_groups {
+        film.light_groups = vec![[[0.0; 3]; 3]; film.xyz.len()];
+    }
     film.camera = Some(scene.camera);
     film.transparent = !scene.camera_sees_environment;
     let mut stats = Stats::default();
-    for (y, (xyz, exyz, tr, y2, cost, taken, st)) in rows.into_iter().enumerate() {
+    for (y, (xyz, exyz, tr, y2, cost, taken, groups, st)) in rows.into_iter().enumerate() {
         let o = y * cols;
         film.xyz[o..o + cols].copy_from_slice(&xyz);
         film.emission[o..o + cols].copy_from_slice(&exyz);
@@ -524,6 +540,9 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         film.y_squared[o..o + cols].copy_from_slice(&y2);
         film.lookups[o..o + cols].copy_from_slice(&cost);
         film.samples[o..o + cols].copy_from_slice(&taken);
+        if settings.light_groups {
+            film.light_groups[o..o + cols].copy_from_slice(&groups);
+        }
         stats.add(&st);
     }
     (film, stats)

@@ -14,7 +14,7 @@ use super::gather::{
 use super::line::{line_flight, LineWeight};
 use super::mis::{throughput, DirectionMis, PathWeights};
 use super::rays::{EmissiveRays, Rays};
-use super::{add, PathState, Tracer};
+use super::{LightGroup, PathState, Tracer};
 use crate::equiangular::EquiAngular;
 use crate::render::{EmissionEstimator, Stats};
 use crate::rng::Pcg32;
@@ -117,7 +117,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 let sig = c0.sigma_t[j];
                 beta[j] * c0.albedo[j] * sig * rho * (-sig * de).exp() * f * tr[j] / denom
             });
-            add(&mut path.l, &k, spectrum);
+            path.light(LightGroup::Lights, &k, spectrum);
         }
     }
 
@@ -199,9 +199,9 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             path.escaped_first = f.w.iter().sum::<f32>() / N as f32;
             if s.camera_sees_environment {
                 let seen: Spectrum<N> = std::array::from_fn(|j| path.beta[j] * f.w[j]);
-                add(&mut path.l, &seen, &self.env);
+                path.light(LightGroup::Sky, &seen, &self.env);
                 if let Some(map) = s.env_map {
-                    add(&mut path.l, &seen, &self.map_radiance(map, world.dir));
+                    path.light(LightGroup::Sky, &seen, &self.map_radiance(map, world.dir));
                 }
             }
             let (t, share) = f.chosen?;
@@ -335,14 +335,14 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 return;
             }
         }
-        add(&mut path.l, &thr, &self.env);
+        path.light(LightGroup::Sky, &thr, &self.env);
         if let Some(map) = self.s.env_map {
             let wt = match path.phase_pdf {
                 Some(pp) => pp / (pp + map.pdf(dir) as f32),
                 None => 1.0,
             };
-            add(
-                &mut path.l,
+            path.light(
+                LightGroup::Sky,
                 &thr.map(|b| b * wt),
                 &self.map_radiance(map, dir),
             );

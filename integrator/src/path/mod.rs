@@ -51,6 +51,35 @@ fn add<const N: usize>(l: &mut Spectrum<N>, k: &Spectrum<N>, e: &Spectrum<N>) {
     }
 }
 
+/// Where the light a path gathers comes from, for the light-group AOVs: the sky and the
+/// environment map, the sun, or the point and sphere lights. Emission, the fourth source,
+/// is kept apart in its own sum ([`PathState::le`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LightGroup {
+    Sky = 0,
+    Sun = 1,
+    Lights = 2,
+}
+
+impl LightGroup {
+    /// The groups in the order of [`Radiance::groups`], with the EXR's channel prefixes.
+    pub const ALL: [(LightGroup, &'static str); 3] = [
+        (LightGroup::Sky, "sky"),
+        (LightGroup::Sun, "sun"),
+        (LightGroup::Lights, "lights"),
+    ];
+}
+
+/// One path's radiance at `N` wavelengths: the whole, its emitted part, the part of the rest
+/// each light group gave (the whole is their sum plus the emitted part), and its camera
+/// ray's transmittance estimate (the first flight's escape, weighted).
+pub(crate) struct Radiance<const N: usize> {
+    pub l: Spectrum<N>,
+    pub le: Spectrum<N>,
+    pub groups: [Spectrum<N>; 3],
+    pub escaped: f32,
+}
+
 /// A path between its vertices: its weights and what it has gathered so far.
 struct PathState<const N: usize> {
     /// `β_j = f_j / p_h`.
@@ -61,6 +90,8 @@ struct PathState<const N: usize> {
     l: Spectrum<N>,
     /// The emitted part of the radiance, kept apart for the emission AOV.
     le: Spectrum<N>,
+    /// `l` by the light group it came from ([`LightGroup`]).
+    groups: [Spectrum<N>; 3],
     /// The camera ray's transmittance estimate: its flight's weight when it escapes (1 for
     /// unweighted flights; spectral tracking's mean weight over the wavelengths).
     escaped_first: f32,
@@ -68,6 +99,15 @@ struct PathState<const N: usize> {
     phase_pdf: Option<f32>,
     /// Scattering events so far.
     depth: u32,
+}
+
+impl<const N: usize> PathState<N> {
+    /// `k · e` of light from `group` added to the radiance (and to its group's part).
+    #[inline]
+    fn light(&mut self, group: LightGroup, k: &Spectrum<N>, e: &Spectrum<N>) {
+        add(&mut self.l, k, e);
+        add(&mut self.groups[group as usize], k, e);
+    }
 }
 
 /// What every segment of one path shares: the scene as the path sees it, and the estimators
@@ -192,8 +232,7 @@ impl<'m, 's, 'a, W: MajorantWalk, const N: usize> Tracer<'m, 's, 'a, W, N> {
     }
 }
 
-/// One path's radiance at `N` wavelengths, its emitted part, and its camera ray's
-/// transmittance estimate (the first flight's escape, weighted).
+/// One path's [`Radiance`].
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     s: &Scene<'_, W>,
@@ -207,13 +246,14 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     xyz: &XyzWeights<N>,
     rng: &mut Pcg32,
     st: &mut Stats,
-) -> (Spectrum<N>, Spectrum<N>, f32) {
+) -> Radiance<N> {
     let tr = Tracer::new(s, settings, time, w, xyz);
     let mut path = PathState {
         beta: [1.0; N],
         ratio: [1.0; N],
         l: [0.0; N],
         le: [0.0; N],
+        groups: [[0.0; N]; 3],
         escaped_first: 0.0,
         phase_pdf: None,
         depth: 0,
@@ -275,11 +315,17 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     let PathState {
         mut l,
         le,
+        groups,
         escaped_first,
         ..
     } = path;
     for (a, e) in l.iter_mut().zip(le) {
         *a += e;
     }
-    (l, le, escaped_first)
+    Radiance {
+        l,
+        le,
+        groups,
+        escaped: escaped_first,
+    }
 }

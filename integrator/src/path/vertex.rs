@@ -8,7 +8,7 @@ use super::flight::Segment;
 use super::mis::{throughput, PathWeights};
 use super::nee::{emission_nee, fnee_flights, Vertex};
 use super::rays::Rays;
-use super::{add, PathState, Tracer};
+use super::{LightGroup, PathState, Tracer};
 use crate::phase::HenyeyGreenstein;
 use crate::render::{Absorption, EmissionEstimator, Stats};
 use crate::rng::Pcg32;
@@ -102,13 +102,12 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
     ) -> Spectrum<N> {
         let (s, media) = (self.s, &self.media);
         let (beta, ratio) = (path.beta, path.ratio);
-        let l = &mut path.l;
         let thr = throughput(&beta, &ratio);
         if let (Some(sun), Some(irr)) = (&s.sun, &self.sun_irradiance) {
             let d = sun.sample(rng.next_f32(), rng.next_f32());
             let lt = media.lit(&beta, &ratio, p, d, f32::INFINITY, rng, st);
             let f = phase.eval(wi, d.as_vec3());
-            add(l, &lt.map(|v| v * f), irr);
+            path.light(LightGroup::Sun, &lt.map(|v| v * f), irr);
         }
         // With equi-angular sampling, this vertex's share of the balance heuristic.
         let rho_here = if seg.samplers.iter().any(Option::is_some) {
@@ -129,7 +128,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                         f *= a / (a + b);
                     }
                 }
-                add(l, &lt.map(|v| v * f), spectrum);
+                path.light(LightGroup::Lights, &lt.map(|v| v * f), spectrum);
             }
         }
         if let Some(map) = s.env_map {
@@ -144,7 +143,11 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 let f = phase.eval(wi, dir_l.as_vec3());
                 let wt = pdf_l as f32 / (pdf_l as f32 + f);
                 let k = f * wt / pdf_l as f32;
-                add(l, &lt.map(|v| v * k), &self.map_radiance(map, dir_l));
+                path.light(
+                    LightGroup::Sky,
+                    &lt.map(|v| v * k),
+                    &self.map_radiance(map, dir_l),
+                );
             }
         }
         if self.emits

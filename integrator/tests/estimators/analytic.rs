@@ -426,6 +426,7 @@ fn extreme_densities_and_grazing_rays_stay_finite() {
                 filter: integrator::render::Filter::Gaussian { sigma: 0.7 },
                 shutter: (0.0, 0.5),
                 crop: None,
+                light_groups: false,
             };
             let (film, stats) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
             assert_eq!(stats.non_finite, 0, "σ_t {sigma_t}: non-finite samples");
@@ -621,6 +622,7 @@ fn a_constant_map_with_mis_matches_the_constant_sky_by_phase_sampling() {
             filter: integrator::render::Filter::Box,
             shutter: (0.0, 0.0),
             crop: None,
+            light_groups: false,
         };
         render::<_, 4>(&scene, &settings, &|| {}).expect("render").0
     };

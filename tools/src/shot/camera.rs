@@ -77,6 +77,11 @@ pub struct OutputSection {
     /// The EXR's colour, alpha and emission channels in half floats.
     #[serde(default)]
     pub half: bool,
+    /// Light-group AOVs: the parts of the colour lit by the sky and map, the sun, and the
+    /// point and sphere lights (`sky.R/G/B`, `sun.R/G/B`, `lights.R/G/B`; with `emission`
+    /// they sum to the colour).
+    #[serde(default)]
+    pub light_groups: bool,
 }
 
 impl OutputSection {
@@ -91,6 +96,7 @@ impl OutputSection {
             colorspace: default_colorspace(),
             compression: default_compression(),
             half: false,
+            light_groups: false,
         }
     }
 }

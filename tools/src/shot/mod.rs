@@ -132,6 +132,7 @@
 //! colorspace = "srgb" # of the EXR: srgb (linear Rec.709) or acescg; the PNG is always sRGB
 //! compression = "zip" # of the EXR: zip, piz, rle or none (all lossless)
 //! half = false        # the EXR's colour, alpha and emission in 16-bit floats (AOVs stay 32)
+//! light_groups = false # AOVs sky.R/G/B, sun.R/G/B, lights.R/G/B: with emission, the colour
 //! ```
 
 mod camera;

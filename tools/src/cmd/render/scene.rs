@@ -413,6 +413,7 @@ fn settings_of(shot: &Shot) -> Settings {
         filter,
         shutter: (c.shutter[0], c.shutter[1]),
         crop: c.crop,
+        light_groups: shot.output.light_groups,
     }
 }
 

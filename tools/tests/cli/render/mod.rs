@@ -6,6 +6,7 @@ mod agreement;
 mod errors;
 mod from_render;
 mod lens;
+mod light_groups;
 mod motion;
 mod options;
 mod outputs;
@@ -105,7 +106,7 @@ pub(super) fn block_stats_from(runs: &[Vec<[f64; 3]>], rgb: [f64; 3]) -> Vec<(f6
 pub(super) fn assert_blocks_agree(a: &[(f64, f64)], b: &[(f64, f64)], what: &str) {
     for (k, ((ma, va), (mb, vb))) in a.iter().zip(b).enumerate() {
         assert!(
-            (ma - mb).abs() < 4.0 * (va + vb).sqrt() + 0.005 * ma.max(*mb),
+            (ma - mb).abs() <= 4.0 * (va + vb).sqrt() + 0.005 * ma.max(*mb),
             "block {k}: {ma} vs {what}: {mb}"
         );
     }

@@ -1,0 +1,139 @@
+//! Light-group AOVs (`output.light_groups`): the sky, sun and point-light parts of the
+//! colour, which with the emission sum to it, leave every other channel as it was, and are
+//! each the render of that light alone (agreement with independent renders).
+
+use super::{assert_blocks_agree, block_stats_from, exr_channels, fire_body, plume, shot, tmp};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// The fire test shot (flames and a dim sky) with a sun and a point light besides, at `seed`.
+fn lit_fire(dir: &Path, seed: u64) -> String {
+    fire_body(dir, seed, "delta", "fnee")
+        + "[sun]\ndirection = [-0.6, -0.5, 0.8]\nintensity = 2.5\n\
+           [[light]]\nposition = [0.2, 0.0, 1.6]\nintensity = 6.0\n"
+}
+
+/// Renders `body` to `dir/out.exr` with `extra` flags: every channel.
+fn render(dir: &Path, body: &str, extra: &[&str]) -> HashMap<String, Vec<f32>> {
+    let s = shot(dir, body);
+    // No earlier render's file is read as this one's.
+    let _ = std::fs::remove_file(dir.join("out.exr"));
+    let mut args = vec!["render", s.to_str().expect("utf-8")];
+    args.extend_from_slice(extra);
+    let r = plume(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    exr_channels(&dir.join("out.exr"))
+}
+
+/// The RGB of the channels `PREFIX.R/G/B` (the colour itself for an empty prefix).
+fn colour(channels: &HashMap<String, Vec<f32>>, prefix: &str) -> Vec<[f64; 3]> {
+    let name = |c: &str| {
+        if prefix.is_empty() {
+            c.to_string()
+        } else {
+            format!("{prefix}.{c}")
+        }
+    };
+    let [r, g, b] = ["R", "G", "B"].map(|c| {
+        channels
+            .get(&name(c))
+            .unwrap_or_else(|| panic!("no channel {}", name(c)))
+    });
+    (0..r.len())
+        .map(|i| [r[i], g[i], b[i]].map(f64::from))
+        .collect()
+}
+
+const GROUPS: [&str; 4] = ["sky", "sun", "lights", "emission"];
+
+#[test]
+fn light_groups_sum_to_the_colour_and_leave_every_other_channel_as_it_was() {
+    let dir = tmp("light-groups-sum");
+    let body = lit_fire(&dir, 1);
+    let plain = render(&dir, &body, &[]);
+    let grouped = render(&dir, &body, &["--set", "output.light_groups=true"]);
+    for (name, values) in &plain {
+        assert_eq!(
+            grouped.get(name),
+            Some(values),
+            "{name} changed with light groups"
+        );
+    }
+    assert!(GROUPS[..3]
+        .iter()
+        .all(|g| !plain.contains_key(&format!("{g}.R"))));
+    let whole = colour(&grouped, "");
+    let parts: Vec<Vec<[f64; 3]>> = GROUPS.iter().map(|g| colour(&grouped, g)).collect();
+    for (i, w) in whole.iter().enumerate() {
+        for c in 0..3 {
+            let sum: f64 = parts.iter().map(|p| p[i][c]).sum();
+            assert!(
+                (sum - w[c]).abs() <= 1e-5 * w[c].abs() + 1e-6,
+                "pixel {i} channel {c}: the groups sum to {sum}, the colour is {}",
+                w[c]
+            );
+        }
+    }
+    // Each light lights the frame: every group carries a share of it.
+    let total: f64 = whole.iter().map(|p| p[1]).sum();
+    for (g, p) in GROUPS.iter().zip(&parts) {
+        let share = p.iter().map(|p| p[1]).sum::<f64>() / total;
+        assert!(share > 0.02, "{g} carries {share} of the frame's green");
+    }
+}
+
+#[test]
+fn each_light_group_is_the_render_of_that_light_alone() {
+    let dir = tmp("light-groups-alone");
+    let seeds = 1..=6u64;
+    let grouped: Vec<HashMap<String, Vec<f32>>> = seeds
+        .clone()
+        .map(|seed| {
+            render(
+                &dir,
+                &lit_fire(&dir, seed),
+                &["--set", "output.light_groups=true"],
+            )
+        })
+        .collect();
+    // The shot with every light but one taken out (the flames' emission too: its table goes,
+    // so its camera rays are analog, an estimator of its own).
+    let sun = "[sun]\ndirection = [-0.6, -0.5, 0.8]\nintensity = 2.5\n";
+    let light = "[[light]]\nposition = [0.2, 0.0, 1.6]\nintensity = 6.0\n";
+    let sky = "[environment]\nintensity = 0.25";
+    let alone = |seed: u64, keep: &str| {
+        let body = lit_fire(&dir, seed);
+        let emission = body
+            .find("[emission]")
+            .and_then(|a| {
+                body[a..]
+                    .find("[output]")
+                    .map(|b| body[a..a + b].to_string())
+            })
+            .expect("an [emission] table before [output]");
+        let mut body = body.replace(&emission, "");
+        for (name, text) in [("sun", sun), ("lights", light)] {
+            if name != keep {
+                body = body.replace(text, "");
+            }
+        }
+        if keep != "sky" {
+            body = body.replace(sky, "[environment]\nintensity = 0.0");
+        }
+        body
+    };
+    for g in &GROUPS[..3] {
+        let aov: Vec<Vec<[f64; 3]>> = grouped.iter().map(|c| colour(c, g)).collect();
+        let own: Vec<Vec<[f64; 3]>> = seeds
+            .clone()
+            .map(|seed| colour(&render(&dir, &alone(seed, g), &[]), ""))
+            .collect();
+        for rgb in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] {
+            assert_blocks_agree(
+                &block_stats_from(&aov, rgb),
+                &block_stats_from(&own, rgb),
+                &format!("{g} alone ({rgb:?})"),
+            );
+        }
+    }
+}
