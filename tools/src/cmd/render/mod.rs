@@ -66,6 +66,12 @@ pub struct Args {
     /// shot's checks (and before --spp, --seed and the other flags).
     #[arg(long = "set", value_name = "KEY=VALUE", value_parser = plume_cli::overrides::Override::parse)]
     pub set: Vec<plume_cli::overrides::Override>,
+    /// Skip a frame whose outputs already hold this render: its EXR reads whole and its
+    /// plume/shot is this frame's settings as they are now (the same shot, seed and
+    /// samples), and its PNG and --stats-json exist. A frame whose shot changed renders
+    /// again. For a farm's retried job or a sequence resumed after an interrupt.
+    #[arg(long)]
+    pub skip_rendered: bool,
 }
 
 pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
@@ -206,6 +212,13 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         plume_cli::interrupt::arm("the frame in hand");
     }
     let Some(range) = &a.frames else {
+        if a.skip_rendered && already_rendered(&shot, a.stats_json.as_deref()) {
+            println!(
+                "{}: already rendered (--skip-rendered)",
+                shown(&shot.output.exr)
+            );
+            return Ok(ExitCode::SUCCESS);
+        }
         plume_cli::interrupt::begin();
         return render_shot(a, &shot, a.stats_json.as_deref());
     };
@@ -237,11 +250,11 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     let t = Instant::now();
     let mut failed = 0;
     let mut done = 0;
+    let mut skipped = 0;
     for &n in &frames {
         if plume_cli::interrupt::requested() {
             break;
         }
-        plume_cli::interrupt::begin();
         done += 1;
         let mut f = shot.clone();
         let fill = |p: &str| {
@@ -257,6 +270,12 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         f.output.exr = fill(&exr);
         f.output.png = png.as_deref().map(fill);
         let stats = stats_json.as_deref().map(fill);
+        if a.skip_rendered && already_rendered(&f, stats.as_deref()) {
+            println!("frame {n}: {} already rendered", shown(&f.output.exr));
+            skipped += 1;
+            continue;
+        }
+        plume_cli::interrupt::begin();
         if let Err(e) = render_shot(a, &f, stats.as_deref()) {
             eprintln!("plume: error: frame {n}: {e}");
             failed += 1;
@@ -268,9 +287,14 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     let interrupted =
         plume_cli::interrupt::signal().filter(|_| done < frames.len() || progressive(&shot));
     println!(
-        "rendered {} of {} frames in {:.2} s{}",
-        done - failed,
+        "rendered {} of {} frames{} in {:.2} s{}",
+        done - failed - skipped,
         frames.len(),
+        if skipped > 0 {
+            format!(" ({skipped} already rendered)")
+        } else {
+            String::new()
+        },
         t.elapsed().as_secs_f64(),
         interrupted.map_or(String::new(), |(name, _)| match done.checked_sub(1) {
             Some(last) => format!(" (stopped by {name} after frame {})", frames[last]),
@@ -286,6 +310,19 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         None if failed > 0 => ExitCode::FAILURE,
         None => ExitCode::SUCCESS,
     })
+}
+
+/// Whether `shot`'s outputs already hold its render (`--skip-rendered`): its EXR reads
+/// whole as a plume render whose `plume/shot` is the text this render would write
+/// ([`Shot::rendered_settings`]: every setting, the seed and samples included, inputs by
+/// absolute path), and its PNG and figures exist. Anything else, a missing, cut or foreign
+/// file among them, renders the frame again.
+fn already_rendered(shot: &Shot, stats_json: Option<&Path>) -> bool {
+    let exists = |p: Option<&Path>| p.is_none_or(Path::exists);
+    exists(shot.output.png.as_deref())
+        && exists(stats_json)
+        && plume_cli::rendered::Render::read(&shot.output.exr)
+            .is_ok_and(|r| r.shot_text == shot.rendered_settings())
 }
 
 /// User + system CPU seconds of this process so far, all threads (getrusage).

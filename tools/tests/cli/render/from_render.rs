@@ -2,6 +2,7 @@
 //! bit, under another seed it adds samples that `plume merge` pools, `plume info` says what
 //! the render is and `plume info --shot` gives the shot as a file that renders it again.
 //! What is not a plume render is refused by name, and a render never writes over itself.
+//! `--skip-rendered` leaves the frames whose outputs already hold this render.
 
 use super::smoke_shot;
 use crate::{plume, tmp};
@@ -144,4 +145,83 @@ fn what_is_not_a_plume_render_is_refused_by_name() {
     let r = plume(&["info", "--shot", s(&a), s(&a)]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(!r.status.success() && err.contains("one render"), "{err}");
+}
+
+#[test]
+fn skip_rendered_skips_only_the_frames_whose_outputs_hold_this_render() {
+    let dir = tmp("skip-rendered");
+    let smoke = plume_tests::data().join("smoke/fluid_data_0020.vdb");
+    let frames = plume_tests::data().join("fire/fluid_data_####.vdb");
+    let body = std::fs::read_to_string(smoke_shot(&dir, ""))
+        .expect("read")
+        .replace(s(&smoke), s(&frames))
+        .replace("out.exr", "out_####.exr")
+        .replace("out.png", "out_####.png");
+    let shot = super::shot(&dir, &body);
+    let run = |extra: &[&str]| {
+        let mut args = vec!["render", s(&shot), "--frames", "24-25", "--spp", "2"];
+        args.extend_from_slice(extra);
+        ok(&plume(&args))
+    };
+    let exr = |n: u32| dir.join(format!("out_{n:04}.exr"));
+    let said = run(&[]);
+    assert!(said.contains("rendered 2 of 2 frames in"), "{said}");
+    let first = [bytes(&exr(24)), bytes(&exr(25))];
+    let modified = |n: u32| {
+        std::fs::metadata(exr(n))
+            .and_then(|m| m.modified())
+            .expect("mtime")
+    };
+    let stamps = [modified(24), modified(25)];
+
+    // Both hold this render: nothing renders, nothing is written.
+    let said = run(&["--skip-rendered"]);
+    assert!(
+        said.contains("frame 24: ")
+            && said.contains("already rendered")
+            && said.contains("rendered 0 of 2 frames (2 already rendered)"),
+        "{said}"
+    );
+    assert_eq!([modified(24), modified(25)], stamps);
+
+    // A cut EXR, or a missing preview, is not a render: that frame alone renders again, to
+    // the same bytes.
+    std::fs::write(exr(25), &first[1][..first[1].len() / 2]).expect("cut");
+    let said = run(&["--skip-rendered"]);
+    assert!(
+        said.contains("rendered 1 of 2 frames (1 already rendered)"),
+        "{said}"
+    );
+    assert_eq!(bytes(&exr(25)), first[1]);
+    assert_eq!(modified(24), stamps[0]);
+    std::fs::remove_file(dir.join("out_0024.png")).expect("remove png");
+    let said = run(&["--skip-rendered"]);
+    assert!(
+        said.contains("rendered 1 of 2 frames (1 already rendered)"),
+        "{said}"
+    );
+    assert_eq!(bytes(&exr(24)), first[0]);
+
+    // Other settings are another render: every frame renders again.
+    let said = run(&["--skip-rendered", "--seed", "5"]);
+    assert!(said.contains("rendered 2 of 2 frames in"), "{said}");
+    assert_ne!(bytes(&exr(24)), first[0]);
+
+    // One frame alone, the same way.
+    let single = super::shot(
+        &dir,
+        &body
+            .replace(s(&frames), s(&smoke))
+            .replace("out_####", "one"),
+    );
+    let once = |extra: &[&str]| {
+        let mut args = vec!["render", s(&single), "--spp", "2"];
+        args.extend_from_slice(extra);
+        ok(&plume(&args))
+    };
+    once(&[]);
+    let said = once(&["--skip-rendered"]);
+    assert!(said.contains("one.exr: already rendered"), "{said}");
+    let said = once(&["--skip-rendered", "--seed", "3"]);
+    assert!(said.contains("rendered 48x48 at 2 spp"), "{said}");
 }
