@@ -41,6 +41,13 @@
 //! # aperture_radius = 0.0   # depth of field: a thin lens of this radius (world units;
 //! #                         # 0: a pinhole), focused at
 //! # focus_distance = 4.0    # world units along the view (default: |look_at − eye|)
+//! # A Blender camera instead (shot/blender_camera.rs): its object's matrix_world, four rows
+//! # as Blender prints them, for eye, look_at (10 m along the view, Blender's default focus)
+//! # and up; and its lens, for fov:
+//! # matrix_world = [[1, 0, 0, 1.5], [0, 0, -1, -5], [0, 1, 0, 2.5], [0, 0, 0, 1]]
+//! # focal_length = 50.0     # mm
+//! # sensor_width = 36.0     # mm; sensor_height = 24.0 (for sensor_fit = "vertical")
+//! # sensor_fit = "auto"     # auto (the width spans the longer side), horizontal, vertical
 //!
 //! [render]
 //! spp = 64
@@ -135,6 +142,7 @@
 //! light_groups = false # AOVs sky.R/G/B, sun.R/G/B, lights.R/G/B: with emission, the colour
 //! ```
 
+mod blender_camera;
 mod camera;
 mod check;
 mod file_kind;
@@ -382,7 +390,21 @@ impl Shot {
             let keys: Vec<String> = sets.iter().map(|s| s.path.join(".")).collect();
             (format!("{file} (with --set {})", keys.join(", ")), edited)
         };
-        let mut shot: Shot = toml::from_str(&text).map_err(|e| {
+        // Blender's camera keys become the look-at camera's before the shot is read.
+        let blender = match text.parse::<toml::Table>() {
+            Ok(mut table) if blender_camera::present(&table) => Some(
+                blender_camera::resolve(&mut table)
+                    .map(|()| table)
+                    .map_err(|what| invalid(&name, &text, &what)),
+            ),
+            _ => None,
+        }
+        .transpose()?;
+        let read = match blender {
+            Some(table) => table.try_into::<Shot>(),
+            None => toml::from_str(&text),
+        };
+        let mut shot: Shot = read.map_err(|e| {
             // One line: TOML's message draws the offending line under it.
             let msg = e.to_string();
             let first = msg.lines().next().unwrap_or("").trim().to_string();
@@ -437,28 +459,30 @@ impl Shot {
         shot.output.png = shot.output.png.as_deref().map(resolve);
         shot.environment.map = shot.environment.map.as_deref().map(resolve);
         shot.resolve_auto();
-        let bad = |what: &str| {
-            // Point at the offending key: the message starts with its dotted name.
-            let key = what.split_whitespace().next().unwrap_or("");
-            // "instance N: key …" and "light N: key …" name an array table's entry.
-            let mut words = what.split_whitespace();
-            let array = match (words.next(), words.next(), words.next()) {
-                (Some(t @ ("instance" | "light")), Some(n), Some(k)) => n
-                    .trim_end_matches(':')
-                    .parse::<usize>()
-                    .ok()
-                    .map(|n| (t, n, k.trim_end_matches(':'))),
-                _ => None,
-            };
-            let at = array
-                .and_then(|(t, n, k)| locate_in(&text, t, n, k))
-                .or_else(|| locate(&text, key))
-                .map_or(String::new(), |(l, c)| format!("line {l}, column {c}: "));
-            Err(ShotError::Invalid(name.clone(), format!("{at}{what}")))
-        };
-        shot.check().or_else(|what| bad(&what))?;
+        shot.check().map_err(|what| invalid(&name, &text, &what))?;
         Ok(shot)
     }
+}
+
+/// The shot `name` is invalid for `what`, pointing at the offending key in its `text`: the
+/// message starts with its dotted name ("instance N: key …" and "light N: key …" name an
+/// array table's entry).
+fn invalid(name: &str, text: &str, what: &str) -> ShotError {
+    let key = what.split_whitespace().next().unwrap_or("");
+    let mut words = what.split_whitespace();
+    let array = match (words.next(), words.next(), words.next()) {
+        (Some(t @ ("instance" | "light")), Some(n), Some(k)) => n
+            .trim_end_matches(':')
+            .parse::<usize>()
+            .ok()
+            .map(|n| (t, n, k.trim_end_matches(':'))),
+        _ => None,
+    };
+    let at = array
+        .and_then(|(t, n, k)| locate_in(text, t, n, k))
+        .or_else(|| locate(text, key))
+        .map_or(String::new(), |(l, c)| format!("line {l}, column {c}: "));
+    ShotError::Invalid(name.to_string(), format!("{at}{what}"))
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 //! helpers here write shots and read EXRs for the tests beside them.
 
 mod agreement;
+mod blender_camera;
 mod errors;
 mod from_render;
 mod lens;
