@@ -96,11 +96,7 @@ pub(super) fn print(r: &Render, metadata: bool) {
         .collect();
     println!(
         "  channels {}{}",
-        r.channels
-            .iter()
-            .map(|c| c.name.as_str())
-            .collect::<Vec<_>>()
-            .join(" "),
+        in_plume_order(r.channels.iter().map(|c| c.name.as_str())).join(" "),
         if half.is_empty() {
             String::new()
         } else {
@@ -118,4 +114,19 @@ pub(super) fn print(r: &Render, metadata: bool) {
             r.path.display()
         );
     }
+}
+
+/// Channel names in the order plume writes them (R G B A, the colour AOVs, then the
+/// statistics), rather than the file's alphabetical one; names plume does not write last.
+fn in_plume_order<'n>(names: impl Iterator<Item = &'n str>) -> Vec<&'n str> {
+    let colours = std::iter::once("emission").chain(integrator::LightGroup::ALL.map(|(_, p)| p));
+    let order: Vec<String> = ["R", "G", "B", "A"]
+        .map(String::from)
+        .into_iter()
+        .chain(colours.flat_map(|p| ["R", "G", "B"].map(|c| format!("{p}.{c}"))))
+        .chain(["samples", "variance", "lookups"].map(String::from))
+        .collect();
+    let mut names: Vec<&str> = names.collect();
+    names.sort_by_key(|n| order.iter().position(|o| o == n).unwrap_or(order.len()));
+    names
 }
