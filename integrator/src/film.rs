@@ -171,6 +171,17 @@ impl Film {
         }
     }
 
+    /// About the most memory, in bytes, that rendering `pixels` pixels holds at once: a
+    /// film's sums (76 bytes a pixel, 148 with light groups) three times over (the rows of
+    /// a pass, the pass's film and the film it is added to), and the EXR's channels (10
+    /// floats a pixel, 19 with light groups). At 2048 × 2048 on the smoke shot the peak
+    /// resident size was 163 bytes a pixel at a fixed sample count and 233 progressively,
+    /// against the 268 this gives.
+    pub fn bytes_to_render(pixels: u64, light_groups: bool) -> u64 {
+        let (sums, channels) = if light_groups { (148, 19) } else { (76, 10) };
+        pixels * (3 * sums + 4 * channels)
+    }
+
     /// Adds another film's samples of the same image (a further pass).
     pub fn add(&mut self, o: &Film) {
         debug_assert_eq!(

@@ -5,6 +5,7 @@ pub mod frame;
 pub mod image;
 pub mod inputs;
 pub mod interrupt;
+pub mod memory;
 pub mod merge;
 pub mod overrides;
 pub mod progress;

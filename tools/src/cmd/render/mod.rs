@@ -131,9 +131,14 @@ fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
     let source = plume_cli::inputs::absolute(&a.shot);
     for (path, by, _) in outputs(a, shot, a.stats_json.as_deref()) {
         if plume_cli::inputs::absolute(path) == source {
+            // A render's shot names no outputs, so its EXR defaults to the render itself.
+            let hint = if by == "output.exr" {
+                " (give -o OUT.exr to write elsewhere)"
+            } else {
+                ""
+            };
             return Err(format!(
-                "{}: {by} {}: is the file rendered from, which the render would write over \
-                 (give -o OUT.exr to write elsewhere)",
+                "{}: {by} {}: is the file rendered from, which the render would write over{hint}",
                 a.shot.display(),
                 path.display(),
             )
@@ -154,6 +159,35 @@ fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
         }
     }
     Ok(())
+}
+
+/// Refuses a film too large for the memory this process may still take
+/// ([`plume_cli::memory::free`]), before the render, which would otherwise end in an
+/// allocation failure: the error says how much it needs and what crops would do.
+fn check_memory(a: &Args, shot: &Shot) -> Result<(), CmdError> {
+    let c = &shot.camera;
+    let [x0, y0, x1, y1] = c.crop.unwrap_or([0, 0, c.width, c.height]);
+    let pixels = u64::from(x1 - x0) * u64::from(y1 - y0);
+    let need = integrator::film::Film::bytes_to_render(pixels, shot.output.light_groups);
+    let Some(free) = plume_cli::memory::free() else {
+        return Ok(());
+    };
+    if need <= free.bytes {
+        return Ok(());
+    }
+    let crops = need.div_ceil(free.bytes / 2).max(2);
+    Err(format!(
+        "{}: the {}x{} film needs about {} and {} leaves {}: render it in about {crops} \
+         crops (--crop X0,Y0,X1,Y1), on several machines or one after another, and join them \
+         with plume merge",
+        a.shot.display(),
+        x1 - x0,
+        y1 - y0,
+        plume_cli::memory::shown(need),
+        free.source,
+        plume_cli::memory::shown(free.bytes),
+    )
+    .into())
 }
 
 /// Refuses an output that cannot be written (its folder cannot be made, a folder in its
@@ -361,6 +395,7 @@ fn render_shot(
         );
     }
     check_writable(a, shot, stats_json)?;
+    check_memory(a, shot)?;
     let Rendered {
         mut film,
         stats,

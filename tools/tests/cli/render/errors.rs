@@ -275,3 +275,46 @@ fn every_shipped_shot_file_loads() {
     }
     assert!(n >= 12, "{n} shots");
 }
+
+#[test]
+fn a_film_too_large_for_the_memory_left_is_refused_before_the_render() {
+    // The largest frame a shot allows, with light groups: about 140 GB.
+    let need = 16384u64 * 16384 * (3 * 148 + 4 * 19);
+    let meminfo = std::fs::read_to_string("/proc/meminfo").expect("Linux's /proc/meminfo");
+    let available: u64 = meminfo
+        .lines()
+        .find_map(|l| l.strip_prefix("MemAvailable:"))
+        .and_then(|v| v.split_whitespace().next()?.parse().ok())
+        .expect("MemAvailable");
+    assert!(
+        available * 1024 < need,
+        "this machine has {available} kB free: the test needs a film larger than that"
+    );
+    let dir = tmp("too-large");
+    let s = smoke_shot(&dir, "");
+    let largest = |extra: &[&str]| {
+        let mut args = vec![
+            "render",
+            s.to_str().expect("utf-8"),
+            "--set",
+            "camera.width=16384",
+            "--set",
+            "camera.height=16384",
+        ];
+        args.extend_from_slice(extra);
+        plume(&args)
+    };
+    let r = largest(&["--set", "output.light_groups=true"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && err.contains("the 16384x16384 film needs about 139.6 GB")
+            && err.contains("MemAvailable")
+            && err.contains("plume merge"),
+        "{err}"
+    );
+    assert!(!dir.join("out.exr").exists());
+    // A crop of it holds only its own pixels, and renders.
+    let r = largest(&["--crop", "8000,8000,8016,8016", "--spp", "1"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+}
