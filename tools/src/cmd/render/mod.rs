@@ -175,7 +175,8 @@ fn check_memory(a: &Args, shot: &Shot) -> Result<(), CmdError> {
     if need <= free.bytes {
         return Ok(());
     }
-    let crops = need.div_ceil(free.bytes / 2).max(2);
+    // Crops of half what is free, so that the volume and the rest keep room.
+    let crops = need.div_ceil((free.bytes / 2).max(1)).max(2);
     Err(format!(
         "{}: the {}x{} film needs about {} and {} leaves {}: render it in about {crops} \
          crops (--crop X0,Y0,X1,Y1), on several machines or one after another, and join them \
