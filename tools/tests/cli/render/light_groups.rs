@@ -137,3 +137,62 @@ fn each_light_group_is_the_render_of_that_light_alone() {
         }
     }
 }
+
+#[test]
+fn an_environment_maps_light_is_the_sky_group() {
+    // The smoke shot lit by a lat-long map (a bright band and a dim rest: its NEE and the
+    // escapes' phase sampling are balance-weighted) and the sun: the sky group against a
+    // render by the map alone.
+    let dir = tmp("light-groups-map");
+    let map = dir.join("band.exr");
+    exr::prelude::write_rgb_file(&map, 64, 32, |_x, y| {
+        if (10..14).contains(&y) {
+            (4.0f32, 3.0f32, 2.0f32)
+        } else {
+            (0.05, 0.05, 0.08)
+        }
+    })
+    .expect("write map");
+    let body = |seed: u64, sun: bool| {
+        let b = super::smoke_body(&dir, &format!("seed = {seed}")).replace(
+            "[environment]\nintensity = 0.25",
+            &format!(
+                "[environment]\nintensity = 0.0\nmap = \"{}\"",
+                map.display()
+            ),
+        );
+        if sun {
+            b
+        } else {
+            b.replace(
+                "[sun]\ndirection = [-0.6, -0.5, 0.8]\nintensity = 2.5\n",
+                "",
+            )
+        }
+    };
+    assert!(!body(1, false).contains("[sun]") && body(1, true).contains("map = "));
+    let grouped: Vec<HashMap<String, Vec<f32>>> = (1..=6)
+        .map(|seed| {
+            render(
+                &dir,
+                &body(seed, true),
+                &["--set", "output.light_groups=true"],
+            )
+        })
+        .collect();
+    let sky: Vec<Vec<[f64; 3]>> = grouped.iter().map(|c| colour(c, "sky")).collect();
+    let alone: Vec<Vec<[f64; 3]>> = (1..=6)
+        .map(|seed| colour(&render(&dir, &body(seed, false), &[]), ""))
+        .collect();
+    for rgb in [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]] {
+        assert_blocks_agree(
+            &block_stats_from(&sky, rgb),
+            &block_stats_from(&alone, rgb),
+            &format!("the map alone ({rgb:?})"),
+        );
+    }
+    // The sun lights the smoke too: its part is in its own group.
+    let (whole, sun) = (colour(&grouped[0], ""), colour(&grouped[0], "sun"));
+    let share = sun.iter().map(|p| p[1]).sum::<f64>() / whole.iter().map(|p| p[1]).sum::<f64>();
+    assert!(share > 0.05, "the sun carries {share}");
+}
