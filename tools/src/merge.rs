@@ -22,8 +22,8 @@
 
 use integrator::film::{ColorSpace, ExrChannel, ExrCompression, ExrLayer, Film};
 
-use crate::rendered::value_at;
 pub use crate::rendered::Render;
+use crate::rendered::{value_at, Part, MERGE_HEADER};
 
 /// The shot settings that may differ between the renders merged: what decides how many
 /// samples a pixel has and which ones (the seed), and which pixels (the crop).
@@ -183,19 +183,35 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
             ));
         }
     }
+    // Two inputs under one seed that share pixels hold the same samples there; a merged
+    // input holds each of its parts' samples.
+    let parts: Vec<Vec<Part>> = renders.iter().map(Render::parts).collect();
     for (i, a) in renders.iter().enumerate() {
-        for b in &renders[i + 1..] {
-            let ([ax0, ay0, ax1, ay1], [bx0, by0, bx1, by1]) = (a.window(), b.window());
-            let (x0, y0, x1, y1) = (ax0.max(bx0), ay0.max(by0), ax1.min(bx1), ay1.min(by1));
-            if x0 < x1 && y0 < y1 && a.seed() == b.seed() {
-                return Err(format!(
-                    "{} and {} share pixels [{x0}, {y0}, {x1}, {y1}) rendered under the same \
-                     seed ({}): their samples are the same ones and would count twice (render \
-                     one of them with another --seed)",
-                    name(a),
-                    name(b),
-                    a.seed().map_or("none".into(), |s| s.to_string())
-                ));
+        for (b, b_parts) in renders.iter().zip(&parts).skip(i + 1) {
+            for pa in &parts[i] {
+                for pb in b_parts {
+                    let ([ax0, ay0, ax1, ay1], [bx0, by0, bx1, by1]) = (pa.window, pb.window);
+                    let (x0, y0, x1, y1) = (ax0.max(bx0), ay0.max(by0), ax1.min(bx1), ay1.min(by1));
+                    if x0 < x1 && y0 < y1 && pa.seed == pb.seed {
+                        let within = |p: &Part, r: &Render| {
+                            if p.path == name(r) {
+                                String::new()
+                            } else {
+                                format!(" (its input {})", p.path)
+                            }
+                        };
+                        return Err(format!(
+                            "{}{} and {}{} share pixels [{x0}, {y0}, {x1}, {y1}) rendered \
+                             under the same seed ({}): their samples are the same ones and \
+                             would count twice (render one of them with another --seed)",
+                            name(a),
+                            within(pa, a),
+                            name(b),
+                            within(pb, b),
+                            pa.seed
+                        ));
+                    }
+                }
             }
         }
     }
@@ -306,10 +322,7 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
             ExrChannel::new(&ch.name, values, ch.half)
         })
         .collect();
-    let mut seeds: Vec<String> = renders
-        .iter()
-        .map(|r| r.seed().map_or(String::new(), |s| s.to_string()))
-        .collect();
+    let mut seeds: Vec<&str> = parts.iter().flatten().map(|p| p.seed.as_str()).collect();
     seeds.sort();
     seeds.dedup();
     let spp = total.iter().fold((u32::MAX, 0), |(lo, hi), &n| {
@@ -321,7 +334,7 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
             origin: [x0, y0],
             full: first.full,
             channels,
-            settings: Some(merged_settings(renders, [x0, y0, x1, y1])),
+            settings: Some(merged_settings(renders, &parts, [x0, y0, x1, y1])),
             camera: first.camera,
             compression: value_at(&first.shot, "output.compression")
                 .and_then(|v| v.as_str())
@@ -352,8 +365,9 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
 }
 
 /// The merged EXR's `plume/shot`: the first input's settings with the merged window as its
-/// crop (none for the whole frame), after comment lines that list what was merged.
-fn merged_settings(renders: &[Render], window: [u32; 4]) -> String {
+/// crop (none for the whole frame), after comment lines that list what was merged: every
+/// render at the bottom, a merged input's own parts in its place ([`Render::parts`]).
+fn merged_settings(renders: &[Render], parts: &[Vec<Part>], window: [u32; 4]) -> String {
     let mut shot = renders[0].shot.clone();
     if let Some(toml::Value::Table(camera)) = shot.get_mut("camera") {
         if window == [0, 0, renders[0].full[0], renders[0].full[1]] {
@@ -365,14 +379,10 @@ fn merged_settings(renders: &[Render], window: [u32; 4]) -> String {
             );
         }
     }
-    let mut text = format!("# plume merge of {} renders:\n", renders.len());
-    for r in renders {
-        let [a, b, c, d] = r.window();
-        text += &format!(
-            "#   {}: seed {}, pixels [{a}, {b}, {c}, {d})\n",
-            r.path.display(),
-            r.seed().map_or("none".into(), |s| s.to_string()),
-        );
+    let all: Vec<&Part> = parts.iter().flatten().collect();
+    let mut text = format!("{MERGE_HEADER}{} renders:\n", all.len());
+    for p in all {
+        text += &p.line();
     }
     text + &toml::to_string(&shot).unwrap_or_default()
 }

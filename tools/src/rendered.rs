@@ -174,6 +174,72 @@ impl Render {
     }
 }
 
+/// One render whose samples a render holds: a merged render's inputs, as the comment lines
+/// of its `plume/shot` list them, or the render itself.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Part {
+    pub path: String,
+    /// `render.seed` as the shot writes it (`none` without one).
+    pub seed: String,
+    /// The pixels `[x0, y0, x1, y1)` it rendered.
+    pub window: [u32; 4],
+}
+
+/// The first line of a merged render's `plume/shot`, before the count.
+pub const MERGE_HEADER: &str = "# plume merge of ";
+
+impl Part {
+    /// The comment line [`Render::parts`] reads back.
+    pub fn line(&self) -> String {
+        let [a, b, c, d] = self.window;
+        format!(
+            "#   {}: seed {}, pixels [{a}, {b}, {c}, {d})\n",
+            self.path, self.seed
+        )
+    }
+
+    /// A [`Part::line`] read back (`None` when it is not one).
+    fn parse(line: &str) -> Option<Part> {
+        let rest = line.strip_prefix("#   ")?;
+        let (path, rest) = rest.rsplit_once(": seed ")?;
+        let (seed, pixels) = rest.split_once(", pixels [")?;
+        let numbers: Vec<u32> = pixels
+            .strip_suffix(')')?
+            .split(", ")
+            .map(|v| v.parse().ok())
+            .collect::<Option<_>>()?;
+        let window: [u32; 4] = numbers.try_into().ok()?;
+        Some(Part {
+            path: path.to_string(),
+            seed: seed.to_string(),
+            window,
+        })
+    }
+}
+
+impl Render {
+    /// The renders this one holds the samples of: for a merged render the inputs its
+    /// comment lines list (merges of merges list every render at the bottom), else itself.
+    pub fn parts(&self) -> Vec<Part> {
+        let mut lines = self.shot_text.lines();
+        let listed: Option<Vec<Part>> = match lines.next() {
+            Some(first) if first.starts_with(MERGE_HEADER) => lines
+                .take_while(|l| l.starts_with("#   "))
+                .map(Part::parse)
+                .collect(),
+            _ => None,
+        };
+        match listed {
+            Some(parts) if !parts.is_empty() => parts,
+            _ => vec![Part {
+                path: self.path.display().to_string(),
+                seed: self.seed().map_or("none".into(), |s| s.to_string()),
+                window: self.window(),
+            }],
+        }
+    }
+}
+
 /// The value at a dotted key of a shot.
 pub fn value_at<'t>(table: &'t toml::Table, key: &str) -> Option<&'t toml::Value> {
     let (head, rest) = key.split_once('.').unwrap_or((key, ""));

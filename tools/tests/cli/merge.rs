@@ -323,3 +323,48 @@ fn merge_refuses_what_would_make_a_wrong_image_and_writes_nothing() {
         "{err}"
     );
 }
+
+#[test]
+fn a_merge_of_merges_knows_every_seed_it_holds() {
+    let dir = tmp("merge-staged");
+    let s = smoke_shot(&dir, "");
+    let spp = ["--spp", "2"];
+    let seeded =
+        |seed: &str, name: &str| render(&s, &dir, name, &[&spp[..], &["--seed", seed]].concat());
+    let (a, b, c) = (
+        seeded("1", "a.exr"),
+        seeded("2", "b.exr"),
+        seeded("3", "c.exr"),
+    );
+    let ab = dir.join("ab.exr");
+    let r = merge(&[&a, &b], &ab, &[]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // b's samples are in ab already: merging them again would count them twice.
+    let out = dir.join("out.exr");
+    let r = merge(&[&ab, &b], &out, &[]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && err.contains("(its input ")
+            && err.contains("b.exr")
+            && err.contains("under the same seed (2)"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    // A new seed adds to it, and the merge lists every render at the bottom.
+    let r = merge(&[&ab, &c], &out, &[]);
+    let said = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success() && said.contains("under 3 seeds into 48x48 at 6 spp"),
+        "{said}{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let (text, _) = super::render::shot_attribute(&out);
+    assert!(text.starts_with("# plume merge of 3 renders:\n"), "{text}");
+    for (name, seed) in [("a.exr", 1), ("b.exr", 2), ("c.exr", 3)] {
+        assert!(
+            text.contains(&format!("{name}: seed {seed}, pixels [0, 0, 48, 48)")),
+            "{text}"
+        );
+    }
+}

@@ -68,7 +68,7 @@ pub(super) fn print(r: &Render, metadata: bool) {
         .shot_text
         .lines()
         .next()
-        .and_then(|l| l.strip_prefix("# plume merge of "))
+        .and_then(|l| l.strip_prefix(plume_cli::rendered::MERGE_HEADER))
         .map_or(String::new(), |n| {
             format!(", a merge of {}", n.trim_end_matches(':'))
         });
