@@ -109,7 +109,7 @@ pub struct Film {
     /// render's time goes).
     pub lookups: Vec<f64>,
     /// XYZ sums per pixel of each light group's part of the radiance, in the order of
-    /// [`crate::LightGroup::ALL`] (the light-group AOVs `sky`, `sun`, `lights`); empty
+    /// [`crate::LightGroup::NAMES`] (the light-group AOVs `sky`, `sun`, `lights`); empty
     /// when the render does not keep them.
     pub light_groups: Vec<[[f64; 3]; 3]>,
     /// The EXR's colour space.
@@ -294,7 +294,7 @@ impl Film {
         };
         colour("emission", &em);
         if !self.light_groups.is_empty() {
-            for (g, (_, prefix)) in crate::LightGroup::ALL.iter().enumerate() {
+            for (g, prefix) in crate::LightGroup::NAMES.iter().enumerate() {
                 let values: Vec<[f32; 3]> = (0..n).map(|i| self.output_light_group(i, g)).collect();
                 colour(prefix, &values);
             }

@@ -23,7 +23,7 @@
 use integrator::film::{ColorSpace, ExrChannel, ExrCompression, ExrLayer, Film};
 
 pub use crate::rendered::Render;
-use crate::rendered::{value_at, Part, MERGE_HEADER};
+use crate::rendered::{spp_range, value_at, Part, MERGE_HEADER};
 
 /// The shot settings that may differ between the renders merged: what decides how many
 /// samples a pixel has and which ones (the seed), and which pixels (the crop).
@@ -325,9 +325,7 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
     let mut seeds: Vec<&str> = parts.iter().flatten().map(|p| p.seed.as_str()).collect();
     seeds.sort();
     seeds.dedup();
-    let spp = total.iter().fold((u32::MAX, 0), |(lo, hi), &n| {
-        (lo.min(n as u32), hi.max(n as u32))
-    });
+    let spp = spp_range(total.iter().map(|&n| n as u32));
     Ok(Merged {
         layer: ExrLayer {
             size: [w as u32, h as u32],

@@ -19,11 +19,7 @@ pub fn is_openexr(bytes: &[u8]) -> bool {
 
 /// [`is_openexr`] of the file at `path` (`false` when it cannot be read).
 pub fn is_openexr_file(path: &Path) -> bool {
-    use std::io::Read;
-    let mut head = [0u8; 4];
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_exact(&mut head))
-        .is_ok_and(|()| is_openexr(&head))
+    crate::shot::first_bytes(path).is_some_and(|head| is_openexr(&head))
 }
 
 /// The `plume/shot` text of a layer's attributes.
@@ -168,10 +164,15 @@ impl Render {
     /// The fewest and the most samples of a pixel (`None` without a samples channel).
     pub fn spp(&self) -> Option<(u32, u32)> {
         let samples = self.channel("samples")?;
-        Some(samples.iter().fold((u32::MAX, 0), |(lo, hi), &n| {
-            (lo.min(n as u32), hi.max(n as u32))
-        }))
+        Some(spp_range(samples.iter().map(|&n| n as u32)))
     }
+}
+
+/// The fewest and the most of pixels' sample counts (`(u32::MAX, 0)` for none).
+pub fn spp_range(samples: impl IntoIterator<Item = u32>) -> (u32, u32) {
+    samples
+        .into_iter()
+        .fold((u32::MAX, 0), |(lo, hi), n| (lo.min(n), hi.max(n)))
 }
 
 /// One render whose samples a render holds: a merged render's inputs, as the comment lines

@@ -62,12 +62,9 @@ pub enum LightGroup {
 }
 
 impl LightGroup {
-    /// The groups in the order of [`Radiance::groups`], with the EXR's channel prefixes.
-    pub const ALL: [(LightGroup, &'static str); 3] = [
-        (LightGroup::Sky, "sky"),
-        (LightGroup::Sun, "sun"),
-        (LightGroup::Lights, "lights"),
-    ];
+    /// The EXR's channel prefixes of the groups, indexed by `group as usize` (the order of
+    /// [`Radiance::groups`]).
+    pub const NAMES: [&'static str; 3] = ["sky", "sun", "lights"];
 }
 
 /// One path's radiance at `N` wavelengths: the whole, its emitted part, the part of the rest

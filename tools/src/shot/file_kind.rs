@@ -21,10 +21,16 @@ pub fn volume_file_kind(bytes: &[u8]) -> Option<&'static str> {
 
 /// [`volume_file_kind`] of the file at `path` (`None` when it cannot be read, too).
 pub fn volume_file_kind_of(path: &Path) -> Option<&'static str> {
+    volume_file_kind(&first_bytes(path)?)
+}
+
+/// The first (up to 8) bytes of the file at `path`, by which its kind is told, without
+/// reading the rest (`None` when it cannot be read).
+pub fn first_bytes(path: &Path) -> Option<Vec<u8>> {
     use std::io::Read;
     let mut head = [0u8; 8];
     let n = std::fs::File::open(path)
         .and_then(|mut f| f.read(&mut head))
         .ok()?;
-    volume_file_kind(&head[..n])
+    Some(head[..n].to_vec())
 }

@@ -156,7 +156,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub use camera::{CameraSection, OutputSection};
-pub use file_kind::{volume_file_kind, volume_file_kind_of, ASSET_KIND, VDB_KIND};
+pub use file_kind::{first_bytes, volume_file_kind, volume_file_kind_of, ASSET_KIND, VDB_KIND};
 pub use lights::{EnvironmentSection, LightSection, SunSection};
 pub use medium::{EmissionSection, MediumSection, SpectrumTable, SpectrumValue};
 pub use render::{MotionBlurSection, RenderSection};
@@ -339,9 +339,9 @@ impl Shot {
     /// lines are the edited text's (the file's own where a value was replaced in place).
     pub fn load_with(path: &Path, sets: &[crate::overrides::Override]) -> Result<Shot, ShotError> {
         let file = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| ShotError::Read(file.clone(), e))?;
-        // A render plume wrote carries its shot: that shot, whose input files are absolute.
-        if crate::rendered::is_openexr(&bytes) {
+        // A render plume wrote carries its shot: that shot, whose input files are absolute,
+        // read from the header alone (not the pixels, which may be hundreds of MB).
+        if crate::rendered::is_openexr_file(path) {
             let text = crate::rendered::shot_text(path).map_err(|e| {
                 let why = e
                     .strip_prefix(&format!("{file}: "))
@@ -352,6 +352,7 @@ impl Shot {
             let name = format!("{file} (the shot it carries)");
             return Shot::from_text(&name, text, path.parent().unwrap_or(Path::new(".")), sets);
         }
+        let bytes = std::fs::read(path).map_err(|e| ShotError::Read(file.clone(), e))?;
         if let Some(what) = volume_file_kind(&bytes) {
             return Err(ShotError::Invalid(
                 file,

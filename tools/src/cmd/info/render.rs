@@ -119,7 +119,7 @@ pub(super) fn print(r: &Render, metadata: bool) {
 /// Channel names in the order plume writes them (R G B A, the colour AOVs, then the
 /// statistics), rather than the file's alphabetical one; names plume does not write last.
 fn in_plume_order<'n>(names: impl Iterator<Item = &'n str>) -> Vec<&'n str> {
-    let colours = std::iter::once("emission").chain(integrator::LightGroup::ALL.map(|(_, p)| p));
+    let colours = std::iter::once("emission").chain(integrator::LightGroup::NAMES);
     let order: Vec<String> = ["R", "G", "B", "A"]
         .map(String::from)
         .into_iter()

@@ -423,10 +423,7 @@ fn render_shot(
     let threads = rayon::current_num_threads();
     let paths = stats.paths.max(1) as f64;
     let spp = film.samples.first().copied().unwrap_or(0);
-    let (spp_min, spp_max) = film
-        .samples
-        .iter()
-        .fold((u32::MAX, 0), |(lo, hi), &n| (lo.min(n), hi.max(n)));
+    let (spp_min, spp_max) = plume_cli::rendered::spp_range(film.samples.iter().copied());
     let spp_mean = stats.paths as f64 / film.samples.len().max(1) as f64;
     // "48 spp", or adaptive: "16–256 spp (adaptive: mean 37.5, threshold 0.01, 0
     // pixels above it)".

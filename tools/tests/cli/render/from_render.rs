@@ -77,6 +77,7 @@ fn a_render_renders_again_from_its_exr_and_its_shot_bit_for_bit() {
     assert!(
         said.contains("a.exr  (a plume render, ")
             && said.contains("48x48 at 4 spp, seed 1, delta tracking")
+            && said.contains("channels R G B A emission.R emission.G emission.B samples")
             && said.contains("m.exr  (a plume render, a merge of 2 renders, ")
             && said.contains("48x48 at 8 spp, seed 1")
             && said.contains("density"),
