@@ -63,6 +63,11 @@ impl Camera {
         })
     }
 
+    /// The unit view direction.
+    pub fn forward(&self) -> DVec3 {
+        self.forward
+    }
+
     /// Whether rays start on a lens (and [`Camera::ray_through_lens`] needs a lens sample).
     pub fn has_lens(&self) -> bool {
         self.lens_radius > 0.0

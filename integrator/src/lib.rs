@@ -13,6 +13,7 @@ pub mod emitters;
 pub mod envmap;
 pub mod equiangular;
 pub mod film;
+pub mod holdout;
 pub mod light;
 pub mod medium;
 pub mod motion;

@@ -177,7 +177,9 @@ impl<W> RayMedium for EulerianRay<'_, W> {
         // valid.
         let (ext, ray) = (&self.single.ext, &self.single.ray);
         Scaled::new(
-            self.motion.bound.walk(ray, t_min, t_max, ext.mix),
+            self.motion
+                .bound
+                .walk(ray, t_min, t_max.min(self.single.far), ext.mix),
             ext.sigma,
         )
     }

@@ -13,6 +13,7 @@ use crate::camera::Camera;
 use crate::emitters::EmissionSampler;
 use crate::envmap::EnvMap;
 use crate::film::Film;
+use crate::holdout::Holdout;
 use crate::light::{Environment, PointLight, Sun};
 use crate::motion::Motion;
 use crate::path::trace;
@@ -155,6 +156,10 @@ pub struct Scene<'a, W> {
     /// A lat-long environment map, added to `environment`: sampled by next-event
     /// estimation and by the phase function, combined by the balance heuristic.
     pub env_map: Option<&'a EnvMap>,
+    /// The depth of the CG the volume is composited into: camera rays end there
+    /// ([`crate::holdout`]). Needs `camera_sees_environment` false (the plate is the
+    /// background).
+    pub holdout: Option<&'a Holdout>,
 }
 
 /// A scene the renderer cannot render as asked.
@@ -202,6 +207,11 @@ pub enum SceneError {
          tracking = regular (one volume instance)"
     )]
     LineEmissionNeedsRegular,
+    #[error(
+        "a holdout composites the volume into a CG plate, which is the background: set \
+         environment.visible_to_camera = false (the environment still lights the volume)"
+    )]
+    HoldoutSeesEnvironment,
 }
 
 impl<W> Scene<'_, W> {
@@ -237,6 +247,9 @@ impl<W> Scene<'_, W> {
                 }
                 _ => {}
             }
+        }
+        if self.holdout.is_some() && self.camera_sees_environment {
+            return Err(SceneError::HoldoutSeesEnvironment);
         }
         if self.equiangular && (self.tracking != Tracking::Regular || emits) {
             return Err(SceneError::EquiAngularNeedsRegular);
@@ -484,11 +497,14 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                     } else {
                         (0.0, 0.0)
                     };
-                    let ray = scene.camera.ray_through_lens(
+                    let (fx, fy) = (
                         (f64::from(x) + 0.5 + f64::from(jx)) / f64::from(wd),
                         (f64::from(y) + 0.5 + f64::from(jy)) / f64::from(ht),
-                        lens,
                     );
+                    let ray = scene.camera.ray_through_lens(fx, fy, lens);
+                    let far = scene
+                        .holdout
+                        .map_or(f32::INFINITY, |h| h.far(&scene.camera, fx, fy, &ray));
                     // A shutter that is open for a while gives each path its own time.
                     let time = if close > open {
                         open + (close - open) * rng.next_f32()
@@ -496,7 +512,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                         open
                     };
                     let k = XyzWeights::new(&w);
-                    let r = trace(scene, settings, ray, time, &w, &k, &mut rng, &mut st);
+                    let r = trace(scene, settings, ray, far, time, &w, &k, &mut rng, &mut st);
                     st.paths += 1;
                     let (c, ce) = (k.xyz(&r.l), k.xyz(&r.le));
                     if c.iter().chain(&ce).all(|v| v.is_finite()) {

@@ -102,6 +102,32 @@ pub fn write_png_rgb8(
         .expect("PNG pixels");
 }
 
+/// A channel's name and its value at pixel `(x, y)`.
+pub type ExrChannel<'a> = (&'a str, &'a dyn Fn(usize, usize) -> f32);
+
+/// Writes an OpenEXR file at `path` of `width × height` pixels with float channels
+/// `(name, value(x, y))`, rows from the top (a CG plate's passes: `ViewLayer.Depth.Z`, …).
+pub fn write_exr_channels(path: &Path, width: usize, height: usize, channels: &[ExrChannel<'_>]) {
+    use exr::prelude::*;
+    let list: Vec<AnyChannel<FlatSamples>> = channels
+        .iter()
+        .map(|(name, value)| {
+            let v = (0..width * height).map(|i| value(i % width, i / width));
+            AnyChannel::new(*name, FlatSamples::F32(v.collect()))
+        })
+        .collect();
+    let layer = Layer::new(
+        (width, height),
+        LayerAttributes::default(),
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(list.into()),
+    );
+    Image::from_layer(layer)
+        .write()
+        .to_file(path)
+        .expect("write the EXR");
+}
+
 /// A scratch folder for one test, `plume-{name}-{pid}` under the system's temporary folder:
 /// emptied when made, removed when the test passes, and kept when it fails (its path on
 /// stderr) so that what the test wrote can be read. It derefs to its path.

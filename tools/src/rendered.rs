@@ -22,6 +22,19 @@ pub fn is_openexr_file(path: &Path) -> bool {
     crate::shot::first_bytes(path).is_some_and(|head| is_openexr(&head))
 }
 
+/// Every layer and channel of the OpenEXR file at `path`, at its full resolution, with
+/// every attribute (plume's renders, a plate's passes).
+pub fn read_flat(path: &Path) -> exr::error::Result<exr::image::FlatImage> {
+    use exr::prelude::*;
+    read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .all_layers()
+        .all_attributes()
+        .from_file(path)
+}
+
 /// The `plume/shot` text of a layer's attributes.
 fn shot_attribute(attributes: &LayerAttributes) -> Option<String> {
     match attributes.other.get(&Text::from(SHOT_ATTRIBUTE)) {
@@ -82,14 +95,8 @@ impl Render {
         if meta.is_dir() {
             return Err(format!("{name}: a directory, not an EXR"));
         }
-        let image = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .all_layers()
-            .all_attributes()
-            .from_file(path)
-            .map_err(|e| format!("{name}: not a readable OpenEXR file: {e}"))?;
+        let image =
+            read_flat(path).map_err(|e| format!("{name}: not a readable OpenEXR file: {e}"))?;
         let Some((layer, text)) = image
             .layer_data
             .iter()

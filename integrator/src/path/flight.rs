@@ -24,33 +24,34 @@ use crate::track::{
     spectral_decomposition_tracking, SpectralEvent,
 };
 
-/// A segment's start: where and which way, the first instance's walk ray, the path's PDF
-/// ratios before it and its equi-angular samplers, one per light (both MIS weights need
-/// them).
+/// A segment's start: where and which way, the first instance's walk ray, where the segment
+/// ends at the latest (a camera ray's holdout), the path's PDF ratios before it and its
+/// equi-angular samplers, one per light (both MIS weights need them).
 pub(super) struct Segment<const N: usize> {
     pub(super) origin: DVec3,
     pub(super) dir: DVec3,
     pub(super) wr: WalkRay,
+    pub(super) far: f32,
     pub(super) prefix_ratio: Spectrum<N>,
     pub(super) mean_prefix: f32,
     pub(super) samplers: Vec<Option<EquiAngular>>,
 }
 
 impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
-    /// The segment along `world` (the instances' walks of it: `rays`) for `path` as it is.
+    /// The segment along `world` (the instances' walks of it: `rays`, ending at `far`) for
+    /// `path` as it is.
     pub(super) fn segment(
         &self,
         world: &WorldRay,
         rays: &Rays<'_, W>,
+        far: f32,
         path: &PathState<N>,
     ) -> Segment<N> {
         let (origin, dir) = (world.origin, world.dir);
         let prefix_ratio = path.ratio;
         let mean_prefix = prefix_ratio.iter().sum::<f32>() / N as f32;
         let wr = rays.parts()[0].ray;
-        let range = self
-            .equiangular
-            .and_then(|g| g.clip(&wr, 0.0, f32::INFINITY));
+        let range = self.equiangular.and_then(|g| g.clip(&wr, 0.0, far));
         let samplers = match range {
             Some((a, b)) => self
                 .s
@@ -64,6 +65,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             origin,
             dir,
             wr,
+            far,
             prefix_ratio,
             mean_prefix,
             samplers,
@@ -180,6 +182,10 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             // emission), the background weighted by the transmittance estimate, and the
             // path's first vertex drawn among the tentative collisions.
             let (mut f, max_ray, sampling) = media.forced_rays(world, wr, emits);
+            let (max_ray, sampling) = (
+                max_ray.map(|r| r.ending_at(seg.far)),
+                sampling.map(|r| r.ending_at(seg.far)),
+            );
             let real = max_ray.as_ref().unwrap_or(rays);
             // At the camera β is 1 and the PDF ratios are 1 (no MIS weights to carry).
             let gather = Gather {
@@ -218,8 +224,8 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 l: &mut path.le,
                 mis,
             };
-            let real = media.max_ray(world, wr);
-            let (event, weighted) = match media.sampling_rays(world) {
+            let real = media.max_ray(world, wr).ending_at(seg.far);
+            let (event, weighted) = match media.sampling_rays(world).map(|r| r.ending_at(seg.far)) {
                 Some(sr) => {
                     let along = EmissiveRays {
                         world,
@@ -239,6 +245,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
         } else if gathers {
             let gather = media.gather(&path.beta, &path.ratio, &mut path.le, mis);
             let f = media.sampling_rays(world).map(|sr| {
+                let sr = sr.ending_at(seg.far);
                 let along = EmissiveRays {
                     world,
                     sampling: &sr,
@@ -255,13 +262,15 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             let weights = PathWeights::new(path.beta, path.ratio);
             let weight = LineWeight::new(s, media, path.depth, path.phase_pdf, world);
             let le = &mut path.le;
-            let f = line_flight(s, media, g, world, &wr, &weight, &weights, le, rng, st);
+            let f = line_flight(
+                s, media, g, world, &wr, seg.far, &weight, &weights, le, rng, st,
+            );
             (f.t, f.depth)
         } else if let Some(choice) = spectral {
             // Chromatic medium, delta tracking: one spectral-tracking flight for all
             // wavelengths; its weights (the scattering albedo included) go into β.
             let (event, lookups, nulls) = spectral_decomposition_tracking(
-                &media.max_ray(world, wr),
+                &media.max_ray(world, wr).ending_at(seg.far),
                 media.sigma_max(),
                 &c0.sigma_t,
                 &c0.albedo,
@@ -279,7 +288,8 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             }
         } else {
             let f = match voxels {
-                Some(g) => regular_tracking(g, &media.ext(0), &wr, 0.0, f32::INFINITY, rng),
+                Some(g) => regular_tracking(g, &media.ext(0), &wr, 0.0, seg.far, rng),
+                // (`rays` end at `seg.far`.)
                 None if s.decomposition => match rays {
                     Rays::One(one) => decomposition_tracking_in(one, 0.0, f32::INFINITY, rng),
                     Rays::Many(many) => decomposition_tracking_in(many, 0.0, f32::INFINITY, rng),
@@ -326,7 +336,8 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
     /// A path that escapes along `dir`: the environment it sees (a map balance-weighted
     /// against its next-event estimation; camera rays were not phase-sampled and take it
     /// whole, unless the camera does not see the environment), and on the camera ray its
-    /// transmittance estimate.
+    /// transmittance estimate (to the holdout, when the ray ends on one: a holdout needs a
+    /// camera that does not see the environment, `Scene::check`).
     pub(super) fn escape(&self, dir: DVec3, path: &mut PathState<N>) {
         let thr = throughput(&path.beta, &path.ratio);
         if path.depth == 0 {

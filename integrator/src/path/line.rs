@@ -48,7 +48,7 @@ impl LineWeight {
     }
 }
 
-/// A regular-tracking flight of the first instance along `wr` that adds the line
+/// A regular-tracking flight of the first instance along `wr`, up to `far` at most, that adds the line
 /// integral of emission up to its collision to `le` (one uniform point per cell crossed:
 /// `E[∫₀^t ε ds] = ∫ T ε ds`, the track-length line estimator), weighted by `weight`.
 #[allow(clippy::too_many_arguments)]
@@ -58,6 +58,7 @@ pub(super) fn line_flight<W: MajorantWalk, const N: usize>(
     g: &volume_core::walk::VoxelGrid,
     world: &WorldRay,
     wr: &volume_core::WalkRay,
+    far: f32,
     weight: &LineWeight,
     path: &PathWeights<N>,
     le: &mut Spectrum<N>,
@@ -66,7 +67,7 @@ pub(super) fn line_flight<W: MajorantWalk, const N: usize>(
 ) -> crate::track::Flight {
     let inst = &s.instances[0];
     let Some(em) = &inst.medium.emission else {
-        return regular_tracking(g, &media.ext(0), wr, 0.0, f32::INFINITY, rng);
+        return regular_tracking(g, &media.ext(0), wr, 0.0, far, rng);
     };
     let ext = media.ext(0);
     let c0 = &media.coeff[0];
@@ -89,7 +90,7 @@ pub(super) fn line_flight<W: MajorantWalk, const N: usize>(
         &ext,
         wr,
         0.0,
-        f32::INFINITY,
+        far,
         cover,
         rng,
         |seg, t0, t1, depth, rng| {

@@ -207,6 +207,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
                 ..self.ext(0)
             },
             ray: wr,
+            far: f32::INFINITY,
         };
         Rays::single(i, one, world, self.time)
     }

@@ -235,6 +235,8 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     s: &Scene<'_, W>,
     settings: &Settings,
     ray: WorldRay,
+    // Where the camera ray ends: the distance along it to a holdout (infinite: none).
+    far: f32,
     // The path's time in the shutter (frames from the cached frame): moving volumes are
     // read at it, static ones do not depend on it.
     time: f32,
@@ -258,10 +260,13 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     let (mut origin, mut dir) = (ray.origin, ray.dir);
     loop {
         let world = WorldRay { origin, dir };
+        // Only the camera ray meets the holdout (a matte: no shadows, no reflections).
+        let far = if path.depth == 0 { far } else { f32::INFINITY };
         let Some(rays) = tr.media.rays(&world) else {
             break;
         };
-        let seg = tr.segment(&world, &rays, &path);
+        let rays = rays.ending_at(far);
+        let seg = tr.segment(&world, &rays, far, &path);
         tr.equiangular_lights(&seg, &mut path, rng, st);
         tr.near_field(&world, &rays, &mut path, rng, st);
         // (Regular tracking has its own camera flights.)

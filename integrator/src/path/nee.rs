@@ -57,6 +57,7 @@ pub(super) fn emission_nee<W: MajorantWalk, const N: usize>(
                     g,
                     &world,
                     &wr,
+                    f32::INFINITY,
                     &LineWeight::One,
                     &path.scaled(f * wt / pd),
                     le,

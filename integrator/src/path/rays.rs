@@ -82,6 +82,7 @@ impl<'a, W> Rays<'a, W> {
                 walk: i.walk,
                 ext: ext(k, i),
                 ray: i.volume.walk_ray(ray)?,
+                far: f32::INFINITY,
             })
         });
         if instances.len() == 1 {
@@ -110,6 +111,19 @@ impl<'a, W> Rays<'a, W> {
             ),
             _ => Rays::One(one),
         }
+    }
+
+    /// The rays ending at `far` (a camera ray's holdout): every walk of them stops there.
+    pub(super) fn ending_at(mut self, far: f32) -> Rays<'a, W> {
+        match &mut self {
+            Rays::One(r) => r.far = far,
+            Rays::Many(m) => m.parts.iter_mut().for_each(|p| p.far = far),
+            Rays::Eulerian(e, r) => {
+                e.single.far = far;
+                r.far = far;
+            }
+        }
+        self
     }
 
     /// Each instance's walk of the ray.

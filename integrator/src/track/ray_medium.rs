@@ -23,21 +23,25 @@ pub trait RayMedium {
     fn mu(&self, t: f32) -> f32;
 }
 
-/// One volume's walk of a ray, with its extinction scale.
+/// One volume's walk of a ray, with its extinction scale, up to where the ray ends.
 #[derive(Clone, Copy)]
 pub struct SingleRay<'a, W> {
     pub walk: &'a W,
     pub ext: Extinction<'a>,
     pub ray: WalkRay,
+    /// Where the ray ends (a camera ray's holdout; infinite otherwise): its intervals stop
+    /// there whatever `t_max` a tracker asks for, so every tracker sees the medium end.
+    pub far: f32,
 }
 
 impl<'a, W> SingleRay<'a, W> {
-    /// `walk`'s intervals of `ray` under `ext`.
+    /// `walk`'s intervals of `ray` under `ext`, the whole ray.
     pub fn new(walk: &'a W, ext: &Extinction<'a>, ray: &WalkRay) -> SingleRay<'a, W> {
         SingleRay {
             walk,
             ext: *ext,
             ray: *ray,
+            far: f32::INFINITY,
         }
     }
 }
@@ -77,7 +81,9 @@ impl<W: MajorantWalk> RayMedium for SingleRay<'_, W> {
     #[inline]
     fn intervals(&self, t_min: f32, t_max: f32) -> Self::Intervals<'_> {
         Scaled {
-            inner: self.walk.walk(&self.ray, t_min, t_max, self.ext.mix),
+            inner: self
+                .walk
+                .walk(&self.ray, t_min, t_max.min(self.far), self.ext.mix),
             sigma: self.ext.sigma,
         }
     }

@@ -464,35 +464,21 @@ fn emission_through_an_absorbing_cube_matches_the_analytic_radiance() {
         ),
         ("physical", physical, f64::from(intensity)),
     ];
-    // Every estimator: the collision and NEE ones under delta tracking (collision gathering
+    // Every estimator: the collision, NEE and FNEE ones under delta tracking (collision gathering
     // also with forced first scattering: emission and the sky by ratio tracking through
     // the cube), the line ones under regular tracking (the emitter is there for the NEE
     // variants; with albedo 0 no path scatters, so this checks each one's camera-ray
     // emission).
-    use integrator::render::EmissionEstimator as E;
     let grid = VoxelGrid::build(&cells);
     for (what, emission, scale) in cases {
-        for (est, forced) in [
-            (E::Collision, false),
-            (E::Collision, true),
-            (E::Nee, false),
-            (E::Line, false),
-            (E::LineNee, false),
-            (E::LineFnee, false),
-        ] {
+        for (est, forced) in common::EVERY_EMISSION_ESTIMATOR {
             let medium = Medium {
                 emission: Some(emission),
                 ..grey(sigma_t, 0.0, 0.0)
             };
             let emitter = integrator::emitters::EmissionSampler::build(&v, &medium);
-            let mut scene = scene(&v, &kd, medium, along_x(), env);
-            scene.emission = est;
-            scene.forced_first = forced;
-            scene.instances[0].emitter = emitter.as_ref();
-            if matches!(est, E::Line | E::LineNee | E::LineFnee) {
-                scene = with_voxels(scene, &grid);
-                scene.tracking = integrator::render::Tracking::Regular;
-            }
+            let scene =
+                common::burning_scene(&v, &kd, &grid, medium, emitter.as_ref(), est, forced, env);
             let settings = settings(4, 4, 4096, 8, 0);
             let (film, _) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
             let (mean, sd) = luminance(&film);
@@ -762,15 +748,9 @@ fn every_emission_estimator_agrees_in_a_scattering_emissive_cube() {
     let reference = image(E::Collision, false, Absorption::Weight);
     let m0 = reference.iter().sum::<f64>() / 64.0;
     assert!(m0 > 0.01, "the cube should glow: {m0}");
-    for (est, forced) in [
-        (E::Collision, true),
-        (E::Nee, false),
-        (E::Fnee, false),
-        (E::Fnee, true),
-        (E::Line, false),
-        (E::LineNee, false),
-        (E::LineFnee, false),
-    ] {
+    // Every other estimator (the reference is the first), and FNEE with forced camera rays.
+    let others = common::EVERY_EMISSION_ESTIMATOR.into_iter().skip(1);
+    for (est, forced) in others.chain([(E::Fnee, true)]) {
         let what = format!("{est:?}, forced {forced}, vs collision");
         common::assert_pixels_agree(&image(est, forced, Absorption::Weight), &reference, &what);
     }

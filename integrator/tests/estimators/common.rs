@@ -104,6 +104,7 @@ pub fn scene<'a>(
         decomposition: false,
         forced_first: false,
         env_map: None,
+        holdout: None,
     }
 }
 
@@ -176,6 +177,48 @@ pub fn mean_xyz(film: &integrator::film::Film) -> ([f64; 3], [f64; 3]) {
 /// `s` with its (first) volume's voxel walk, for regular tracking.
 pub fn with_voxels<'a>(mut s: Scene<'a, KdTree>, voxels: &'a VoxelGrid) -> Scene<'a, KdTree> {
     s.instances[0].voxels = Some(voxels);
+    s
+}
+
+/// Every emission estimator as [`burning_scene`] renders it, and whether camera rays are
+/// forced (collision gathering both ways).
+pub const EVERY_EMISSION_ESTIMATOR: [(integrator::render::EmissionEstimator, bool); 7] = {
+    use integrator::render::EmissionEstimator as E;
+    [
+        (E::Collision, false),
+        (E::Collision, true),
+        (E::Nee, false),
+        (E::Fnee, false),
+        (E::Line, false),
+        (E::LineNee, false),
+        (E::LineFnee, false),
+    ]
+};
+
+/// [`burning_cube`] `v` (walked by `kd` and `grid`) as `medium` with its `emitter`, seen
+/// [`along_x`] under a sky of luminance `sky`: emission estimated by `est`, the collision
+/// and NEE estimators under delta tracking (camera rays forced with `forced`), the line
+/// ones under regular tracking.
+#[allow(clippy::too_many_arguments)]
+pub fn burning_scene<'a>(
+    v: &'a Volume,
+    kd: &'a KdTree,
+    grid: &'a VoxelGrid,
+    medium: Medium,
+    emitter: Option<&'a integrator::emitters::EmissionSampler>,
+    est: integrator::render::EmissionEstimator,
+    forced: bool,
+    sky: f32,
+) -> Scene<'a, KdTree> {
+    use integrator::render::EmissionEstimator as E;
+    let mut s = scene(v, kd, medium, along_x(), sky);
+    s.emission = est;
+    s.forced_first = forced;
+    s.instances[0].emitter = emitter;
+    if matches!(est, E::Line | E::LineNee | E::LineFnee) {
+        s = with_voxels(s, grid);
+        s.tracking = Tracking::Regular;
+    }
     s
 }
 

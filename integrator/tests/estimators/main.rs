@@ -5,5 +5,6 @@ mod adaptive;
 mod analytic;
 mod chromatic;
 mod common;
+mod holdout;
 mod instances;
 mod motion;

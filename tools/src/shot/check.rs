@@ -1,8 +1,8 @@
 //! A shot's rules, each named by its dotted key, and where in the file a key is set.
 
 use super::{
-    CameraSection, EmissionSection, MediumSection, MotionBlurSection, OutputSection, RenderSection,
-    Shot, SpectrumValue,
+    CameraSection, EmissionSection, EnvironmentSection, HoldoutSection, MediumSection,
+    MotionBlurSection, OutputSection, RenderSection, Shot, SpectrumValue,
 };
 
 impl Shot {
@@ -20,6 +20,9 @@ impl Shot {
         }
         if let Some(mb) = &self.motion_blur {
             motion_blur(mb)?;
+        }
+        if let Some(h) = &self.holdout {
+            holdout(h, &self.environment)?;
         }
         volumes(self)
     }
@@ -440,4 +443,23 @@ fn non_negative(x: impl Into<f64>) -> bool {
 fn positive(x: impl Into<f64>) -> bool {
     let x = x.into();
     x.is_finite() && x > 0.0
+}
+
+/// `[holdout]`: a known measure, and a camera that does not see the environment (the plate
+/// is the background).
+fn holdout(h: &HoldoutSection, e: &EnvironmentSection) -> Result<(), String> {
+    if !["planar", "distance"].contains(&h.measure.as_str()) {
+        return Err("holdout.measure must be planar or distance".into());
+    }
+    if h.channel.is_empty() {
+        return Err("holdout.channel must be auto or a channel's name".into());
+    }
+    if e.visible_to_camera {
+        return Err(
+            "holdout.depth composites the volume into a plate, which is the background: set \
+             environment.visible_to_camera = false (the environment still lights the volume)"
+                .into(),
+        );
+    }
+    Ok(())
 }

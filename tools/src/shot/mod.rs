@@ -140,12 +140,18 @@
 //! compression = "zip" # of the EXR: zip, piz, rle or none (all lossless)
 //! half = false        # the EXR's colour, alpha and emission in 16-bit floats (AOVs stay 32)
 //! light_groups = false # AOVs sky.R/G/B, sun.R/G/B, lights.R/G/B: with emission, the colour
+//!
+//! [holdout]          # optional: composite into a CG plate (needs visible_to_camera = false)
+//! depth = "plate_depth.exr" # the plate's OpenEXR depth pass, camera.width × camera.height
+//! channel = "auto"   # auto (the one channel Z or *.Z), or a channel's full name
+//! measure = "planar" # planar (camera-space z: Cycles' Z pass) or distance (along the ray)
 //! ```
 
 mod blender_camera;
 mod camera;
 mod check;
 mod file_kind;
+mod holdout;
 mod lights;
 mod medium;
 mod render;
@@ -157,6 +163,7 @@ use serde::{Deserialize, Serialize};
 
 pub use camera::{CameraSection, OutputSection};
 pub use file_kind::{first_bytes, volume_file_kind, volume_file_kind_of, ASSET_KIND, VDB_KIND};
+pub use holdout::HoldoutSection;
 pub use lights::{EnvironmentSection, LightSection, SunSection};
 pub use medium::{EmissionSection, MediumSection, SpectrumTable, SpectrumValue};
 pub use render::{MotionBlurSection, RenderSection};
@@ -187,6 +194,8 @@ pub struct Shot {
     pub motion_blur: Option<MotionBlurSection>,
     #[serde(default = "OutputSection::absent")]
     pub output: OutputSection,
+    /// The CG plate's depth, which ends camera rays.
+    pub holdout: Option<HoldoutSection>,
 }
 
 impl Shot {
@@ -209,6 +218,9 @@ impl Shot {
             .for_each(|i| absolute(&mut i.file));
         if let Some(m) = shot.environment.map.as_mut() {
             absolute(m);
+        }
+        if let Some(h) = shot.holdout.as_mut() {
+            absolute(&mut h.depth);
         }
         shot.settings_table()
             .and_then(|t| toml::to_string(&t))
@@ -459,6 +471,9 @@ impl Shot {
         shot.output.exr = resolve(&shot.output.exr);
         shot.output.png = shot.output.png.as_deref().map(resolve);
         shot.environment.map = shot.environment.map.as_deref().map(resolve);
+        if let Some(h) = shot.holdout.as_mut() {
+            h.depth = resolve(&h.depth);
+        }
         shot.resolve_auto();
         shot.check().map_err(|what| invalid(&name, &text, &what))?;
         Ok(shot)

@@ -183,6 +183,7 @@ pub fn render_film_with(
         .coefficients()
         .ok_or_else(|| format!("{}: medium: bad coefficients", shot_path.display()))?;
     let env_map = env_map(shot_path, shot)?;
+    let holdout = holdout_of(shot)?;
     let tracking = if shot.render.tracking == "regular" {
         Tracking::Regular
     } else {
@@ -270,6 +271,7 @@ pub fn render_film_with(
         exact_colour: shot.render.exact_colour,
         sun,
         env_map: env_map.as_ref(),
+        holdout: holdout.as_ref(),
         equiangular: shot.render.light_sampling == "equiangular",
         lights: shot
             .light
@@ -419,6 +421,33 @@ fn settings_of(shot: &Shot) -> Settings {
 
 /// The shot's `environment.map`, its negative components refused, or clamped with a
 /// warning under `environment.map_clamp_negative`.
+/// The shot's `[holdout]`: its depth pass read and checked against the camera's frame.
+fn holdout_of(shot: &Shot) -> Result<Option<integrator::holdout::Holdout>, CmdError> {
+    use integrator::holdout::{DepthMeasure, Holdout};
+    let Some(h) = &shot.holdout else {
+        return Ok(None);
+    };
+    let name = h.depth.display();
+    let pass = plume_cli::depth_pass::read_depth(&h.depth, &h.channel)
+        .map_err(|why| format!("{name} (holdout.depth): {why}"))?;
+    let c = &shot.camera;
+    if [pass.width, pass.height] != [c.width, c.height] {
+        return Err(format!(
+            "{name} (holdout.depth): a {}×{} depth pass for a {}×{} frame \
+             (camera.width × camera.height): render the plate's depth at the frame's size",
+            pass.width, pass.height, c.width, c.height
+        )
+        .into());
+    }
+    let measure = match h.measure.as_str() {
+        "distance" => DepthMeasure::Distance,
+        _ => DepthMeasure::Planar,
+    };
+    Holdout::new(pass.width, pass.height, pass.depth, measure)
+        .map(Some)
+        .map_err(|e| format!("{name} (holdout.depth, channel {}): {e}", pass.channel).into())
+}
+
 fn env_map(
     shot_path: &std::path::Path,
     shot: &Shot,

@@ -6,6 +6,7 @@ mod agreement;
 mod blender_camera;
 mod errors;
 mod from_render;
+mod holdout;
 mod lens;
 mod light_groups;
 mod motion;
