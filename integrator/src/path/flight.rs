@@ -181,11 +181,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             // Forced first scattering: the camera ray ratio-tracked through (gathering its
             // emission), the background weighted by the transmittance estimate, and the
             // path's first vertex drawn among the tentative collisions.
-            let (mut f, max_ray, sampling) = media.forced_rays(world, wr, emits);
-            let (max_ray, sampling) = (
-                max_ray.map(|r| r.ending_at(seg.far)),
-                sampling.map(|r| r.ending_at(seg.far)),
-            );
+            let (mut f, max_ray, sampling) = media.forced_rays(world, wr, seg.far, emits);
             let real = max_ray.as_ref().unwrap_or(rays);
             // At the camera β is 1 and the PDF ratios are 1 (no MIS weights to carry).
             let gather = Gather {
@@ -224,8 +220,8 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 l: &mut path.le,
                 mis,
             };
-            let real = media.max_ray(world, wr).ending_at(seg.far);
-            let (event, weighted) = match media.sampling_rays(world).map(|r| r.ending_at(seg.far)) {
+            let real = media.max_ray(world, wr, seg.far);
+            let (event, weighted) = match media.sampling_rays(world, seg.far) {
                 Some(sr) => {
                     let along = EmissiveRays {
                         world,
@@ -244,8 +240,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             }
         } else if gathers {
             let gather = media.gather(&path.beta, &path.ratio, &mut path.le, mis);
-            let f = media.sampling_rays(world).map(|sr| {
-                let sr = sr.ending_at(seg.far);
+            let f = media.sampling_rays(world, seg.far).map(|sr| {
                 let along = EmissiveRays {
                     world,
                     sampling: &sr,
@@ -270,7 +265,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             // Chromatic medium, delta tracking: one spectral-tracking flight for all
             // wavelengths; its weights (the scattering albedo included) go into β.
             let (event, lookups, nulls) = spectral_decomposition_tracking(
-                &media.max_ray(world, wr).ending_at(seg.far),
+                &media.max_ray(world, wr, seg.far),
                 media.sigma_max(),
                 &c0.sigma_t,
                 &c0.albedo,

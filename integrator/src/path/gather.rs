@@ -268,13 +268,13 @@ pub(super) fn gathering_walk<W: MajorantWalk, const N: usize>(
     rng: &mut Pcg32,
     st: &mut Stats,
 ) {
-    let Some(sampling) = media.sampling_rays(world) else {
+    let Some(sampling) = media.sampling_rays(world, f32::INFINITY) else {
         return;
     };
     match media.spectral {
         Some(choice) => {
             // A chromatic medium is the scene's one instance.
-            let real = media.max_ray(world, rays.parts()[0].ray);
+            let real = media.max_ray(world, rays.parts()[0].ray, f32::INFINITY);
             let along = EmissiveRays {
                 world,
                 sampling: &sampling,

@@ -196,9 +196,14 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
             .fold(0.0f32, |m, (&v, _)| m.max(v))
     }
 
-    /// The first instance's walk of world ray `world` (walk ray `wr`) scaled by
+    /// The first instance's walk of world ray `world` (walk ray `wr`) up to `far`, scaled by
     /// [`PathMedia::sigma_max`], at the path's time when it moves.
-    pub(super) fn max_ray(&self, world: &WorldRay, wr: volume_core::WalkRay) -> Rays<'a, W> {
+    pub(super) fn max_ray(
+        &self,
+        world: &WorldRay,
+        wr: volume_core::WalkRay,
+        far: f32,
+    ) -> Rays<'a, W> {
         let i = &self.s.instances[0];
         let one = SingleRay {
             walk: i.walk,
@@ -207,7 +212,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
                 ..self.ext(0)
             },
             ray: wr,
-            far: f32::INFINITY,
+            far,
         };
         Rays::single(i, one, world, self.time)
     }
@@ -216,22 +221,27 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
     /// `rays` (a chromatic medium's at the common majorant of every wavelength, spectral
     /// tracking's, whatever the path's spectral mode; each wavelength's `μ_j` is then
     /// `σ_j / σ_max` of it) and, when the scene emits, the rays its tentative collisions come
-    /// along.
+    /// along; all of them up to `far`.
     pub(super) fn forced_rays(
         &self,
         world: &WorldRay,
         wr: volume_core::WalkRay,
+        far: f32,
         emits: bool,
     ) -> (Forced<N>, Option<Rays<'a, W>>, Option<Rays<'a, W>>) {
         let c = &self.coeff[0];
         // (Only a chromatic instance's sampling rays depend on `hero`.)
         let sampling = emits
-            .then(|| self.sampling_rays_for(world, false))
+            .then(|| self.sampling_rays_for(world, far, false))
             .flatten();
         if c.chromatic {
             let sigma_max = self.sigma_max();
             let scale = c.sigma_t.map(|s| s / sigma_max);
-            (Forced::new(scale), Some(self.max_ray(world, wr)), sampling)
+            (
+                Forced::new(scale),
+                Some(self.max_ray(world, wr, far)),
+                sampling,
+            )
         } else {
             (Forced::new([1.0; N]), None, sampling)
         }
@@ -247,9 +257,10 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         }
     }
 
-    /// The instances' extinction along `ray`.
-    pub(super) fn rays(&self, ray: &WorldRay) -> Option<Rays<'a, W>> {
-        Rays::new(&self.s.instances, ray, self.time, |k, _| self.ext(k))
+    /// The instances' extinction along `ray` up to `far` (a camera ray's holdout;
+    /// infinite otherwise).
+    pub(super) fn rays(&self, ray: &WorldRay, far: f32) -> Option<Rays<'a, W>> {
+        Rays::new(&self.s.instances, ray, far, self.time, |k, _| self.ext(k))
     }
 
     /// What emission sampling tracks along `ray`: each instance's extinction (a chromatic one's
@@ -259,14 +270,20 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
     /// wavelength's sampling majorant is then its extinction's scale times one field, as the PDF
     /// ratios of [`delta_tracking_emissive`](super::gather::delta_tracking_emissive) need (the mean
     /// over the path's wavelengths does not depend on which is the hero).
-    pub(super) fn sampling_rays(&self, ray: &WorldRay) -> Option<Rays<'a, W>> {
-        self.sampling_rays_for(ray, self.hero)
+    /// They end at `far`.
+    pub(super) fn sampling_rays(&self, ray: &WorldRay, far: f32) -> Option<Rays<'a, W>> {
+        self.sampling_rays_for(ray, far, self.hero)
     }
 
     /// [`PathMedia::sampling_rays`] for the hero's flights (`hero`) or at the common
     /// majorant of every wavelength.
-    pub(super) fn sampling_rays_for(&self, ray: &WorldRay, hero: bool) -> Option<Rays<'a, W>> {
-        Rays::new(&self.s.instances, ray, self.time, |k, i| {
+    pub(super) fn sampling_rays_for(
+        &self,
+        ray: &WorldRay,
+        far: f32,
+        hero: bool,
+    ) -> Option<Rays<'a, W>> {
+        Rays::new(&self.s.instances, ray, far, self.time, |k, i| {
             let mut e = self.ext(k);
             let c = &self.coeff[k];
             let mut rate = i
@@ -314,7 +331,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
             let thr = throughput(beta, ratio);
             return std::array::from_fn(|j| thr[j] * tr[j]);
         }
-        let Some(rays) = self.rays(&WorldRay { origin: p, dir }) else {
+        let Some(rays) = self.rays(&WorldRay { origin: p, dir }, f32::INFINITY) else {
             return throughput(beta, ratio);
         };
         let (product, f) = hero_ratio_tracking_in(&rays, 0.0, t_max, rng);
@@ -367,7 +384,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
                 return [1.0; N];
             };
             let (tr, lookups) = spectral_ratio_tracking(
-                &self.max_ray(&ray, wr),
+                &self.max_ray(&ray, wr, f32::INFINITY),
                 self.sigma_max(),
                 &self.coeff[0].sigma_t,
                 &self.carried.get(),
@@ -377,7 +394,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
             st.lookups += u64::from(lookups);
             return tr;
         }
-        let Some(r) = self.rays(&ray) else {
+        let Some(r) = self.rays(&ray, f32::INFINITY) else {
             return [1.0; N];
         };
         // One volume's walk monomorphised on its own: no dispatch per interval.

@@ -262,10 +262,9 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         let world = WorldRay { origin, dir };
         // Only the camera ray meets the holdout (a matte: no shadows, no reflections).
         let far = if path.depth == 0 { far } else { f32::INFINITY };
-        let Some(rays) = tr.media.rays(&world) else {
+        let Some(rays) = tr.media.rays(&world, far) else {
             break;
         };
-        let rays = rays.ending_at(far);
         let seg = tr.segment(&world, &rays, far, &path);
         tr.equiangular_lights(&seg, &mut path, rng, st);
         tr.near_field(&world, &rays, &mut path, rng, st);

@@ -173,7 +173,7 @@ pub(super) fn fnee_flights<W: MajorantWalk, const N: usize>(
             continue;
         }
         let scale = f / (pd + f);
-        let Some(rays) = media.rays(&world) else {
+        let Some(rays) = media.rays(&world, f32::INFINITY) else {
             continue;
         };
         let mut gather = media.gather(beta, ratio, le, DirectionMis::Only(k));

@@ -70,10 +70,12 @@ impl<W: MajorantWalk> RayMedium for Rays<'_, W> {
 }
 
 impl<'a, W> Rays<'a, W> {
-    /// The instances' walks of `ray`, each with the extinction `ext(k, instance)`.
+    /// The instances' walks of `ray` up to `far` (a camera ray's holdout; infinite
+    /// otherwise), each with the extinction `ext(k, instance)`.
     pub(super) fn new(
         instances: &[Instance<'a, W>],
         ray: &WorldRay,
+        far: f32,
         time: f32,
         ext: impl Fn(usize, &Instance<'a, W>) -> Extinction<'a>,
     ) -> Option<Rays<'a, W>> {
@@ -82,7 +84,7 @@ impl<'a, W> Rays<'a, W> {
                 walk: i.walk,
                 ext: ext(k, i),
                 ray: i.volume.walk_ray(ray)?,
-                far: f32::INFINITY,
+                far,
             })
         });
         if instances.len() == 1 {
@@ -103,7 +105,10 @@ impl<'a, W> Rays<'a, W> {
             Some(Motion::Eulerian(motion)) => Rays::Eulerian(
                 EulerianRay {
                     motion,
-                    single: SingleRay::new(one.walk, &one.ext, &one.ray),
+                    single: SingleRay {
+                        far: one.far,
+                        ..SingleRay::new(one.walk, &one.ext, &one.ray)
+                    },
                     world: *world,
                     dt: time,
                 },
@@ -111,19 +116,6 @@ impl<'a, W> Rays<'a, W> {
             ),
             _ => Rays::One(one),
         }
-    }
-
-    /// The rays ending at `far` (a camera ray's holdout): every walk of them stops there.
-    pub(super) fn ending_at(mut self, far: f32) -> Rays<'a, W> {
-        match &mut self {
-            Rays::One(r) => r.far = far,
-            Rays::Many(m) => m.parts.iter_mut().for_each(|p| p.far = far),
-            Rays::Eulerian(e, r) => {
-                e.single.far = far;
-                r.far = far;
-            }
-        }
-        self
     }
 
     /// Each instance's walk of the ray.
