@@ -98,6 +98,21 @@ fn a_depth_pass_cuts_the_volume_behind_it_and_leaves_the_rest_as_it_was() {
         "{} pixels: alpha {full} → {cut}",
         covered.len()
     );
+    // A crop reads the pass at its pixels' places in the frame: it renders the frame's
+    // pixels.
+    let crop = transparent_smoke(&dir, "[holdout]\ndepth = \"plate.exr\"\n");
+    let r = plume(&[
+        "render",
+        crop.to_str().expect("utf-8"),
+        "--crop",
+        "12,6,40,30",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let cropped = exr_channels(&dir.join("out.exr"));
+    for (k, a) in cropped["A"].iter().enumerate() {
+        let (x, y) = (12 + k % 28, 6 + k / 28);
+        assert_eq!(*a, held["A"][y * 48 + x], "alpha at ({x}, {y}) of the crop");
+    }
     // The render's shot names the depth pass, so it renders again from its EXR.
     let (text, _) = super::shot_attribute(&dir.join("out.exr"));
     assert!(
