@@ -108,10 +108,13 @@ pub struct Film {
     /// Density lookups per pixel, summed over its samples (the `lookups` AOV: where the
     /// render's time goes).
     pub lookups: Vec<f64>,
-    /// XYZ sums per pixel of each light group's part of the radiance, in the order of
-    /// [`crate::LightGroup::NAMES`] (the light-group AOVs `sky`, `sun`, `lights`); empty
+    /// XYZ sums of each light group's part of the radiance, pixel by pixel, each pixel's
+    /// groups in the order of [`Film::light_group_names`] (the light-group AOVs); empty
     /// when the render does not keep them.
-    pub light_groups: Vec<[[f64; 3]; 3]>,
+    pub light_groups: Vec<[f64; 3]>,
+    /// The light groups' names, the prefixes of their AOVs' channels (`sky`, `sun`,
+    /// `lights` by kind, or the shot's names); empty when the groups are not kept.
+    pub light_group_names: Vec<String>,
     /// The EXR's colour space.
     pub colorspace: ColorSpace,
     /// The EXR's compression.
@@ -153,6 +156,7 @@ impl Film {
             y_squared: vec![0.0; n],
             lookups: vec![0.0; n],
             light_groups: Vec::new(),
+            light_group_names: Vec::new(),
             colorspace: ColorSpace::LinearSrgb,
             compression: ExrCompression::default(),
             half: false,
@@ -171,15 +175,15 @@ impl Film {
         }
     }
 
-    /// About the most memory, in bytes, that rendering `pixels` pixels holds at once: a
-    /// film's sums (76 bytes a pixel, 148 with light groups) three times over (the rows of
-    /// a pass, the pass's film and the film it is added to), and the EXR's channels (10
-    /// floats a pixel, 19 with light groups). At 2048 × 2048 on the smoke shot the peak
-    /// resident size was 163 bytes a pixel at a fixed sample count and 233 progressively,
-    /// against the 268 this gives.
-    pub fn bytes_to_render(pixels: u64, light_groups: bool) -> u64 {
-        let (sums, channels) = if light_groups { (148, 19) } else { (76, 10) };
-        pixels * (3 * sums + 4 * channels)
+    /// About the most memory, in bytes, that rendering `pixels` pixels holds at once with
+    /// `light_groups` light-group AOVs kept: a film's sums (76 bytes a pixel, and 24 a
+    /// group) three times over (the rows of a pass, the pass's film and the film it is added
+    /// to), and the EXR's channels (10 floats a pixel, and 3 a group). At 2048 × 2048 on the
+    /// smoke shot the peak resident size was 163 bytes a pixel at a fixed sample count and
+    /// 233 progressively, against the 268 this gives without groups.
+    pub fn bytes_to_render(pixels: u64, light_groups: usize) -> u64 {
+        let g = light_groups as u64;
+        pixels * (3 * (76 + 24 * g) + 4 * (10 + 3 * g))
     }
 
     /// Adds another film's samples of the same image (a further pass).
@@ -207,9 +211,7 @@ impl Film {
             *a += b;
         }
         for (a, b) in self.light_groups.iter_mut().zip(&o.light_groups) {
-            for (a, b) in a.iter_mut().zip(b) {
-                *a = [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
-            }
+            *a = [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
         }
     }
 
@@ -260,13 +262,15 @@ impl Film {
     /// Light group `g`'s AOV of pixel `i` in the film's colour space
     /// ([`Film::light_groups`], which must be kept).
     pub fn output_light_group(&self, i: usize, g: usize) -> [f32; 3] {
-        self.output_mean(i, self.light_groups[i][g])
+        let groups = self.light_group_names.len();
+        self.output_mean(i, self.light_groups[i * groups + g])
     }
 
     /// Writes an OpenEXR file: R, G, B (the film's colour space) and A (1 − transmittance of
     /// the camera ray), plus the AOVs `emission.R`, `emission.G`, `emission.B` (the emitted
-    /// part of the radiance), with [`Film::light_groups`] kept `sky.R/G/B`, `sun.R/G/B` and
-    /// `lights.R/G/B` (each light group's part: the four sum to the colour), `samples`
+    /// part of the radiance), with [`Film::light_groups`] kept `NAME.R/G/B` for each group
+    /// of [`Film::light_group_names`] (each group's part: they and the emission sum to the
+    /// colour), `samples`
     /// (samples per pixel), `variance` (the estimated variance of the pixel's mean
     /// luminance, Y of XYZ) and `lookups` (density lookups per sample: the pixel's cost).
     /// The display window is the
@@ -294,7 +298,7 @@ impl Film {
         };
         colour("emission", &em);
         if !self.light_groups.is_empty() {
-            for (g, prefix) in crate::LightGroup::NAMES.iter().enumerate() {
+            for (g, prefix) in self.light_group_names.iter().enumerate() {
                 let values: Vec<[f32; 3]> = (0..n).map(|i| self.output_light_group(i, g)).collect();
                 colour(prefix, &values);
             }

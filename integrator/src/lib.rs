@@ -15,6 +15,7 @@ pub mod equiangular;
 pub mod film;
 pub mod holdout;
 pub mod light;
+pub mod light_groups;
 pub mod medium;
 pub mod motion;
 mod path;
@@ -24,5 +25,3 @@ pub mod render;
 pub mod rng;
 pub mod spectrum;
 pub mod track;
-
-pub use path::LightGroup;

@@ -15,6 +15,7 @@ use crate::envmap::EnvMap;
 use crate::film::Film;
 use crate::holdout::Holdout;
 use crate::light::{Environment, PointLight, Sun};
+use crate::light_groups::LightGroups;
 use crate::motion::Motion;
 use crate::path::trace;
 use crate::rng::Pcg32;
@@ -160,6 +161,9 @@ pub struct Scene<'a, W> {
     /// ([`crate::holdout`]). Needs `camera_sees_environment` false (the plate is the
     /// background).
     pub holdout: Option<&'a Holdout>,
+    /// The light group of the environment, the sun and each point and sphere light, for
+    /// the light-group AOVs ([`Settings::light_groups`] keeps them).
+    pub light_groups: LightGroups,
 }
 
 /// A scene the renderer cannot render as asked.
@@ -212,6 +216,8 @@ pub enum SceneError {
          environment.visible_to_camera = false (the environment still lights the volume)"
     )]
     HoldoutSeesEnvironment,
+    #[error("the light groups name {groups} point and sphere lights; the scene has {lights}")]
+    LightGroupCount { groups: usize, lights: usize },
 }
 
 impl<W> Scene<'_, W> {
@@ -247,6 +253,12 @@ impl<W> Scene<'_, W> {
                 }
                 _ => {}
             }
+        }
+        if self.light_groups.lights() != self.lights.len() {
+            return Err(SceneError::LightGroupCount {
+                groups: self.light_groups.lights(),
+                lights: self.lights.len(),
+            });
         }
         if self.holdout.is_some() && self.camera_sees_environment {
             return Err(SceneError::HoldoutSeesEnvironment);
@@ -294,8 +306,8 @@ pub struct Settings {
     /// of them). Every pixel draws from its own streams, so a crop's pixels are the full
     /// render's, bit for bit.
     pub crop: Option<[u32; 4]>,
-    /// Keep each light group's part of the radiance on the film (the sky and map, the sun,
-    /// the point and sphere lights: [`crate::LightGroup`]), for the light-group AOVs.
+    /// Keep each light group's part of the radiance on the film (the scene's
+    /// [`LightGroups`]), for the light-group AOVs.
     pub light_groups: bool,
 }
 
@@ -460,9 +472,15 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         Vec<f64>,
         Vec<f64>,
         Vec<u32>,
-        Vec<[[f64; 3]; 3]>,
+        Vec<[f64; 3]>,
         Stats,
     );
+    // Each pixel's light-group sums, `groups` of them, when kept.
+    let groups = if settings.light_groups {
+        scene.light_groups.len()
+    } else {
+        0
+    };
     let rows: Vec<Row> = (y0..y1)
         .into_par_iter()
         .map(|y| {
@@ -472,7 +490,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
             let mut y2 = vec![0.0f64; cols];
             let mut taken = vec![0u32; cols];
             let mut cost = vec![0.0f64; cols];
-            let mut groups = vec![[[0.0f64; 3]; 3]; if settings.light_groups { cols } else { 0 }];
+            let mut group_sums = vec![[0.0f64; 3]; cols * groups];
             let mut st = Stats::default();
             for x in x0..x1 {
                 let i = (x - x0) as usize;
@@ -522,7 +540,8 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                         }
                         y2[i] += f64::from(c[1]) * f64::from(c[1]);
                         // The groups' parts are finite where the whole is.
-                        if let Some(sums) = groups.get_mut(i) {
+                        if groups > 0 {
+                            let sums = &mut group_sums[i * groups..(i + 1) * groups];
                             for (sum, part) in sums.iter_mut().zip(&r.groups) {
                                 let g = k.xyz(part);
                                 for a in 0..3 {
@@ -538,17 +557,18 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                 cost[i] = (st.lookups - lookups_before) as f64;
             }
             progress();
-            (xyz, exyz, tr, y2, cost, taken, groups, st)
+            (xyz, exyz, tr, y2, cost, taken, group_sums, st)
         })
         .collect();
     let mut film = Film::window([wd, ht], window);
     if settings.light_groups {
-        film.light_groups = vec![[[0.0; 3]; 3]; film.xyz.len()];
+        film.light_groups = vec![[0.0; 3]; film.xyz.len() * groups];
+        film.light_group_names = scene.light_groups.names().to_vec();
     }
     film.camera = Some(scene.camera);
     film.transparent = !scene.camera_sees_environment;
     let mut stats = Stats::default();
-    for (y, (xyz, exyz, tr, y2, cost, taken, groups, st)) in rows.into_iter().enumerate() {
+    for (y, (xyz, exyz, tr, y2, cost, taken, sums, st)) in rows.into_iter().enumerate() {
         let o = y * cols;
         film.xyz[o..o + cols].copy_from_slice(&xyz);
         film.emission[o..o + cols].copy_from_slice(&exyz);
@@ -556,9 +576,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         film.y_squared[o..o + cols].copy_from_slice(&y2);
         film.lookups[o..o + cols].copy_from_slice(&cost);
         film.samples[o..o + cols].copy_from_slice(&taken);
-        if settings.light_groups {
-            film.light_groups[o..o + cols].copy_from_slice(&groups);
-        }
+        film.light_groups[o * groups..(o + cols) * groups].copy_from_slice(&sums);
         stats.add(&st);
     }
     (film, stats)

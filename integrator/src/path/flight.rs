@@ -14,7 +14,7 @@ use super::gather::{
 use super::line::{line_flight, LineWeight};
 use super::mis::{throughput, DirectionMis, PathWeights};
 use super::rays::{EmissiveRays, Rays};
-use super::{LightGroup, PathState, Tracer};
+use super::{PathState, Tracer};
 use crate::equiangular::EquiAngular;
 use crate::render::{EmissionEstimator, Stats};
 use crate::rng::Pcg32;
@@ -88,7 +88,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
         let c0 = &media.coeff[0];
         let (wr, origin, dir) = (&seg.wr, seg.origin, seg.dir);
         let lights = self.s.lights.iter().zip(&self.light_spectra);
-        for ((light, spectrum), ea) in lights.zip(&seg.samplers) {
+        for (i, ((light, spectrum), ea)) in lights.zip(&seg.samplers).enumerate() {
             let Some(ea) = ea else { continue };
             let (u, u1, u2) = (rng.next_f32(), rng.next_f32(), rng.next_f32());
             let te = ea.sample(u);
@@ -119,7 +119,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 let sig = c0.sigma_t[j];
                 beta[j] * c0.albedo[j] * sig * rho * (-sig * de).exp() * f * tr[j] / denom
             });
-            path.light(LightGroup::Lights, &k, spectrum);
+            path.light(self.s.light_groups.light(i), &k, spectrum);
         }
     }
 
@@ -201,9 +201,13 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             path.escaped_first = f.w.iter().sum::<f32>() / N as f32;
             if s.camera_sees_environment {
                 let seen: Spectrum<N> = std::array::from_fn(|j| path.beta[j] * f.w[j]);
-                path.light(LightGroup::Sky, &seen, &self.env);
+                path.light(s.light_groups.sky(), &seen, &self.env);
                 if let Some(map) = s.env_map {
-                    path.light(LightGroup::Sky, &seen, &self.map_radiance(map, world.dir));
+                    path.light(
+                        s.light_groups.sky(),
+                        &seen,
+                        &self.map_radiance(map, world.dir),
+                    );
                 }
             }
             let (t, share) = f.chosen?;
@@ -341,17 +345,14 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 return;
             }
         }
-        path.light(LightGroup::Sky, &thr, &self.env);
+        let sky = self.s.light_groups.sky();
+        path.light(sky, &thr, &self.env);
         if let Some(map) = self.s.env_map {
             let wt = match path.phase_pdf {
                 Some(pp) => pp / (pp + map.pdf(dir) as f32),
                 None => 1.0,
             };
-            path.light(
-                LightGroup::Sky,
-                &thr.map(|b| b * wt),
-                &self.map_radiance(map, dir),
-            );
+            path.light(sky, &thr.map(|b| b * wt), &self.map_radiance(map, dir));
         }
     }
 }

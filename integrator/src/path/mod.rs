@@ -36,6 +36,7 @@ use volume_core::WorldRay;
 
 use crate::colour::{BlackbodyAt, XyzProxy};
 use crate::envmap::EnvMap;
+use crate::light_groups::MAX_LIGHT_GROUPS;
 use crate::render::{ChromaticFlights, Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
 use crate::spectrum::{d65_xyz, PlanckAt, Spectrum, Wavelengths, XyzWeights};
@@ -51,29 +52,14 @@ fn add<const N: usize>(l: &mut Spectrum<N>, k: &Spectrum<N>, e: &Spectrum<N>) {
     }
 }
 
-/// Where the light a path gathers comes from, for the light-group AOVs: the sky and the
-/// environment map, the sun, or the point and sphere lights. Emission, the fourth source,
-/// is kept apart in its own sum ([`PathState::le`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LightGroup {
-    Sky = 0,
-    Sun = 1,
-    Lights = 2,
-}
-
-impl LightGroup {
-    /// The EXR's channel prefixes of the groups, indexed by `group as usize` (the order of
-    /// [`Radiance::groups`]).
-    pub const NAMES: [&'static str; 3] = ["sky", "sun", "lights"];
-}
-
 /// One path's radiance at `N` wavelengths: the whole, its emitted part, the part of the rest
-/// each light group gave (the whole is their sum plus the emitted part), and its camera
-/// ray's transmittance estimate (the first flight's escape, weighted).
+/// each light group gave (the scene's [`LightGroups`](crate::light_groups::LightGroups), in
+/// their order; the whole is their sum plus the emitted part), and its camera ray's
+/// transmittance estimate (the first flight's escape, weighted).
 pub(crate) struct Radiance<const N: usize> {
     pub l: Spectrum<N>,
     pub le: Spectrum<N>,
-    pub groups: [Spectrum<N>; 3],
+    pub groups: [Spectrum<N>; MAX_LIGHT_GROUPS],
     pub escaped: f32,
 }
 
@@ -87,8 +73,9 @@ struct PathState<const N: usize> {
     l: Spectrum<N>,
     /// The emitted part of the radiance, kept apart for the emission AOV.
     le: Spectrum<N>,
-    /// `l` by the light group it came from ([`LightGroup`]).
-    groups: [Spectrum<N>; 3],
+    /// `l` by the light group it came from (the scene's
+    /// [`LightGroups`](crate::light_groups::LightGroups); emission is kept apart in `le`).
+    groups: [Spectrum<N>; MAX_LIGHT_GROUPS],
     /// The camera ray's transmittance estimate: its flight's weight when it escapes (1 for
     /// unweighted flights; spectral tracking's mean weight over the wavelengths).
     escaped_first: f32,
@@ -99,11 +86,12 @@ struct PathState<const N: usize> {
 }
 
 impl<const N: usize> PathState<N> {
-    /// `k · e` of light from `group` added to the radiance (and to its group's part).
+    /// `k · e` of light from light group `group` added to the radiance (and to the
+    /// group's part).
     #[inline]
-    fn light(&mut self, group: LightGroup, k: &Spectrum<N>, e: &Spectrum<N>) {
+    fn light(&mut self, group: usize, k: &Spectrum<N>, e: &Spectrum<N>) {
         add(&mut self.l, k, e);
-        add(&mut self.groups[group as usize], k, e);
+        add(&mut self.groups[group], k, e);
     }
 }
 
@@ -252,7 +240,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         ratio: [1.0; N],
         l: [0.0; N],
         le: [0.0; N],
-        groups: [[0.0; N]; 3],
+        groups: [[0.0; N]; MAX_LIGHT_GROUPS],
         escaped_first: 0.0,
         phase_pdf: None,
         depth: 0,

@@ -8,7 +8,7 @@ use super::flight::Segment;
 use super::mis::{throughput, PathWeights};
 use super::nee::{emission_nee, fnee_flights, Vertex};
 use super::rays::Rays;
-use super::{LightGroup, PathState, Tracer};
+use super::{PathState, Tracer};
 use crate::phase::HenyeyGreenstein;
 use crate::render::{Absorption, EmissionEstimator, Stats};
 use crate::rng::Pcg32;
@@ -107,7 +107,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             let d = sun.sample(rng.next_f32(), rng.next_f32());
             let lt = media.lit(&beta, &ratio, p, d, f32::INFINITY, rng, st);
             let f = phase.eval(wi, d.as_vec3());
-            path.light(LightGroup::Sun, &lt.map(|v| v * f), irr);
+            path.light(s.light_groups.sun(), &lt.map(|v| v * f), irr);
         }
         // With equi-angular sampling, this vertex's share of the balance heuristic.
         let rho_here = if seg.samplers.iter().any(Option::is_some) {
@@ -128,7 +128,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                         f *= a / (a + b);
                     }
                 }
-                path.light(LightGroup::Lights, &lt.map(|v| v * f), spectrum);
+                path.light(s.light_groups.light(i), &lt.map(|v| v * f), spectrum);
             }
         }
         if let Some(map) = s.env_map {
@@ -144,7 +144,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 let wt = pdf_l as f32 / (pdf_l as f32 + f);
                 let k = f * wt / pdf_l as f32;
                 path.light(
-                    LightGroup::Sky,
+                    s.light_groups.sky(),
                     &lt.map(|v| v * k),
                     &self.map_radiance(map, dir_l),
                 );

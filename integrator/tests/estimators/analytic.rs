@@ -542,6 +542,7 @@ fn single_scattering_from_a_point_or_sphere_light_matches_quadrature() {
                             3000.0,
                             intensity,
                         )],
+                        light_groups: integrator::light_groups::LightGroups::by_kind(1),
                         tracking,
                         equiangular,
                         ..scene(&v, &kd, grey(mu as f32, albedo as f32, 0.0), camera, 0.0)

@@ -105,6 +105,7 @@ pub fn scene<'a>(
         forced_first: false,
         env_map: None,
         holdout: None,
+        light_groups: integrator::light_groups::LightGroups::by_kind(0),
     }
 }
 

@@ -77,9 +77,10 @@ pub struct OutputSection {
     /// The EXR's colour, alpha and emission channels in half floats.
     #[serde(default)]
     pub half: bool,
-    /// Light-group AOVs: the parts of the colour lit by the sky and map, the sun, and the
-    /// point and sphere lights (`sky.R/G/B`, `sun.R/G/B`, `lights.R/G/B`; with `emission`
-    /// they sum to the colour).
+    /// Light-group AOVs: the part of the colour each light group lit (`NAME.R/G/B`; with
+    /// `emission` they sum to the colour). By default the groups are by kind, `sky` (the
+    /// sky and map), `sun` and `lights` (the point and sphere lights); `light_group` in
+    /// `[environment]`, `[sun]` and each `[[light]]` names them.
     #[serde(default)]
     pub light_groups: bool,
 }

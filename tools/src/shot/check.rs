@@ -201,8 +201,46 @@ fn output(o: &OutputSection) -> Result<(), String> {
     Ok(())
 }
 
-/// `[environment]`, `[sun]` and each `[[light]]`.
+/// Whether `name` can prefix a light group's channels: letters, digits and `_`, and not
+/// `emission` (the emission AOV's).
+fn light_group_name(name: &str) -> bool {
+    !name.is_empty()
+        && name != "emission"
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+const LIGHT_GROUP_RULE: &str =
+    "must be letters, digits and _ (the prefix of its AOV's channels), not emission";
+
+/// `[environment]`, `[sun]` and each `[[light]]`, and their light groups.
 fn lights(shot: &Shot) -> Result<(), String> {
+    if !light_group_name(&shot.environment.light_group) {
+        return Err(format!("environment.light_group {LIGHT_GROUP_RULE}"));
+    }
+    if let Some(s) = &shot.sun {
+        if !light_group_name(&s.light_group) {
+            return Err(format!("sun.light_group {LIGHT_GROUP_RULE}"));
+        }
+    }
+    for (n, l) in shot.light.iter().enumerate() {
+        if !light_group_name(&l.light_group) {
+            return Err(format!("light {}: light_group {LIGHT_GROUP_RULE}", n + 1));
+        }
+    }
+    let max = integrator::light_groups::MAX_LIGHT_GROUPS;
+    let (names, _, _, of_light) = shot.light_groups();
+    // The first light of a group past the last that fits (the environment's and the sun's
+    // come first).
+    if let Some(n) = of_light.iter().position(|&g| g >= max) {
+        return Err(format!(
+            "light {}: light_group {:?} is the shot's light group {}: plume renders at most \
+             {max} ({})",
+            n + 1,
+            names[of_light[n]],
+            of_light[n] + 1,
+            names.join(", ")
+        ));
+    }
     if !non_negative(shot.environment.map_intensity) {
         return Err("environment.map_intensity must be ≥ 0".into());
     }

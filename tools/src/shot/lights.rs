@@ -31,7 +31,28 @@ pub struct EnvironmentSection {
     /// environment still lights it.
     #[serde(default = "default_visible")]
     pub visible_to_camera: bool,
+    /// The light group of the sky and the map (`output.light_groups`).
+    #[serde(default = "default_sky_group")]
+    pub light_group: String,
 }
+
+fn default_sky_group() -> String {
+    "sky".into()
+}
+
+fn default_sun_group() -> String {
+    SUN_GROUP.into()
+}
+
+fn default_lights_group() -> String {
+    LIGHTS_GROUP.into()
+}
+
+/// The light group of `[[light]]`s that name none, and of a shot without any.
+pub const LIGHTS_GROUP: &str = "lights";
+
+/// The light group of the sun, and of a shot without one.
+pub const SUN_GROUP: &str = "sun";
 
 fn default_visible() -> bool {
     true
@@ -54,6 +75,7 @@ impl Default for EnvironmentSection {
             map_rotation: 0.0,
             map_clamp_negative: false,
             visible_to_camera: default_visible(),
+            light_group: default_sky_group(),
         }
     }
 }
@@ -69,6 +91,9 @@ pub struct SunSection {
     /// Angular radius of the sun's disc in degrees (0: a delta light; the sun's is 0.27).
     #[serde(default)]
     pub angular_radius: f64,
+    /// The sun's light group (`output.light_groups`).
+    #[serde(default = "default_sun_group")]
+    pub light_group: String,
 }
 
 fn default_temperature() -> f32 {
@@ -86,8 +111,40 @@ pub struct LightSection {
     pub radius: f64,
     #[serde(default = "default_light_temperature")]
     pub temperature: f32,
+    /// The light's light group (`output.light_groups`): lights that share a name share an
+    /// AOV.
+    #[serde(default = "default_lights_group")]
+    pub light_group: String,
 }
 
 fn default_light_temperature() -> f32 {
     3000.0
+}
+
+impl super::Shot {
+    /// The light groups' names in the order of their AOVs, and the group of the
+    /// environment, the sun and each `[[light]]`: the distinct names of the environment's,
+    /// the sun's (`sun` without a sun) and each light's `light_group` (`lights` without a
+    /// light), first seen first. A shot that names none has `sky`, `sun` and `lights`.
+    pub fn light_groups(&self) -> (Vec<String>, usize, usize, Vec<usize>) {
+        let mut names: Vec<String> = Vec::new();
+        let mut index = |n: &str| match names.iter().position(|m| m == n) {
+            Some(i) => i,
+            None => {
+                names.push(n.to_string());
+                names.len() - 1
+            }
+        };
+        let sky = index(&self.environment.light_group);
+        let sun = index(
+            self.sun
+                .as_ref()
+                .map_or(SUN_GROUP, |s| s.light_group.as_str()),
+        );
+        let lights: Vec<usize> = self.light.iter().map(|l| index(&l.light_group)).collect();
+        if self.light.is_empty() {
+            index(LIGHTS_GROUP);
+        }
+        (names, sky, sun, lights)
+    }
 }

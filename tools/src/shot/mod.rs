@@ -92,18 +92,21 @@
 //! # map_clamp_negative = false  # true: clamp out-of-gamut (negative) components to 0
 //! # visible_to_camera = true  # false: a transparent background (the volume alone,
 //! #                   # premultiplied; composite as rgb + (1 − alpha) · plate)
+//! # light_group = "sky"   # the AOV its light goes to (output.light_groups)
 //!
 //! [sun]               # optional
 //! direction = [0.4, -0.3, 1.0]   # towards the sun
 //! intensity = 3.0     # luminance of its irradiance
 //! temperature = 5800.0
 //! angular_radius = 0.27  # degrees (0: a delta light)
+//! # light_group = "sun"
 //!
 //! [[light]]         # optional, repeatable: a point (radius 0) or spherical light
 //! position = [1.5, 0.0, 1.0]
 //! intensity = 2.0     # luminance of the radiant intensity (intensity / d² far away)
 //! radius = 0.1
 //! temperature = 3000.0
+//! # light_group = "lights"  # lights that share a name share an AOV (at most 8 groups)
 //!
 //! [emission]        # optional: fire
 //! model = "mantaflow" # Blender's form (flame-weighted, T from flame) or "physical"
@@ -139,7 +142,8 @@
 //! colorspace = "srgb" # of the EXR: srgb (linear Rec.709) or acescg; the PNG is always sRGB
 //! compression = "zip" # of the EXR: zip, piz, rle or none (all lossless)
 //! half = false        # the EXR's colour, alpha and emission in 16-bit floats (AOVs stay 32)
-//! light_groups = false # AOVs sky.R/G/B, sun.R/G/B, lights.R/G/B: with emission, the colour
+//! light_groups = false # AOVs NAME.R/G/B per light group (by default sky, sun, lights; the
+//!                      # lights' light_group names them): with emission, the colour
 //!
 //! [holdout]          # optional: composite into a CG plate (needs visible_to_camera = false)
 //! depth = "plate_depth.exr" # the plate's OpenEXR depth pass, camera.width × camera.height

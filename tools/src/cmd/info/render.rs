@@ -96,7 +96,11 @@ pub(super) fn print(r: &Render, metadata: bool) {
         .collect();
     println!(
         "  channels {}{}",
-        in_plume_order(r.channels.iter().map(|c| c.name.as_str())).join(" "),
+        in_plume_order(
+            r.channels.iter().map(|c| c.name.as_str()),
+            &light_groups_of(&r.shot),
+        )
+        .join(" "),
         if half.is_empty() {
             String::new()
         } else {
@@ -116,10 +120,11 @@ pub(super) fn print(r: &Render, metadata: bool) {
     }
 }
 
-/// Channel names in the order plume writes them (R G B A, the colour AOVs, then the
-/// statistics), rather than the file's alphabetical one; names plume does not write last.
-fn in_plume_order<'n>(names: impl Iterator<Item = &'n str>) -> Vec<&'n str> {
-    let colours = std::iter::once("emission").chain(integrator::LightGroup::NAMES);
+/// Channel names in the order plume writes them (R G B A, the colour AOVs: the emission,
+/// then the light groups in the order of `groups`, then the statistics), rather than the
+/// file's alphabetical one; names plume does not write last.
+fn in_plume_order<'n>(names: impl Iterator<Item = &'n str>, groups: &[String]) -> Vec<&'n str> {
+    let colours = std::iter::once("emission").chain(groups.iter().map(String::as_str));
     let order: Vec<String> = ["R", "G", "B", "A"]
         .map(String::from)
         .into_iter()
@@ -129,4 +134,13 @@ fn in_plume_order<'n>(names: impl Iterator<Item = &'n str>) -> Vec<&'n str> {
     let mut names: Vec<&str> = names.collect();
     names.sort_by_key(|n| order.iter().position(|o| o == n).unwrap_or(order.len()));
     names
+}
+
+/// The light groups of the shot a render carries, in the order of their AOVs (by kind
+/// when the shot does not read as one).
+fn light_groups_of(shot: &toml::Table) -> Vec<String> {
+    shot.clone()
+        .try_into::<plume_cli::shot::Shot>()
+        .map(|s| s.light_groups().0)
+        .unwrap_or_else(|_| ["sky", "sun", "lights"].map(String::from).to_vec())
 }

@@ -168,7 +168,12 @@ fn check_memory(a: &Args, shot: &Shot) -> Result<(), CmdError> {
     let c = &shot.camera;
     let [x0, y0, x1, y1] = c.crop.unwrap_or([0, 0, c.width, c.height]);
     let pixels = u64::from(x1 - x0) * u64::from(y1 - y0);
-    let need = integrator::film::Film::bytes_to_render(pixels, shot.output.light_groups);
+    let groups = if shot.output.light_groups {
+        shot.light_groups().0.len()
+    } else {
+        0
+    };
+    let need = integrator::film::Film::bytes_to_render(pixels, groups);
     let Some(free) = plume_cli::memory::free() else {
         return Ok(());
     };
@@ -356,8 +361,11 @@ fn already_rendered(shot: &Shot, stats_json: Option<&Path>) -> bool {
     let exists = |p: Option<&Path>| p.is_none_or(Path::exists);
     exists(shot.output.png.as_deref())
         && exists(stats_json)
-        && plume_cli::rendered::Render::read(&shot.output.exr)
-            .is_ok_and(|r| r.shot_text == shot.rendered_settings())
+        && plume_cli::rendered::Render::read(&shot.output.exr).is_ok_and(|r| {
+            // Both in today's form: a render made before a key existed had its default.
+            let now = shot.rendered_settings().parse::<toml::Table>().ok();
+            now.and_then(|t| Shot::settings_in_todays_form(&t)).as_ref() == Some(&r.shot)
+        })
 }
 
 /// User + system CPU seconds of this process so far, all threads (getrusage).

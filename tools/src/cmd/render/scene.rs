@@ -272,6 +272,11 @@ pub fn render_film_with(
         sun,
         env_map: env_map.as_ref(),
         holdout: holdout.as_ref(),
+        light_groups: {
+            let (names, sky, sun, lights) = shot.light_groups();
+            integrator::light_groups::LightGroups::new(names, sky, sun, lights)
+                .map_err(|e| format!("{}: {e}", shot_path.display()))?
+        },
         equiangular: shot.render.light_sampling == "equiangular",
         lights: shot
             .light

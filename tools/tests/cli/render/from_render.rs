@@ -203,6 +203,24 @@ fn skip_rendered_skips_only_the_frames_whose_outputs_hold_this_render() {
     );
     assert_eq!(bytes(&exr(24)), first[0]);
 
+    // A render made before a key existed (its shot without `light_group`, whose defaults
+    // it had) is this render too.
+    let text = super::shot_attribute(&exr(24)).0;
+    assert!(text.contains("light_group = "), "{text}");
+    let older: String = text
+        .lines()
+        .filter(|l| !l.starts_with("light_group = "))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    set_shot_attribute(&exr(24), &older);
+    let stamp = modified(24);
+    let said = run(&["--skip-rendered"]);
+    assert!(
+        said.contains("rendered 0 of 2 frames (2 already rendered)"),
+        "{said}"
+    );
+    assert_eq!(modified(24), stamp);
+
     // Other settings are another render: every frame renders again.
     let said = run(&["--skip-rendered", "--seed", "5"]);
     assert!(said.contains("rendered 2 of 2 frames in"), "{said}");
@@ -225,4 +243,17 @@ fn skip_rendered_skips_only_the_frames_whose_outputs_hold_this_render() {
     assert!(said.contains("one.exr: already rendered"), "{said}");
     let said = once(&["--skip-rendered", "--seed", "3"]);
     assert!(said.contains("rendered 48x48 at 2 spp"), "{said}");
+}
+
+/// Rewrites the `plume/shot` attribute of the EXR at `path` to `text`, keeping its pixels.
+fn set_shot_attribute(path: &Path, text: &str) {
+    use exr::prelude::*;
+    let mut image = plume_cli::rendered::read_flat(path).expect("read");
+    for layer in &mut image.layer_data {
+        layer.attributes.other.insert(
+            Text::from("plume/shot"),
+            exr::meta::attribute::AttributeValue::Text(Text::from(text)),
+        );
+    }
+    image.write().to_file(path).expect("write");
 }

@@ -196,3 +196,116 @@ fn an_environment_maps_light_is_the_sky_group() {
     let share = sun.iter().map(|p| p[1]).sum::<f64>() / whole.iter().map(|p| p[1]).sum::<f64>();
     assert!(share > 0.05, "the sun carries {share}");
 }
+
+#[test]
+fn named_light_groups_split_the_groups_by_kind_and_leave_the_colour() {
+    // The sun and the point light in group `key`, a second point light in `rim`: the key's
+    // AOV is the sun's and the first light's parts, the rim's the second light's, summed
+    // path by path, so with the sky they add up to the groups by kind; the colour and every
+    // other channel keep their bits.
+    let dir = tmp("light-groups-named");
+    let rim = "[[light]]\nposition = [2.6, 2.8, 1.2]\nintensity = 4.0\n";
+    let by_kind = render(
+        &dir,
+        &(lit_fire(&dir, 2) + rim),
+        &["--set", "output.light_groups=true"],
+    );
+    let named = render(
+        &dir,
+        &(lit_fire(&dir, 2) + rim + "light_group = \"rim\"\n"),
+        &[
+            "--set",
+            "output.light_groups=true",
+            "--set",
+            "sun.light_group=\"key\"",
+            "--set",
+            "light.0.light_group=\"key\"",
+        ],
+    );
+    let prefixes = |c: &HashMap<String, Vec<f32>>| {
+        let mut p: Vec<String> = c
+            .keys()
+            .filter_map(|k| k.strip_suffix(".R").map(String::from))
+            .collect();
+        p.sort();
+        p
+    };
+    assert_eq!(prefixes(&named), ["emission", "key", "rim", "sky"]);
+    assert_eq!(prefixes(&by_kind), ["emission", "lights", "sky", "sun"]);
+    for (name, values) in &named {
+        if let Some(v) = by_kind.get(name) {
+            assert_eq!(v, values, "{name} changed with named groups");
+        }
+    }
+    let sum = |c: &HashMap<String, Vec<f32>>, groups: &[&str]| {
+        let parts: Vec<Vec<[f64; 3]>> = groups.iter().map(|g| colour(c, g)).collect();
+        (0..parts[0].len())
+            .map(|i| std::array::from_fn::<f64, 3, _>(|k| parts.iter().map(|p| p[i][k]).sum()))
+            .collect::<Vec<_>>()
+    };
+    let (a, b) = (
+        sum(&named, &["key", "rim"]),
+        sum(&by_kind, &["sun", "lights"]),
+    );
+    for (i, (a, b)) in a.iter().zip(&b).enumerate() {
+        for k in 0..3 {
+            assert!(
+                (a[k] - b[k]).abs() <= 1e-5 * (a[k].abs() + b[k].abs()) + 1e-6,
+                "pixel {i}: key + rim {} vs sun + lights {}",
+                a[k],
+                b[k]
+            );
+        }
+    }
+    // `plume info` lists the groups in the shot's order, after the emission.
+    let out = dir.join("out.exr");
+    let info = plume(&["info", out.to_str().expect("utf-8")]);
+    let text = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        text.contains("emission.B sky.R sky.G sky.B key.R key.G key.B rim.R rim.G rim.B samples"),
+        "{text}"
+    );
+    // The rim light lights the fire from the other side: its group carries a share.
+    let (whole, rim) = (colour(&named, ""), colour(&named, "rim"));
+    let share = rim.iter().map(|p| p[1]).sum::<f64>() / whole.iter().map(|p| p[1]).sum::<f64>();
+    assert!(share > 0.01, "the rim carries {share}");
+}
+
+#[test]
+fn light_group_names_are_checked() {
+    let dir = tmp("light-groups-names");
+    let many: String = (0..8)
+        .map(|i| {
+            format!(
+                "[[light]]\nposition = [0.2, 0.0, 1.6]\nintensity = 1.0\nlight_group = \"g{i}\"\n"
+            )
+        })
+        .collect();
+    // The fire's sky, sun and light, and eight more: the ninth group is light 7's.
+    let nine = dir.join("nine");
+    std::fs::create_dir_all(&nine).expect("dir");
+    let s9 = shot(&nine, &(lit_fire(&dir, 1) + &many));
+    let s = shot(&dir, &lit_fire(&dir, 1));
+    let s = s.to_str().expect("utf-8");
+    for (args, want) in [
+        (
+            vec!["render", s, "--set", "sun.light_group=\"emission\""],
+            "sun.light_group must be letters, digits and _",
+        ),
+        (
+            vec!["render", s, "--set", "light.0.light_group=\"key light\""],
+            "light 1: light_group must be letters, digits and _",
+        ),
+        (
+            vec!["render", s9.to_str().expect("utf-8")],
+            "light 7: light_group \"g5\" is the shot's light group 9: plume renders at most 8",
+        ),
+    ] {
+        let r = plume(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            r.status.code() == Some(1) && err.contains(want) && !err.contains("panicked"),
+            "{want}: {err}"
+        );
+    }
+}
