@@ -362,6 +362,32 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
     })
 }
 
+/// About the most memory, in bytes, that merging renders holds: every input read
+/// (`inputs`, [`crate::rendered::decoded_bytes`]), and six full frames of the channels
+/// (`frame`) for the merged channels, the sums they are pooled from and the writer's
+/// buffers. Measured on merges of one to three 1600 × 1600 renders of 10 channels (102 MB
+/// each read): a peak resident size of 548, 650 and 850 MB, against the 716, 819 and 921 MB
+/// this gives.
+pub fn bytes_to_merge(inputs: &[u64], frame: u64) -> u64 {
+    inputs.iter().sum::<u64>() + 6 * frame
+}
+
+/// How many of `inputs` (their bytes once read) fit in `free` bytes beside a merge's own
+/// `frame`s ([`bytes_to_merge`]) at a time, the largest first: 0 when not even one does.
+pub fn inputs_that_fit(inputs: &[u64], frame: u64, free: u64) -> usize {
+    let mut sizes = inputs.to_vec();
+    sizes.sort_unstable_by(|a, b| b.cmp(a));
+    let mut left = free.saturating_sub(6 * frame);
+    sizes
+        .iter()
+        .take_while(|&&b| {
+            let fits = b <= left;
+            left = left.saturating_sub(b);
+            fits
+        })
+        .count()
+}
+
 /// The merged EXR's `plume/shot`: the first input's settings with the merged window as its
 /// crop (none for the whole frame), after comment lines that list what was merged: every
 /// render at the bottom, a merged input's own parts in its place ([`Render::parts`]).
@@ -423,6 +449,21 @@ mod tests {
             x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0)
         };
         (n, m, s2 / n)
+    }
+
+    #[test]
+    fn a_merge_needs_its_inputs_and_six_frames_and_says_how_many_fit() {
+        let mb = 1_000_000u64;
+        assert_eq!(bytes_to_merge(&[102 * mb; 3], 102 * mb), 918 * mb);
+        // 1 GB free beside six frames of 100 MB: four inputs of 100 MB fit, not five.
+        assert_eq!(inputs_that_fit(&[100 * mb; 8], 100 * mb, 1000 * mb), 4);
+        assert_eq!(inputs_that_fit(&[100 * mb; 2], 100 * mb, 1000 * mb), 2);
+        assert_eq!(inputs_that_fit(&[100 * mb; 2], 200 * mb, 1000 * mb), 0);
+        // The largest first: a 300 MB input and three of 50 leave no room for the last.
+        assert_eq!(
+            inputs_that_fit(&[50 * mb, 300 * mb, 50 * mb, 50 * mb], 0, 420 * mb),
+            3
+        );
     }
 
     #[test]

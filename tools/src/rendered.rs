@@ -35,6 +35,27 @@ pub fn read_flat(path: &Path) -> exr::error::Result<exr::image::FlatImage> {
         .from_file(path)
 }
 
+/// The bytes the channels of the EXR at `path` take once read (as [`Render::read`] holds
+/// them: 4 a sample, halves included), and the bytes a full frame of its channels takes,
+/// from its header alone; `None` when the header does not read ([`Render::read`] then says
+/// why).
+pub fn decoded_bytes(path: &Path) -> Option<(u64, u64)> {
+    let meta = exr::meta::MetaData::read_from_file(path, false).ok()?;
+    let of = |h: &exr::meta::header::Header, pixels: usize| {
+        h.channels.list.len() as u64 * pixels as u64 * 4
+    };
+    Some((
+        meta.headers
+            .iter()
+            .map(|h| of(h, h.layer_size.area()))
+            .sum(),
+        meta.headers
+            .iter()
+            .map(|h| of(h, h.shared_attributes.display_window.size.area()))
+            .sum(),
+    ))
+}
+
 /// The `plume/shot` text of a layer's attributes.
 fn shot_attribute(attributes: &LayerAttributes) -> Option<String> {
     match attributes.other.get(&Text::from(SHOT_ATTRIBUTE)) {

@@ -52,6 +52,7 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
             )
         })?;
     }
+    check_memory(&a.inputs)?;
     let bar = plume_cli::progress::bar(a.inputs.len() as u64, "read");
     let renders = a
         .inputs
@@ -106,4 +107,43 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
             .map_or(String::new(), |p| format!(", {}", p.display()))
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// Refuses a merge too large for the memory this process may still take, from the inputs'
+/// headers (an input whose header does not read is left to its read, which says why): the
+/// error says how much it needs and how many inputs a merge could take at a time (a merged
+/// render merges again).
+fn check_memory(inputs: &[PathBuf]) -> Result<(), CmdError> {
+    let sizes: Vec<(u64, u64)> = inputs
+        .iter()
+        .filter_map(|p| plume_cli::rendered::decoded_bytes(p))
+        .collect();
+    let (read, frames): (Vec<u64>, Vec<u64>) = sizes.into_iter().unzip();
+    let frame = frames.into_iter().max().unwrap_or(0);
+    let need = plume_cli::merge::bytes_to_merge(&read, frame);
+    let Some(free) = plume_cli::memory::free() else {
+        return Ok(());
+    };
+    if need <= free.bytes {
+        return Ok(());
+    }
+    let fit = plume_cli::merge::inputs_that_fit(&read, frame, free.bytes);
+    let how = if fit >= 2 {
+        format!(
+            "merge about {fit} at a time (plume merge A.exr B.exr -o AB.exr), then the merges \
+             (a merged render merges again)"
+        )
+    } else {
+        "not even two of its renders fit: merge on a machine with more memory, or render the \
+         frame in crops (--crop) and merge each crop's renders apart, then the crops"
+            .into()
+    };
+    Err(format!(
+        "merging {} renders needs about {} and {} leaves {}: {how}",
+        inputs.len(),
+        plume_cli::memory::shown(need),
+        free.source,
+        plume_cli::memory::shown(free.bytes),
+    )
+    .into())
 }

@@ -368,3 +368,36 @@ fn a_merge_of_merges_knows_every_seed_it_holds() {
         );
     }
 }
+
+#[test]
+fn a_merges_memory_check_counts_the_channels_its_read_holds() {
+    // From the header alone: a crop's channels (halves and light groups included) as
+    // Render::read holds them, and a full frame of them.
+    let dir = tmp("merge-memory");
+    let shot = smoke_shot(&dir, "");
+    let exr = render(
+        &shot,
+        &dir,
+        "crop.exr",
+        &[
+            "--spp",
+            "1",
+            "--crop",
+            "4,8,40,30",
+            "--set",
+            "output.half=true",
+            "--set",
+            "output.light_groups=true",
+        ],
+    );
+    let (read, frame) = plume_cli::rendered::decoded_bytes(&exr).expect("header");
+    let r = plume_cli::rendered::Render::read(&exr).expect("read");
+    let held: usize = r.channels.iter().map(|c| c.values.len() * 4).sum();
+    assert_eq!(read, held as u64);
+    assert_eq!(r.channels.len(), 19);
+    assert_eq!(frame, 19 * 48 * 48 * 4);
+    assert_eq!(
+        plume_cli::rendered::decoded_bytes(&dir.join("none.exr")),
+        None
+    );
+}
