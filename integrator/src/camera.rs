@@ -1,5 +1,6 @@
 //! A look-at camera from `eye` towards `target` with a vertical field of view: a pinhole, or
-//! a thin lens of some radius focused on a plane (depth of field).
+//! a thin lens of some radius focused on a plane (depth of field), with its film shifted in
+//! its plane or not (a lens shift, as Blender's `shift_x` and `shift_y`).
 
 use glam::DVec3;
 use volume_core::WorldRay;
@@ -17,6 +18,9 @@ pub struct Camera {
     /// direction of the plane it focuses on.
     lens_radius: f64,
     focus_distance: f64,
+    /// The film's shift in its plane, right and up, in units of the image's longer side
+    /// (Blender's `shift_x`, `shift_y` with the sensor fitted automatically).
+    shift: (f64, f64),
 }
 
 impl Camera {
@@ -45,7 +49,26 @@ impl Camera {
             aspect: f64::from(width) / f64::from(height),
             lens_radius: 0.0,
             focus_distance: (target - eye).length(),
+            shift: (0.0, 0.0),
         })
+    }
+
+    /// The camera with its film shifted by `(x, y)` in its plane, right and up, in units of
+    /// the image's longer side: an off-axis view that keeps the camera's orientation (what
+    /// Blender's lens shift does, with its sensor fitted automatically). `None` unless both
+    /// are finite.
+    pub fn with_shift(self, x: f64, y: f64) -> Option<Camera> {
+        (x.is_finite() && y.is_finite()).then_some(Camera {
+            shift: (x, y),
+            ..self
+        })
+    }
+
+    /// The shift in view-plane units at unit distance along the view: the longer side spans
+    /// `2 tan(fov/2) · max(aspect, 1)`.
+    fn shift_on_plane(&self) -> (f64, f64) {
+        let side = 2.0 * self.tan_half * self.aspect.max(1.0);
+        (self.shift.0 * side, self.shift.1 * side)
     }
 
     /// The camera as a thin lens of `radius` (world units) centred on the eye, in the plane
@@ -103,12 +126,25 @@ impl Camera {
     /// z is the camera-space depth over itself, 1, and is discarded).
     pub fn world_to_ndc(&self) -> [f64; 16] {
         let (a, b) = (0.5 / (self.tan_half * self.aspect), 0.5 / self.tan_half);
-        // Camera space to NDC: X = a x + z/2, Y = −b y + z/2, Z = W = z.
+        let (dx, dy) = self.shift_on_plane();
+        // Camera space to NDC: X = a (x − dx z) + z/2, Y = −b (y − dy z) + z/2, Z = W = z.
         let p = [
-            a, 0.0, 0.0, 0.0, //
-            0.0, -b, 0.0, 0.0, //
-            0.5, 0.5, 1.0, 1.0, //
-            0.0, 0.0, 0.0, 0.0,
+            a,
+            0.0,
+            0.0,
+            0.0, //
+            0.0,
+            -b,
+            0.0,
+            0.0, //
+            0.5 - a * dx,
+            0.5 + b * dy,
+            1.0,
+            1.0, //
+            0.0,
+            0.0,
+            0.0,
+            0.0,
         ];
         let c = self.world_to_camera();
         std::array::from_fn(|k| {
@@ -143,8 +179,9 @@ impl Camera {
     /// The ray through film point `(x, y)` in [0, 1]² (y down) from the eye (the pinhole),
     /// unit direction.
     pub fn ray(&self, x: f64, y: f64) -> WorldRay {
-        let sx = (2.0 * x - 1.0) * self.tan_half * self.aspect;
-        let sy = (1.0 - 2.0 * y) * self.tan_half;
+        let (dx, dy) = self.shift_on_plane();
+        let sx = (2.0 * x - 1.0) * self.tan_half * self.aspect + dx;
+        let sy = (1.0 - 2.0 * y) * self.tan_half + dy;
         WorldRay {
             origin: self.eye,
             dir: (self.forward + sx * self.right + sy * self.up).normalize(),
@@ -228,10 +265,41 @@ mod tests {
     }
 
     #[test]
-    fn the_exr_matrices_put_every_ray_back_on_its_film_point() {
+    fn a_shift_moves_the_film_in_its_plane_by_the_longer_side() {
+        // A quarter of the width right, a tenth of it down (320 × 200: the width is the
+        // longer side): the film point (x, y) sees what the unshifted camera's (x + 0.25,
+        // y + 0.1 · 320 / 200) sees, and the camera keeps its orientation.
         let eye = DVec3::new(1.5, -5.0, 2.5);
         let c = Camera::look_at(eye, DVec3::new(1.5, 1.5, 2.2), DVec3::Z, 40.0, 320, 200)
             .expect("camera");
+        let s = c.with_shift(0.25, -0.1).expect("shift");
+        for (x, y) in [(0.5, 0.5), (0.0, 0.0), (0.6, 0.2)] {
+            let (a, b) = (s.ray(x, y), c.ray(x + 0.25, y + 0.1 * 1.6));
+            assert!((a.dir - b.dir).length() < 1e-12, "({x}, {y})");
+        }
+        assert_eq!(s.world_to_camera(), c.world_to_camera());
+        assert!(c.with_shift(f64::NAN, 0.0).is_none());
+        // A portrait frame's longer side is its height.
+        let p = Camera::look_at(eye, DVec3::new(1.5, 1.5, 2.2), DVec3::Z, 40.0, 200, 320)
+            .expect("camera");
+        let (a, b) = (
+            p.with_shift(0.0, 0.2).expect("shift").ray(0.5, 0.5),
+            p.ray(0.5, 0.3),
+        );
+        assert!((a.dir - b.dir).length() < 1e-12);
+    }
+
+    #[test]
+    fn the_exr_matrices_put_every_ray_back_on_its_film_point() {
+        let eye = DVec3::new(1.5, -5.0, 2.5);
+        let plain = Camera::look_at(eye, DVec3::new(1.5, 1.5, 2.2), DVec3::Z, 40.0, 320, 200)
+            .expect("camera");
+        for c in [plain, plain.with_shift(0.3, -0.15).expect("shift")] {
+            film_points_round_trip(&c, eye);
+        }
+    }
+
+    fn film_points_round_trip(c: &Camera, eye: DVec3) {
         let (to_cam, to_ndc) = (c.world_to_camera(), c.world_to_ndc());
         // The eye is the camera-space origin.
         let o = apply(&to_cam, eye);
@@ -242,9 +310,11 @@ mod tests {
             // In front of the camera (z > 0), at its distance along the view direction.
             let q = apply(&to_cam, p);
             assert!((q[2] - 7.0 * r.dir.dot(c.forward)).abs() < 1e-9, "{q:?}");
-            // Right of centre is +x, above centre +y.
-            assert_eq!(q[0] > 1e-9, x > 0.5, "{x}: {q:?}");
-            assert_eq!(q[1] > 1e-9, y < 0.5, "{y}: {q:?}");
+            // Unshifted, right of centre is +x, above centre +y.
+            if c.shift == (0.0, 0.0) {
+                assert_eq!(q[0] > 1e-9, x > 0.5, "{x}: {q:?}");
+                assert_eq!(q[1] > 1e-9, y < 0.5, "{y}: {q:?}");
+            }
             let n = apply(&to_ndc, p);
             let (nx, ny) = (n[0] / n[3], n[1] / n[3]);
             assert!(

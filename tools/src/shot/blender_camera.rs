@@ -12,6 +12,10 @@
 //!   sensor fits: `auto` (the default) fits `sensor_width` to the longer side, `horizontal`
 //!   fits `sensor_width` to the width, `vertical` fits `sensor_height` to the height.
 //!   plume's `fov` is the vertical one.
+//! - `shift_x` and `shift_y` move the film in its plane in units of the side the sensor
+//!   fits (Blender's `BKE_camera_params_compute_viewplane`: the shift times the fitted
+//!   side's pixels); plume's `camera.shift` is in units of the longer side, Blender's under
+//!   `auto`.
 
 use glam::{DMat3, DVec3};
 
@@ -26,13 +30,16 @@ const FOCUS_DISTANCE: f64 = 10.0;
 const MATRIX: &str = "matrix_world";
 const FOCAL: &str = "focal_length";
 const SENSOR: [&str; 3] = ["sensor_width", "sensor_height", "sensor_fit"];
+const SHIFT: [&str; 2] = ["shift_x", "shift_y"];
 
 /// Whether the shot's `[camera]` uses Blender's keys.
 pub(super) fn present(table: &toml::Table) -> bool {
     let Some(toml::Value::Table(c)) = table.get("camera") else {
         return false;
     };
-    c.contains_key(MATRIX) || c.contains_key(FOCAL) || SENSOR.iter().any(|k| c.contains_key(*k))
+    c.contains_key(MATRIX)
+        || c.contains_key(FOCAL)
+        || SENSOR.iter().chain(&SHIFT).any(|k| c.contains_key(*k))
 }
 
 /// Replaces Blender's camera keys in `table` by `eye`, `look_at`, `up` and `fov`, or says
@@ -59,6 +66,38 @@ pub(super) fn resolve(table: &mut toml::Table) -> Result<(), String> {
         .iter()
         .filter_map(|k| c.remove(*k).map(|v| (*k, v)))
         .collect();
+    let get = |key: &str| sensor.iter().find(|(k, _)| *k == key).map(|(_, v)| v);
+    let fit = match get("sensor_fit") {
+        None => "auto",
+        Some(v) => v
+            .as_str()
+            .filter(|f| ["auto", "horizontal", "vertical"].contains(f))
+            .ok_or("camera.sensor_fit must be auto, horizontal or vertical")?,
+    };
+    let pixels = |key: &str| c.get(key).and_then(toml::Value::as_integer).unwrap_or(1) as f64;
+    let (w, h) = (pixels("width"), pixels("height"));
+    let shifts: Vec<(&str, toml::Value)> = SHIFT
+        .iter()
+        .filter_map(|k| c.remove(*k).map(|v| (*k, v)))
+        .collect();
+    if !shifts.is_empty() {
+        if c.contains_key("shift") {
+            return Err(
+                "camera.shift and camera.shift_x or shift_y both shift the lens: give one".into(),
+            );
+        }
+        let mut xy = [0.0; 2];
+        for (key, v) in &shifts {
+            let s = number(v)
+                .filter(|s| s.is_finite())
+                .ok_or_else(|| format!("camera.{key} must be a finite number"))?;
+            xy[usize::from(*key == "shift_y")] = s * fitted_side(fit, w, h) / w.max(h);
+        }
+        c.insert(
+            "shift".into(),
+            toml::Value::Array(xy.map(toml::Value::Float).into()),
+        );
+    }
     let Some(focal) = c.remove(FOCAL) else {
         if let Some((key, _)) = sensor.first() {
             return Err(format!("camera.{key} is read only with camera.{FOCAL}"));
@@ -73,7 +112,6 @@ pub(super) fn resolve(table: &mut toml::Table) -> Result<(), String> {
     let focal = number(&focal)
         .filter(|f| f.is_finite() && *f > 0.0)
         .ok_or_else(|| format!("camera.{FOCAL} must be a positive number of millimetres"))?;
-    let get = |key: &str| sensor.iter().find(|(k, _)| *k == key).map(|(_, v)| v);
     let size = |key: &str, default: f64| -> Result<f64, String> {
         match get(key) {
             None => Ok(default),
@@ -86,20 +124,20 @@ pub(super) fn resolve(table: &mut toml::Table) -> Result<(), String> {
         size("sensor_width", SENSOR_WIDTH)?,
         size("sensor_height", SENSOR_HEIGHT)?,
     );
-    let fit = match get("sensor_fit") {
-        None => "auto",
-        Some(v) => v
-            .as_str()
-            .filter(|f| ["auto", "horizontal", "vertical"].contains(f))
-            .ok_or("camera.sensor_fit must be auto, horizontal or vertical")?,
-    };
-    let pixels = |key: &str| c.get(key).and_then(toml::Value::as_integer).unwrap_or(1) as f64;
-    let (w, h) = (pixels("width"), pixels("height"));
     c.insert(
         "fov".into(),
         toml::Value::Float(vertical_fov(focal, sw, sh, fit, w, h)),
     );
     Ok(())
+}
+
+/// The side, in pixels, of a `w × h` image that a sensor fitted by `fit` spans.
+fn fitted_side(fit: &str, w: f64, h: f64) -> f64 {
+    match fit {
+        "horizontal" => w,
+        "vertical" => h,
+        _ => w.max(h),
+    }
 }
 
 /// plume's (vertical) field of view, degrees, of a lens of `focal` mm on a `sw × sh` mm
@@ -275,5 +313,40 @@ mod tests {
         assert!(resolve(&mut t)
             .unwrap_err()
             .contains("four rows of four numbers"));
+    }
+
+    #[test]
+    fn a_blender_shift_is_in_units_of_the_fitted_side() {
+        // 400 × 200: the longer side is the width. Under auto and horizontal fits Blender's
+        // shift is already in its units; fitted vertically it is in the height's, half.
+        for (fit, want) in [("auto", 0.1), ("horizontal", 0.1), ("vertical", 0.05)] {
+            let text = format!(
+                "[camera]\nfocal_length = 50\nsensor_fit = \"{fit}\"\nshift_x = 0.1\n\
+                 shift_y = -0.2\nwidth = 400\nheight = 200\n"
+            );
+            let mut t: toml::Table = text.parse().expect("toml");
+            assert!(present(&t));
+            resolve(&mut t).expect("resolves");
+            let shift: Vec<f64> = t["camera"]["shift"]
+                .as_array()
+                .expect("shift")
+                .iter()
+                .filter_map(number)
+                .collect();
+            assert!(
+                (shift[0] - want).abs() < 1e-12 && (shift[1] + 2.0 * want).abs() < 1e-12,
+                "{fit}: {shift:?}"
+            );
+        }
+        let mut t: toml::Table = "[camera]\nshift = [0, 0]\nshift_x = 0.1\n"
+            .parse()
+            .expect("toml");
+        assert!(resolve(&mut t)
+            .unwrap_err()
+            .contains("camera.shift and camera.shift_x"));
+        let mut t: toml::Table = "[camera]\nshift_y = \"up\"\n".parse().expect("toml");
+        assert!(resolve(&mut t)
+            .unwrap_err()
+            .contains("camera.shift_y must be a finite number"));
     }
 }

@@ -36,6 +36,10 @@ pub struct CameraSection {
     /// to look_at).
     #[serde(default)]
     pub focus_distance: Option<f64>,
+    /// Lens shift: the film moved in its plane, right and up, in units of the image's
+    /// longer side (Blender's `shift_x` and `shift_y` under its automatic sensor fit).
+    #[serde(default)]
+    pub shift: [f64; 2],
 }
 
 fn default_filter() -> String {

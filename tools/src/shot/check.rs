@@ -116,6 +116,9 @@ fn camera(c: &CameraSection) -> Result<(), String> {
             return Err("camera.crop must be [x0, y0, x1, y1] pixels with x0 < x1 ≤ camera.width and y0 < y1 ≤ camera.height".into());
         }
     }
+    if !c.shift.iter().all(|s| s.is_finite()) {
+        return Err("camera.shift must be two finite numbers (of the image's longer side)".into());
+    }
     if !(c.aperture_radius.is_finite() && c.aperture_radius >= 0.0) {
         return Err("camera.aperture_radius must be ≥ 0 world units (0: a pinhole)".into());
     }

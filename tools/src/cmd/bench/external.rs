@@ -227,6 +227,14 @@ pub(super) fn external(a: &ExternalArgs<'_>) -> Result<ExitCode, CmdError> {
         )
         .into());
     }
+    let c = &shot.camera;
+    if c.shift != [0.0, 0.0] || c.aperture_radius != 0.0 || shot.holdout.is_some() {
+        return Err(format!(
+            "the {name} comparison renders a pinhole camera: camera.shift [0, 0], \
+             camera.aperture_radius 0 and no [holdout]"
+        )
+        .into());
+    }
     // Cycles also renders Blender's fire (the mantaflow emission model); Mitsuba no emission.
     let emits = shot.emission.is_some();
     if (emits && a.renderer == Renderer::Mitsuba)

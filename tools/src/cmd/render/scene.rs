@@ -164,6 +164,7 @@ pub fn render_film_with(
         c.height,
     )
     .and_then(|cam| cam.with_lens(c.aperture_radius, c.focus_distance))
+    .and_then(|cam| cam.with_shift(c.shift[0], c.shift[1]))
     .ok_or_else(|| {
         format!(
             "{}: camera: eye equals look_at, or up is parallel to the view",
