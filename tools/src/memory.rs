@@ -2,7 +2,8 @@
 //! refused with an error that says so, before it starts, rather than ended by an
 //! allocation failure (an abort) or the kernel's OOM killer: the kernel's estimate of the
 //! memory available without swapping (`MemAvailable` in `/proc/meminfo`), and under a
-//! cgroup v2 memory limit (a farm's job, a container) what the limit leaves.
+//! cgroup memory limit (a farm's job, a container; v2, or v1's memory controller) what the
+//! limit leaves.
 
 /// Free memory in bytes, and what said so.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -12,7 +13,7 @@ pub struct Free {
 }
 
 /// The memory this process may still take: the smaller of `MemAvailable` and what its
-/// cgroup's `memory.max` leaves over `memory.current`. `None` when neither can be read
+/// cgroup's memory limit leaves over its usage ([`cgroup_left`]). `None` when neither can be read
 /// (not Linux), and no check is made.
 pub fn free() -> Option<Free> {
     let meminfo = std::fs::read_to_string("/proc/meminfo").ok();
@@ -25,7 +26,7 @@ pub fn free() -> Option<Free> {
         });
     let limit = cgroup_left().map(|bytes| Free {
         bytes,
-        source: "the cgroup's memory.max",
+        source: "the cgroup's memory limit",
     });
     match (available, limit) {
         (Some(a), Some(l)) => Some(if l.bytes < a.bytes { l } else { a }),
@@ -40,17 +41,54 @@ fn mem_available(meminfo: &str) -> Option<u64> {
     Some(kb * 1024)
 }
 
-/// What this process's cgroup v2 memory limit leaves, in bytes (`None` without a limit).
+/// What this process's cgroup memory limit leaves, in bytes (`None` without a limit):
+/// cgroup v2's `memory.max` over `memory.current`, or on a v1 (or hybrid) hierarchy the
+/// memory controller's `memory.limit_in_bytes` over `memory.usage_in_bytes`.
 fn cgroup_left() -> Option<u64> {
     let cgroup = std::fs::read_to_string("/proc/self/cgroup").ok()?;
-    let path = cgroup.lines().find_map(|l| l.strip_prefix("0::"))?;
-    let dir = std::path::Path::new("/sys/fs/cgroup").join(path.trim_start_matches('/'));
-    let read = |name: &str| std::fs::read_to_string(dir.join(name)).ok();
-    let max: u64 = read("memory.max")?.trim().parse().ok()?; // "max": no limit
-    let current: u64 = read("memory.current")
-        .and_then(|c| c.trim().parse().ok())
-        .unwrap_or(0);
-    Some(max.saturating_sub(current))
+    let read = |path: std::path::PathBuf| std::fs::read_to_string(path).ok();
+    let root = std::path::Path::new("/sys/fs/cgroup");
+    let (v2, v1) = cgroup_paths(&cgroup);
+    let v2 = v2.and_then(|p| {
+        let dir = root.join(p);
+        limit_left(
+            read(dir.join("memory.max"))?,
+            read(dir.join("memory.current")),
+        )
+    });
+    v2.or_else(|| {
+        let dir = root.join("memory").join(v1?);
+        limit_left(
+            read(dir.join("memory.limit_in_bytes"))?,
+            read(dir.join("memory.usage_in_bytes")),
+        )
+    })
+}
+
+/// The cgroup v2 path and the v1 memory controller's path (relative, without the leading
+/// `/`) in a `/proc/self/cgroup` text.
+fn cgroup_paths(text: &str) -> (Option<&str>, Option<&str>) {
+    let v2 = text.lines().find_map(|l| l.strip_prefix("0::"));
+    let v1 = text.lines().find_map(|l| {
+        let mut f = l.splitn(3, ':');
+        let (_, controllers, path) = (f.next()?, f.next()?, f.next()?);
+        controllers
+            .split(',')
+            .any(|c| c == "memory")
+            .then_some(path)
+    });
+    (
+        v2.map(|p| p.trim_start_matches('/')),
+        v1.map(|p| p.trim_start_matches('/')),
+    )
+}
+
+/// What a limit's text leaves over a usage's text: `None` for no limit (v2's `max`, v1's
+/// page-counter maximum, anything from 2^62 bytes).
+fn limit_left(limit: String, usage: Option<String>) -> Option<u64> {
+    let limit: u64 = limit.trim().parse().ok().filter(|&l| l < 1 << 62)?;
+    let usage: u64 = usage.and_then(|u| u.trim().parse().ok()).unwrap_or(0);
+    Some(limit.saturating_sub(usage))
 }
 
 /// `bytes` for people: "62.4 GB", "512 MB".
@@ -75,5 +113,20 @@ mod tests {
         assert_eq!(mem_available("MemTotal: 5 kB\n"), None);
         assert_eq!(shown(62_400_000_000), "62.4 GB");
         assert_eq!(shown(512_000_000), "512 MB");
+    }
+
+    #[test]
+    fn cgroup_limits_are_found_on_v2_and_v1_hierarchies() {
+        let hybrid = "5:devices:/\n4:memory:/process_api/1406\n1:cpu,cpuacct:/\n0::/\n";
+        assert_eq!(cgroup_paths(hybrid), (Some(""), Some("process_api/1406")));
+        let v2 = "0::/system.slice/job.scope\n";
+        assert_eq!(cgroup_paths(v2), (Some("system.slice/job.scope"), None));
+        assert_eq!(cgroup_paths("3:cpu,memory,pids:/farm\n").1, Some("farm"));
+        let left = |l: &str, u: &str| limit_left(l.into(), Some(u.into()));
+        assert_eq!(left("1000\n", "300\n"), Some(700));
+        assert_eq!(left("max\n", "300\n"), None);
+        assert_eq!(left("9223372036854771712\n", "300\n"), None);
+        assert_eq!(left("100", "300"), Some(0));
+        assert_eq!(limit_left("1000".into(), None), Some(1000));
     }
 }
