@@ -128,23 +128,12 @@ impl Camera {
         let (a, b) = (0.5 / (self.tan_half * self.aspect), 0.5 / self.tan_half);
         let (dx, dy) = self.shift_on_plane();
         // Camera space to NDC: X = a (x − dx z) + z/2, Y = −b (y − dy z) + z/2, Z = W = z.
+        #[rustfmt::skip]
         let p = [
-            a,
-            0.0,
-            0.0,
-            0.0, //
-            0.0,
-            -b,
-            0.0,
-            0.0, //
-            0.5 - a * dx,
-            0.5 + b * dy,
-            1.0,
-            1.0, //
-            0.0,
-            0.0,
-            0.0,
-            0.0,
+            a, 0.0, 0.0, 0.0,
+            0.0, -b, 0.0, 0.0,
+            0.5 - a * dx, 0.5 + b * dy, 1.0, 1.0,
+            0.0, 0.0, 0.0, 0.0,
         ];
         let c = self.world_to_camera();
         std::array::from_fn(|k| {

@@ -75,11 +75,6 @@ impl Holdout {
         })
     }
 
-    /// The map's size in pixels.
-    pub fn size(&self) -> [u32; 2] {
-        [self.width, self.height]
-    }
-
     /// Where camera ray `ray` through film point `(x, y)` in [0, 1]² (y down, the point
     /// the ray was drawn through, [`Camera::ray_through_lens`]) ends: the distance along it
     /// to the depth of the map's pixel holding that point (clamped to the frame). A planar

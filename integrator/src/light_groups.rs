@@ -5,6 +5,12 @@
 /// The most groups a scene has (a path sums each group's part in a fixed array).
 pub const MAX_LIGHT_GROUPS: usize = 8;
 
+/// The groups by kind, in their AOVs' order: the sky and map, the sun, and the point and
+/// sphere lights (what a light that names no group is in).
+pub const SKY: &str = "sky";
+pub const SUN: &str = "sun";
+pub const LIGHTS: &str = "lights";
+
 /// Each group's name (its EXR channels' prefix) and the group of every light: the
 /// environment (sky and map), the sun, and each point and sphere light.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -19,7 +25,7 @@ impl LightGroups {
     /// By kind: `sky`, `sun` and `lights` (every one of `lights` point and sphere lights).
     pub fn by_kind(lights: usize) -> LightGroups {
         LightGroups {
-            names: ["sky", "sun", "lights"].map(String::from).to_vec(),
+            names: [SKY, SUN, LIGHTS].map(String::from).to_vec(),
             sky: 0,
             sun: 1,
             lights: vec![2; lights],

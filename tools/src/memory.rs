@@ -34,6 +34,12 @@ pub fn free() -> Option<Free> {
     }
 }
 
+/// What is free when `need` bytes exceed it (the work should be refused), `None` when they
+/// fit or nothing can be known.
+pub fn short_of(need: u64) -> Option<Free> {
+    free().filter(|f| need > f.bytes)
+}
+
 /// `MemAvailable` of a `/proc/meminfo` text, in bytes.
 fn mem_available(meminfo: &str) -> Option<u64> {
     let line = meminfo.lines().find(|l| l.starts_with("MemAvailable:"))?;

@@ -105,10 +105,7 @@ impl<'a, W> Rays<'a, W> {
             Some(Motion::Eulerian(motion)) => Rays::Eulerian(
                 EulerianRay {
                     motion,
-                    single: SingleRay {
-                        far: one.far,
-                        ..SingleRay::new(one.walk, &one.ext, &one.ray)
-                    },
+                    single: one,
                     world: *world,
                     dt: time,
                 },

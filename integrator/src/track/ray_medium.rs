@@ -23,8 +23,8 @@ pub trait RayMedium {
     fn mu(&self, t: f32) -> f32;
 }
 
-/// One volume's walk of a ray, with its extinction scale, up to where the ray ends.
-#[derive(Clone, Copy)]
+/// One volume's walk of a ray, with its extinction scale, up to where the ray ends. Copy
+/// whatever the walk is (it holds the walk by reference).
 pub struct SingleRay<'a, W> {
     pub walk: &'a W,
     pub ext: Extinction<'a>,
@@ -33,6 +33,14 @@ pub struct SingleRay<'a, W> {
     /// there whatever `t_max` a tracker asks for, so every tracker sees the medium end.
     pub far: f32,
 }
+
+impl<W> Clone for SingleRay<'_, W> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<W> Copy for SingleRay<'_, W> {}
 
 impl<'a, W> SingleRay<'a, W> {
     /// `walk`'s intervals of `ray` under `ext`, the whole ray.

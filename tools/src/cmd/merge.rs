@@ -121,12 +121,9 @@ fn check_memory(inputs: &[PathBuf]) -> Result<(), CmdError> {
     let (read, frames): (Vec<u64>, Vec<u64>) = sizes.into_iter().unzip();
     let frame = frames.into_iter().max().unwrap_or(0);
     let need = plume_cli::merge::bytes_to_merge(&read, frame);
-    let Some(free) = plume_cli::memory::free() else {
+    let Some(free) = plume_cli::memory::short_of(need) else {
         return Ok(());
     };
-    if need <= free.bytes {
-        return Ok(());
-    }
     let fit = plume_cli::merge::inputs_that_fit(&read, frame, free.bytes);
     let how = if fit >= 2 {
         format!(

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use integrator::light_groups::{LIGHTS, SKY, SUN};
 use serde::{Deserialize, Serialize};
 
 /// `[environment]`: a constant D65 sky, and an optional lat-long EXR map added to it.
@@ -37,22 +38,16 @@ pub struct EnvironmentSection {
 }
 
 fn default_sky_group() -> String {
-    "sky".into()
+    SKY.into()
 }
 
 fn default_sun_group() -> String {
-    SUN_GROUP.into()
+    SUN.into()
 }
 
 fn default_lights_group() -> String {
-    LIGHTS_GROUP.into()
+    LIGHTS.into()
 }
-
-/// The light group of `[[light]]`s that name none, and of a shot without any.
-pub const LIGHTS_GROUP: &str = "lights";
-
-/// The light group of the sun, and of a shot without one.
-pub const SUN_GROUP: &str = "sun";
 
 fn default_visible() -> bool {
     true
@@ -136,14 +131,10 @@ impl super::Shot {
             }
         };
         let sky = index(&self.environment.light_group);
-        let sun = index(
-            self.sun
-                .as_ref()
-                .map_or(SUN_GROUP, |s| s.light_group.as_str()),
-        );
+        let sun = index(self.sun.as_ref().map_or(SUN, |s| s.light_group.as_str()));
         let lights: Vec<usize> = self.light.iter().map(|l| index(&l.light_group)).collect();
         if self.light.is_empty() {
-            index(LIGHTS_GROUP);
+            index(LIGHTS);
         }
         (names, sky, sun, lights)
     }

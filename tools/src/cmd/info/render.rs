@@ -142,5 +142,9 @@ fn light_groups_of(shot: &toml::Table) -> Vec<String> {
     shot.clone()
         .try_into::<plume_cli::shot::Shot>()
         .map(|s| s.light_groups().0)
-        .unwrap_or_else(|_| ["sky", "sun", "lights"].map(String::from).to_vec())
+        .unwrap_or_else(|_| {
+            integrator::light_groups::LightGroups::by_kind(0)
+                .names()
+                .to_vec()
+        })
 }

@@ -174,12 +174,9 @@ fn check_memory(a: &Args, shot: &Shot) -> Result<(), CmdError> {
         0
     };
     let need = integrator::film::Film::bytes_to_render(pixels, groups);
-    let Some(free) = plume_cli::memory::free() else {
+    let Some(free) = plume_cli::memory::short_of(need) else {
         return Ok(());
     };
-    if need <= free.bytes {
-        return Ok(());
-    }
     // Crops of half what is free, so that the volume and the rest keep room.
     let crops = need.div_ceil((free.bytes / 2).max(1)).max(2);
     Err(format!(

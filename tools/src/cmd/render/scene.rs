@@ -425,8 +425,6 @@ fn settings_of(shot: &Shot) -> Settings {
     }
 }
 
-/// The shot's `environment.map`, its negative components refused, or clamped with a
-/// warning under `environment.map_clamp_negative`.
 /// The shot's `[holdout]`: its depth pass read and checked against the camera's frame.
 fn holdout_of(shot: &Shot) -> Result<Option<integrator::holdout::Holdout>, CmdError> {
     use integrator::holdout::{DepthMeasure, Holdout};
@@ -454,6 +452,8 @@ fn holdout_of(shot: &Shot) -> Result<Option<integrator::holdout::Holdout>, CmdEr
         .map_err(|e| format!("{name} (holdout.depth, channel {}): {e}", pass.channel).into())
 }
 
+/// The shot's `environment.map`, its negative components refused, or clamped with a
+/// warning under `environment.map_clamp_negative`.
 fn env_map(
     shot_path: &std::path::Path,
     shot: &Shot,
