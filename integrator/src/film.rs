@@ -183,7 +183,14 @@ impl Film {
     /// 233 progressively, against the 268 this gives without groups.
     pub fn bytes_to_render(pixels: u64, light_groups: usize) -> u64 {
         let g = light_groups as u64;
-        pixels * (3 * (76 + 24 * g) + 4 * (10 + 3 * g))
+        3 * Film::bytes(pixels, light_groups) + pixels * 4 * (10 + 3 * g)
+    }
+
+    /// The bytes a film of `pixels` pixels with `light_groups` light-group AOVs holds: 76 a
+    /// pixel (its colour, emission, transmittance, variance and lookup sums and its sample
+    /// count) and 24 a group.
+    pub fn bytes(pixels: u64, light_groups: usize) -> u64 {
+        pixels * (76 + 24 * light_groups as u64)
     }
 
     /// Adds another film's samples of the same image (a further pass).

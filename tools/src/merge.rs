@@ -70,33 +70,49 @@ fn first_difference(
 
 /// The variance of the mean of `N = Σ nₖ` samples made of groups of `nₖ` samples, each
 /// given by its mean `mₖ` and the variance of that mean `vₖ = sₖ² / nₖ` (what a render's
-/// `variance` AOV holds): the sample variance `s² = (Σ (nₖ − 1) sₖ² + Σ nₖ (mₖ − M)²) /
-/// (N − 1)` about the overall mean `M = Σ nₖ mₖ / N` (Chan, Golub & LeVeque 1979, eq. 2.1),
-/// over `N`. 0 below two samples, as the film gives. [`merge`] sums [`group_squares`] pixel
-/// by pixel and ends with [`variance_of_mean`], as this does.
+/// `variance` AOV holds): the sample variance about the overall mean, over `N`, the groups
+/// added one at a time ([`Pooled::add`]), as [`Plan::merge`] adds its inputs. 0 below two
+/// samples, as the film gives.
 pub fn pooled_variance(groups: &[(f64, f64, f64)]) -> f64 {
-    let n: f64 = groups.iter().map(|g| g.0).sum();
-    let mean = groups.iter().map(|&(nk, mk, _)| nk * mk).sum::<f64>() / n.max(1.0);
-    let squares = groups
-        .iter()
-        .map(|&(nk, mk, vk)| group_squares(nk, mk, vk, mean))
-        .sum();
-    variance_of_mean(squares, n)
+    let mut p = Pooled::default();
+    for &(nk, mk, vk) in groups {
+        p.add(nk, mk, vk);
+    }
+    p.variance_of_mean()
 }
 
-/// One group's share of the pooled sum of squares about the overall mean `mean`:
-/// `(nₖ − 1) sₖ² + nₖ (mₖ − M)²`, with `sₖ² = nₖ vₖ` ([`pooled_variance`]).
-fn group_squares(nk: f64, mk: f64, vk: f64, mean: f64) -> f64 {
-    (nk - 1.0).max(0.0) * vk * nk + nk * (mk - mean) * (mk - mean)
+/// Samples pooled from groups, one group at a time: their count `n`, mean and sum of
+/// squared deviations about that mean.
+#[derive(Debug, Clone, Copy, Default)]
+struct Pooled {
+    n: f64,
+    mean: f64,
+    squares: f64,
 }
 
-/// The variance of the mean of `n` samples whose sum of squares about their mean is
-/// `squares` (0 below two samples).
-fn variance_of_mean(squares: f64, n: f64) -> f64 {
-    if n < 2.0 {
-        0.0
-    } else {
-        squares / (n - 1.0) / n
+impl Pooled {
+    /// Adds a group of `nk` samples with mean `mk` and variance of the mean `vk` (its sum of
+    /// squares `(nₖ − 1) sₖ²`, `sₖ² = nₖ vₖ`): the pairwise update of Chan, Golub & LeVeque
+    /// (1979, "Updating formulae and a pairwise algorithm for computing sample variances",
+    /// eq. 2.1), `S = S₁ + S₂ + δ² n₁ n₂ / (n₁ + n₂)` with `δ` the difference of the means.
+    fn add(&mut self, nk: f64, mk: f64, vk: f64) {
+        if nk <= 0.0 {
+            return;
+        }
+        let n = self.n + nk;
+        let delta = mk - self.mean;
+        self.squares += (nk - 1.0).max(0.0) * vk * nk + delta * delta * self.n * nk / n;
+        self.mean += delta * nk / n;
+        self.n = n;
+    }
+
+    /// The variance of the mean of the samples pooled (0 below two).
+    fn variance_of_mean(&self) -> f64 {
+        if self.n < 2.0 {
+            0.0
+        } else {
+            self.squares / (self.n - 1.0) / self.n
+        }
     }
 }
 
@@ -134,8 +150,31 @@ fn adaptive_crops_meet(renders: &[Render]) -> bool {
     windows.len() > 1
 }
 
-/// Merges `renders` (at least one), or says why they cannot be.
-pub fn merge(renders: &[Render]) -> Result<Merged, String> {
+/// A merge of renders checked and laid out from their headers alone: what would make a
+/// wrong image is refused, and the pixels no input covers, before any input is read whole.
+/// [`Plan::bytes`] is what merging will hold; [`Plan::merge`] reads the inputs one at a
+/// time.
+pub struct Plan<'r> {
+    renders: &'r [Render],
+    parts: Vec<Vec<Part>>,
+    /// The merged data window `[x0, y0, x1, y1)`.
+    window: [u32; 4],
+    /// How many inputs cover each merged pixel.
+    coverage: Coverage,
+    /// How many pixels two or more inputs cover.
+    shared: usize,
+}
+
+/// What a merge holds besides its pixels: the process and its libraries, its threads, and
+/// the reader's and writer's buffers (30–35 MB measured on 1600 × 1600 merges).
+pub const PROCESS_BYTES: u64 = 64 << 20;
+
+/// The slot of a pixel one input alone covers: it keeps that input's values.
+const ONE: u32 = u32::MAX;
+
+/// Plans the merge of `renders` (at least one, read by [`Render::read_header`]), or says
+/// why they cannot be merged.
+pub fn plan(renders: &[Render]) -> Result<Plan<'_>, String> {
     let Some(first) = renders.first() else {
         return Err("nothing to merge".into());
     };
@@ -221,171 +260,329 @@ pub fn merge(renders: &[Render]) -> Result<Merged, String> {
         let [a, b, c, d] = r.window();
         (x0, y0, x1, y1) = (x0.min(a), y0.min(b), x1.max(c), y1.max(d));
     }
+    let [x0, y0, x1, y1] = [x0, y0, x1, y1];
     let (w, h) = ((x1 - x0) as usize, (y1 - y0) as usize);
     let npx = w * h;
-    let colorspace = value_at(&first.shot, "output.colorspace")
-        .and_then(|v| v.as_str())
-        .and_then(ColorSpace::from_name)
-        .unwrap_or_default();
-    let y_row = colorspace.to_xyz_matrix().row(1);
-    let names: Vec<&str> = first.channels.iter().map(|c| c.name.as_str()).collect();
-    let index = |n: &str| names.iter().position(|&c| c == n);
-    let (samples_at, variance_at) = (index("samples"), index("variance"));
-    // Each input's channels in the first's order (the layouts are the same), looked up once.
-    let columns: Vec<Vec<&[f32]>> = renders
-        .iter()
-        .map(|r| {
-            names
-                .iter()
-                .map(|n| r.channel(n).unwrap_or_default())
-                .collect()
-        })
-        .collect();
-    let rgb_at = [index("R"), index("G"), index("B")];
-    let luminance = |cols: &[&[f32]], j: usize| -> f64 {
-        let c = |at: Option<usize>| at.map_or(0.0, |a| f64::from(cols[a][j]));
-        y_row.dot(glam::DVec3::new(c(rgb_at[0]), c(rgb_at[1]), c(rgb_at[2])))
-    };
-    let count = |cols: &[&[f32]], j: usize| samples_at.map_or(0.0, |a| f64::from(cols[a][j]));
-    // Pass 1: coverage, sample counts, count-weighted sums and luminance sums.
-    let mut covered = vec![0u32; npx];
-    let mut only = vec![(0usize, 0usize); npx];
-    let mut total = vec![0.0f64; npx];
-    let mut sums = vec![vec![0.0f64; npx]; names.len()];
-    let mut y_sum = vec![0.0f64; npx];
-    let pixels = |r: &Render| {
-        let [rx0, ry0, rx1, ry1] = r.window();
-        (ry0..ry1).flat_map(move |y| {
-            (rx0..rx1).map(move |x| {
-                let local = ((y - ry0) * (rx1 - rx0) + (x - rx0)) as usize;
-                let merged = ((y - y0) as usize) * w + (x - x0) as usize;
-                (local, merged)
-            })
-        })
-    };
-    for (k, (r, cols)) in renders.iter().zip(&columns).enumerate() {
-        for (j, i) in pixels(r) {
-            if covered[i] == 0 {
-                only[i] = (k, j);
-            }
-            covered[i] += 1;
-            let n = count(cols, j);
-            total[i] += n;
-            for (sum, col) in sums.iter_mut().zip(cols) {
-                sum[i] += n * f64::from(col[j]);
-            }
-            y_sum[i] += n * luminance(cols, j);
-        }
-    }
-    let gaps = covered.iter().filter(|&&c| c == 0).count();
-    if let Some(g) = covered.iter().position(|&c| c == 0) {
+    // How many inputs cover each pixel, from their windows alone (nothing a pixel is
+    // held before the memory check).
+    let coverage = Coverage::of(renders.iter().map(Render::window), [x0, y0, x1, y1]);
+    let (gaps, first_gap) = coverage.gaps();
+    if let Some([gx, gy]) = first_gap {
         return Err(format!(
             "no input covers {gaps} of the {npx} pixels of the merged window [{x0}, {y0}, {x1}, \
-             {y1}), the first at ({}, {}): a crop is missing",
-            x0 as usize + g % w,
-            y0 as usize + g / w
+             {y1}), the first at ({gx}, {gy}): a crop is missing"
         ));
     }
-    // Pass 2: each input's sample variance and the spread of its mean about the merged one.
-    let mut squares = vec![0.0f64; npx];
-    if let Some(v) = variance_at {
-        for (r, cols) in renders.iter().zip(&columns) {
-            for (j, i) in pixels(r) {
-                let mean = y_sum[i] / total[i].max(1.0);
-                let vk = f64::from(cols[v][j]);
-                squares[i] += group_squares(count(cols, j), luminance(cols, j), vk, mean);
-            }
-        }
-    }
-    let channels = first
-        .channels
-        .iter()
-        .enumerate()
-        .map(|(c, ch)| {
-            let values = (0..npx)
-                .map(|i| {
-                    let (k, j) = only[i];
-                    let n = total[i];
-                    if covered[i] == 1 {
-                        columns[k][c][j]
-                    } else if Some(c) == samples_at {
-                        n as f32
-                    } else if Some(c) == variance_at {
-                        variance_of_mean(squares[i], n) as f32
-                    } else if n > 0.0 {
-                        (sums[c][i] / n) as f32
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            ExrChannel::new(&ch.name, values, ch.half)
-        })
-        .collect();
-    let mut seeds: Vec<&str> = parts.iter().flatten().map(|p| p.seed.as_str()).collect();
-    seeds.sort();
-    seeds.dedup();
-    let spp = spp_range(total.iter().map(|&n| n as u32));
-    Ok(Merged {
-        layer: ExrLayer {
-            size: [w as u32, h as u32],
-            origin: [x0, y0],
-            full: first.full,
-            channels,
-            settings: Some(merged_settings(renders, &parts, [x0, y0, x1, y1])),
-            camera: first.camera,
-            compression: value_at(&first.shot, "output.compression")
-                .and_then(|v| v.as_str())
-                .and_then(ExrCompression::from_name)
-                .unwrap_or_default(),
-        },
-        seeds: seeds.len(),
-        spp,
-        colorspace,
-        exposure: value_at(&first.shot, "output.exposure")
-            .and_then(|v| v.as_float())
-            .unwrap_or(0.0) as f32,
-        transparent: value_at(&first.shot, "environment.visible_to_camera")
-            .and_then(|v| v.as_bool())
-            == Some(false),
-        warnings: if adaptive_crops_meet(renders) {
-            vec![
-                "crops of an adaptive render (render.noise_threshold > 0) are merged: \
-                  adaptive sampling decides on 3 × 3 neighbourhoods, which each crop cut at \
-                  its border, so the merged frame is not the full render and may show where \
-                  the crops meet"
-                    .to_string(),
-            ]
-        } else {
-            Vec::new()
-        },
+    let shared = coverage.shared();
+    Ok(Plan {
+        renders,
+        parts,
+        window: [x0, y0, x1, y1],
+        coverage,
+        shared,
     })
 }
 
-/// About the most memory, in bytes, that merging renders holds: every input read
-/// (`inputs`, [`crate::rendered::decoded_bytes`]), and six full frames of the channels
-/// (`frame`) for the merged channels, the sums they are pooled from and the writer's
-/// buffers. Measured on merges of one to three 1600 × 1600 renders of 10 channels (102 MB
-/// each read): a peak resident size of 548, 650 and 850 MB, against the 716, 819 and 921 MB
-/// this gives.
-pub fn bytes_to_merge(inputs: &[u64], frame: u64) -> u64 {
-    inputs.iter().sum::<u64>() + 6 * frame
+/// How many of some windows cover each pixel of the box around them, cell by cell of the
+/// grid their edges cut the box into (a cell's pixels are covered alike): as many cells as
+/// edges squared, however many pixels, so a merge's plan holds nothing a pixel.
+struct Coverage {
+    /// The cells' edges, increasing, from the box's first to its last.
+    xs: Vec<u32>,
+    ys: Vec<u32>,
+    /// Per cell, row by row: how many windows cover it.
+    counts: Vec<u32>,
 }
 
-/// How many of `inputs` (their bytes once read) fit in `free` bytes beside a merge's own
-/// `frame`s ([`bytes_to_merge`]) at a time, the largest first: 0 when not even one does.
-pub fn inputs_that_fit(inputs: &[u64], frame: u64, free: u64) -> usize {
-    let mut sizes = inputs.to_vec();
-    sizes.sort_unstable_by(|a, b| b.cmp(a));
-    let mut left = free.saturating_sub(6 * frame);
-    sizes
-        .iter()
-        .take_while(|&&b| {
-            let fits = b <= left;
-            left = left.saturating_sub(b);
-            fits
+impl Coverage {
+    /// The coverage of the box `[x0, y0, x1, y1)` by `windows` (within it): a 2-D
+    /// difference array over the cells, summed.
+    fn of(windows: impl Iterator<Item = [u32; 4]> + Clone, [x0, y0, x1, y1]: [u32; 4]) -> Self {
+        let edges = |lo: u32, hi: u32, pick: fn(&[u32; 4]) -> [u32; 2]| {
+            let mut e: Vec<u32> = windows.clone().flat_map(|w| pick(&w)).collect();
+            e.extend([lo, hi]);
+            e.sort_unstable();
+            e.dedup();
+            e
+        };
+        let xs = edges(x0, x1, |w| [w[0], w[2]]);
+        let ys = edges(y0, y1, |w| [w[1], w[3]]);
+        let (nx, ny) = (xs.len() - 1, ys.len() - 1);
+        let at = |e: &[u32], v: u32| e.partition_point(|&x| x < v);
+        let mut diff = vec![0i64; (nx + 1) * (ny + 1)];
+        for [a, b, c, d] in windows {
+            let (i0, i1, j0, j1) = (at(&xs, a), at(&xs, c), at(&ys, b), at(&ys, d));
+            diff[j0 * (nx + 1) + i0] += 1;
+            diff[j0 * (nx + 1) + i1] -= 1;
+            diff[j1 * (nx + 1) + i0] -= 1;
+            diff[j1 * (nx + 1) + i1] += 1;
+        }
+        for j in 0..=ny {
+            for i in 1..=nx {
+                diff[j * (nx + 1) + i] += diff[j * (nx + 1) + i - 1];
+            }
+        }
+        for j in 1..=ny {
+            for i in 0..=nx {
+                diff[j * (nx + 1) + i] += diff[(j - 1) * (nx + 1) + i];
+            }
+        }
+        let counts = (0..ny)
+            .flat_map(|j| (0..nx).map(move |i| (j, i)))
+            .map(|(j, i)| diff[j * (nx + 1) + i].max(0) as u32)
+            .collect();
+        Coverage { xs, ys, counts }
+    }
+
+    /// Each cell as its pixels `[x0, y0, x1, y1)` and how many windows cover it, row by row.
+    fn cells(&self) -> impl Iterator<Item = ([u32; 4], u32)> + Clone + '_ {
+        let nx = self.xs.len() - 1;
+        self.counts.iter().enumerate().map(move |(k, &n)| {
+            let (i, j) = (k % nx, k / nx);
+            ([self.xs[i], self.ys[j], self.xs[i + 1], self.ys[j + 1]], n)
         })
-        .count()
+    }
+
+    /// The pixels no window covers, and the first of them in row order.
+    fn gaps(&self) -> (u64, Option<[u32; 2]>) {
+        let area = |[a, b, c, d]: [u32; 4]| u64::from(c - a) * u64::from(d - b);
+        let empty = || self.cells().filter(|&(_, n)| n == 0);
+        let count = empty().map(|(w, _)| area(w)).sum();
+        // Cells run row band by row band, each band left to right: the first empty cell
+        // holds the first pixel in row order.
+        (count, empty().map(|(w, _)| [w[0], w[1]]).next())
+    }
+
+    /// The pixels two or more windows cover.
+    fn shared(&self) -> usize {
+        self.cells()
+            .filter(|&(_, n)| n >= 2)
+            .map(|([a, b, c, d], _)| (c - a) as usize * (d - b) as usize)
+            .sum()
+    }
+
+    /// Per pixel of the box, row by row: its slot among the pixels two or more windows
+    /// cover, in row order, or [`ONE`].
+    fn slots(&self) -> Vec<u32> {
+        let (x0, x1) = (self.xs[0], self.xs[self.xs.len() - 1]);
+        let (y0, y1) = (self.ys[0], self.ys[self.ys.len() - 1]);
+        let w = (x1 - x0) as usize;
+        let mut slots = vec![ONE; w * (y1 - y0) as usize];
+        let nx = self.xs.len() - 1;
+        let mut next = 0u32;
+        for y in y0..y1 {
+            let j = self.ys.partition_point(|&v| v <= y) - 1;
+            for i in 0..nx {
+                if self.counts[j * nx + i] < 2 {
+                    continue;
+                }
+                let row = (y - y0) as usize * w;
+                for x in self.xs[i]..self.xs[i + 1] {
+                    slots[row + (x - x0) as usize] = next;
+                    next = next.saturating_add(1);
+                }
+            }
+        }
+        slots
+    }
+}
+
+/// Each pixel of the data window `of` as its index in that window and in the merged
+/// window `into` (which holds it).
+fn pixels_of(of: [u32; 4], into: [u32; 4]) -> impl Iterator<Item = (usize, usize)> {
+    let ([rx0, ry0, rx1, ry1], [x0, y0, x1, _]) = (of, into);
+    let w = (x1 - x0) as usize;
+    (ry0..ry1).flat_map(move |y| {
+        (rx0..rx1).map(move |x| {
+            let local = ((y - ry0) * (rx1 - rx0) + (x - rx0)) as usize;
+            let merged = ((y - y0) as usize) * w + (x - x0) as usize;
+            (local, merged)
+        })
+    })
+}
+
+impl Plan<'_> {
+    /// About the most memory, in bytes, that [`Plan::merge`] and writing its result hold,
+    /// with or without a `preview` (the PNG's film): while merging, the largest input's
+    /// pixels once read (the inputs are read one at a time), the merged channels (4 bytes a
+    /// value), a slot a pixel, and for each pixel two or more inputs cover the sums it is
+    /// pooled from (8 bytes a channel and 24 for its variance); then, the sums let go, the
+    /// merged channels, the writer's half floats and the preview's film and 8-bit RGBA;
+    /// and [`PROCESS_BYTES`] throughout. Measured against peak resident sizes in
+    /// BENCHMARKS.md.
+    pub fn bytes(&self, preview: bool) -> u64 {
+        let channels = self.renders[0].channels.len() as u64;
+        let halves = self.renders[0].channels.iter().filter(|c| c.half).count() as u64;
+        let largest = self
+            .renders
+            .iter()
+            .map(|r| u64::from(r.size[0]) * u64::from(r.size[1]))
+            .max()
+            .unwrap_or(0);
+        let [x0, y0, x1, y1] = self.window;
+        let npx = u64::from(x1 - x0) * u64::from(y1 - y0);
+        let merged = npx * (channels * 4 + 4);
+        let merging = largest * channels * 4 + merged + self.shared as u64 * (channels * 8 + 24);
+        let film = if preview {
+            Film::bytes(npx, 0) + 4 * npx
+        } else {
+            0
+        };
+        let writing = merged + npx * halves * 2 + film;
+        merging.max(writing) + PROCESS_BYTES
+    }
+
+    /// The pixels two or more inputs cover (they are pooled; the rest keep their input's
+    /// values bit for bit).
+    pub fn shared(&self) -> usize {
+        self.shared
+    }
+
+    /// The merged data window `[x0, y0, x1, y1)`.
+    pub fn window(&self) -> [u32; 4] {
+        self.window
+    }
+
+    /// Merges the inputs, reading each one's pixels with `pixels` (in the order of
+    /// [`Render::channels`]: [`Render::pixels`]) one at a time and adding them in.
+    pub fn merge(
+        self,
+        mut pixels: impl FnMut(&Render) -> Result<Vec<ExrChannel>, String>,
+    ) -> Result<Merged, String> {
+        let Plan {
+            renders,
+            parts,
+            window,
+            coverage,
+            shared,
+        } = self;
+        // Per merged pixel: its slot among the pixels two or more inputs cover (whose sums
+        // are kept), or ONE for a pixel one input alone covers.
+        let slots = coverage.slots();
+        drop(coverage);
+        let first = &renders[0];
+        let [x0, y0, x1, y1] = window;
+        let (w, h) = ((x1 - x0) as usize, (y1 - y0) as usize);
+        let colorspace = value_at(&first.shot, "output.colorspace")
+            .and_then(|v| v.as_str())
+            .and_then(ColorSpace::from_name)
+            .unwrap_or_default();
+        let y_row = colorspace.to_xyz_matrix().row(1);
+        let names: Vec<&str> = first.channels.iter().map(|c| c.name.as_str()).collect();
+        let index = |n: &str| names.iter().position(|&c| c == n);
+        let (samples_at, variance_at) = (index("samples"), index("variance"));
+        let rgb_at = [index("R"), index("G"), index("B")];
+        // The merged channels: a pixel one input covers gets its values as they are.
+        let mut out = vec![vec![0.0f32; w * h]; names.len()];
+        // Per shared pixel: each channel's count-weighted sum, and the pooled luminance.
+        let mut sums = vec![0.0f64; shared * names.len()];
+        let mut pooled = vec![Pooled::default(); shared];
+        for r in renders {
+            let mut cols = pixels(r)?;
+            // The layouts are the same (planned); put this input's channels in the first's
+            // order.
+            cols.sort_by_key(|c| index(&c.name));
+            let px = (r.size[0] as usize) * (r.size[1] as usize);
+            if cols.len() != names.len()
+                || cols
+                    .iter()
+                    .zip(&names)
+                    .any(|(c, n)| c.name != *n || c.values.len() != px)
+            {
+                return Err(format!(
+                    "{}: its pixels do not hold the channels its header names",
+                    r.path.display()
+                ));
+            }
+            let at = |c: Option<usize>, j: usize| c.map_or(0.0, |c| f64::from(cols[c].values[j]));
+            for (j, i) in pixels_of(r.window(), window) {
+                let slot = slots[i];
+                if slot == ONE {
+                    for (o, c) in out.iter_mut().zip(&cols) {
+                        o[i] = c.values[j];
+                    }
+                    continue;
+                }
+                let s = slot as usize;
+                let n = at(samples_at, j);
+                for (sum, c) in sums[s * names.len()..(s + 1) * names.len()]
+                    .iter_mut()
+                    .zip(&cols)
+                {
+                    *sum += n * f64::from(c.values[j]);
+                }
+                let y = y_row.dot(glam::DVec3::new(
+                    at(rgb_at[0], j),
+                    at(rgb_at[1], j),
+                    at(rgb_at[2], j),
+                ));
+                pooled[s].add(n, y, at(variance_at, j));
+            }
+        }
+        for (i, &slot) in slots.iter().enumerate() {
+            if slot == ONE {
+                continue;
+            }
+            let s = slot as usize;
+            let p = pooled[s];
+            for (c, o) in out.iter_mut().enumerate() {
+                o[i] = if Some(c) == samples_at {
+                    p.n as f32
+                } else if Some(c) == variance_at {
+                    p.variance_of_mean() as f32
+                } else if p.n > 0.0 {
+                    (sums[s * names.len() + c] / p.n) as f32
+                } else {
+                    0.0
+                };
+            }
+        }
+        drop((sums, pooled));
+        let spp = samples_at.map_or((0, 0), |c| spp_range(out[c].iter().map(|&n| n as u32)));
+        let channels = first
+            .channels
+            .iter()
+            .zip(out)
+            .map(|(ch, values)| ExrChannel::new(&ch.name, values, ch.half))
+            .collect();
+        let mut seeds: Vec<&str> = parts.iter().flatten().map(|p| p.seed.as_str()).collect();
+        seeds.sort();
+        seeds.dedup();
+        Ok(Merged {
+            layer: ExrLayer {
+                size: [w as u32, h as u32],
+                origin: [x0, y0],
+                full: first.full,
+                channels,
+                settings: Some(merged_settings(renders, &parts, window)),
+                camera: first.camera,
+                compression: value_at(&first.shot, "output.compression")
+                    .and_then(|v| v.as_str())
+                    .and_then(ExrCompression::from_name)
+                    .unwrap_or_default(),
+            },
+            seeds: seeds.len(),
+            spp,
+            colorspace,
+            exposure: value_at(&first.shot, "output.exposure")
+                .and_then(|v| v.as_float())
+                .unwrap_or(0.0) as f32,
+            transparent: value_at(&first.shot, "environment.visible_to_camera")
+                .and_then(|v| v.as_bool())
+                == Some(false),
+            warnings: if adaptive_crops_meet(renders) {
+                vec![
+                    "crops of an adaptive render (render.noise_threshold > 0) are merged: \
+                      adaptive sampling decides on 3 × 3 neighbourhoods, which each crop cut \
+                      at its border, so the merged frame is not the full render and may show \
+                      where the crops meet"
+                        .to_string(),
+                ]
+            } else {
+                Vec::new()
+            },
+        })
+    }
 }
 
 /// The merged EXR's `plume/shot`: the first input's settings with the merged window as its
@@ -452,18 +649,48 @@ mod tests {
     }
 
     #[test]
-    fn a_merge_needs_its_inputs_and_six_frames_and_says_how_many_fit() {
-        let mb = 1_000_000u64;
-        assert_eq!(bytes_to_merge(&[102 * mb; 3], 102 * mb), 918 * mb);
-        // 1 GB free beside six frames of 100 MB: four inputs of 100 MB fit, not five.
-        assert_eq!(inputs_that_fit(&[100 * mb; 8], 100 * mb, 1000 * mb), 4);
-        assert_eq!(inputs_that_fit(&[100 * mb; 2], 100 * mb, 1000 * mb), 2);
-        assert_eq!(inputs_that_fit(&[100 * mb; 2], 200 * mb, 1000 * mb), 0);
-        // The largest first: a 300 MB input and three of 50 leave no room for the last.
-        assert_eq!(
-            inputs_that_fit(&[50 * mb, 300 * mb, 50 * mb, 50 * mb], 0, 420 * mb),
-            3
-        );
+    fn coverage_from_window_edges_is_the_count_pixel_by_pixel() {
+        // Random windows in a 23 x 17 box (gaps, overlaps, shared edges), against counting
+        // every pixel.
+        let mut rng = integrator::rng::Pcg32::new(11, 5);
+        let mut pick = |n: u32| (rng.next_f32() * n as f32) as u32 % n;
+        let bbox = [2u32, 3, 25, 20];
+        for _ in 0..200 {
+            let k = 1 + pick(5) as usize;
+            let mut windows: Vec<[u32; 4]> = (0..k)
+                .map(|_| {
+                    let (a, b) = (2 + pick(23), 2 + pick(23));
+                    let (c, d) = (3 + pick(17), 3 + pick(17));
+                    [a.min(b), c.min(d), a.max(b) + 1, c.max(d) + 1]
+                })
+                .collect();
+            windows.push([2, 3, 3, 4]);
+            windows.push([24, 19, 25, 20]);
+            let cov = Coverage::of(windows.iter().copied(), bbox);
+            let mut count = Vec::new();
+            for y in bbox[1]..bbox[3] {
+                for x in bbox[0]..bbox[2] {
+                    let inside = |w: &&[u32; 4]| w[0] <= x && x < w[2] && w[1] <= y && y < w[3];
+                    count.push((x, y, windows.iter().filter(inside).count()));
+                }
+            }
+            let empty: Vec<_> = count.iter().filter(|c| c.2 == 0).collect();
+            let (gaps, first) = cov.gaps();
+            assert_eq!(gaps, empty.len() as u64, "{windows:?}");
+            assert_eq!(first, empty.first().map(|c| [c.0, c.1]), "{windows:?}");
+            let shared: Vec<bool> = count.iter().map(|c| c.2 >= 2).collect();
+            assert_eq!(cov.shared(), shared.iter().filter(|&&s| s).count());
+            // Slots number the shared pixels in row order.
+            let mut next = 0;
+            for (slot, s) in cov.slots().into_iter().zip(shared) {
+                if s {
+                    assert_eq!(slot, next);
+                    next += 1;
+                } else {
+                    assert_eq!(slot, ONE);
+                }
+            }
+        }
     }
 
     #[test]

@@ -35,27 +35,6 @@ pub fn read_flat(path: &Path) -> exr::error::Result<exr::image::FlatImage> {
         .from_file(path)
 }
 
-/// The bytes the channels of the EXR at `path` take once read (as [`Render::read`] holds
-/// them: 4 a sample, halves included), and the bytes a full frame of its channels takes,
-/// from its header alone; `None` when the header does not read ([`Render::read`] then says
-/// why).
-pub fn decoded_bytes(path: &Path) -> Option<(u64, u64)> {
-    let meta = exr::meta::MetaData::read_from_file(path, false).ok()?;
-    let of = |h: &exr::meta::header::Header, pixels: usize| {
-        h.channels.list.len() as u64 * pixels as u64 * 4
-    };
-    Some((
-        meta.headers
-            .iter()
-            .map(|h| of(h, h.layer_size.area()))
-            .sum(),
-        meta.headers
-            .iter()
-            .map(|h| of(h, h.shared_attributes.display_window.size.area()))
-            .sum(),
-    ))
-}
-
 /// The `plume/shot` text of a layer's attributes.
 fn shot_attribute(attributes: &LayerAttributes) -> Option<String> {
     match attributes.other.get(&Text::from(SHOT_ATTRIBUTE)) {
@@ -85,7 +64,16 @@ pub fn shot_text(path: &Path) -> Result<String, String> {
         .ok_or_else(|| not_plume(&name, "no plume/shot attribute"))
 }
 
-/// One render as read from its EXR.
+/// A channel of a render: its name, and whether the file holds it in half floats.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub struct ChannelName {
+    pub name: String,
+    pub half: bool,
+}
+
+/// One render, from its EXR's header: what it is, without its pixels
+/// ([`Render::pixels`] reads them), so that what many renders are can be known, and their
+/// merge planned, before any of them is read whole.
 #[derive(Debug, Clone)]
 pub struct Render {
     pub path: PathBuf,
@@ -94,7 +82,8 @@ pub struct Render {
     /// The data window's top-left pixel and size.
     pub origin: [u32; 2],
     pub size: [u32; 2],
-    pub channels: Vec<ExrChannel>,
+    /// Its channels, in the file's order (the order [`Render::pixels`] gives them in).
+    pub channels: Vec<ChannelName>,
     /// The `plume/shot` settings it was rendered with, in today's form
     /// ([`Shot::settings_in_todays_form`]: a key added since it was rendered has its
     /// default), or as written when this version cannot read them as a shot.
@@ -107,32 +96,37 @@ pub struct Render {
 }
 
 impl Render {
-    /// Reads a render plume wrote: its `plume` layer with a `samples` channel and the
-    /// `plume/shot` attribute. The error names the file and what is wrong.
-    pub fn read(path: &Path) -> Result<Render, String> {
-        use exr::prelude::*;
+    /// Reads what a render plume wrote is from its header: its `plume` layer with a
+    /// `samples` channel and the `plume/shot` attribute. The error names the file and what
+    /// is wrong. A file cut after its header reads here; [`Render::pixels`] finds the cut.
+    pub fn read_header(path: &Path) -> Result<Render, String> {
+        use exr::math::Vec2;
+        use exr::meta::attribute::SampleType;
         let name = path.display().to_string();
         let meta = std::fs::metadata(path).map_err(|e| format!("{name}: cannot read: {e}"))?;
         if meta.is_dir() {
             return Err(format!("{name}: a directory, not an EXR"));
         }
-        let image =
-            read_flat(path).map_err(|e| format!("{name}: not a readable OpenEXR file: {e}"))?;
-        let Some((layer, text)) = image
-            .layer_data
+        let headers = exr::meta::MetaData::read_from_file(path, false)
+            .map_err(|e| format!("{name}: not a readable OpenEXR file: {e}"))?
+            .headers;
+        let Some((header, text)) = headers
             .iter()
-            .find_map(|l| shot_attribute(&l.attributes).map(|t| (l, t)))
+            .find_map(|h| shot_attribute(&h.own_attributes).map(|t| (h, t)))
         else {
             return Err(not_plume(&name, "no plume/shot attribute"));
         };
-        if !layer.channel_data.list.iter().any(|c| c.name.eq("samples")) {
+        if !header.channels.list.iter().any(|c| c.name.eq("samples")) {
             return Err(not_plume(&name, "no samples channel"));
+        }
+        if header.deep {
+            return Err(not_plume(&name, "deep data"));
         }
         let written: toml::Table = text
             .parse()
             .map_err(|e| format!("{name}: its plume/shot attribute is not a shot: {e}"))?;
-        let display = image.attributes.display_window;
-        let position = layer.attributes.layer_position;
+        let display = header.shared_attributes.display_window;
+        let position = header.own_attributes.layer_position;
         if display.position != Vec2(0, 0) || position.0 < 0 || position.1 < 0 {
             return Err(format!(
                 "{name}: a display window at ({}, {}) or a data window at ({}, {}): plume's \
@@ -141,33 +135,80 @@ impl Render {
             ));
         }
         let to_u32 = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
-        let channels = layer
+        Ok(Render {
+            path: path.to_path_buf(),
+            full: [to_u32(display.size.0), to_u32(display.size.1)],
+            origin: [position.0 as u32, position.1 as u32],
+            size: [to_u32(header.layer_size.0), to_u32(header.layer_size.1)],
+            channels: header
+                .channels
+                .list
+                .iter()
+                .map(|c| ChannelName {
+                    name: c.name.to_string(),
+                    half: c.sample_type == SampleType::F16,
+                })
+                .collect(),
+            shot: Shot::settings_in_todays_form(&written).unwrap_or(written),
+            shot_text: text,
+            camera: header
+                .own_attributes
+                .world_to_camera
+                .zip(header.own_attributes.world_to_normalized_device),
+            bytes: meta.len(),
+        })
+    }
+
+    /// [`Render::read_header`] and [`Render::pixels`]: a render read whole.
+    pub fn read(path: &Path) -> Result<(Render, Vec<ExrChannel>), String> {
+        let r = Render::read_header(path)?;
+        let pixels = r.pixels()?;
+        Ok((r, pixels))
+    }
+
+    /// The values of every channel of [`Render::channels`], in their order (halves widened
+    /// to `f32`). The error names the file: cut, or no longer the render its header said
+    /// (rewritten since).
+    pub fn pixels(&self) -> Result<Vec<ExrChannel>, String> {
+        use exr::prelude::*;
+        let name = self.path.display().to_string();
+        let image = read_flat(&self.path)
+            .map_err(|e| format!("{name}: not a readable OpenEXR file: {e}"))?;
+        let layer = image
+            .layer_data
+            .into_iter()
+            .find(|l| shot_attribute(&l.attributes).is_some())
+            .ok_or_else(|| not_plume(&name, "no plume/shot attribute"))?;
+        let size = [layer.size.0, layer.size.1].map(|v| u32::try_from(v).unwrap_or(u32::MAX));
+        let position = layer.attributes.layer_position;
+        let channels: Vec<ExrChannel> = layer
             .channel_data
             .list
-            .iter()
+            .into_iter()
             .map(|c| {
-                let (values, half) = match &c.sample_data {
+                // Moved, not copied: a render's pixels are the most a merge holds at once.
+                let (values, half) = match c.sample_data {
                     FlatSamples::F16(v) => (v.iter().map(|h| h.to_f32()).collect(), true),
-                    FlatSamples::F32(v) => (v.clone(), false),
+                    FlatSamples::F32(v) => (v, false),
                     FlatSamples::U32(v) => (v.iter().map(|&u| u as f32).collect(), false),
                 };
                 ExrChannel::new(&c.name.to_string(), values, half)
             })
             .collect();
-        Ok(Render {
-            path: path.to_path_buf(),
-            full: [to_u32(display.size.0), to_u32(display.size.1)],
-            origin: [position.0 as u32, position.1 as u32],
-            size: [to_u32(layer.size.0), to_u32(layer.size.1)],
-            channels,
-            shot: Shot::settings_in_todays_form(&written).unwrap_or(written),
-            shot_text: text,
-            camera: layer
-                .attributes
-                .world_to_camera
-                .zip(layer.attributes.world_to_normalized_device),
-            bytes: meta.len(),
-        })
+        let same = size == self.size
+            && [position.0, position.1] == self.origin.map(|v| v as i32)
+            && channels.len() == self.channels.len()
+            && channels
+                .iter()
+                .zip(&self.channels)
+                .all(|(c, h)| c.name == h.name && c.half == h.half);
+        if !same {
+            return Err(format!(
+                "{name}: changed while it was read (its pixels are not the render its header \
+                 was): read it again"
+            ));
+        }
+        Ok(channels)
     }
 
     /// The data window `[x0, y0, x1, y1)` in the full frame.
@@ -180,20 +221,21 @@ impl Render {
     pub fn seed(&self) -> Option<&toml::Value> {
         value_at(&self.shot, "render.seed")
     }
+}
 
-    /// The values of the channel `name`.
-    pub fn channel(&self, name: &str) -> Option<&[f32]> {
-        self.channels
-            .iter()
-            .find(|c| c.name == name)
-            .map(|c| c.values.as_slice())
-    }
+/// The values of the channel `name` among a render's `pixels` ([`Render::pixels`]).
+pub fn channel<'p>(pixels: &'p [ExrChannel], name: &str) -> Option<&'p [f32]> {
+    pixels
+        .iter()
+        .find(|c| c.name == name)
+        .map(|c| c.values.as_slice())
+}
 
-    /// The fewest and the most samples of a pixel (`None` without a samples channel).
-    pub fn spp(&self) -> Option<(u32, u32)> {
-        let samples = self.channel("samples")?;
-        Some(spp_range(samples.iter().map(|&n| n as u32)))
-    }
+/// The fewest and the most samples of a pixel of a render's `pixels` (`None` without a
+/// samples channel).
+pub fn spp(pixels: &[ExrChannel]) -> Option<(u32, u32)> {
+    let samples = channel(pixels, "samples")?;
+    Some(spp_range(samples.iter().map(|&n| n as u32)))
 }
 
 /// The fewest and the most of pixels' sample counts (`(u32::MAX, 0)` for none).

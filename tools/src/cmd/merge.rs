@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use super::CmdError;
 use plume_cli::inputs::absolute;
-use plume_cli::merge::{merge, Render};
+use plume_cli::merge::{plan, Plan, Render};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -52,19 +52,20 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
             )
         })?;
     }
-    check_memory(&a.inputs)?;
-    let bar = plume_cli::progress::bar(a.inputs.len() as u64, "read");
-    let renders = a
+    let headers = a
         .inputs
         .par_iter()
-        .map(|p| {
-            let r = Render::read(p);
-            bar.inc(1);
-            r
-        })
+        .map(|p| Render::read_header(p))
         .collect::<Result<Vec<_>, String>>()?;
+    let plan = plan(&headers)?;
+    check_memory(&plan, &headers, a.png.is_some())?;
+    let bar = plume_cli::progress::bar(headers.len() as u64, "merge");
+    let merged = plan.merge(|r| {
+        let pixels = r.pixels();
+        bar.inc(1);
+        pixels
+    })?;
     bar.finish_and_clear();
-    let merged = merge(&renders)?;
     for w in &merged.warnings {
         eprintln!("plume: warning: {w}");
     }
@@ -94,8 +95,8 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
     };
     println!(
         "merged {} render{} under {} seed{} into {}x{}{window} at {spp} spp in {:.2} s → {}{}",
-        renders.len(),
-        if renders.len() == 1 { "" } else { "s" },
+        headers.len(),
+        if headers.len() == 1 { "" } else { "s" },
         merged.seeds,
         if merged.seeds == 1 { "" } else { "s" },
         full[0],
@@ -109,34 +110,18 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Refuses a merge too large for the memory this process may still take, from the inputs'
-/// headers (an input whose header does not read is left to its read, which says why): the
-/// error says how much it needs and how many inputs a merge could take at a time (a merged
-/// render merges again).
-fn check_memory(inputs: &[PathBuf]) -> Result<(), CmdError> {
-    let sizes: Vec<(u64, u64)> = inputs
-        .iter()
-        .filter_map(|p| plume_cli::rendered::decoded_bytes(p))
-        .collect();
-    let (read, frames): (Vec<u64>, Vec<u64>) = sizes.into_iter().unzip();
-    let frame = frames.into_iter().max().unwrap_or(0);
-    let need = plume_cli::merge::bytes_to_merge(&read, frame);
+/// Refuses a merge too large for the memory this process may still take
+/// ([`Plan::bytes`]): the error says how much it needs, and how to merge in less (crops
+/// apart, whose merges then share no pixels).
+fn check_memory(plan: &Plan, inputs: &[Render], png: bool) -> Result<(), CmdError> {
+    let need = plan.bytes(png);
     let Some(free) = plume_cli::memory::short_of(need) else {
         return Ok(());
     };
-    let fit = plume_cli::merge::inputs_that_fit(&read, frame, free.bytes);
-    let how = if fit >= 2 {
-        format!(
-            "merge about {fit} at a time (plume merge A.exr B.exr -o AB.exr), then the merges \
-             (a merged render merges again)"
-        )
-    } else {
-        "not even two of its renders fit: merge on a machine with more memory, or render the \
-         frame in crops (--crop) and merge each crop's renders apart, then the crops"
-            .into()
-    };
     Err(format!(
-        "merging {} renders needs about {} and {} leaves {}: {how}",
+        "merging {} renders needs about {} and {} leaves {}: merge on a machine with more \
+         memory, or render the frame in crops (--crop), merge each crop's renders apart, \
+         then the crops (which share no pixels, so their merge keeps no sums)",
         inputs.len(),
         plume_cli::memory::shown(need),
         free.source,

@@ -231,9 +231,14 @@ fn merge_refuses_what_would_make_a_wrong_image_and_writes_nothing() {
     );
     let foreign = dir.join("foreign.exr");
     exr::prelude::write_rgb_file(&foreign, 48, 48, |_, _| (0.5f32, 0.5, 0.5)).expect("write");
+    // Cut in its pixels (its header plans a merge; reading it finds the cut), and in its
+    // header.
     let truncated = dir.join("truncated.exr");
+    let bottom_bytes = std::fs::read(&bottom).expect("read");
+    std::fs::write(&truncated, &bottom_bytes[..bottom_bytes.len() / 2]).expect("write");
+    let cut_header = dir.join("cut_header.exr");
+    std::fs::write(&cut_header, &bottom_bytes[..64]).expect("write");
     let bytes = std::fs::read(&top).expect("read");
-    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).expect("write");
     let text = dir.join("shot.toml");
     let missing = dir.join("missing.exr");
     let gap = render(&s, &dir, "gap.exr", &["--crop", "0,30,48,48"]);
@@ -258,6 +263,10 @@ fn merge_refuses_what_would_make_a_wrong_image_and_writes_nothing() {
         (
             vec![&top, &truncated],
             vec!["truncated.exr", "not a readable OpenEXR file"],
+        ),
+        (
+            vec![&top, &cut_header],
+            vec!["cut_header.exr", "not a readable OpenEXR file"],
         ),
         (
             vec![&top, &text],
@@ -370,34 +379,141 @@ fn a_merge_of_merges_knows_every_seed_it_holds() {
 }
 
 #[test]
-fn a_merges_memory_check_counts_the_channels_its_read_holds() {
-    // From the header alone: a crop's channels (halves and light groups included) as
-    // Render::read holds them, and a full frame of them.
+fn a_merge_plan_knows_from_headers_what_its_reads_hold_and_which_pixels_are_shared() {
+    // A crop's channels (halves and light groups included) as its header gives them and as
+    // its pixels read; and the pixels it shares with a full render under another seed,
+    // which alone keep sums in the merge (Plan::bytes).
     let dir = tmp("merge-memory");
     let shot = smoke_shot(&dir, "");
-    let exr = render(
+    let groups = [
+        "--set",
+        "output.half=true",
+        "--set",
+        "output.light_groups=true",
+    ];
+    let crop = render(
         &shot,
         &dir,
         "crop.exr",
-        &[
-            "--spp",
-            "1",
-            "--crop",
-            "4,8,40,30",
-            "--set",
-            "output.half=true",
-            "--set",
-            "output.light_groups=true",
-        ],
+        &[&["--spp", "1", "--crop", "4,8,40,30"][..], &groups].concat(),
     );
-    let (read, frame) = plume_cli::rendered::decoded_bytes(&exr).expect("header");
-    let r = plume_cli::rendered::Render::read(&exr).expect("read");
-    let held: usize = r.channels.iter().map(|c| c.values.len() * 4).sum();
-    assert_eq!(read, held as u64);
-    assert_eq!(r.channels.len(), 19);
-    assert_eq!(frame, 19 * 48 * 48 * 4);
+    let full = render(
+        &shot,
+        &dir,
+        "full.exr",
+        &[&["--spp", "1", "--seed", "2"][..], &groups].concat(),
+    );
+    let header = plume_cli::rendered::Render::read_header(&crop).expect("header");
+    let pixels = header.pixels().expect("pixels");
+    assert_eq!(header.channels.len(), 19);
+    assert_eq!(pixels.len(), 19);
+    for (c, h) in pixels.iter().zip(&header.channels) {
+        assert_eq!((&c.name, c.half), (&h.name, h.half));
+        assert_eq!(c.values.len(), 36 * 22, "{}", c.name);
+    }
+    // Colour, alpha, emission and the three light groups are halves; the AOVs stay 32-bit.
+    assert_eq!(header.channels.iter().filter(|c| c.half).count(), 16);
+    let both = [
+        plume_cli::rendered::Render::read_header(&full).expect("header"),
+        header,
+    ];
+    let plan = plume_cli::merge::plan(&both).expect("plan");
+    assert_eq!((plan.window(), plan.shared()), ([0, 0, 48, 48], 36 * 22));
+    let alone = plume_cli::merge::plan(&both[..1]).expect("plan");
+    assert_eq!(alone.shared(), 0);
+    // Merging: the largest read (the full render's), the merged channels and their slots,
+    // and the shared pixels' sums; writing: the merged channels, the halves the writer
+    // makes, and the preview's film.
+    let process = plume_cli::merge::PROCESS_BYTES;
+    let merged = 48 * 48 * (19 * 4 + 4);
+    assert_eq!(alone.bytes(false), 48 * 48 * 19 * 4 + merged + process);
+    let film = integrator::film::Film::bytes(48 * 48, 0) + 4 * 48 * 48;
     assert_eq!(
-        plume_cli::rendered::decoded_bytes(&dir.join("none.exr")),
-        None
+        alone.bytes(true),
+        merged + 48 * 48 * 16 * 2 + film + process
     );
+    assert_eq!(
+        plan.bytes(false),
+        alone.bytes(false) + 36 * 22 * (19 * 8 + 24)
+    );
+}
+
+/// The EXR at `path` with its header rewritten to a display window of `full` pixels and a
+/// data window `[x0, y0, x1, y1)` (its pixels stay a smaller frame's: the file is cut for
+/// the windows it claims).
+fn claim_windows(path: &Path, full: [i32; 2], [x0, y0, x1, y1]: [i32; 4]) {
+    let mut bytes = std::fs::read(path).expect("read");
+    let boxes = [
+        (
+            &b"displayWindow\0box2i\0"[..],
+            [0, 0, full[0] - 1, full[1] - 1],
+        ),
+        (&b"dataWindow\0box2i\0"[..], [x0, y0, x1 - 1, y1 - 1]),
+    ];
+    for (name, values) in boxes {
+        let at = bytes
+            .windows(name.len())
+            .position(|b| b == name)
+            .expect("a box2i window attribute")
+            + name.len()
+            + 4;
+        for (k, v) in values.iter().enumerate() {
+            bytes[at + 4 * k..at + 4 * k + 4].copy_from_slice(&v.to_le_bytes());
+        }
+    }
+    std::fs::write(path, bytes).expect("write");
+}
+
+/// The figure in GB of a "needs about N GB" error.
+fn needs_gb(err: &str) -> f64 {
+    err.split("needs about ")
+        .nth(1)
+        .and_then(|r| r.split(" GB").next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no \"needs about N GB\" in {err}"))
+}
+
+#[test]
+fn a_merge_too_large_for_the_memory_left_is_refused_from_the_headers() {
+    // Two renders under two seeds whose headers claim 60000 x 60000 pixels: the merge would
+    // hold about 680 GB (their pixels are not there; the refusal comes before any is read,
+    // and the plan holds nothing a pixel).
+    let dir = tmp("merge-too-large");
+    let s = smoke_shot(&dir, "");
+    let a = render(&s, &dir, "a.exr", &["--spp", "1"]);
+    let b = render(&s, &dir, "b.exr", &["--spp", "1", "--seed", "2"]);
+    let full = [60000, 60000];
+    for p in [&a, &b] {
+        claim_windows(p, full, [0, 0, 60000, 60000]);
+    }
+    let header = plume_cli::rendered::Render::read_header(&a).expect("header");
+    assert_eq!((header.full, header.size), ([60000; 2], [60000; 2]));
+    let out = dir.join("merged.exr");
+    let r = merge(&[&a, &b], &out, &[]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("merging 2 renders needs about") && err.contains(" leaves "));
+    assert!(err.contains("merge each crop's renders apart"), "{err}");
+    // 10 channels: the larger read and the merged channels (40 and 44 bytes a pixel) and
+    // every pixel's sums (104).
+    let seeds = needs_gb(&err);
+    assert!((seeds - 3.6e9 * 188.0 / 1e9).abs() < 0.5, "{err}");
+    assert!(!out.exists());
+    // Two tiles of it share no pixels and keep no sums: half a frame read and the merged
+    // channels.
+    let top = render(&s, &dir, "top.exr", &["--spp", "1", "--crop", "0,0,48,24"]);
+    let bottom = render(
+        &s,
+        &dir,
+        "bottom.exr",
+        &["--spp", "1", "--crop", "0,24,48,48"],
+    );
+    claim_windows(&top, full, [0, 0, 60000, 30000]);
+    claim_windows(&bottom, full, [0, 30000, 60000, 60000]);
+    let r = merge(&[&top, &bottom], &out, &[]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    let tiles = needs_gb(&err);
+    assert!((tiles - 3.6e9 * 64.0 / 1e9).abs() < 0.5, "{err}");
+    assert!(!out.exists());
 }

@@ -12,7 +12,7 @@ use vdb_sys::{GridInfo, MetaValue, VdbError, VdbFile};
 
 use super::CmdError;
 use plume_cli::inputs::{self, Sequence};
-use plume_cli::rendered::{is_openexr_file, Render};
+use plume_cli::rendered::{is_openexr_file, spp, Render};
 
 mod render;
 
@@ -438,10 +438,11 @@ pub fn run(args: &Args) -> Result<ExitCode, CmdError> {
         files: Vec::new(),
         renders: Vec::new(),
     };
-    for r in exrs.par_iter().map(|p| Render::read(p)).collect::<Vec<_>>() {
+    let read = |p: &PathBuf| Render::read(p).map(|(r, pixels)| (r, spp(&pixels)));
+    for r in exrs.par_iter().map(read).collect::<Vec<_>>() {
         match r {
-            Ok(r) if args.json => doc.renders.push(render::to_json(&r)),
-            Ok(r) => render::print(&r, args.metadata),
+            Ok((r, spp)) if args.json => doc.renders.push(render::to_json(&r, spp)),
+            Ok((r, spp)) => render::print(&r, spp, args.metadata),
             Err(e) => {
                 eprintln!("plume: error: {e}");
                 failed = true;

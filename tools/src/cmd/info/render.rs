@@ -27,8 +27,9 @@ pub(super) struct RenderJson {
     shot: String,
 }
 
-pub(super) fn to_json(r: &Render) -> RenderJson {
-    let (spp_min, spp_max) = r.spp().unwrap_or((0, 0));
+/// `r` as `--json` prints it, with the fewest and most samples of its pixels (`spp`).
+pub(super) fn to_json(r: &Render, spp: Option<(u32, u32)>) -> RenderJson {
+    let (spp_min, spp_max) = spp.unwrap_or((0, 0));
     RenderJson {
         path: r.path.display().to_string(),
         bytes: r.bytes,
@@ -49,8 +50,9 @@ pub(super) fn to_json(r: &Render) -> RenderJson {
     }
 }
 
-/// The render's lines: what it is, and with `metadata` the shot it was rendered with.
-pub(super) fn print(r: &Render, metadata: bool) {
+/// The render's lines: what it is, its pixels' fewest and most samples (`spp`), and with
+/// `metadata` the shot it was rendered with.
+pub(super) fn print(r: &Render, spp: Option<(u32, u32)>, metadata: bool) {
     let [w, h] = r.full;
     let [x0, y0, x1, y1] = r.window();
     let window = if [x0, y0, x1, y1] == [0, 0, w, h] {
@@ -58,7 +60,7 @@ pub(super) fn print(r: &Render, metadata: bool) {
     } else {
         format!(", pixels [{x0}, {y0}, {x1}, {y1}) of it")
     };
-    let spp = match r.spp() {
+    let spp = match spp {
         Some((lo, hi)) if lo == hi => format!("{lo} spp"),
         Some((lo, hi)) => format!("{lo}–{hi} spp"),
         None => "no samples".into(),

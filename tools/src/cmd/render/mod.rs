@@ -358,7 +358,7 @@ fn already_rendered(shot: &Shot, stats_json: Option<&Path>) -> bool {
     let exists = |p: Option<&Path>| p.is_none_or(Path::exists);
     exists(shot.output.png.as_deref())
         && exists(stats_json)
-        && plume_cli::rendered::Render::read(&shot.output.exr).is_ok_and(|r| {
+        && plume_cli::rendered::Render::read(&shot.output.exr).is_ok_and(|(r, _)| {
             // Both in today's form: a render made before a key existed had its default.
             let now = shot.rendered_settings().parse::<toml::Table>().ok();
             now.and_then(|t| Shot::settings_in_todays_form(&t)).as_ref() == Some(&r.shot)
