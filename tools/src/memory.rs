@@ -3,7 +3,8 @@
 //! allocation failure (an abort) or the kernel's OOM killer: the kernel's estimate of the
 //! memory available without swapping (`MemAvailable` in `/proc/meminfo`), and under a
 //! cgroup memory limit (a farm's job, a container; v2, or v1's memory controller) what the
-//! limit leaves.
+//! limit leaves, and under an address-space limit (`ulimit -v`, which Grid Engine's
+//! `h_vmem` sets) what it leaves over the process's virtual size.
 
 /// Free memory in bytes, and what said so.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -12,9 +13,10 @@ pub struct Free {
     pub source: &'static str,
 }
 
-/// The memory this process may still take: the smaller of `MemAvailable` and what its
-/// cgroup's memory limit leaves over its usage ([`cgroup_left`]). `None` when neither can be read
-/// (not Linux), and no check is made.
+/// The memory this process may still take: the smallest of `MemAvailable`, what its
+/// cgroup's memory limit leaves over its usage ([`cgroup_left`]) and what its address-space
+/// limit leaves over its virtual size ([`address_space_left`]). `None` when none can be
+/// read (not Linux), and no check is made.
 pub fn free() -> Option<Free> {
     let meminfo = std::fs::read_to_string("/proc/meminfo").ok();
     let available = meminfo
@@ -28,10 +30,38 @@ pub fn free() -> Option<Free> {
         bytes,
         source: "the cgroup's memory limit",
     });
-    match (available, limit) {
-        (Some(a), Some(l)) => Some(if l.bytes < a.bytes { l } else { a }),
-        (a, l) => a.or(l),
+    let space = address_space_left().map(|bytes| Free {
+        bytes,
+        source: "the address-space limit (ulimit -v)",
+    });
+    [available, limit, space]
+        .into_iter()
+        .flatten()
+        .min_by_key(|f| f.bytes)
+}
+
+/// What this process's address-space limit (`RLIMIT_AS`: `ulimit -v`, Grid Engine's
+/// `h_vmem`) leaves over its virtual size (`VmSize` in `/proc/self/status`), in bytes;
+/// `None` without a limit. Every allocation counts against it, resident or not, so past it
+/// an allocation fails (an abort) however much memory the machine has free.
+fn address_space_left() -> Option<u64> {
+    // SAFETY: getrlimit writes only into the struct it is given.
+    let mut limit: libc::rlimit = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrlimit(libc::RLIMIT_AS, &mut limit) } != 0
+        || limit.rlim_cur == libc::RLIM_INFINITY
+    {
+        return None;
     }
+    let status = std::fs::read_to_string("/proc/self/status").ok();
+    let size = status.as_deref().and_then(|s| status_kb(s, "VmSize:"));
+    Some(limit.rlim_cur.saturating_sub(size.unwrap_or(0)))
+}
+
+/// A `/proc` status or meminfo field's value given in kB (`key` with its colon), in bytes.
+fn status_kb(text: &str, key: &str) -> Option<u64> {
+    let line = text.lines().find(|l| l.starts_with(key))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 /// What is free when `need` bytes exceed it (the work should be refused), `None` when they
@@ -42,9 +72,7 @@ pub fn short_of(need: u64) -> Option<Free> {
 
 /// `MemAvailable` of a `/proc/meminfo` text, in bytes.
 fn mem_available(meminfo: &str) -> Option<u64> {
-    let line = meminfo.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
+    status_kb(meminfo, "MemAvailable:")
 }
 
 /// What this process's cgroup memory limit leaves, in bytes (`None` without a limit):
@@ -117,6 +145,8 @@ mod tests {
             "MemTotal:       24571336 kB\nMemFree:         1000 kB\nMemAvailable:   24200284 kB\n";
         assert_eq!(mem_available(text), Some(24_200_284 * 1024));
         assert_eq!(mem_available("MemTotal: 5 kB\n"), None);
+        let status = "Name:\tplume\nVmPeak:\t  300 kB\nVmSize:\t  250112 kB\nVmRSS:\t 9 kB\n";
+        assert_eq!(status_kb(status, "VmSize:"), Some(250_112 * 1024));
         assert_eq!(shown(62_400_000_000), "62.4 GB");
         assert_eq!(shown(512_000_000), "512 MB");
     }

@@ -24,6 +24,22 @@ pub fn plume(args: &[&str]) -> Output {
         .expect("run plume")
 }
 
+/// [`plume`] under an address-space limit of `kb` KiB (`ulimit -v`, as Grid Engine's
+/// `h_vmem` sets it): every allocation past it fails. Two threads, as in CI: each thread's
+/// stack and malloc arena count against the limit, so a many-core machine would start
+/// closer to it.
+pub fn plume_under_ulimit_v(kb: u64, args: &[&str]) -> Output {
+    Command::new("sh")
+        .env("RAYON_NUM_THREADS", "2")
+        .arg("-c")
+        .arg(format!("ulimit -v {kb} && exec \"$0\" \"$@\""))
+        .arg(PLUME)
+        .args(args)
+        .current_dir(plume_tests::root())
+        .output()
+        .expect("run plume under sh")
+}
+
 /// `plume convert input -o out extra...`.
 pub fn convert_file(input: &Path, out: &Path, extra: &[&str]) -> Output {
     let mut args = vec![

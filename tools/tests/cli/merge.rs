@@ -517,3 +517,51 @@ fn a_merge_too_large_for_the_memory_left_is_refused_from_the_headers() {
     assert!((tiles - 3.6e9 * 64.0 / 1e9).abs() < 0.5, "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn under_an_address_space_limit_a_render_or_merge_past_it_is_refused_not_aborted() {
+    // ulimit -v 1.5 GB: before the limit was read, a 4096 x 4096 render aborted on its first
+    // large allocation ("memory allocation of … bytes failed"), however much memory was free.
+    let dir = tmp("ulimit-v");
+    let s = smoke_shot(&dir, "");
+    let limit = 1_500_000;
+    let out = dir.join("big.exr");
+    let (shot, exr) = (s.to_str().expect("utf-8"), out.to_str().expect("utf-8"));
+    let size = ["--set", "camera.width=4096", "--set", "camera.height=4096"];
+    let r = super::plume_under_ulimit_v(
+        limit,
+        &[&["render", shot, "--spp", "1", "-o", exr][..], &size].concat(),
+    );
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("the 4096x4096 film needs about 4.5 GB")
+            && err.contains("the address-space limit (ulimit -v) leaves"),
+        "{err}"
+    );
+    assert!(!err.contains("allocation") && !out.exists(), "{err}");
+    // A render that fits renders under the same limit.
+    let r = super::plume_under_ulimit_v(limit, &["render", shot, "--spp", "1", "-o", exr]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // Two seeds whose headers claim 8000 x 8000 pixels: 12 GB to merge.
+    let a = render(&s, &dir, "a.exr", &["--spp", "1"]);
+    let b = render(&s, &dir, "b.exr", &["--spp", "1", "--seed", "2"]);
+    for p in [&a, &b] {
+        claim_windows(p, [8000, 8000], [0, 0, 8000, 8000]);
+    }
+    let merged = dir.join("merged.exr");
+    let (a, b, m) = (
+        a.to_str().expect("utf-8"),
+        b.to_str().expect("utf-8"),
+        merged.to_str().expect("utf-8"),
+    );
+    let r = super::plume_under_ulimit_v(limit, &["merge", a, b, "-o", m]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("merging 2 renders needs about 12.1 GB")
+            && err.contains("the address-space limit (ulimit -v) leaves"),
+        "{err}"
+    );
+    assert!(!merged.exists());
+}
