@@ -19,6 +19,9 @@ pub struct LightGroups {
     sky: usize,
     sun: usize,
     lights: Vec<usize>,
+    /// Per volume (the scene's instances, in order): the group its emission goes to, or
+    /// `None` for the emission AOV. Volumes past the end are in none.
+    volumes: Vec<Option<usize>>,
 }
 
 impl LightGroups {
@@ -29,6 +32,7 @@ impl LightGroups {
             sky: 0,
             sun: 1,
             lights: vec![2; lights],
+            volumes: Vec::new(),
         }
     }
 
@@ -61,7 +65,21 @@ impl LightGroups {
             sky,
             sun,
             lights,
+            volumes: Vec::new(),
         })
+    }
+
+    /// These groups with volume `k`'s emission in group `volumes[k]` (`None`: the emission
+    /// AOV). The error says which group is not among them.
+    pub fn with_volumes(mut self, volumes: Vec<Option<usize>>) -> Result<LightGroups, String> {
+        if let Some(g) = volumes.iter().flatten().find(|&&g| g >= self.names.len()) {
+            return Err(format!(
+                "a volume's light group {g} is not among the {} groups",
+                self.names.len()
+            ));
+        }
+        self.volumes = volumes;
+        Ok(self)
     }
 
     /// The groups' names, in the order of their AOVs.
@@ -97,6 +115,12 @@ impl LightGroups {
         self.lights[i]
     }
 
+    /// Volume `k`'s group, or `None` when its emission goes to the emission AOV.
+    #[inline]
+    pub fn volume(&self, k: usize) -> Option<usize> {
+        self.volumes.get(k).copied().flatten()
+    }
+
     /// How many lights have a group.
     pub fn lights(&self) -> usize {
         self.lights.len()
@@ -118,5 +142,12 @@ mod tests {
         let many: Vec<String> = (0..9).map(|i| format!("g{i}")).collect();
         assert!(LightGroups::new(many, 0, 1, vec![]).is_err());
         assert_eq!(LightGroups::by_kind(2).names(), ["sky", "sun", "lights"]);
+        let v = g.clone().with_volumes(vec![None, Some(2)]).expect("ok");
+        assert_eq!(
+            (v.volume(0), v.volume(1), v.volume(2)),
+            (None, Some(2), None)
+        );
+        assert_eq!(g.volume(0), None);
+        assert!(g.with_volumes(vec![Some(3)]).is_err());
     }
 }

@@ -140,7 +140,9 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             && path.depth > 0
             && media.coeff.iter().any(|c| c.near_field > 0.0)
         {
-            let gather = media.gather(&path.beta, &path.ratio, &mut path.le, DirectionMis::None);
+            let (beta, ratio) = (path.beta, path.ratio);
+            let l = path.emitted(&self.s.light_groups);
+            let gather = media.gather(&beta, &ratio, l, DirectionMis::None);
             gathering_walk(media, world, rays, gather, Span::NearField, rng, st);
         }
     }
@@ -148,8 +150,8 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
     /// The segment's free flight: its real collision's distance (`None`: it escapes) and, under
     /// regular tracking, its density integral; `None` when the path ends in it (an absorption
     /// under spectral tracking, a forced camera ray that kept no vertex). The flight's weights
-    /// go into `path`'s, the emission it gathers into `path.le`, and a forced camera ray's
-    /// background into `path.l`.
+    /// go into `path`'s, the emission it gathers by its volumes' light groups
+    /// ([`PathState::emitted`]), and a forced camera ray's background into `path.l`.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn fly(
         &self,
@@ -187,7 +189,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             let gather = Gather {
                 beta: path.beta,
                 ratio: None,
-                l: &mut path.le,
+                l: path.emitted(&s.light_groups),
                 mis: DirectionMis::None,
             };
             let along = EmissiveRays {
@@ -221,7 +223,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             let gather = Gather {
                 beta: path.beta,
                 ratio: None,
-                l: &mut path.le,
+                l: path.emitted(&s.light_groups),
                 mis,
             };
             let real = media.max_ray(world, wr, seg.far);
@@ -243,7 +245,8 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 SpectralEvent::Escape => (None, 0.0),
             }
         } else if gathers {
-            let gather = media.gather(&path.beta, &path.ratio, &mut path.le, mis);
+            let (beta, ratio) = (path.beta, path.ratio);
+            let gather = media.gather(&beta, &ratio, path.emitted(&s.light_groups), mis);
             let f = media.sampling_rays(world, seg.far).map(|sr| {
                 let along = EmissiveRays {
                     world,
@@ -260,7 +263,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             // Line emission along the flight, MIS-weighted against the vertex's (F)NEE.
             let weights = PathWeights::new(path.beta, path.ratio);
             let weight = LineWeight::new(s, media, path.depth, path.phase_pdf, world);
-            let le = &mut path.le;
+            let le = &mut path.emitted(&s.light_groups);
             let f = line_flight(
                 s, media, g, world, &wr, seg.far, &weight, &weights, le, rng, st,
             );

@@ -16,6 +16,7 @@ use super::forced::Forced;
 use super::media::{Coefficients, PathMedia};
 use super::mis::{DirectionMis, DirectionWeights};
 use super::rays::{EmissiveRays, Rays};
+use super::Emitted;
 
 /// Where gathered emission goes: the path's throughput, wavelengths and radiance. Under
 /// hero-wavelength MIS with delta tracking `beta` is `β_j = f_j / p_h` and `ratio` holds the
@@ -25,7 +26,7 @@ use super::rays::{EmissiveRays, Rays};
 pub(super) struct Gather<'a, const N: usize> {
     pub(super) beta: Spectrum<N>,
     pub(super) ratio: Option<Spectrum<N>>,
-    pub(super) l: &'a mut Spectrum<N>,
+    pub(super) l: Emitted<'a, N>,
     /// How the flight's direction shares emission with forward next-event estimation.
     pub(super) mis: DirectionMis,
 }
@@ -94,7 +95,7 @@ pub(super) fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
     let Gather {
         beta,
         ratio,
-        l,
+        mut l,
         mis,
     } = path;
     let mut weights = DirectionWeights::new(mis);
@@ -131,9 +132,10 @@ pub(super) fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
                 };
                 let wk = weights.of(k, || media.direction_pdf(k, world));
                 let wk = forced.as_ref().map_or([wk; N], |f| f.w.map(|w| wk * w));
-                for j in 0..N {
-                    l[j] += beta[j] * e[j] * share[j] * wk[j];
-                }
+                l.add(
+                    k,
+                    &std::array::from_fn(|j| beta[j] * e[j] * share[j] * wk[j]),
+                );
             }
             probe = Some(p);
         }
@@ -186,7 +188,10 @@ pub(super) fn spectral_tracking_emissive<W: MajorantWalk, const N: usize>(
         real,
     } = *rays;
     let Gather {
-        mut beta, l, mis, ..
+        mut beta,
+        mut l,
+        mis,
+        ..
     } = path;
     let mut weights = DirectionWeights::new(mis);
     let (inst, c) = (&media.s.instances[0], &media.coeff[0]);
@@ -206,9 +211,7 @@ pub(super) fn spectral_tracking_emissive<W: MajorantWalk, const N: usize>(
             let e = emission_at(inst, em, c, &p, st);
             if e.iter().any(|&v| v != 0.0) {
                 let wk = weights.of(0, || media.direction_pdf(0, world)) / mu_bar;
-                for ((a, v), b) in l.iter_mut().zip(e).zip(&beta) {
-                    *a += b * v * wk;
-                }
+                l.add(0, &std::array::from_fn(|j| beta[j] * e[j] * wk));
             }
         }
         st.lookups += 1;

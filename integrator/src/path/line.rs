@@ -8,12 +8,12 @@ use crate::medium::EmissionWeight;
 use crate::motion::Probe;
 use crate::render::{EmissionEstimator, Scene, Stats};
 use crate::rng::Pcg32;
-use crate::spectrum::Spectrum;
 use crate::track::{regular_tracking, regular_tracking_pieces};
 
 use super::gather::emission_at;
 use super::media::PathMedia;
 use super::mis::PathWeights;
+use super::Emitted;
 
 /// The MIS weight of line emission along one flight: 1 on camera rays and without a
 /// next-event estimator; against NEE, per point, `p_phase / (p_phase + p_V(y) s² / T(s))`
@@ -61,7 +61,7 @@ pub(super) fn line_flight<W: MajorantWalk, const N: usize>(
     far: f32,
     weight: &LineWeight,
     path: &PathWeights<N>,
-    le: &mut Spectrum<N>,
+    le: &mut Emitted<'_, N>,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> crate::track::Flight {
@@ -115,9 +115,7 @@ pub(super) fn line_flight<W: MajorantWalk, const N: usize>(
                 }
             };
             let k = (t1 - t0) * wt;
-            for ((a, b), v) in le.iter_mut().zip(reach.thr).zip(e) {
-                *a += b * k * v;
-            }
+            le.add(0, &std::array::from_fn(|j| reach.thr[j] * k * e[j]));
         },
     );
     st.lookups += u64::from(f.lookups);

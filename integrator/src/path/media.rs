@@ -20,6 +20,7 @@ use super::forced::Forced;
 use super::gather::Gather;
 use super::mis::{throughput, DirectionMis};
 use super::rays::Rays;
+use super::Emitted;
 
 /// The distance (world units) within which `Nee` leaves a vertex's emission from `inst` to
 /// gathering along the next flight: the emission's `near_field` in voxel edges of the
@@ -168,7 +169,7 @@ impl<'a, W: MajorantWalk, const N: usize> PathMedia<'_, 'a, W, N> {
         &self,
         beta: &Spectrum<N>,
         ratio: &Spectrum<N>,
-        l: &'g mut Spectrum<N>,
+        l: Emitted<'g, N>,
         mis: DirectionMis,
     ) -> Gather<'g, N> {
         let (beta, ratio) = if self.hero {

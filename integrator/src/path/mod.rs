@@ -36,7 +36,7 @@ use volume_core::WorldRay;
 
 use crate::colour::{BlackbodyAt, XyzProxy};
 use crate::envmap::EnvMap;
-use crate::light_groups::MAX_LIGHT_GROUPS;
+use crate::light_groups::{LightGroups, MAX_LIGHT_GROUPS};
 use crate::render::{ChromaticFlights, Scene, Settings, Stats, Tracking};
 use crate::rng::Pcg32;
 use crate::spectrum::{d65_xyz, PlanckAt, Spectrum, Wavelengths, XyzWeights};
@@ -52,15 +52,56 @@ fn add<const N: usize>(l: &mut Spectrum<N>, k: &Spectrum<N>, e: &Spectrum<N>) {
     }
 }
 
-/// One path's radiance at `N` wavelengths: the whole, its emitted part, the part of the rest
-/// each light group gave (the scene's [`LightGroups`](crate::light_groups::LightGroups), in
-/// their order; the whole is their sum plus the emitted part), and its camera ray's
-/// transmittance estimate (the first flight's escape, weighted).
+/// One path's radiance at `N` wavelengths: the whole, the emitted part of the volumes in no
+/// light group, the part each light group gave (the scene's
+/// [`LightGroups`](crate::light_groups::LightGroups), in their order: its lights' light, and
+/// its volumes' emission; the whole is their sum plus that emitted part), and its camera
+/// ray's transmittance estimate (the first flight's escape, weighted).
 pub(crate) struct Radiance<const N: usize> {
     pub l: Spectrum<N>,
     pub le: Spectrum<N>,
     pub groups: [Spectrum<N>; MAX_LIGHT_GROUPS],
     pub escaped: f32,
+}
+
+/// Where a path's emission goes, volume by volume: the emitted part (`le`, the emission
+/// AOV's) for a volume in no light group, or for one in group `g` the lights' part (`l`)
+/// and group `g`'s ([`LightGroups::volume`]).
+pub(super) struct Emitted<'a, const N: usize> {
+    l: &'a mut Spectrum<N>,
+    le: &'a mut Spectrum<N>,
+    groups: &'a mut [Spectrum<N>; MAX_LIGHT_GROUPS],
+    of: &'a LightGroups,
+}
+
+impl<const N: usize> Emitted<'_, N> {
+    /// The same sink, for a shorter borrow (a flight of its own).
+    #[inline]
+    pub(super) fn reborrow(&mut self) -> Emitted<'_, N> {
+        Emitted {
+            l: &mut *self.l,
+            le: &mut *self.le,
+            groups: &mut *self.groups,
+            of: self.of,
+        }
+    }
+
+    /// Volume `k`'s emission `e`, gathered.
+    #[inline(always)]
+    pub(super) fn add(&mut self, k: usize, e: &Spectrum<N>) {
+        let sum = |to: &mut Spectrum<N>| {
+            for (a, v) in to.iter_mut().zip(e) {
+                *a += v;
+            }
+        };
+        match self.of.volume(k) {
+            None => sum(self.le),
+            Some(g) => {
+                sum(&mut self.groups[g]);
+                sum(self.l);
+            }
+        }
+    }
 }
 
 /// A path between its vertices: its weights and what it has gathered so far.
@@ -69,12 +110,13 @@ struct PathState<const N: usize> {
     beta: Spectrum<N>,
     /// `r_j = p_j / p_h`; with grey extinction it stays 1.
     ratio: Spectrum<N>,
-    /// The radiance gathered from the lights and the background.
+    /// The radiance gathered from the lights and the background, and from the emission of
+    /// volumes in a light group.
     l: Spectrum<N>,
-    /// The emitted part of the radiance, kept apart for the emission AOV.
+    /// The emission of volumes in no light group, kept apart for the emission AOV.
     le: Spectrum<N>,
     /// `l` by the light group it came from (the scene's
-    /// [`LightGroups`](crate::light_groups::LightGroups); emission is kept apart in `le`).
+    /// [`LightGroups`](crate::light_groups::LightGroups)).
     groups: [Spectrum<N>; MAX_LIGHT_GROUPS],
     /// The camera ray's transmittance estimate: its flight's weight when it escapes (1 for
     /// unweighted flights; spectral tracking's mean weight over the wavelengths).
@@ -92,6 +134,17 @@ impl<const N: usize> PathState<N> {
     fn light(&mut self, group: usize, k: &Spectrum<N>, e: &Spectrum<N>) {
         add(&mut self.l, k, e);
         add(&mut self.groups[group], k, e);
+    }
+
+    /// Where the emission the path gathers goes, by the volumes' light groups `of`.
+    #[inline]
+    fn emitted<'a>(&'a mut self, of: &'a LightGroups) -> Emitted<'a, N> {
+        Emitted {
+            l: &mut self.l,
+            le: &mut self.le,
+            groups: &mut self.groups,
+            of,
+        }
     }
 }
 

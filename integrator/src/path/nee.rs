@@ -14,6 +14,7 @@ use super::gather::{emission_at, gathering_walk, Span};
 use super::line::{line_flight, LineWeight};
 use super::media::PathMedia;
 use super::mis::{DirectionMis, PathWeights};
+use super::Emitted;
 
 /// Next-event estimation of emission from vertex `p` (incoming direction `wi`): a point
 /// drawn from each emissive instance's emitter in proportion to emitted power. `Nee`: the
@@ -30,7 +31,7 @@ pub(super) fn emission_nee<W: MajorantWalk, const N: usize>(
     wi: glam::Vec3,
     phase: crate::phase::HenyeyGreenstein,
     path: &PathWeights<N>,
-    le: &mut Spectrum<N>,
+    le: &mut Emitted<'_, N>,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) {
@@ -88,9 +89,7 @@ pub(super) fn emission_nee<W: MajorantWalk, const N: usize>(
                     wt = p_nee / (p_nee + p_line);
                 }
                 let kf = f * wt / (pv * r32 * r32);
-                for j in 0..N {
-                    le[j] += thr[j] * kf * tr[j] * e[j];
-                }
+                le.add(k, &std::array::from_fn(|j| thr[j] * kf * tr[j] * e[j]));
             }
         }
     }
@@ -155,7 +154,7 @@ pub(super) fn fnee_flights<W: MajorantWalk, const N: usize>(
     v: &Vertex,
     beta: &Spectrum<N>,
     ratio: &Spectrum<N>,
-    le: &mut Spectrum<N>,
+    le: &mut Emitted<'_, N>,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) {
@@ -176,7 +175,7 @@ pub(super) fn fnee_flights<W: MajorantWalk, const N: usize>(
         let Some(rays) = media.rays(&world, f32::INFINITY) else {
             continue;
         };
-        let mut gather = media.gather(beta, ratio, le, DirectionMis::Only(k));
+        let mut gather = media.gather(beta, ratio, le.reborrow(), DirectionMis::Only(k));
         gather.beta = gather.beta.map(|b| b * scale);
         gathering_walk(media, &world, &rays, gather, Span::Until(reach), rng, st);
     }

@@ -157,12 +157,13 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             )
         {
             let weights = PathWeights::new(beta, ratio);
-            let le = &mut path.le;
+            let le = &mut path.emitted(&s.light_groups);
             emission_nee(s, media, self.voxels, p, wi, phase, &weights, le, rng, st);
         }
         if self.emits && s.emission == EmissionEstimator::Fnee {
             let vertex = Vertex { p, wi, phase };
-            fnee_flights(media, &vertex, &beta, &ratio, &mut path.le, rng, st);
+            let le = &mut path.emitted(&s.light_groups);
+            fnee_flights(media, &vertex, &beta, &ratio, le, rng, st);
         }
         thr
     }

@@ -230,17 +230,51 @@ fn lights(shot: &Shot) -> Result<(), String> {
             return Err(format!("light {}: light_group {LIGHT_GROUP_RULE}", n + 1));
         }
     }
+    let volumes = std::iter::once(("volume".to_string(), &shot.volume)).chain(
+        shot.instances
+            .iter()
+            .enumerate()
+            .map(|(n, v)| (format!("instance {}", n + 1), v)),
+    );
+    for (what, v) in volumes {
+        let Some(name) = &v.light_group else {
+            continue;
+        };
+        let dot = if what == "volume" { "." } else { ": " };
+        if !light_group_name(name) {
+            return Err(format!("{what}{dot}light_group {LIGHT_GROUP_RULE}"));
+        }
+        if shot.emission.is_none() {
+            return Err(format!(
+                "{what}{dot}light_group {name:?} names the group of the volume's emission, \
+                 but the shot has no [emission]"
+            ));
+        }
+    }
     let max = integrator::light_groups::MAX_LIGHT_GROUPS;
-    let (names, _, _, of_light) = shot.light_groups();
-    // The first light of a group past the last that fits (the environment's and the sun's
-    // come first).
-    if let Some(n) = of_light.iter().position(|&g| g >= max) {
+    let groups = shot.light_groups();
+    let names = &groups.names;
+    // The first light, then volume, of a group past the last that fits (the environment's
+    // and the sun's come first).
+    let of_light = groups
+        .lights
+        .iter()
+        .enumerate()
+        .map(|(n, &g)| (g, format!("light {}", n + 1)));
+    let of_volume = groups.volumes.iter().enumerate().filter_map(|(n, g)| {
+        let what = if n == 0 {
+            "volume".to_string()
+        } else {
+            format!("instance {n}")
+        };
+        g.map(|g| (g, what))
+    });
+    if let Some((g, what)) = of_light.chain(of_volume).find(|&(g, _)| g >= max) {
         return Err(format!(
-            "light {}: light_group {:?} is the shot's light group {}: plume renders at most \
+            "{what}: light_group {:?} is the shot's light group {}: plume renders at most \
              {max} ({})",
-            n + 1,
-            names[of_light[n]],
-            of_light[n] + 1,
+            names[g],
+            g + 1,
             names.join(", ")
         ));
     }

@@ -116,12 +116,26 @@ fn default_light_temperature() -> f32 {
     3000.0
 }
 
+/// A shot's light groups ([`super::Shot::light_groups`]): their names in the order of
+/// their AOVs, and the index among them of the environment's, the sun's, each light's and
+/// each volume's group (`None`: the volume's emission goes to the emission AOV).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ShotLightGroups {
+    pub names: Vec<String>,
+    pub sky: usize,
+    pub sun: usize,
+    pub lights: Vec<usize>,
+    pub volumes: Vec<Option<usize>>,
+}
+
 impl super::Shot {
     /// The light groups' names in the order of their AOVs, and the group of the
-    /// environment, the sun and each `[[light]]`: the distinct names of the environment's,
-    /// the sun's (`sun` without a sun) and each light's `light_group` (`lights` without a
-    /// light), first seen first. A shot that names none has `sky`, `sun` and `lights`.
-    pub fn light_groups(&self) -> (Vec<String>, usize, usize, Vec<usize>) {
+    /// environment, the sun, each `[[light]]` and each volume: the distinct names of the
+    /// environment's, the sun's (`sun` without a sun), each light's `light_group` (`lights`
+    /// without a light) and each volume's (`[volume]`, then each `[[instance]]`; a volume
+    /// without one is in none), first seen first. A shot that names none has `sky`, `sun`
+    /// and `lights`.
+    pub fn light_groups(&self) -> ShotLightGroups {
         let mut names: Vec<String> = Vec::new();
         let mut index = |n: &str| match names.iter().position(|m| m == n) {
             Some(i) => i,
@@ -136,6 +150,16 @@ impl super::Shot {
         if self.light.is_empty() {
             index(LIGHTS);
         }
-        (names, sky, sun, lights)
+        let volumes = std::iter::once(&self.volume)
+            .chain(&self.instances)
+            .map(|v| v.light_group.as_deref().map(&mut index))
+            .collect();
+        ShotLightGroups {
+            names,
+            sky,
+            sun,
+            lights,
+            volumes,
+        }
     }
 }

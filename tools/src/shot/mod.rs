@@ -11,6 +11,8 @@
 //!                                         # (the default: cell for a Mantaflow cache)
 //! # scale = 1.0  rotate = [0, 0, 0]  translate = [0, 0, 0]   # placement (degrees; xyz)
 //! # density_scale = 1.0  albedo = 0.9  g = 0.3               # over [medium], this volume only
+//! # light_group = "fire"  # with output.light_groups: this volume's emission goes to that
+//!                         # AOV instead of emission (volumes and lights may share one)
 //!
 //! # [[instance]]      # optional, repeatable: more volumes, with the keys of [volume]; they
 //! # file = "…"        # may overlap (their walks merge with summed majorants; delta tracking)
@@ -145,7 +147,8 @@
 //! compression = "zip" # of the EXR: zip, piz, rle or none (all lossless)
 //! half = false        # the EXR's colour, alpha and emission in 16-bit floats (AOVs stay 32)
 //! light_groups = false # AOVs NAME.R/G/B per light group (by default sky, sun, lights; the
-//!                      # lights' light_group names them): with emission, the colour
+//!                      # lights' and volumes' light_group names them): with emission, the
+//!                      # colour
 //!
 //! [holdout]          # optional: composite into a CG plate (needs visible_to_camera = false)
 //! depth = "plate_depth.exr" # the plate's OpenEXR depth pass, camera.width × camera.height
@@ -170,7 +173,7 @@ use serde::{Deserialize, Serialize};
 pub use camera::{CameraSection, OutputSection};
 pub use file_kind::{first_bytes, volume_file_kind, volume_file_kind_of, ASSET_KIND, VDB_KIND};
 pub use holdout::HoldoutSection;
-pub use lights::{EnvironmentSection, LightSection, SunSection};
+pub use lights::{EnvironmentSection, LightSection, ShotLightGroups, SunSection};
 pub use medium::{EmissionSection, MediumSection, SpectrumTable, SpectrumValue};
 pub use render::{MotionBlurSection, RenderSection};
 pub use volume::{ScaleValue, VolumeSection};

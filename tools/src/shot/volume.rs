@@ -43,6 +43,10 @@ pub struct VolumeSection {
     /// This instance's albedo and g, over the shot's `[medium]`.
     pub albedo: Option<SpectrumValue>,
     pub g: Option<f32>,
+    /// The light group its emission goes to (`output.light_groups`), rather than the
+    /// emission AOV; volumes that share a name, with each other or with lights, share an
+    /// AOV.
+    pub light_group: Option<String>,
 }
 
 /// A uniform or per-axis scale.

@@ -143,7 +143,7 @@ fn in_plume_order<'n>(names: impl Iterator<Item = &'n str>, groups: &[String]) -
 fn light_groups_of(shot: &toml::Table) -> Vec<String> {
     shot.clone()
         .try_into::<plume_cli::shot::Shot>()
-        .map(|s| s.light_groups().0)
+        .map(|s| s.light_groups().names)
         .unwrap_or_else(|_| {
             integrator::light_groups::LightGroups::by_kind(0)
                 .names()

@@ -169,7 +169,7 @@ fn check_memory(a: &Args, shot: &Shot) -> Result<(), CmdError> {
     let [x0, y0, x1, y1] = c.crop.unwrap_or([0, 0, c.width, c.height]);
     let pixels = u64::from(x1 - x0) * u64::from(y1 - y0);
     let groups = if shot.output.light_groups {
-        shot.light_groups().0.len()
+        shot.light_groups().names.len()
     } else {
         0
     };

@@ -274,8 +274,15 @@ pub fn render_film_with(
         env_map: env_map.as_ref(),
         holdout: holdout.as_ref(),
         light_groups: {
-            let (names, sky, sun, lights) = shot.light_groups();
-            integrator::light_groups::LightGroups::new(names, sky, sun, lights)
+            let g = shot.light_groups();
+            // Without the groups' AOVs every volume's emission stays in the emission AOV.
+            let volumes = if shot.output.light_groups {
+                g.volumes
+            } else {
+                Vec::new()
+            };
+            integrator::light_groups::LightGroups::new(g.names, g.sky, g.sun, g.lights)
+                .and_then(|l| l.with_volumes(volumes))
                 .map_err(|e| format!("{}: {e}", shot_path.display()))?
         },
         equiangular: shot.render.light_sampling == "equiangular",

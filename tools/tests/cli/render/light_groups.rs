@@ -1,6 +1,8 @@
 //! Light-group AOVs (`output.light_groups`): the sky, sun and point-light parts of the
 //! colour, which with the emission sum to it, leave every other channel as it was, and are
-//! each the render of that light alone (agreement with independent renders).
+//! each the render of that light alone (agreement with independent renders); and a
+//! volume's emission in a group of its own, bit for bit what the emission AOV held, on
+//! every estimator's route.
 
 use super::{assert_blocks_agree, block_stats_from, exr_channels, fire_body, plume, shot, tmp};
 use std::collections::HashMap;
@@ -287,6 +289,10 @@ fn light_group_names_are_checked() {
     let s9 = shot(&nine, &(lit_fire(&dir, 1) + &many));
     let s = shot(&dir, &lit_fire(&dir, 1));
     let s = s.to_str().expect("utf-8");
+    let smoke_dir = dir.join("smoke");
+    std::fs::create_dir_all(&smoke_dir).expect("dir");
+    let smoke = super::smoke_shot(&smoke_dir, "");
+    let smoke = smoke.to_str().expect("utf-8");
     for (args, want) in [
         (
             vec!["render", s, "--set", "sun.light_group=\"emission\""],
@@ -300,6 +306,15 @@ fn light_group_names_are_checked() {
             vec!["render", s9.to_str().expect("utf-8")],
             "light 7: light_group \"g5\" is the shot's light group 9: plume renders at most 8",
         ),
+        (
+            vec!["render", s, "--set", "volume.light_group=\"emission\""],
+            "volume.light_group must be letters, digits and _",
+        ),
+        (
+            vec!["render", smoke, "--set", "volume.light_group=\"fire\""],
+            "volume.light_group \"fire\" names the group of the volume's emission, but the \
+             shot has no [emission]",
+        ),
     ] {
         let r = plume(&args);
         let err = String::from_utf8_lossy(&r.stderr);
@@ -307,5 +322,154 @@ fn light_group_names_are_checked() {
             r.status.code() == Some(1) && err.contains(want) && !err.contains("panicked"),
             "{want}: {err}"
         );
+    }
+}
+
+/// The lit fire shot with a second fire behind it to the right (`[[instance]]`), the
+/// first's emission in light group `left` and the second's in `right` when named.
+fn two_fires(dir: &Path, left: Option<&str>, right: Option<&str>) -> String {
+    let body = lit_fire(dir, 1);
+    let fire = plume_tests::data().join("fire/fluid_data_0024.vdb");
+    let group = |g: Option<&str>| g.map_or(String::new(), |g| format!("light_group = \"{g}\"\n"));
+    let body = body.replacen("[volume]\n", &format!("[volume]\n{}", group(left)), 1);
+    assert!(body.contains("[volume]\n"), "{body}");
+    body + &format!(
+        "[[instance]]\nfile = \"{}\"\nvoxel_center = \"cell\"\ntranslate = [1.1, 1.6, 0.0]\n{}",
+        fire.display(),
+        group(right)
+    )
+}
+
+#[test]
+fn a_volumes_light_group_takes_its_emission_and_only_its_own() {
+    // Two fires: none named, the first named, both named. Where the emission goes does not
+    // change what a path samples, so each group is bit for bit the emission it took.
+    let dir = tmp("light-groups-volumes");
+    let on = ["--set", "output.light_groups=true"];
+    let none = render(&dir, &two_fires(&dir, None, None), &on);
+    let one = render(&dir, &two_fires(&dir, Some("left"), None), &on);
+    let both = render(&dir, &two_fires(&dir, Some("left"), Some("right")), &on);
+    assert_eq!(one["left.R"], both["left.R"]);
+    for c in ["R", "G", "B"] {
+        let (l, e) = (format!("left.{c}"), format!("emission.{c}"));
+        assert_eq!(one[&l], both[&l], "{l}");
+        assert_eq!(
+            one[&e],
+            both[&format!("right.{c}")],
+            "{c}: the second fire's emission"
+        );
+        assert!(both[&e].iter().all(|&v| v == 0.0), "{e} holds no fire's");
+        for g in ["sky", "sun", "lights"] {
+            let n = format!("{g}.{c}");
+            assert_eq!((&none[&n], &one[&n]), (&both[&n], &both[&n]), "{n}");
+        }
+    }
+    for n in ["samples", "lookups"] {
+        assert_eq!((&none[n], &one[n]), (&both[n], &both[n]), "{n}");
+    }
+    // The two groups are the emission of both; the groups and what emission is left, the
+    // colour.
+    let (emission, left, right) = (
+        colour(&none, "emission"),
+        colour(&both, "left"),
+        colour(&both, "right"),
+    );
+    let whole = colour(&both, "");
+    let parts: Vec<Vec<[f64; 3]>> = ["sky", "sun", "lights", "left", "right", "emission"]
+        .iter()
+        .map(|g| colour(&both, g))
+        .collect();
+    for i in 0..whole.len() {
+        for c in 0..3 {
+            let e = emission[i][c];
+            let split = left[i][c] + right[i][c];
+            assert!(
+                (split - e).abs() <= 1e-5 * e.abs() + 1e-6,
+                "pixel {i}: {split} vs {e}"
+            );
+            let sum: f64 = parts.iter().map(|p| p[i][c]).sum();
+            let w = whole[i][c];
+            assert!(
+                (sum - w).abs() <= 1e-5 * w.abs() + 1e-6,
+                "pixel {i}: {sum} vs {w}"
+            );
+        }
+    }
+    // Each fire gives a share of the frame's emission.
+    let total: f64 = emission.iter().map(|p| p[1]).sum();
+    for (g, p) in [("left", &left), ("right", &right)] {
+        let share = p.iter().map(|p| p[1]).sum::<f64>() / total;
+        assert!(share > 0.1, "{g} carries {share} of the emission");
+    }
+    // Without the groups' AOVs, every fire's emission stays in the emission AOV.
+    let off = render(&dir, &two_fires(&dir, Some("left"), Some("right")), &[]);
+    for c in ["R", "G", "B"] {
+        let e = format!("emission.{c}");
+        assert_eq!(off[&e], none[&e], "{e}");
+    }
+    assert!(!off.contains_key("left.R"));
+}
+
+#[test]
+fn every_emission_estimator_puts_a_named_volumes_emission_in_its_group() {
+    // Each estimator gathers emission on its own route: on every one, the fire's group is
+    // bit for bit what the emission AOV held without it, and the AOV keeps none.
+    let dir = tmp("light-groups-estimators");
+    let on = ["--set", "output.light_groups=true"];
+    for (tracking, estimator) in [
+        ("delta", "collision"),
+        ("delta", "nee"),
+        ("delta", "fnee"),
+        ("regular", "line"),
+        ("regular", "line_nee"),
+        ("regular", "line_fnee"),
+    ] {
+        let body = fire_body(&dir, 3, tracking, estimator);
+        let named = body.replacen("[volume]\n", "[volume]\nlight_group = \"fire\"\n", 1);
+        let (plain, grouped) = (render(&dir, &body, &on), render(&dir, &named, &on));
+        for c in ["R", "G", "B"] {
+            let e = format!("emission.{c}");
+            assert_eq!(grouped[&format!("fire.{c}")], plain[&e], "{estimator}: {c}");
+            assert!(grouped[&e].iter().all(|&v| v == 0.0), "{estimator}: {e}");
+        }
+        assert!(plain["emission.G"].iter().any(|&v| v > 0.0), "{estimator}");
+    }
+    // Spectral tracking's own route, in the shipped chromatic fire, by itself and with
+    // hero-wavelength MIS.
+    let out = dir.join("soot.exr");
+    let soot = |spectral: &str, group: bool| {
+        let _ = std::fs::remove_file(&out);
+        let mut args = vec![
+            "render",
+            "data/shots/fire_soot.toml",
+            "-o",
+            out.to_str().expect("utf-8"),
+            "--spp",
+            "2",
+            "--set",
+            "camera.width=40",
+            "--set",
+            "camera.height=50",
+            "--set",
+            "output.light_groups=true",
+            "--set",
+        ];
+        let spectral = format!("render.spectral=\"{spectral}\"");
+        args.push(&spectral);
+        if group {
+            args.extend(["--set", "volume.light_group=\"fire\""]);
+        }
+        let r = plume(&args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        exr_channels(&out)
+    };
+    for spectral in ["history", "hero"] {
+        let (plain, grouped) = (soot(spectral, false), soot(spectral, true));
+        for c in ["R", "G", "B"] {
+            let e = format!("emission.{c}");
+            assert_eq!(grouped[&format!("fire.{c}")], plain[&e], "{spectral}: {c}");
+            assert!(grouped[&e].iter().all(|&v| v == 0.0), "{spectral}: {e}");
+        }
+        assert!(plain["emission.G"].iter().any(|&v| v > 0.0), "{spectral}");
     }
 }
