@@ -51,6 +51,29 @@ pub fn absolute(path: &Path) -> PathBuf {
     }
 }
 
+/// `path` with `.` dropped and each `name/..` folded, as text (a shot's relative inputs
+/// read `data/fire/f.vdb` rather than `data/shots/../fire/f.vdb`), for showing: the
+/// file system is not asked, so a symbolic link's `..` folds as a folder's would.
+pub fn tidy(path: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out: Vec<Component> = Vec::new();
+    for c in path.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
+                out.pop();
+            }
+            // The root's parent is the root.
+            Component::ParentDir if matches!(out.last(), Some(Component::RootDir)) => {}
+            c => out.push(c),
+        }
+    }
+    if out.is_empty() {
+        return PathBuf::from(".");
+    }
+    out.iter().collect()
+}
+
 /// Splits a file name around its last run of ASCII digits: (prefix, digits, suffix).
 pub fn split_frame_number(name: &str) -> Option<(&str, &str, &str)> {
     let bytes = name.as_bytes();
@@ -198,6 +221,17 @@ pub fn parse_frames(s: &str) -> Result<Vec<u64>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tidy_paths_fold_dots_lexically() {
+        let t = |p: &str| tidy(Path::new(p)).display().to_string();
+        assert_eq!(t("data/shots/../fire/f.vdb"), "data/fire/f.vdb");
+        assert_eq!(t("data/shots/../../out/a.exr"), "out/a.exr");
+        assert_eq!(t("./a/./b"), "a/b");
+        assert_eq!(t("../x/../y"), "../y");
+        assert_eq!(t("/a/../../b"), "/b");
+        assert_eq!(t("a/.."), ".");
+    }
 
     #[test]
     fn frame_numbers_split_at_the_last_digit_run() {

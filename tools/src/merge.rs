@@ -274,6 +274,14 @@ pub fn plan(renders: &[Render]) -> Result<Plan<'_>, String> {
         ));
     }
     let shared = coverage.shared();
+    if shared >= ONE as usize {
+        // Slots are 32-bit (plume renders at most 16384 x 16384 pixels a frame).
+        return Err(format!(
+            "{shared} pixels of the merged window [{x0}, {y0}, {x1}, {y1}) are shared by two \
+             or more inputs: plume merges at most {} (merge each crop's renders apart)",
+            ONE - 1
+        ));
+    }
     Ok(Plan {
         renders,
         parts,

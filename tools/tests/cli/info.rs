@@ -430,3 +430,65 @@ fn a_closed_pipe_ends_plume_quietly() {
         "plume panicked on a closed pipe: {err}"
     );
 }
+
+#[test]
+fn a_shot_says_what_it_will_render_without_rendering_it() {
+    let shot = "data/shots/two_fires.toml";
+    let out = plume(&["info", shot]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for want in [
+        "data/shots/two_fires.toml  (a shot: 2 volumes)",
+        "volume data/fire/fluid_data_0024.vdb (kdtree, its emission in light group front)",
+        "volume data/fire/fluid_data_0025.vdb (kdtree, its emission in light group back)",
+        "480x320 at 32 spp, 4 wavelengths, delta tracking, fnee emission",
+        "lights: sky 0.03, sun 0.6 (6500 K); light groups sky sun lights front back",
+        // 153,600 pixels at 3 x (76 + 5 x 24) + 4 x (10 + 5 x 3) bytes.
+        "writes out/two_fires.exr and out/two_fires.png; the film needs about 106 MB",
+    ] {
+        assert!(text.contains(want), "no {want:?} in\n{text}");
+    }
+    let doc = info_json(&[shot]);
+    let s = &doc["shots"][0];
+    assert_eq!(s["volumes"][1]["light_group"], "back");
+    assert_eq!(s["film_bytes"], 153_600 * 688);
+    assert_eq!(s["holdout"], Value::Null);
+    let held = info_json(&["data/shots/explosion_holdout.toml"]);
+    assert_eq!(held["shots"][0]["holdout"], "data/holdout/wall_depth.exr");
+    // --shot prints every setting, which saved is the same shot again.
+    let out = plume(&["info", "--shot", shot]);
+    let settings = String::from_utf8_lossy(&out.stdout).to_string();
+    assert_eq!(settings, s["settings"].as_str().expect("settings"));
+    assert!(
+        settings.contains("wavelength_roulette = true"),
+        "{settings}"
+    );
+    let dir = tmp("info-shot");
+    let again = dir.join("again.toml");
+    std::fs::write(&again, &settings).expect("write");
+    let a = info_json(&[again.to_str().expect("utf-8")]);
+    for key in ["film_bytes", "light_groups", "settings"] {
+        assert_eq!(a["shots"][0][key], s[key], "{key}");
+    }
+    // Its inputs by absolute path, the same files.
+    let file = a["shots"][0]["volumes"][1]["file"].as_str().expect("file");
+    assert!(file.starts_with('/') && file.ends_with("data/fire/fluid_data_0025.vdb"));
+    // A bad shot is named, and the good ones are still described.
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[volume]\n").expect("write");
+    let out = plume(&["info", bad.to_str().expect("utf-8"), shot]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("bad.toml") && err.contains("missing field `file`"),
+        "{err}"
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("(a shot: 2 volumes)"));
+    let out = plume(&["info", "--shot", shot, "data/shots/fire.toml"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("2 shots"), "{err}");
+}

@@ -499,6 +499,18 @@ fn a_merge_too_large_for_the_memory_left_is_refused_from_the_headers() {
     let seeds = needs_gb(&err);
     assert!((seeds - 3.6e9 * 188.0 / 1e9).abs() < 0.5, "{err}");
     assert!(!out.exists());
+    // Past 2^32 shared pixels a merge's slots would not number them: refused as such.
+    for p in [&a, &b] {
+        claim_windows(p, [70000, 70000], [0, 0, 70000, 70000]);
+    }
+    let r = merge(&[&a, &b], &out, &[]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("4900000000 pixels of the merged window"),
+        "{err}"
+    );
+    assert!(!out.exists());
     // Two tiles of it share no pixels and keep no sums: half a frame read and the merged
     // channels.
     let top = render(&s, &dir, "top.exr", &["--spp", "1", "--crop", "0,0,48,24"]);

@@ -1,6 +1,6 @@
 //! `plume info`: what a VDB cache holds, as `vdb_print -l` tells it, a frame sequence one
-//! line per frame, what a render plume wrote holds (`render`), or one JSON document for
-//! pipelines (`--json`).
+//! line per frame, what a render plume wrote holds (`render`), what a shot will render
+//! (`shot`), or one JSON document for pipelines (`--json`).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -15,10 +15,12 @@ use plume_cli::inputs::{self, Sequence};
 use plume_cli::rendered::{is_openexr_file, spp, Render};
 
 mod render;
+mod shot;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// VDB files, directories of frames, or patterns (`#` = one digit, `*`, `?`).
+    /// VDB files, directories of frames, or patterns (`#` = one digit, `*`, `?`); renders
+    /// (EXRs plume wrote); shots (`.toml`).
     #[arg(required = true, value_name = "FILE|DIR|PATTERN")]
     pub inputs: Vec<String>,
     /// Print one JSON document: {"files":[{"path","grids":[...]}]}.
@@ -29,7 +31,8 @@ pub struct Args {
     #[arg(short, long)]
     pub metadata: bool,
     /// Print the shot a render (an EXR plume wrote) was rendered with, alone: a shot file
-    /// to save and edit (`plume info --shot out/fire.exr > look.toml`). One input.
+    /// to save and edit (`plume info --shot out/fire.exr > look.toml`); or a shot file's
+    /// every setting, defaults included. One input.
     #[arg(long, conflicts_with_all = ["json", "metadata"])]
     pub shot: bool,
 }
@@ -91,6 +94,9 @@ struct Document {
     /// The renders (EXRs plume wrote) among the inputs; absent when there are none.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     renders: Vec<render::RenderJson>,
+    /// The shots (`.toml`) among the inputs; absent when there are none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    shots: Vec<shot::ShotJson>,
 }
 
 /// A file read whole: its grids' info and metadata.
@@ -367,40 +373,36 @@ fn print_sequence(seq: &Sequence, reports: &[Option<FileReport>]) {
     print_table(&rows, "  ");
 }
 
-/// `--shot`: the one render's shot text alone, as the file holds it.
+/// `--shot`: the one render's shot text alone, as the file holds it, or the one shot
+/// file's every setting.
 fn print_shot(
     args: &Args,
     exrs: &[PathBuf],
+    shots: &[PathBuf],
     caches: &[Sequence],
     failed: bool,
 ) -> Result<ExitCode, CmdError> {
     if failed {
         return Ok(ExitCode::FAILURE);
     }
-    let [path] = exrs else {
+    let inputs = [exrs, shots].concat();
+    let ([path], true) = (inputs.as_slice(), caches.is_empty()) else {
         return Err(format!(
-            "--shot prints the shot of one render (an EXR plume wrote), and {} name{} {} \
-             renders{}",
+            "--shot prints the shot of one render (an EXR plume wrote) or shot file, and {} \
+             name{} {} renders, {} shots and {} other files",
             args.inputs.join(" "),
             if args.inputs.len() == 1 { "s" } else { "" },
             exrs.len(),
-            if caches.is_empty() {
-                String::new()
-            } else {
-                " besides other files".into()
-            }
+            shots.len(),
+            caches.iter().map(|c| c.frames.len()).sum::<usize>()
         )
         .into());
     };
-    if !caches.is_empty() {
-        return Err(format!(
-            "--shot prints the shot of one render, and {} names other files besides {}",
-            args.inputs.join(" "),
-            path.display()
-        )
-        .into());
-    }
-    let text = plume_cli::rendered::shot_text(path)?;
+    let text = if shots.is_empty() {
+        plume_cli::rendered::shot_text(path)?
+    } else {
+        shot::load(path)?.rendered_settings()
+    };
     print!("{text}");
     if !text.ends_with('\n') {
         println!();
@@ -420,24 +422,38 @@ pub fn run(args: &Args) -> Result<ExitCode, CmdError> {
             }
         }
     }
-    // Renders (EXRs, by their first bytes) are described as renders, the rest as caches.
-    let mut exrs = Vec::new();
+    // Renders (EXRs, by their first bytes) are described as renders, shots (.toml) as
+    // shots, the rest as caches.
+    let (mut exrs, mut shots) = (Vec::new(), Vec::new());
     for seq in &mut sequences {
-        let (e, vdb): (Vec<_>, Vec<_>) = std::mem::take(&mut seq.frames)
+        let (e, rest): (Vec<_>, Vec<_>) = std::mem::take(&mut seq.frames)
             .into_iter()
             .partition(|f| is_openexr_file(&f.path));
+        let (t, vdb): (Vec<_>, Vec<_>) = rest.into_iter().partition(|f| shot::is_shot(&f.path));
         exrs.extend(e.into_iter().map(|f| f.path));
+        shots.extend(t.into_iter().map(|f| f.path));
         seq.frames = vdb;
     }
     sequences.retain(|s| !s.frames.is_empty());
     if args.shot {
-        return print_shot(args, &exrs, &sequences, failed);
+        return print_shot(args, &exrs, &shots, &sequences, failed);
     }
     let mut doc = Document {
         openvdb: vdb_sys::openvdb_version(),
         files: Vec::new(),
         renders: Vec::new(),
+        shots: Vec::new(),
     };
+    for p in &shots {
+        match shot::load(p) {
+            Ok(s) if args.json => doc.shots.push(shot::to_json(p, &s)),
+            Ok(s) => shot::print(p, &s, args.metadata),
+            Err(e) => {
+                eprintln!("plume: error: {e}");
+                failed = true;
+            }
+        }
+    }
     let read = |p: &PathBuf| Render::read(p).map(|(r, pixels)| (r, spp(&pixels)));
     for r in exrs.par_iter().map(read).collect::<Vec<_>>() {
         match r {
