@@ -161,8 +161,6 @@ pub struct Plan<'r> {
     window: [u32; 4],
     /// How many inputs cover each merged pixel.
     coverage: Coverage,
-    /// How many pixels two or more inputs cover.
-    shared: usize,
 }
 
 /// What a merge holds besides its pixels: the process and its libraries, its threads, and
@@ -260,9 +258,7 @@ pub fn plan(renders: &[Render]) -> Result<Plan<'_>, String> {
         let [a, b, c, d] = r.window();
         (x0, y0, x1, y1) = (x0.min(a), y0.min(b), x1.max(c), y1.max(d));
     }
-    let [x0, y0, x1, y1] = [x0, y0, x1, y1];
-    let (w, h) = ((x1 - x0) as usize, (y1 - y0) as usize);
-    let npx = w * h;
+    let npx = (x1 - x0) as usize * (y1 - y0) as usize;
     // How many inputs cover each pixel, from their windows alone (nothing a pixel is
     // held before the memory check).
     let coverage = Coverage::of(renders.iter().map(Render::window), [x0, y0, x1, y1]);
@@ -287,7 +283,6 @@ pub fn plan(renders: &[Render]) -> Result<Plan<'_>, String> {
         parts,
         window: [x0, y0, x1, y1],
         coverage,
-        shared,
     })
 }
 
@@ -430,7 +425,8 @@ impl Plan<'_> {
         let [x0, y0, x1, y1] = self.window;
         let npx = u64::from(x1 - x0) * u64::from(y1 - y0);
         let merged = npx * (channels * 4 + 4);
-        let merging = largest * channels * 4 + merged + self.shared as u64 * (channels * 8 + 24);
+        let shared = self.shared() as u64;
+        let merging = largest * channels * 4 + merged + shared * (channels * 8 + 24);
         let film = if preview {
             Film::bytes(npx, 0) + 4 * npx
         } else {
@@ -443,7 +439,7 @@ impl Plan<'_> {
     /// The pixels two or more inputs cover (they are pooled; the rest keep their input's
     /// values bit for bit).
     pub fn shared(&self) -> usize {
-        self.shared
+        self.coverage.shared()
     }
 
     /// The merged data window `[x0, y0, x1, y1)`.
@@ -451,18 +447,19 @@ impl Plan<'_> {
         self.window
     }
 
-    /// Merges the inputs, reading each one's pixels with `pixels` (in the order of
-    /// [`Render::channels`]: [`Render::pixels`]) one at a time and adding them in.
+    /// Merges the inputs, reading each one's pixels with `pixels` one at a time and adding
+    /// them in: what [`Render::pixels`] gives, which has checked them against the header
+    /// (every channel the plan compared, each of the window's size).
     pub fn merge(
         self,
         mut pixels: impl FnMut(&Render) -> Result<Vec<ExrChannel>, String>,
     ) -> Result<Merged, String> {
+        let shared = self.shared();
         let Plan {
             renders,
             parts,
             window,
             coverage,
-            shared,
         } = self;
         // Per merged pixel: its slot among the pixels two or more inputs cover (whose sums
         // are kept), or ONE for a pixel one input alone covers.
@@ -490,18 +487,6 @@ impl Plan<'_> {
             // The layouts are the same (planned); put this input's channels in the first's
             // order.
             cols.sort_by_key(|c| index(&c.name));
-            let px = (r.size[0] as usize) * (r.size[1] as usize);
-            if cols.len() != names.len()
-                || cols
-                    .iter()
-                    .zip(&names)
-                    .any(|(c, n)| c.name != *n || c.values.len() != px)
-            {
-                return Err(format!(
-                    "{}: its pixels do not hold the channels its header names",
-                    r.path.display()
-                ));
-            }
             let at = |c: Option<usize>, j: usize| c.map_or(0.0, |c| f64::from(cols[c].values[j]));
             for (j, i) in pixels_of(r.window(), window) {
                 let slot = slots[i];

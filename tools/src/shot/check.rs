@@ -230,17 +230,23 @@ fn lights(shot: &Shot) -> Result<(), String> {
             return Err(format!("light {}: light_group {LIGHT_GROUP_RULE}", n + 1));
         }
     }
-    let volumes = std::iter::once(("volume".to_string(), &shot.volume)).chain(
-        shot.instances
-            .iter()
-            .enumerate()
-            .map(|(n, v)| (format!("instance {}", n + 1), v)),
-    );
-    for (what, v) in volumes {
+    // Volume n as its errors name it: `volume`, then `instance 1`, ….
+    let label = |n: usize| {
+        if n == 0 {
+            "volume".to_string()
+        } else {
+            format!("instance {n}")
+        }
+    };
+    for (n, v) in std::iter::once(&shot.volume)
+        .chain(&shot.instances)
+        .enumerate()
+    {
         let Some(name) = &v.light_group else {
             continue;
         };
-        let dot = if what == "volume" { "." } else { ": " };
+        let what = label(n);
+        let dot = if n == 0 { "." } else { ": " };
         if !light_group_name(name) {
             return Err(format!("{what}{dot}light_group {LIGHT_GROUP_RULE}"));
         }
@@ -256,19 +262,10 @@ fn lights(shot: &Shot) -> Result<(), String> {
     let names = &groups.names;
     // The first light, then volume, of a group past the last that fits (the environment's
     // and the sun's come first).
-    let of_light = groups
-        .lights
-        .iter()
-        .enumerate()
-        .map(|(n, &g)| (g, format!("light {}", n + 1)));
-    let of_volume = groups.volumes.iter().enumerate().filter_map(|(n, g)| {
-        let what = if n == 0 {
-            "volume".to_string()
-        } else {
-            format!("instance {n}")
-        };
-        g.map(|g| (g, what))
-    });
+    let of_light =
+        (groups.lights.iter().enumerate()).map(|(n, &g)| (g, format!("light {}", n + 1)));
+    let of_volume =
+        (groups.volumes.iter().enumerate()).filter_map(|(n, g)| g.map(|g| (g, label(n))));
     if let Some((g, what)) = of_light.chain(of_volume).find(|&(g, _)| g >= max) {
         return Err(format!(
             "{what}: light_group {:?} is the shot's light group {}: plume renders at most \

@@ -208,6 +208,26 @@ pub struct Shot {
 }
 
 impl Shot {
+    /// The pixels the shot renders, `[x0, y0, x1, y1)`: its crop, or the whole frame.
+    pub fn render_window(&self) -> [u32; 4] {
+        let c = &self.camera;
+        c.crop.unwrap_or([0, 0, c.width, c.height])
+    }
+
+    /// About the most memory rendering the shot holds
+    /// ([`integrator::film::Film::bytes_to_render`] of its pixels, with the light groups it
+    /// keeps): what `plume render` checks is free before it starts.
+    pub fn film_bytes(&self) -> u64 {
+        let [x0, y0, x1, y1] = self.render_window();
+        let pixels = u64::from(x1 - x0) * u64::from(y1 - y0);
+        let groups = if self.output.light_groups {
+            self.light_groups().names.len()
+        } else {
+            0
+        };
+        integrator::film::Film::bytes_to_render(pixels, groups)
+    }
+
     /// The settings a film was rendered with, as a shot file: every section and key as
     /// rendered (after `--set` and the command's flags), input files by absolute path, and
     /// without `output.exr` and `output.png`, so that the same render written to two places

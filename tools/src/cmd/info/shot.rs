@@ -60,24 +60,6 @@ pub(super) fn load(path: &Path) -> Result<Shot, String> {
     Shot::load(path).map_err(|e| e.to_string())
 }
 
-/// The pixels the shot renders: its crop, or the frame.
-fn pixels(s: &Shot) -> u64 {
-    let c = &s.camera;
-    let [x0, y0, x1, y1] = c.crop.unwrap_or([0, 0, c.width, c.height]);
-    u64::from(x1 - x0) * u64::from(y1 - y0)
-}
-
-/// The memory `plume render` will check for: the film of its pixels with the light groups
-/// it keeps.
-pub(super) fn film_bytes(s: &Shot) -> u64 {
-    let groups = if s.output.light_groups {
-        s.light_groups().names.len()
-    } else {
-        0
-    };
-    integrator::film::Film::bytes_to_render(pixels(s), groups)
-}
-
 fn volumes(s: &Shot) -> impl Iterator<Item = &VolumeSection> {
     std::iter::once(&s.volume).chain(&s.instances)
 }
@@ -107,7 +89,7 @@ pub(super) fn to_json(path: &Path, s: &Shot) -> ShotJson {
             .map(|h| tidy(&h.depth).display().to_string()),
         exr: tidy(&s.output.exr).display().to_string(),
         png: s.output.png.as_ref().map(|p| tidy(p).display().to_string()),
-        film_bytes: film_bytes(s),
+        film_bytes: s.film_bytes(),
         settings: s.rendered_settings(),
     }
 }
@@ -181,7 +163,7 @@ pub(super) fn print(path: &Path, s: &Shot, metadata: bool) {
     println!(
         "  writes {}{png}; the film needs about {}",
         tidy(&s.output.exr).display(),
-        plume_cli::memory::shown(film_bytes(s))
+        plume_cli::memory::shown(s.film_bytes())
     );
     if metadata {
         println!("  its settings (plume info --shot prints them alone):");

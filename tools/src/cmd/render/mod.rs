@@ -165,15 +165,8 @@ fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
 /// ([`plume_cli::memory::free`]), before the render, which would otherwise end in an
 /// allocation failure: the error says how much it needs and what crops would do.
 fn check_memory(a: &Args, shot: &Shot) -> Result<(), CmdError> {
-    let c = &shot.camera;
-    let [x0, y0, x1, y1] = c.crop.unwrap_or([0, 0, c.width, c.height]);
-    let pixels = u64::from(x1 - x0) * u64::from(y1 - y0);
-    let groups = if shot.output.light_groups {
-        shot.light_groups().names.len()
-    } else {
-        0
-    };
-    let need = integrator::film::Film::bytes_to_render(pixels, groups);
+    let [x0, y0, x1, y1] = shot.render_window();
+    let need = shot.film_bytes();
     let Some(free) = plume_cli::memory::short_of(need) else {
         return Ok(());
     };
