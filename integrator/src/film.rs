@@ -250,9 +250,13 @@ impl Film {
         var / n
     }
 
-    /// Mean alpha (1 − transmittance of the primary ray) of pixel `i`.
+    /// Mean alpha (1 − transmittance of the primary ray) of pixel `i`; 0 for a pixel
+    /// without samples (one a render cut short left out), which shows as a hole.
     pub fn alpha(&self, i: usize) -> f32 {
-        (1.0 - self.transmittance[i] / f64::from(self.samples[i].max(1))) as f32
+        match self.samples[i] {
+            0 => 0.0,
+            n => (1.0 - self.transmittance[i] / f64::from(n)) as f32,
+        }
     }
 
     /// The mean of the XYZ sums `sum` of pixel `i`, in the film's colour space.
@@ -284,6 +288,11 @@ impl Film {
     /// full frame and the data window the film's, so a crop sits where it belongs; with a
     /// camera, the header has OpenEXR's `worldToCamera` and `worldToNDC`.
     pub fn write_exr(&self, path: &Path) -> Result<(), FilmError> {
+        self.exr_layer().write(path)
+    }
+
+    /// The EXR layer [`Film::write_exr`] writes.
+    pub fn exr_layer(&self) -> ExrLayer {
         let n = (self.width as usize) * (self.height as usize);
         let rgb: Vec<[f32; 3]> = (0..n).map(|i| self.output_rgb(i)).collect();
         let em: Vec<[f32; 3]> = (0..n).map(|i| self.output_emission(i)).collect();
@@ -323,7 +332,7 @@ impl Film {
                     .collect(),
             ),
         ]);
-        let layer = ExrLayer {
+        ExrLayer {
             size: [self.width, self.height],
             origin: self.origin,
             full: self.full,
@@ -336,20 +345,78 @@ impl Film {
                 )
             }),
             compression: self.compression,
-        };
-        layer.write(path)
+        }
     }
 
-    /// Writes an 8-bit sRGB PNG preview, scaled by 2^`exposure`. A [`Film::transparent`]
-    /// film's is RGBA: PNG's alpha is straight, so its colour is the film's over its alpha
-    /// (black where the alpha is 0).
+    /// Writes an 8-bit sRGB PNG preview, scaled by 2^`exposure` ([`Preview::write_png`]).
+    pub fn write_png(&self, path: &Path, exposure: f32) -> Result<(), FilmError> {
+        self.preview().write_png(path, exposure)
+    }
+
+    /// What the PNG preview shows: each pixel's mean linear sRGB and alpha.
+    pub fn preview(&self) -> Preview {
+        Preview {
+            width: self.width,
+            height: self.height,
+            transparent: self.transparent,
+            rgb: (0..self.xyz.len()).map(|i| self.rgb(i)).collect(),
+            alpha: (0..self.xyz.len()).map(|i| self.alpha(i)).collect(),
+        }
+    }
+}
+
+/// A PNG preview's pixels before encoding: linear sRGB and alpha per pixel, rows from the
+/// top; [`Preview::transparent`] when the render was over a transparent background.
+#[derive(Debug, Clone)]
+pub struct Preview {
+    pub width: u32,
+    pub height: u32,
+    pub transparent: bool,
+    pub rgb: Vec<[f32; 3]>,
+    pub alpha: Vec<f32>,
+}
+
+impl Preview {
+    /// The preview of pixels as an EXR holds them: `rgb`'s R, G and B planes in
+    /// `colorspace` (taken back to linear sRGB through CIE XYZ; as they are when already
+    /// linear sRGB) and `alpha` (1 where there is none), e.g. a render read back.
+    pub fn of_exr(
+        [width, height]: [u32; 2],
+        transparent: bool,
+        colorspace: ColorSpace,
+        [r, g, b]: [&[f32]; 3],
+        alpha: Option<&[f32]>,
+    ) -> Preview {
+        let to_xyz = colorspace.to_xyz_matrix();
+        let rgb = (0..r.len())
+            .map(|i| {
+                let c = [r[i], g[i], b[i]];
+                if colorspace == ColorSpace::LinearSrgb {
+                    return c;
+                }
+                let xyz = to_xyz * glam::DVec3::from(c.map(f64::from));
+                xyz_to_linear_srgb(xyz.to_array().map(|v| v as f32))
+            })
+            .collect();
+        Preview {
+            width,
+            height,
+            transparent,
+            rgb,
+            alpha: alpha.map_or_else(|| vec![1.0; r.len()], <[f32]>::to_vec),
+        }
+    }
+
+    /// Writes an 8-bit sRGB PNG, scaled by 2^`exposure`. A transparent preview's is RGBA:
+    /// PNG's alpha is straight, so its colour is the film's over its alpha (black where the
+    /// alpha is 0).
     pub fn write_png(&self, path: &Path, exposure: f32) -> Result<(), FilmError> {
         let scale = 2f32.powf(exposure);
         let channels = if self.transparent { 4 } else { 3 };
         let code = |v: f32| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
-        let mut data = Vec::with_capacity(self.xyz.len() * channels);
-        for i in 0..self.xyz.len() {
-            let alpha = self.alpha(i).clamp(0.0, 1.0);
+        let mut data = Vec::with_capacity(self.rgb.len() * channels);
+        for (rgb, &alpha) in self.rgb.iter().zip(&self.alpha) {
+            let alpha = alpha.clamp(0.0, 1.0);
             let over = if !self.transparent {
                 1.0
             } else if alpha > 0.0 {
@@ -357,7 +424,7 @@ impl Film {
             } else {
                 0.0
             };
-            for c in self.rgb(i) {
+            for &c in rgb {
                 data.push(code(srgb_transfer(c * scale * over)));
             }
             if self.transparent {

@@ -401,9 +401,31 @@ pub fn render<W: MajorantWalk + Sync, const N: usize>(
     settings: &Settings,
     progress: &(dyn Fn() + Sync),
 ) -> Result<(Film, Stats), SceneError> {
+    let go_on = || {
+        progress();
+        true
+    };
+    render_rows::<W, N>(scene, settings, &|_| true, &go_on)
+}
+
+/// Renders, with `settings.spp` samples each, the pixels of the window that `todo` picks
+/// (by their index in the window, rows from the top), row by row. `go_on` is called with
+/// each finished row and says whether to go on: once it says no, the rows not yet begun
+/// are left out, their pixels at 0 samples, so that an interrupt ends the render after the
+/// rows in hand (and the first rows, when it came before any was done).
+///
+/// Every pixel draws from its own streams, so a pixel rendered here is the whole render's,
+/// bit for bit: a render cut short is finished by rendering the pixels it left out, and
+/// the two together are the render that was not cut.
+pub fn render_rows<W: MajorantWalk + Sync, const N: usize>(
+    scene: &Scene<'_, W>,
+    settings: &Settings,
+    todo: &(dyn Fn(usize) -> bool + Sync),
+    go_on: &(dyn Fn() -> bool + Sync),
+) -> Result<(Film, Stats), SceneError> {
     scene.check()?;
-    let all = |_: usize| Some(0);
-    Ok(render_pass::<W, N>(scene, settings, 0, &all, progress))
+    let first = |i: usize| todo(i).then_some(0);
+    Ok(render_pass::<W, N>(scene, settings, 0, &first, go_on))
 }
 
 /// Renders passes of `settings.spp` samples per pixel until `limit` would be exceeded (at
@@ -420,7 +442,7 @@ pub fn render_for<W: MajorantWalk + Sync, const N: usize>(
     scene.check()?;
     let start = std::time::Instant::now();
     let all = |_: usize| Some(0);
-    let (mut film, mut stats) = render_pass::<W, N>(scene, settings, 0, &all, &|| {});
+    let (mut film, mut stats) = render_pass::<W, N>(scene, settings, 0, &all, &|| true);
     let mut passes = 1u32;
     let mut go_on = progress(start.elapsed().as_secs_f64());
     loop {
@@ -430,7 +452,7 @@ pub fn render_for<W: MajorantWalk + Sync, const N: usize>(
             break;
         }
         let first = passes * settings.spp;
-        let (f, s) = render_pass::<W, N>(scene, settings, passes, &|_| Some(first), &|| {});
+        let (f, s) = render_pass::<W, N>(scene, settings, passes, &|_| Some(first), &|| true);
         film.add(&f);
         stats.add(&s);
         passes += 1;
@@ -449,13 +471,14 @@ fn radical_inverse(n: u32) -> f32 {
 /// `pass`. `first(i)` is the index among its pixel's samples of window pixel `i`'s first
 /// sample in this pass (its hero wavelengths continue that pixel's stratified sequence), or
 /// `None` to leave the pixel out (adaptive sampling); a pass of the whole image at the same
-/// point of every pixel gives `|_| Some(pass * spp)`.
+/// point of every pixel gives `|_| Some(pass * spp)`. `go_on` is called with each finished
+/// row: once it returns `false`, rows not yet begun are left out ([`render_rows`]).
 pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
     scene: &Scene<'_, W>,
     settings: &Settings,
     pass: u32,
     first: &(dyn Fn(usize) -> Option<u32> + Sync),
-    progress: &(dyn Fn() + Sync),
+    go_on: &(dyn Fn() -> bool + Sync),
 ) -> (Film, Stats) {
     let (wd, ht) = (settings.width, settings.height);
     let window = settings.window();
@@ -481,9 +504,11 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
     } else {
         0
     };
+    let stopped = std::sync::atomic::AtomicBool::new(false);
     let rows: Vec<Row> = (y0..y1)
         .into_par_iter()
         .map(|y| {
+            let stop = stopped.load(std::sync::atomic::Ordering::Relaxed);
             let mut xyz = vec![[0.0f64; 3]; cols];
             let mut exyz = vec![[0.0f64; 3]; cols];
             let mut tr = vec![0.0f64; cols];
@@ -492,7 +517,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
             let mut cost = vec![0.0f64; cols];
             let mut group_sums = vec![[0.0f64; 3]; cols * groups];
             let mut st = Stats::default();
-            for x in x0..x1 {
+            for x in (x0..x1).filter(|_| !stop) {
                 let i = (x - x0) as usize;
                 let Some(start) = first((y - y0) as usize * cols + i) else {
                     continue;
@@ -556,7 +581,9 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                 }
                 cost[i] = (st.lookups - lookups_before) as f64;
             }
-            progress();
+            if !stop && !go_on() {
+                stopped.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
             (xyz, exyz, tr, y2, cost, taken, group_sums, st)
         })
         .collect();

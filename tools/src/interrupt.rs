@@ -1,11 +1,14 @@
-//! Interrupting long work without losing it: a progressive render (`--time-limit`,
-//! adaptive sampling) or a frame sequence that gets SIGINT (Ctrl-C) or SIGTERM (a render
-//! farm ending a job) stops after the pass or frame in hand and writes what it has. A
-//! second signal ends the process at once, as the first would have without this.
+//! Interrupting long work without losing it: a render or a frame sequence that gets SIGINT
+//! (Ctrl-C) or SIGTERM (a render farm ending or preempting a job) stops after the work in
+//! hand and writes what it has: a progressive render (`--time-limit`, adaptive sampling)
+//! after the pass in hand, a render of a fixed sample count after the rows in hand (the
+//! others at 0 samples, for `--skip-rendered` to finish: [`crate::resume`]), a sequence
+//! without starting another frame. A second signal ends the process at once, as the first
+//! would have without this (every file is written by rename, so earlier outputs stay
+//! whole).
 //!
-//! Only the work that can stop cleanly [`arm`]s it: a single render of a fixed sample count
-//! is one pass, which an interrupt still ends at once (its earlier outputs stay whole, as
-//! every file is written by rename).
+//! Only the work that can stop cleanly [`arm`]s it (`plume render`, and `plume convert` of
+//! a sequence).
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};

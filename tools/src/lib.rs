@@ -12,4 +12,5 @@ pub mod overrides;
 pub mod progress;
 pub mod quick_look;
 pub mod rendered;
+pub mod resume;
 pub mod shot;

@@ -20,7 +20,7 @@
 //! are the same ones, so they would count twice), and pixels of the merged window that no
 //! input covers.
 
-use integrator::film::{ColorSpace, ExrChannel, ExrCompression, ExrLayer, Film};
+use integrator::film::{ColorSpace, ExrChannel, ExrCompression, ExrLayer, Preview};
 
 pub use crate::rendered::Render;
 use crate::rendered::{spp_range, value_at, Part, MERGE_HEADER};
@@ -406,7 +406,7 @@ fn pixels_of(of: [u32; 4], into: [u32; 4]) -> impl Iterator<Item = (usize, usize
 
 impl Plan<'_> {
     /// About the most memory, in bytes, that [`Plan::merge`] and writing its result hold,
-    /// with or without a `preview` (the PNG's film): while merging, the largest input's
+    /// with or without a `preview` (the PNG's pixels): while merging, the largest input's
     /// pixels once read (the inputs are read one at a time), the merged channels (4 bytes a
     /// value), a slot a pixel, and for each pixel two or more inputs cover the sums it is
     /// pooled from (8 bytes a channel and 24 for its variance); then, the sums let go, the
@@ -427,12 +427,8 @@ impl Plan<'_> {
         let merged = npx * (channels * 4 + 4);
         let shared = self.shared() as u64;
         let merging = largest * channels * 4 + merged + shared * (channels * 8 + 24);
-        let film = if preview {
-            Film::bytes(npx, 0) + 4 * npx
-        } else {
-            0
-        };
-        let writing = merged + npx * halves * 2 + film;
+        let png = if preview { (16 + 4) * npx } else { 0 };
+        let writing = merged + npx * halves * 2 + png;
         merging.max(writing) + PROCESS_BYTES
     }
 
@@ -602,26 +598,26 @@ fn merged_settings(renders: &[Render], parts: &[Vec<Part>], window: [u32; 4]) ->
 }
 
 impl Merged {
-    /// The film of the merged colour and alpha, for the sRGB PNG preview `plume render`
-    /// writes ([`Film::write_png`] with [`Merged::exposure`]).
-    pub fn preview(&self) -> Result<Film, String> {
+    /// The merged colour and alpha as the sRGB PNG preview `plume render` writes
+    /// ([`Preview::write_png`] with [`Merged::exposure`]).
+    pub fn preview(&self) -> Result<Preview, String> {
         let l = &self.layer;
-        let [x0, y0] = l.origin;
-        let mut film = Film::window(l.full, [x0, y0, x0 + l.size[0], y0 + l.size[1]]);
-        let to_xyz = self.colorspace.to_xyz_matrix();
-        let channel = |n: &str| l.channels.iter().find(|c| c.name == n).map(|c| &c.values);
+        let channel = |n: &str| {
+            l.channels
+                .iter()
+                .find(|c| c.name == n)
+                .map(|c| &c.values[..])
+        };
         let (Some(r), Some(g), Some(b)) = (channel("R"), channel("G"), channel("B")) else {
             return Err("the merged render has no R, G and B to preview".into());
         };
-        let alpha = channel("A");
-        for i in 0..film.xyz.len() {
-            let rgb = glam::DVec3::new(r[i].into(), g[i].into(), b[i].into());
-            film.xyz[i] = (to_xyz * rgb).to_array();
-            film.samples[i] = 1;
-            film.transmittance[i] = alpha.map_or(0.0, |a| 1.0 - f64::from(a[i]));
-        }
-        film.transparent = self.transparent;
-        Ok(film)
+        Ok(Preview::of_exr(
+            l.size,
+            self.transparent,
+            self.colorspace,
+            [r, g, b],
+            channel("A"),
+        ))
     }
 }
 

@@ -76,6 +76,14 @@ pub fn wait_until_catching(pid: u32) {
     panic!("plume {pid} never caught SIGINT and SIGTERM");
 }
 
+/// A run's stdout and stderr as text.
+pub fn streams(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 /// `plume ARGS` started, interrupted by `signal` once it catches it, and waited for.
 pub fn interrupted(args: &[&str], signal: i32) -> std::process::Output {
     let child = std::process::Command::new(PLUME)

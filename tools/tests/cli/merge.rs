@@ -423,15 +423,13 @@ fn a_merge_plan_knows_from_headers_what_its_reads_hold_and_which_pixels_are_shar
     assert_eq!(alone.shared(), 0);
     // Merging: the largest read (the full render's), the merged channels and their slots,
     // and the shared pixels' sums; writing: the merged channels, the halves the writer
-    // makes, and the preview's film.
+    // makes, and the preview's linear and 8-bit RGBA.
     let process = plume_cli::merge::PROCESS_BYTES;
     let merged = 48 * 48 * (19 * 4 + 4);
     assert_eq!(alone.bytes(false), 48 * 48 * 19 * 4 + merged + process);
-    let film = integrator::film::Film::bytes(48 * 48, 0) + 4 * 48 * 48;
-    assert_eq!(
-        alone.bytes(true),
-        merged + 48 * 48 * 16 * 2 + film + process
-    );
+    let (reading, png) = (48 * 48 * 19 * 4, 48 * 48 * (16 + 4));
+    let writing = merged + 48 * 48 * 16 * 2 + png;
+    assert_eq!(alone.bytes(true), (reading + merged).max(writing) + process);
     assert_eq!(
         plan.bytes(false),
         alone.bytes(false) + 36 * 22 * (19 * 8 + 24)

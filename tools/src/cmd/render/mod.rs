@@ -14,7 +14,7 @@ mod volumes;
 
 pub use motion::{advect_settings, motion_scale, neighbour_volumes};
 use quick_look::quick_look;
-pub use scene::{render_film, render_film_with, Rendered};
+pub use scene::{render_film, render_film_except, render_film_with, Rendered};
 pub use volumes::{frame_settings, resolved_kinds};
 
 #[derive(clap::Args)]
@@ -69,7 +69,10 @@ pub struct Args {
     /// Skip a frame whose outputs already hold this render: its EXR reads whole and its
     /// plume/shot is this frame's settings as they are now (the same shot, seed and
     /// samples), and its PNG and --stats-json exist. A frame whose shot changed renders
-    /// again. For a farm's retried job or a sequence resumed after an interrupt.
+    /// again. A render of a fixed sample count that an interrupt cut short is finished: the
+    /// pixels it holds are kept and only the rest rendered, to the EXR an uninterrupted
+    /// render writes. For a farm's retried or preempted job, or a sequence resumed after an
+    /// interrupt.
     #[arg(long)]
     pub skip_rendered: bool,
 }
@@ -234,23 +237,36 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         shot.volume.structure = st.clone();
     }
     check_image_names(&shot, a)?;
-    // Work that can stop cleanly catches interrupts: passes of a progressive render, the
-    // frames of a sequence (plume_cli::interrupt).
-    if progressive(&shot) {
-        plume_cli::interrupt::arm("the pass in hand");
-    } else if a.frames.is_some() {
-        plume_cli::interrupt::arm("the frame in hand");
-    }
+    // Renders stop cleanly at an interrupt (plume_cli::interrupt): a progressive one
+    // between passes, one of a fixed sample count after the rows in hand (finished later
+    // with --skip-rendered: plume_cli::resume); a sequence then starts no more frames.
+    plume_cli::interrupt::arm(if progressive(&shot) {
+        "the pass in hand"
+    } else {
+        "the rows in hand"
+    });
     let Some(range) = &a.frames else {
-        if a.skip_rendered && already_rendered(&shot, a.stats_json.as_deref()) {
-            println!(
-                "{}: already rendered (--skip-rendered)",
-                shown(&shot.output.exr)
-            );
-            return Ok(ExitCode::SUCCESS);
-        }
+        let kept = match a.skip_rendered {
+            true => match earlier_render(&shot, a.stats_json.as_deref()) {
+                Earlier::Whole => {
+                    println!(
+                        "{}: already rendered (--skip-rendered)",
+                        shown(&shot.output.exr)
+                    );
+                    return Ok(ExitCode::SUCCESS);
+                }
+                Earlier::Part(k) => Some(k),
+                Earlier::Nothing => None,
+            },
+            false => None,
+        };
         plume_cli::interrupt::begin();
-        return render_shot(a, &shot, a.stats_json.as_deref());
+        return Ok(
+            match render_shot(a, &shot, a.stats_json.as_deref(), kept)? {
+                Some((_, code)) => ExitCode::from(code),
+                None => ExitCode::SUCCESS,
+            },
+        );
     };
     let frames = plume_cli::inputs::parse_frames(range)?;
     let pattern = |p: &std::path::Path, what: &str| -> Result<String, CmdError> {
@@ -281,6 +297,8 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     let mut failed = 0;
     let mut done = 0;
     let mut skipped = 0;
+    // The signal that cut the last frame short, if one did.
+    let mut cut = None;
     for &n in &frames {
         if plume_cli::interrupt::requested() {
             break;
@@ -300,22 +318,34 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         f.output.exr = fill(&exr);
         f.output.png = png.as_deref().map(fill);
         let stats = stats_json.as_deref().map(fill);
-        if a.skip_rendered && already_rendered(&f, stats.as_deref()) {
-            println!("frame {n}: {} already rendered", shown(&f.output.exr));
-            skipped += 1;
-            continue;
-        }
+        let earlier = match a.skip_rendered {
+            true => earlier_render(&f, stats.as_deref()),
+            false => Earlier::Nothing,
+        };
+        let kept = match earlier {
+            Earlier::Whole => {
+                println!("frame {n}: {} already rendered", shown(&f.output.exr));
+                skipped += 1;
+                continue;
+            }
+            Earlier::Part(k) => Some(k),
+            Earlier::Nothing => None,
+        };
         plume_cli::interrupt::begin();
-        if let Err(e) = render_shot(a, &f, stats.as_deref()) {
-            eprintln!("plume: error: frame {n}: {e}");
-            failed += 1;
+        match render_shot(a, &f, stats.as_deref(), kept) {
+            Ok(c) => cut = c,
+            Err(e) => {
+                eprintln!("plume: error: frame {n}: {e}");
+                failed += 1;
+            }
         }
     }
-    // Stopped short: frames left out, or the last frame's passes ended early. An interrupt
-    // during a fixed-sample last frame cut nothing.
+    // Stopped short: frames left out, or the last frame cut short (its passes ended early,
+    // or its rows). An interrupt after the last frame's last row cut nothing.
     plume_cli::interrupt::acknowledge();
-    let interrupted =
-        plume_cli::interrupt::signal().filter(|_| done < frames.len() || progressive(&shot));
+    let interrupted = plume_cli::interrupt::signal()
+        .filter(|_| done < frames.len())
+        .or(cut);
     println!(
         "rendered {} of {} frames{} in {:.2} s{}",
         done - failed - skipped,
@@ -342,20 +372,47 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     })
 }
 
-/// Whether `shot`'s outputs already hold its render (`--skip-rendered`): its EXR reads
-/// whole as a plume render whose `plume/shot` is the text this render would write
-/// ([`Shot::rendered_settings`]: every setting, the seed and samples included, inputs by
-/// absolute path), and its PNG and figures exist. Anything else, a missing, cut or foreign
-/// file among them, renders the frame again.
-fn already_rendered(shot: &Shot, stats_json: Option<&Path>) -> bool {
+/// What a frame's outputs already hold of its render (`--skip-rendered`).
+enum Earlier {
+    /// Nothing to keep: no EXR, or a cut, foreign or other shot's one.
+    Nothing,
+    /// The whole render, its every output there.
+    Whole,
+    /// The pixels of a render of a fixed sample count that an interrupt cut short, or
+    /// every pixel with an output missing: the rest is rendered and the outputs written.
+    Part(plume_cli::resume::Kept),
+}
+
+/// What `shot`'s outputs already hold of its render: its EXR reads whole as a plume render
+/// whose `plume/shot` is the text this render would write ([`Shot::rendered_settings`]:
+/// every setting, the seed and samples included, inputs by absolute path). A progressive
+/// render's is whole when its PNG and figures exist too; one of a fixed sample count keeps
+/// the pixels that have all their samples. Anything else, a missing, cut or foreign file
+/// among them, renders the frame again.
+fn earlier_render(shot: &Shot, stats_json: Option<&Path>) -> Earlier {
     let exists = |p: Option<&Path>| p.is_none_or(Path::exists);
-    exists(shot.output.png.as_deref())
-        && exists(stats_json)
-        && plume_cli::rendered::Render::read(&shot.output.exr).is_ok_and(|(r, _)| {
-            // Both in today's form: a render made before a key existed had its default.
-            let now = shot.rendered_settings().parse::<toml::Table>().ok();
-            now.and_then(|t| Shot::settings_in_todays_form(&t)).as_ref() == Some(&r.shot)
-        })
+    let Ok((r, pixels)) = plume_cli::rendered::Render::read(&shot.output.exr) else {
+        return Earlier::Nothing;
+    };
+    // Both in today's form: a render made before a key existed had its default.
+    let now = shot.rendered_settings().parse::<toml::Table>().ok();
+    if now.and_then(|t| Shot::settings_in_todays_form(&t)).as_ref() != Some(&r.shot) {
+        return Earlier::Nothing;
+    }
+    let outputs = exists(shot.output.png.as_deref()) && exists(stats_json);
+    if progressive(shot) {
+        return match outputs {
+            true => Earlier::Whole,
+            false => Earlier::Nothing,
+        };
+    }
+    let [x0, y0, x1, y1] = shot.render_window();
+    let window = (x1 - x0) as usize * (y1 - y0) as usize;
+    match plume_cli::resume::Kept::new(pixels, window, shot.render.spp) {
+        Some(k) if k.all() && outputs => Earlier::Whole,
+        Some(k) if k.count > 0 => Earlier::Part(k),
+        _ => Earlier::Nothing,
+    }
 }
 
 /// User + system CPU seconds of this process so far, all threads (getrusage).
@@ -378,12 +435,15 @@ fn bar_or_hidden(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
     }
 }
 
-/// Renders one shot (one frame), writes its outputs and prints its summary line.
+/// Renders one shot (one frame), or the pixels of it `kept` lacks, writes its outputs and
+/// prints its summary line. Returns the signal's name and exit status when an interrupt
+/// cut the render short: a progressive render's passes, or a fixed sample count's rows.
 fn render_shot(
     a: &Args,
     shot: &Shot,
     stats_json: Option<&std::path::Path>,
-) -> Result<ExitCode, CmdError> {
+    kept: Option<plume_cli::resume::Kept>,
+) -> Result<Option<(&'static str, u8)>, CmdError> {
     if shot.render.noise_threshold > 0.0 && shot.render.min_spp < 16 {
         eprintln!(
             "plume: warning: {}: render.min_spp {} is below 16: with so few samples a pixel's \
@@ -403,10 +463,11 @@ fn render_shot(
         load,
         structure,
         adaptive,
-    } = render_film(&a.shot, shot, true)?;
-    if progressive(shot) {
-        plume_cli::interrupt::acknowledge();
-    }
+    } = match &kept {
+        Some(k) => render_film_except(&a.shot, shot, true, &k.done)?,
+        None => render_film(&a.shot, shot, true)?,
+    };
+    plume_cli::interrupt::acknowledge();
     let c = &shot.camera;
     film.compression =
         integrator::film::ExrCompression::from_name(&shot.output.compression).unwrap_or_default();
@@ -414,15 +475,33 @@ fn render_shot(
     film.settings = Some(shot.rendered_settings());
     film.colorspace =
         integrator::film::ColorSpace::from_name(&shot.output.colorspace).unwrap_or_default();
-    film.write_exr(&shot.output.exr)?;
-    if let Some(png) = &shot.output.png {
-        film.write_png(png, shot.output.exposure)?;
+    // The pixels an earlier render holds go in as it wrote them.
+    let mut layer = film.exr_layer();
+    let mut samples = film.samples.clone();
+    if let Some(k) = &kept {
+        k.fill_layer(&mut layer)
+            .map_err(|e| format!("{}: {e}", shot.output.exr.display()))?;
+        for (s, _) in samples.iter_mut().zip(&k.done).filter(|(_, &d)| d) {
+            *s = shot.render.spp;
+        }
     }
+    layer.write(&shot.output.exr)?;
+    if let Some(png) = &shot.output.png {
+        let mut preview = film.preview();
+        if let Some(k) = &kept {
+            k.fill_preview(&mut preview, film.colorspace);
+        }
+        preview.write_png(png, shot.output.exposure)?;
+    }
+    // Cut short: a progressive render's passes, or pixels a fixed sample count left out.
+    let missing = samples.iter().filter(|&&n| n == 0).count();
+    let cut = plume_cli::interrupt::signal().filter(|_| progressive(shot) || missing > 0);
     let threads = rayon::current_num_threads();
     let paths = stats.paths.max(1) as f64;
-    let spp = film.samples.first().copied().unwrap_or(0);
-    let (spp_min, spp_max) = plume_cli::rendered::spp_range(film.samples.iter().copied());
-    let spp_mean = stats.paths as f64 / film.samples.len().max(1) as f64;
+    let (spp_min, spp_max) = plume_cli::rendered::spp_range(samples.iter().copied());
+    // Every pixel's count, but for those an interrupt left out.
+    let spp = spp_max;
+    let spp_mean = samples.iter().map(|&n| f64::from(n)).sum::<f64>() / samples.len().max(1) as f64;
     // "48 spp", or adaptive: "16–256 spp (adaptive: mean 37.5, threshold 0.01, 0
     // pixels above it)".
     let spp_label = match &adaptive {
@@ -462,10 +541,12 @@ fn render_shot(
             "tracking": shot.render.tracking,
             "structure": structure,
             "threads": threads,
-            // The signal that stopped a progressive render early, or null.
-            "interrupted": plume_cli::interrupt::signal()
-                .filter(|_| progressive(shot))
-                .map(|(name, _)| name),
+            // The signal that cut the render short, or null.
+            "interrupted": cut.map(|(name, _)| name),
+            // Pixels without samples (left out by an interrupt), and those an earlier render
+            // of the shot held (--skip-rendered).
+            "missing_pixels": missing,
+            "kept_pixels": kept.as_ref().map_or(0, |k| k.count),
         });
         volume_core::replace::write_bytes_replacing(path, format!("{json:#}\n").as_bytes())
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
@@ -494,13 +575,28 @@ fn render_shot(
         shown(&shot.output.exr),
         shot.output.png.as_ref().map_or(String::new(), |p| format!(", {}", shown(p))),
     );
-    // An interrupted progressive render wrote what it had: say so, and exit as the signal
-    // would have (128 + its number), so that a farm sees the job as stopped.
-    if let Some((name, code)) = plume_cli::interrupt::signal().filter(|_| progressive(shot)) {
-        println!("stopped early by {name}: the images hold the passes rendered before it");
-        return Ok(ExitCode::from(code));
+    if let Some(k) = &kept {
+        println!(
+            "kept {} of {} pixels from the earlier render in {} (--skip-rendered)",
+            k.count,
+            samples.len(),
+            shown(&shot.output.exr)
+        );
     }
-    Ok(ExitCode::SUCCESS)
+    // An interrupted render wrote what it had: say so, and exit as the signal would have
+    // (128 + its number), so that a farm sees the job as stopped.
+    match cut {
+        Some((name, _)) if progressive(shot) => {
+            println!("stopped early by {name}: the images hold the passes rendered before it")
+        }
+        Some((name, _)) => println!(
+            "stopped early by {name}: {missing} of {} pixels not rendered (0 samples, alpha \
+             0); plume render --skip-rendered with the same shot renders only those",
+            samples.len()
+        ),
+        None => {}
+    }
+    Ok(cut)
 }
 
 /// Whether the shot renders in passes that an interrupt can end between.

@@ -13,8 +13,8 @@ use integrator::motion::Motion;
 use integrator::phase::HenyeyGreenstein;
 use integrator::render::Coefficient;
 use integrator::render::{
-    render, render_for, Absorption, ChromaticFlights, Emission, EmissionEstimator, EmissionWeight,
-    Filter, Instance, Medium, Scene, Settings, Stats, Temperature, Tracking,
+    render_for, render_rows, Absorption, ChromaticFlights, Emission, EmissionEstimator,
+    EmissionWeight, Filter, Instance, Medium, Scene, Settings, Stats, Temperature, Tracking,
 };
 use integrator::track::{Control, EventProbabilities, Transmittance};
 use volume_core::walk::{Structure, VoxelGrid};
@@ -119,6 +119,27 @@ pub fn render_film_with(
     shot: &Shot,
     progress_bar: bool,
     volume: Option<Volume>,
+) -> Result<Rendered, CmdError> {
+    render_film_of(shot_path, shot, progress_bar, volume, None)
+}
+
+/// [`render_film`] of a shot of a fixed sample count, leaving out the window's pixels
+/// `done` marks (an earlier render cut short holds them: [`plume_cli::resume`]).
+pub fn render_film_except(
+    shot_path: &std::path::Path,
+    shot: &Shot,
+    progress_bar: bool,
+    done: &[bool],
+) -> Result<Rendered, CmdError> {
+    render_film_of(shot_path, shot, progress_bar, None, Some(done))
+}
+
+fn render_film_of(
+    shot_path: &std::path::Path,
+    shot: &Shot,
+    progress_bar: bool,
+    volume: Option<Volume>,
+    done: Option<&[bool]>,
 ) -> Result<Rendered, CmdError> {
     let t_load = Instant::now();
     let (first, stored) = match volume {
@@ -315,7 +336,7 @@ pub fn render_film_with(
         )
         .into());
     }
-    let (film, stats, adaptive_report) = render_scene(&scene, &settings, shot, progress_bar)?;
+    let (film, stats, adaptive_report) = render_scene(&scene, &settings, shot, progress_bar, done)?;
     let secs = t.elapsed().as_secs_f64();
     let cpu_secs = cpu_seconds() - cpu0;
     Ok(Rendered {
@@ -513,13 +534,15 @@ fn env_map(
 }
 
 /// Renders `scene` as the shot says: adaptive sampling, progressive passes under
-/// `render.time_limit`, or one pass of `render.spp`; with a progress bar when `progress_bar`.
-/// Adaptive sampling also reports what it did.
+/// `render.time_limit`, or one pass of `render.spp` (row by row until an interrupt, and
+/// without the pixels `done` marks); with a progress bar when `progress_bar`. Adaptive
+/// sampling also reports what it did.
 fn render_scene(
     scene: &Scene<'_, Structure>,
     settings: &Settings,
     shot: &Shot,
     progress_bar: bool,
+    done: Option<&[bool]>,
 ) -> Result<(Film, Stats, Option<AdaptiveReport>), CmdError> {
     Ok(if shot.render.noise_threshold > 0.0 {
         let adaptive = integrator::adaptive::Adaptive {
@@ -567,11 +590,15 @@ fn render_scene(
     } else {
         let [_, y0, _, y1] = settings.window();
         let bar = bar_or_hidden(progress_bar, u64::from(y1 - y0), "render");
-        let progress = || bar.inc(1);
+        let go_on = || {
+            bar.inc(1);
+            !plume_cli::interrupt::requested()
+        };
+        let todo = |i: usize| done.is_none_or(|d| !d[i]);
         let r = match shot.render.wavelengths {
-            1 => render::<_, 1>(scene, settings, &progress),
-            8 => render::<_, 8>(scene, settings, &progress),
-            _ => render::<_, 4>(scene, settings, &progress),
+            1 => render_rows::<_, 1>(scene, settings, &todo, &go_on),
+            8 => render_rows::<_, 8>(scene, settings, &todo, &go_on),
+            _ => render_rows::<_, 4>(scene, settings, &todo, &go_on),
         }?;
         bar.finish_and_clear();
         (r.0, r.1, None)

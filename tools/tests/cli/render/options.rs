@@ -592,10 +592,7 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
         ],
         libc::SIGINT,
     );
-    let (out, err) = (
-        String::from_utf8_lossy(&r.stdout),
-        String::from_utf8_lossy(&r.stderr),
-    );
+    let (out, err) = crate::streams(&r);
     assert_eq!(r.status.code(), Some(130), "{out}{err}");
     assert!(
         out.contains("stopped early by SIGINT")
@@ -625,10 +622,7 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
         &["render", &seq, "--frames", "20-21", "--time-limit", "60"],
         libc::SIGTERM,
     );
-    let (out, err) = (
-        String::from_utf8_lossy(&r.stdout),
-        String::from_utf8_lossy(&r.stderr),
-    );
+    let (out, err) = crate::streams(&r);
     assert_eq!(r.status.code(), Some(143), "{out}{err}");
     // On a loaded machine the signal can land after plume catches it but before the first
     // frame begins: then no frame is started (and until 2026-12-20 the summary line
@@ -649,5 +643,163 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
             "{out}{err}"
         );
         assert!(dir.join("seq_0020.exr").exists() && !dir.join("seq_0021.exr").exists());
+    }
+}
+
+#[test]
+fn an_interrupt_ends_a_fixed_sample_render_after_its_rows_and_skip_rendered_finishes_it() {
+    let dir = tmp("interrupt-rows");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    let sets = [
+        "--spp",
+        "64",
+        "--set",
+        "camera.width=64",
+        "--set",
+        "camera.height=64",
+        "--set",
+        "output.half=true",
+    ];
+    fn with<'a>(head: [&'a str; 4], sets: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
+        [&head[..], sets, extra].concat()
+    }
+    let whole = dir.join("whole.exr");
+    let r = plume(&with(
+        ["render", s, "-o", whole.to_str().expect("utf-8")],
+        &sets,
+        &[],
+    ));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // Interrupted as it begins (before the volume is read): the first rows are rendered,
+    // the rest left out, and the EXR, PNG and figures written; exit status 128 + SIGINT.
+    let cut = dir.join("cut.exr");
+    let json = dir.join("cut.json");
+    let (cut_s, json_s) = (cut.to_str().expect("utf-8"), json.to_str().expect("utf-8"));
+    let r = super::interrupted(
+        &with(["render", s, "-o", cut_s], &sets, &["--stats-json", json_s]),
+        libc::SIGINT,
+    );
+    let (out, err) = crate::streams(&r);
+    assert_eq!(r.status.code(), Some(130), "{out}{err}");
+    assert!(
+        out.contains("stopped early by SIGINT: ")
+            && out.contains(" of 4096 pixels not rendered")
+            && err.contains("plume: interrupted: finishing the rows in hand"),
+        "{out}{err}"
+    );
+    let img = super::read_exr(&cut);
+    let samples = &img.channels["samples"];
+    let rows: Vec<bool> = samples.chunks(64).map(|row| row[0] == 64.0).collect();
+    for (y, row) in samples.chunks(64).enumerate() {
+        assert!(
+            row.iter().all(|&n| n == if rows[y] { 64.0 } else { 0.0 }),
+            "row {y}: every pixel rendered whole, or none: {row:?}"
+        );
+    }
+    let done = rows.iter().filter(|&&r| r).count();
+    assert!((1..64).contains(&done), "{done} rows rendered");
+    // A pixel left out is a hole: no colour, alpha 0.
+    let hole = rows.iter().position(|&r| !r).expect("a row left out");
+    assert_eq!(img.rgba(0, hole), [0.0; 4]);
+    let figures = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("stats")).expect("json")
+    };
+    let resume = || {
+        plume(&with(
+            ["render", s, "-o", cut_s],
+            &sets,
+            &["--stats-json", json_s, "--skip-rendered"],
+        ))
+    };
+    assert_eq!(figures()["interrupted"], "SIGINT");
+    assert_eq!(figures()["missing_pixels"], 64 * (64 - done) as u64);
+    // --skip-rendered renders only the rows left out, and the outputs are the whole
+    // render's, byte for byte.
+    let r = resume();
+    let (out, err) = crate::streams(&r);
+    assert!(r.status.success(), "{out}{err}");
+    assert!(
+        out.contains(&format!("kept {} of 4096 pixels", 64 * done)),
+        "{out}"
+    );
+    let figures = figures();
+    assert_eq!(figures["paths"], 64 * 64 * (64 - done) as u64);
+    assert_eq!(figures["interrupted"], serde_json::Value::Null);
+    assert_eq!(figures["missing_pixels"], 0);
+    let bytes = |p: &std::path::Path| std::fs::read(p).expect("read");
+    assert!(
+        bytes(&cut) == bytes(&whole),
+        "the finished EXR is the whole render's"
+    );
+    assert!(
+        bytes(&cut.with_extension("png")) == bytes(&whole.with_extension("png")),
+        "the finished PNG is the whole render's"
+    );
+    let r = resume();
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success() && out.contains("already rendered"),
+        "{out}"
+    );
+    // Another seed's render at that path is not this one's: it is rendered again whole.
+    let r = plume(&with(
+        ["render", s, "-o", cut_s],
+        &sets,
+        &["--skip-rendered", "--seed", "9"],
+    ));
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success() && !out.contains("kept"), "{out}");
+    assert!(bytes(&cut) != bytes(&whole));
+}
+
+#[test]
+fn a_sequence_cut_in_a_frames_rows_is_finished_by_skip_rendered() {
+    let dir = tmp("interrupt-seq-rows");
+    let seq = smoke_shot(&dir, "").to_str().expect("utf-8").to_string();
+    let text = std::fs::read_to_string(&seq)
+        .expect("shot")
+        .replace("fluid_data_0020.vdb", "fluid_data_####.vdb")
+        .replace("out.exr", "seq_####.exr")
+        .replace("out.png", "seq_####.png")
+        .replace("width = 48", "width = 64")
+        .replace("height = 48", "height = 64")
+        .replace("spp = 8", "spp = 64");
+    std::fs::write(&seq, text).expect("shot");
+    // A farm's SIGTERM in the first frame: its rows in hand are written, the next frame
+    // is not started.
+    let r = super::interrupted(&["render", &seq, "--frames", "20-21"], libc::SIGTERM);
+    let (out, err) = crate::streams(&r);
+    assert_eq!(r.status.code(), Some(143), "{out}{err}");
+    let first = dir.join("seq_0020.exr");
+    if out.contains("rendered 0 of 2 frames") {
+        // The signal landed before the first frame began (a loaded machine).
+        assert!(!first.exists(), "{out}{err}");
+    } else {
+        assert!(
+            out.contains("stopped early by SIGTERM")
+                && out.contains("(stopped by SIGTERM after frame 20)"),
+            "{out}{err}"
+        );
+        let samples = &super::read_exr(&first).channels["samples"];
+        assert!(samples.contains(&0.0) && samples.contains(&64.0));
+    }
+    assert!(!dir.join("seq_0021.exr").exists());
+    // Resumed: frame 20 keeps what it has, frame 21 renders whole; every pixel ends with
+    // its 64 samples.
+    let r = plume(&["render", &seq, "--frames", "20-21", "--skip-rendered"]);
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert!(out.contains("rendered 2 of 2 frames"), "{out}");
+    for n in [20, 21] {
+        let img = super::read_exr(&dir.join(format!("seq_00{n}.exr")));
+        assert!(
+            img.channels["samples"].iter().all(|&s| s == 64.0),
+            "frame {n}"
+        );
     }
 }

@@ -1,0 +1,160 @@
+//! Finishing a render an interrupt cut short. A render of a fixed sample count that gets
+//! SIGINT or SIGTERM writes the rows it finished, the others at 0 samples; rendering the
+//! same shot again with `--skip-rendered` keeps the pixels that file holds and renders only
+//! the rest. Every pixel draws from its own streams, so the pixels rendered then are the
+//! ones the whole render would have made, and the kept ones are copied bit for bit: the
+//! finished EXR is the one an uninterrupted render writes.
+
+use integrator::film::{ColorSpace, ExrChannel, ExrLayer, Preview};
+
+use crate::rendered::channel;
+
+/// The pixels of an earlier render of the same shot that are done (all the samples the
+/// shot asks for), with that render's channels to copy them from.
+#[derive(Debug)]
+pub struct Kept {
+    /// Per pixel of the window (rows from the top): whether it is done.
+    pub done: Vec<bool>,
+    /// How many are.
+    pub count: usize,
+    channels: Vec<ExrChannel>,
+}
+
+impl Kept {
+    /// The done pixels of `channels`, an earlier render's of a `pixels`-pixel window at
+    /// `spp` samples a pixel: those whose `samples` are `spp`. `None` when the channels
+    /// are not of such a window (no samples channel, or one of another size).
+    pub fn new(channels: Vec<ExrChannel>, pixels: usize, spp: u32) -> Option<Kept> {
+        let samples = channel(&channels, "samples")?;
+        if samples.len() != pixels || channels.iter().any(|c| c.values.len() != pixels) {
+            return None;
+        }
+        let done: Vec<bool> = samples.iter().map(|&n| n == spp as f32).collect();
+        let count = done.iter().filter(|&&d| d).count();
+        Some(Kept {
+            done,
+            count,
+            channels,
+        })
+    }
+
+    /// Whether every pixel is done.
+    pub fn all(&self) -> bool {
+        self.count == self.done.len()
+    }
+
+    /// Copies the done pixels into `layer`, the EXR of a render of the others, channel by
+    /// channel by name. The error names the first channel the earlier render lacks (it
+    /// was not this shot's).
+    pub fn fill_layer(&self, layer: &mut ExrLayer) -> Result<(), String> {
+        for c in &mut layer.channels {
+            let old = channel(&self.channels, &c.name)
+                .ok_or_else(|| format!("the earlier render has no {} channel", c.name))?;
+            self.copy(&mut c.values, old);
+        }
+        Ok(())
+    }
+
+    /// Puts the done pixels into `preview`, the PNG preview of a render of the others:
+    /// their colour and alpha as the earlier render's R, G, B (in `colorspace`) and A give
+    /// them ([`Preview::of_exr`]).
+    pub fn fill_preview(&self, preview: &mut Preview, colorspace: ColorSpace) {
+        let plane = |n: &str| channel(&self.channels, n);
+        let (Some(r), Some(g), Some(b)) = (plane("R"), plane("G"), plane("B")) else {
+            return;
+        };
+        let size = [preview.width, preview.height];
+        let old = Preview::of_exr(size, preview.transparent, colorspace, [r, g, b], plane("A"));
+        for (i, _) in self.done.iter().enumerate().filter(|(_, &d)| d) {
+            preview.rgb[i] = old.rgb[i];
+            preview.alpha[i] = old.alpha[i];
+        }
+    }
+
+    /// `to[i] = from[i]` for every done pixel `i`.
+    fn copy(&self, to: &mut [f32], from: &[f32]) {
+        for ((t, &f), _) in to.iter_mut().zip(from).zip(&self.done).filter(|(_, &d)| d) {
+            *t = f;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn channels(samples: &[f32], red: &[f32]) -> Vec<ExrChannel> {
+        vec![
+            ExrChannel::new("R", red.to_vec(), false),
+            ExrChannel::new("samples", samples.to_vec(), false),
+        ]
+    }
+
+    #[test]
+    fn only_pixels_at_the_shots_samples_are_kept_and_copied() {
+        let k =
+            Kept::new(channels(&[8.0, 0.0, 8.0, 7.0], &[1.0, 2.0, 3.0, 4.0]), 4, 8).expect("kept");
+        assert_eq!(k.done, [true, false, true, false]);
+        assert_eq!(k.count, 2);
+        assert!(!k.all());
+        let mut layer = ExrLayer {
+            size: [2, 2],
+            origin: [0, 0],
+            full: [2, 2],
+            channels: channels(&[0.0, 8.0, 0.0, 8.0], &[9.0, 9.0, 9.0, 9.0]),
+            settings: None,
+            camera: None,
+            compression: Default::default(),
+        };
+        k.fill_layer(&mut layer).expect("fill");
+        assert_eq!(layer.channels[0].values, [1.0, 9.0, 3.0, 9.0]);
+        assert_eq!(layer.channels[1].values, [8.0, 8.0, 8.0, 8.0]);
+        layer
+            .channels
+            .push(ExrChannel::new("key.R", vec![0.0; 4], false));
+        let e = k.fill_layer(&mut layer).expect_err("a channel it lacks");
+        assert!(e.contains("no key.R channel"), "{e}");
+    }
+
+    #[test]
+    fn channels_of_another_window_keep_nothing() {
+        assert!(Kept::new(channels(&[8.0; 4], &[0.0; 4]), 6, 8).is_none());
+        assert!(Kept::new(channels(&[8.0; 4], &[0.0; 3]), 4, 8).is_none());
+        let no_samples = vec![ExrChannel::new("R", vec![0.0; 4], false)];
+        assert!(Kept::new(no_samples, 4, 8).is_none());
+        assert!(Kept::new(channels(&[8.0; 4], &[0.0; 4]), 4, 8).is_some_and(|k| k.all()));
+    }
+
+    #[test]
+    fn a_kept_pixels_preview_colour_comes_back_from_the_exrs_colour_space() {
+        let xyz = [0.3f32, 0.2, 0.1];
+        for cs in [ColorSpace::LinearSrgb, ColorSpace::AcesCg] {
+            let rgb = cs.from_xyz(xyz);
+            let k = Kept::new(
+                vec![
+                    ExrChannel::new("R", vec![rgb[0]], false),
+                    ExrChannel::new("G", vec![rgb[1]], false),
+                    ExrChannel::new("B", vec![rgb[2]], false),
+                    ExrChannel::new("A", vec![0.5], false),
+                    ExrChannel::new("samples", vec![4.0], false),
+                ],
+                1,
+                4,
+            )
+            .expect("kept");
+            let mut p = Preview {
+                width: 1,
+                height: 1,
+                transparent: true,
+                rgb: vec![[0.0; 3]],
+                alpha: vec![0.0],
+            };
+            k.fill_preview(&mut p, cs);
+            let want = ColorSpace::LinearSrgb.from_xyz(xyz);
+            for (got, want) in p.rgb[0].iter().zip(want) {
+                assert!((got - want).abs() < 1e-6, "{cs:?}: {:?}", p.rgb[0]);
+            }
+            assert_eq!(p.alpha[0], 0.5);
+        }
+    }
+}
