@@ -114,7 +114,8 @@ pub fn render_adaptive<W: MajorantWalk + Sync, const N: usize>(
         spp: min_spp,
         ..*settings
     };
-    let (mut film, mut stats) = render_pass::<W, N>(scene, &first_pass, 0, &|_| Some(0), &|| true);
+    let (mut film, mut stats) =
+        render_pass::<W, N>(scene, &first_pass, 0, &|_| Some(0), &|| true, None);
     let step = adaptive.step();
     let later = Settings {
         spp: step,
@@ -166,7 +167,7 @@ pub fn render_adaptive<W: MajorantWalk + Sync, const N: usize>(
         let t = Instant::now();
         let samples = &film.samples;
         let first = |i: usize| next[i].then_some(samples[i]);
-        let (f, s) = render_pass::<W, N>(scene, &later, passes, &first, &|| true);
+        let (f, s) = render_pass::<W, N>(scene, &later, passes, &first, &|| true, None);
         film.add(&f);
         stats.add(&s);
         passes += 1;

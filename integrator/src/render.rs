@@ -405,7 +405,17 @@ pub fn render<W: MajorantWalk + Sync, const N: usize>(
         progress();
         true
     };
-    render_rows::<W, N>(scene, settings, &|_| true, &go_on)
+    render_rows::<W, N>(scene, settings, &|_| true, &go_on, None)
+}
+
+/// Snapshots of a render as its rows fill in: once `every` has passed since the render
+/// began or the last snapshot, the film of the rows done so far goes to `write`, on the
+/// thread that finished the row then (the others render on). A snapshot written to disk
+/// is a render cut short, which a process killed outright (SIGKILL, a crash, a node
+/// lost) leaves behind to be finished ([`render_rows`]).
+pub struct Checkpoints<'a> {
+    pub every: std::time::Duration,
+    pub write: &'a (dyn Fn(Film) + Sync),
 }
 
 /// Renders, with `settings.spp` samples each, the pixels of the window that `todo` picks
@@ -417,15 +427,25 @@ pub fn render<W: MajorantWalk + Sync, const N: usize>(
 /// Every pixel draws from its own streams, so a pixel rendered here is the whole render's,
 /// bit for bit: a render cut short is finished by rendering the pixels it left out, and
 /// the two together are the render that was not cut.
+///
+/// `checkpoints`, when given, get snapshots of the film as it fills ([`Checkpoints`]).
 pub fn render_rows<W: MajorantWalk + Sync, const N: usize>(
     scene: &Scene<'_, W>,
     settings: &Settings,
     todo: &(dyn Fn(usize) -> bool + Sync),
     go_on: &(dyn Fn() -> bool + Sync),
+    checkpoints: Option<&Checkpoints<'_>>,
 ) -> Result<(Film, Stats), SceneError> {
     scene.check()?;
     let first = |i: usize| todo(i).then_some(0);
-    Ok(render_pass::<W, N>(scene, settings, 0, &first, go_on))
+    Ok(render_pass::<W, N>(
+        scene,
+        settings,
+        0,
+        &first,
+        go_on,
+        checkpoints,
+    ))
 }
 
 /// Renders passes of `settings.spp` samples per pixel until `limit` would be exceeded (at
@@ -442,7 +462,7 @@ pub fn render_for<W: MajorantWalk + Sync, const N: usize>(
     scene.check()?;
     let start = std::time::Instant::now();
     let all = |_: usize| Some(0);
-    let (mut film, mut stats) = render_pass::<W, N>(scene, settings, 0, &all, &|| true);
+    let (mut film, mut stats) = render_pass::<W, N>(scene, settings, 0, &all, &|| true, None);
     let mut passes = 1u32;
     let mut go_on = progress(start.elapsed().as_secs_f64());
     loop {
@@ -452,7 +472,7 @@ pub fn render_for<W: MajorantWalk + Sync, const N: usize>(
             break;
         }
         let first = passes * settings.spp;
-        let (f, s) = render_pass::<W, N>(scene, settings, passes, &|_| Some(first), &|| true);
+        let (f, s) = render_pass::<W, N>(scene, settings, passes, &|_| Some(first), &|| true, None);
         film.add(&f);
         stats.add(&s);
         passes += 1;
@@ -473,12 +493,14 @@ fn radical_inverse(n: u32) -> f32 {
 /// `None` to leave the pixel out (adaptive sampling); a pass of the whole image at the same
 /// point of every pixel gives `|_| Some(pass * spp)`. `go_on` is called with each finished
 /// row: once it returns `false`, rows not yet begun are left out ([`render_rows`]).
+/// `checkpoints`, when given, get the film of the rows done so far as they fall due.
 pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
     scene: &Scene<'_, W>,
     settings: &Settings,
     pass: u32,
     first: &(dyn Fn(usize) -> Option<u32> + Sync),
     go_on: &(dyn Fn() -> bool + Sync),
+    checkpoints: Option<&Checkpoints<'_>>,
 ) -> (Film, Stats) {
     let (wd, ht) = (settings.width, settings.height);
     let window = settings.window();
@@ -505,108 +527,127 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         0
     };
     let stopped = std::sync::atomic::AtomicBool::new(false);
-    let rows: Vec<Row> = (y0..y1)
-        .into_par_iter()
-        .map(|y| {
-            let stop = stopped.load(std::sync::atomic::Ordering::Relaxed);
-            let mut xyz = vec![[0.0f64; 3]; cols];
-            let mut exyz = vec![[0.0f64; 3]; cols];
-            let mut tr = vec![0.0f64; cols];
-            let mut y2 = vec![0.0f64; cols];
-            let mut taken = vec![0u32; cols];
-            let mut cost = vec![0.0f64; cols];
-            let mut group_sums = vec![[0.0f64; 3]; cols * groups];
-            let mut st = Stats::default();
-            for x in (x0..x1).filter(|_| !stop) {
-                let i = (x - x0) as usize;
-                let Some(start) = first((y - y0) as usize * cols + i) else {
-                    continue;
+    // Each row's sums once it is done, so that a checkpoint sees the rows done so far.
+    let rows: Vec<std::sync::OnceLock<Row>> = (y0..y1).map(|_| Default::default()).collect();
+    // The rows done so far, as a film.
+    let film_of_rows = || {
+        let mut film = Film::window([wd, ht], window);
+        if settings.light_groups {
+            film.light_groups = vec![[0.0; 3]; film.xyz.len() * groups];
+            film.light_group_names = scene.light_groups.names().to_vec();
+        }
+        film.camera = Some(scene.camera);
+        film.transparent = !scene.camera_sees_environment;
+        let mut stats = Stats::default();
+        for (y, row) in rows.iter().enumerate() {
+            let Some((xyz, exyz, tr, y2, cost, taken, sums, st)) = row.get() else {
+                continue;
+            };
+            let o = y * cols;
+            film.xyz[o..o + cols].copy_from_slice(xyz);
+            film.emission[o..o + cols].copy_from_slice(exyz);
+            film.transmittance[o..o + cols].copy_from_slice(tr);
+            film.y_squared[o..o + cols].copy_from_slice(y2);
+            film.lookups[o..o + cols].copy_from_slice(cost);
+            film.samples[o..o + cols].copy_from_slice(taken);
+            film.light_groups[o * groups..(o + cols) * groups].copy_from_slice(sums);
+            stats.add(st);
+        }
+        (film, stats)
+    };
+    let last_checkpoint = std::sync::Mutex::new(std::time::Instant::now());
+    (y0..y1).into_par_iter().for_each(|y| {
+        let stop = stopped.load(std::sync::atomic::Ordering::Relaxed);
+        let mut xyz = vec![[0.0f64; 3]; cols];
+        let mut exyz = vec![[0.0f64; 3]; cols];
+        let mut tr = vec![0.0f64; cols];
+        let mut y2 = vec![0.0f64; cols];
+        let mut taken = vec![0u32; cols];
+        let mut cost = vec![0.0f64; cols];
+        let mut group_sums = vec![[0.0f64; 3]; cols * groups];
+        let mut st = Stats::default();
+        for x in (x0..x1).filter(|_| !stop) {
+            let i = (x - x0) as usize;
+            let Some(start) = first((y - y0) as usize * cols + i) else {
+                continue;
+            };
+            taken[i] = settings.spp;
+            let lookups_before = st.lookups;
+            let pixel = u64::from(y) * u64::from(wd) + u64::from(x);
+            let mut rng = Pcg32::new(seed, pixel);
+            // The pixel's hero wavelengths are stratified over its samples, across passes
+            // too: the van der Corput sequence of the sample index, rotated per pixel.
+            let rotation = Pcg32::new(settings.seed, pixel).next_f32();
+            for k in 0..settings.spp {
+                let n = start + k;
+                let w = Wavelengths::<N>::sample((radical_inverse(n) + rotation).fract());
+                let (jx, jy) = settings.filter.sample(&mut rng);
+                // A lens point only for a lens, so that a pinhole's streams stay as
+                // they were.
+                let lens = if scene.camera.has_lens() {
+                    (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
+                } else {
+                    (0.0, 0.0)
                 };
-                taken[i] = settings.spp;
-                let lookups_before = st.lookups;
-                let pixel = u64::from(y) * u64::from(wd) + u64::from(x);
-                let mut rng = Pcg32::new(seed, pixel);
-                // The pixel's hero wavelengths are stratified over its samples, across passes
-                // too: the van der Corput sequence of the sample index, rotated per pixel.
-                let rotation = Pcg32::new(settings.seed, pixel).next_f32();
-                for k in 0..settings.spp {
-                    let n = start + k;
-                    let w = Wavelengths::<N>::sample((radical_inverse(n) + rotation).fract());
-                    let (jx, jy) = settings.filter.sample(&mut rng);
-                    // A lens point only for a lens, so that a pinhole's streams stay as
-                    // they were.
-                    let lens = if scene.camera.has_lens() {
-                        (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
-                    } else {
-                        (0.0, 0.0)
-                    };
-                    let (fx, fy) = (
-                        (f64::from(x) + 0.5 + f64::from(jx)) / f64::from(wd),
-                        (f64::from(y) + 0.5 + f64::from(jy)) / f64::from(ht),
-                    );
-                    let ray = scene.camera.ray_through_lens(fx, fy, lens);
-                    let far = scene
-                        .holdout
-                        .map_or(f32::INFINITY, |h| h.far(&scene.camera, fx, fy, &ray));
-                    // A shutter that is open for a while gives each path its own time.
-                    let time = if close > open {
-                        open + (close - open) * rng.next_f32()
-                    } else {
-                        open
-                    };
-                    let k = XyzWeights::new(&w);
-                    let r = trace(scene, settings, ray, far, time, &w, &k, &mut rng, &mut st);
-                    st.paths += 1;
-                    let (c, ce) = (k.xyz(&r.l), k.xyz(&r.le));
-                    if c.iter().chain(&ce).all(|v| v.is_finite()) {
-                        for a in 0..3 {
-                            xyz[i][a] += f64::from(c[a]);
-                            exyz[i][a] += f64::from(ce[a]);
-                        }
-                        y2[i] += f64::from(c[1]) * f64::from(c[1]);
-                        // The groups' parts are finite where the whole is.
-                        if groups > 0 {
-                            let sums = &mut group_sums[i * groups..(i + 1) * groups];
-                            for (sum, part) in sums.iter_mut().zip(&r.groups) {
-                                let g = k.xyz(part);
-                                for a in 0..3 {
-                                    sum[a] += f64::from(g[a]);
-                                }
+                let (fx, fy) = (
+                    (f64::from(x) + 0.5 + f64::from(jx)) / f64::from(wd),
+                    (f64::from(y) + 0.5 + f64::from(jy)) / f64::from(ht),
+                );
+                let ray = scene.camera.ray_through_lens(fx, fy, lens);
+                let far = scene
+                    .holdout
+                    .map_or(f32::INFINITY, |h| h.far(&scene.camera, fx, fy, &ray));
+                // A shutter that is open for a while gives each path its own time.
+                let time = if close > open {
+                    open + (close - open) * rng.next_f32()
+                } else {
+                    open
+                };
+                let k = XyzWeights::new(&w);
+                let r = trace(scene, settings, ray, far, time, &w, &k, &mut rng, &mut st);
+                st.paths += 1;
+                let (c, ce) = (k.xyz(&r.l), k.xyz(&r.le));
+                if c.iter().chain(&ce).all(|v| v.is_finite()) {
+                    for a in 0..3 {
+                        xyz[i][a] += f64::from(c[a]);
+                        exyz[i][a] += f64::from(ce[a]);
+                    }
+                    y2[i] += f64::from(c[1]) * f64::from(c[1]);
+                    // The groups' parts are finite where the whole is.
+                    if groups > 0 {
+                        let sums = &mut group_sums[i * groups..(i + 1) * groups];
+                        for (sum, part) in sums.iter_mut().zip(&r.groups) {
+                            let g = k.xyz(part);
+                            for a in 0..3 {
+                                sum[a] += f64::from(g[a]);
                             }
                         }
-                    } else {
-                        st.non_finite += 1;
                     }
-                    tr[i] += f64::from(r.escaped);
+                } else {
+                    st.non_finite += 1;
                 }
-                cost[i] = (st.lookups - lookups_before) as f64;
+                tr[i] += f64::from(r.escaped);
             }
-            if !stop && !go_on() {
-                stopped.store(true, std::sync::atomic::Ordering::Relaxed);
+            cost[i] = (st.lookups - lookups_before) as f64;
+        }
+        if !stop && !go_on() {
+            stopped.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        let done = (xyz, exyz, tr, y2, cost, taken, group_sums, st);
+        // Each row is set once, by the one task that renders it.
+        let _ = rows[(y - y0) as usize].set(done);
+        // A checkpoint when one is due, by the first thread to find it so (the others
+        // render on meanwhile).
+        if let Some(c) = checkpoints.filter(|_| !stop) {
+            if let Ok(mut last) = last_checkpoint.try_lock() {
+                if last.elapsed() >= c.every {
+                    (c.write)(film_of_rows().0);
+                    *last = std::time::Instant::now();
+                }
             }
-            (xyz, exyz, tr, y2, cost, taken, group_sums, st)
-        })
-        .collect();
-    let mut film = Film::window([wd, ht], window);
-    if settings.light_groups {
-        film.light_groups = vec![[0.0; 3]; film.xyz.len() * groups];
-        film.light_group_names = scene.light_groups.names().to_vec();
-    }
-    film.camera = Some(scene.camera);
-    film.transparent = !scene.camera_sees_environment;
-    let mut stats = Stats::default();
-    for (y, (xyz, exyz, tr, y2, cost, taken, sums, st)) in rows.into_iter().enumerate() {
-        let o = y * cols;
-        film.xyz[o..o + cols].copy_from_slice(&xyz);
-        film.emission[o..o + cols].copy_from_slice(&exyz);
-        film.transmittance[o..o + cols].copy_from_slice(&tr);
-        film.y_squared[o..o + cols].copy_from_slice(&y2);
-        film.lookups[o..o + cols].copy_from_slice(&cost);
-        film.samples[o..o + cols].copy_from_slice(&taken);
-        film.light_groups[o * groups..(o + cols) * groups].copy_from_slice(&sums);
-        stats.add(&st);
-    }
-    (film, stats)
+        }
+    });
+    film_of_rows()
 }
 
 #[cfg(test)]

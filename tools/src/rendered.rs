@@ -231,11 +231,25 @@ pub fn channel<'p>(pixels: &'p [ExrChannel], name: &str) -> Option<&'p [f32]> {
         .map(|c| c.values.as_slice())
 }
 
-/// The fewest and the most samples of a pixel of a render's `pixels` (`None` without a
-/// samples channel).
-pub fn spp(pixels: &[ExrChannel]) -> Option<(u32, u32)> {
+/// What a render's samples channel says of its pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SampleCounts {
+    /// The fewest and the most samples of a pixel.
+    pub fewest: u32,
+    pub most: u32,
+    /// The pixels without any: those an interrupt left out ([`crate::resume`]).
+    pub without: usize,
+}
+
+/// The [`SampleCounts`] of a render's `pixels` (`None` without a samples channel).
+pub fn sample_counts(pixels: &[ExrChannel]) -> Option<SampleCounts> {
     let samples = channel(pixels, "samples")?;
-    Some(spp_range(samples.iter().map(|&n| n as u32)))
+    let (fewest, most) = spp_range(samples.iter().map(|&n| n as u32));
+    Some(SampleCounts {
+        fewest,
+        most,
+        without: samples.iter().filter(|&&n| n == 0.0).count(),
+    })
 }
 
 /// The fewest and the most of pixels' sample counts (`(u32::MAX, 0)` for none).

@@ -12,7 +12,7 @@ use vdb_sys::{GridInfo, MetaValue, VdbError, VdbFile};
 
 use super::CmdError;
 use plume_cli::inputs::{self, Sequence};
-use plume_cli::rendered::{is_openexr_file, spp, Render};
+use plume_cli::rendered::{is_openexr_file, sample_counts, Render};
 
 mod render;
 mod shot;
@@ -454,7 +454,7 @@ pub fn run(args: &Args) -> Result<ExitCode, CmdError> {
             }
         }
     }
-    let read = |p: &PathBuf| Render::read(p).map(|(r, pixels)| (r, spp(&pixels)));
+    let read = |p: &PathBuf| Render::read(p).map(|(r, pixels)| (r, sample_counts(&pixels)));
     for r in exrs.par_iter().map(read).collect::<Vec<_>>() {
         match r {
             Ok((r, spp)) if args.json => doc.renders.push(render::to_json(&r, spp)),

@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use plume_cli::rendered::Render;
+use plume_cli::rendered::{Render, SampleCounts};
 
 /// One render as `--json` prints it.
 #[derive(Serialize)]
@@ -18,6 +18,9 @@ pub(super) struct RenderJson {
     window: [u32; 4],
     spp_min: u32,
     spp_max: u32,
+    /// Pixels without samples: an interrupted render's, which `plume render
+    /// --skip-rendered` finishes.
+    pixels_without_samples: usize,
     /// `render.seed`; null when the shot has none.
     seed: Option<u64>,
     /// The channels in the file's order, and which of them are half floats.
@@ -27,9 +30,9 @@ pub(super) struct RenderJson {
     shot: String,
 }
 
-/// `r` as `--json` prints it, with the fewest and most samples of its pixels (`spp`).
-pub(super) fn to_json(r: &Render, spp: Option<(u32, u32)>) -> RenderJson {
-    let (spp_min, spp_max) = spp.unwrap_or((0, 0));
+/// `r` as `--json` prints it, with what its samples channel says (`spp`).
+pub(super) fn to_json(r: &Render, spp: Option<SampleCounts>) -> RenderJson {
+    let (spp_min, spp_max, without) = spp.map_or((0, 0, 0), |s| (s.fewest, s.most, s.without));
     RenderJson {
         path: r.path.display().to_string(),
         bytes: r.bytes,
@@ -38,6 +41,7 @@ pub(super) fn to_json(r: &Render, spp: Option<(u32, u32)>) -> RenderJson {
         window: r.window(),
         spp_min,
         spp_max,
+        pixels_without_samples: without,
         seed: r.seed().and_then(toml::Value::as_integer).map(|s| s as u64),
         channels: r.channels.iter().map(|c| c.name.clone()).collect(),
         half: r
@@ -50,9 +54,9 @@ pub(super) fn to_json(r: &Render, spp: Option<(u32, u32)>) -> RenderJson {
     }
 }
 
-/// The render's lines: what it is, its pixels' fewest and most samples (`spp`), and with
-/// `metadata` the shot it was rendered with.
-pub(super) fn print(r: &Render, spp: Option<(u32, u32)>, metadata: bool) {
+/// The render's lines: what it is, its pixels' samples (`spp`: the fewest and most, and
+/// those without any), and with `metadata` the shot it was rendered with.
+pub(super) fn print(r: &Render, spp: Option<SampleCounts>, metadata: bool) {
     let [w, h] = r.full;
     let [x0, y0, x1, y1] = r.window();
     let window = if [x0, y0, x1, y1] == [0, 0, w, h] {
@@ -60,9 +64,10 @@ pub(super) fn print(r: &Render, spp: Option<(u32, u32)>, metadata: bool) {
     } else {
         format!(", pixels [{x0}, {y0}, {x1}, {y1}) of it")
     };
+    let without = spp.map_or(0, |s| s.without);
     let spp = match spp {
-        Some((lo, hi)) if lo == hi => format!("{lo} spp"),
-        Some((lo, hi)) => format!("{lo}–{hi} spp"),
+        Some(s) if s.fewest == s.most => format!("{} spp", s.fewest),
+        Some(s) => format!("{}–{} spp", s.fewest, s.most),
         None => "no samples".into(),
     };
     let seed = r.seed().map_or("none".into(), |s| s.to_string());
@@ -90,6 +95,21 @@ pub(super) fn print(r: &Render, spp: Option<(u32, u32)>, metadata: bool) {
         string("render.tracking"),
         string("volume.file")
     );
+    if without > 0 {
+        let pixels = u64::from(x1 - x0) * u64::from(y1 - y0);
+        println!(
+            "  {without} of {pixels} pixels have no samples: {}",
+            if merged.is_empty() {
+                format!(
+                    "it was cut short, by an interrupt or as a checkpoint (plume render {} \
+                     -o {0} --skip-rendered renders only those, in place)",
+                    r.path.display()
+                )
+            } else {
+                "none of its inputs rendered them".to_string()
+            }
+        );
+    }
     let half: Vec<&str> = r
         .channels
         .iter()

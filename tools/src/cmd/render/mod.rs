@@ -14,7 +14,7 @@ mod volumes;
 
 pub use motion::{advect_settings, motion_scale, neighbour_volumes};
 use quick_look::quick_look;
-pub use scene::{render_film, render_film_except, render_film_with, Rendered};
+pub use scene::{render_film, render_film_rows, render_film_with, Rendered, Rows};
 pub use volumes::{frame_settings, resolved_kinds};
 
 #[derive(clap::Args)]
@@ -75,6 +75,11 @@ pub struct Args {
     /// interrupt.
     #[arg(long)]
     pub skip_rendered: bool,
+    /// Write the outputs every S seconds while a render of a fixed sample count runs, with
+    /// the rows done so far (the others at 0 samples): a render killed outright (SIGKILL,
+    /// a crash, a lost node) leaves the last of them, which --skip-rendered finishes.
+    #[arg(long, value_name = "S", value_parser = crate::cmd::args::positive::<f64>)]
+    pub checkpoint: Option<f64>,
 }
 
 pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
@@ -129,11 +134,14 @@ fn outputs<'s>(
 /// Refuses, before anything renders, an output that is the file rendered from (a render
 /// whose shot renders again, by default to its own name), and one whose name says another
 /// image format than the one written to it (an EXR in `beauty.png`, a PNG preview in
-/// `beauty.exr`).
+/// `beauty.exr`). With `--skip-rendered` the EXR may be the render rendered from, which
+/// then is finished in place, or refused when it is not this render's
+/// ([`finishes_in_place`]).
 fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
     let source = plume_cli::inputs::absolute(&a.shot);
     for (path, by, _) in outputs(a, shot, a.stats_json.as_deref()) {
-        if plume_cli::inputs::absolute(path) == source {
+        let in_place = a.skip_rendered && path == shot.output.exr.as_path();
+        if plume_cli::inputs::absolute(path) == source && !in_place {
             // A render's shot names no outputs, so its EXR defaults to the render itself.
             let hint = if by == "output.exr" {
                 " (give -o OUT.exr to write elsewhere)"
@@ -237,6 +245,15 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         shot.volume.structure = st.clone();
     }
     check_image_names(&shot, a)?;
+    if a.checkpoint.is_some() && progressive(&shot) {
+        return Err(format!(
+            "{}: --checkpoint: only a render of a fixed sample count writes checkpoints (a \
+             progressive render, under --time-limit or render.noise_threshold, writes its \
+             passes at an interrupt)",
+            a.shot.display()
+        )
+        .into());
+    }
     // Renders stop cleanly at an interrupt (plume_cli::interrupt): a progressive one
     // between passes, one of a fixed sample count after the rows in hand (finished later
     // with --skip-rendered: plume_cli::resume); a sequence then starts no more frames.
@@ -247,7 +264,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     });
     let Some(range) = &a.frames else {
         let kept = match a.skip_rendered {
-            true => match earlier_render(&shot, a.stats_json.as_deref()) {
+            true => match finishes_in_place(a, &shot)? {
                 Earlier::Whole => {
                     println!(
                         "{}: already rendered (--skip-rendered)",
@@ -415,6 +432,25 @@ fn earlier_render(shot: &Shot, stats_json: Option<&Path>) -> Earlier {
     }
 }
 
+/// [`earlier_render`] for `--skip-rendered`, refusing an EXR that is the render rendered
+/// from (`plume render cut.exr -o cut.exr --skip-rendered`, which finishes it in place)
+/// when it is not this render (another seed, an override), which would write over it.
+fn finishes_in_place(a: &Args, shot: &Shot) -> Result<Earlier, CmdError> {
+    let earlier = earlier_render(shot, a.stats_json.as_deref());
+    let source = plume_cli::inputs::absolute(&a.shot);
+    if matches!(earlier, Earlier::Nothing)
+        && plume_cli::inputs::absolute(&shot.output.exr) == source
+    {
+        return Err(format!(
+            "{}: is the file rendered from, and not this render (its settings differ), which \
+             would write over it: give -o OUT.exr to write elsewhere",
+            a.shot.display()
+        )
+        .into());
+    }
+    Ok(earlier)
+}
+
 /// User + system CPU seconds of this process so far, all threads (getrusage).
 pub fn cpu_seconds() -> f64 {
     // SAFETY: getrusage writes only into the struct it is given.
@@ -455,44 +491,34 @@ fn render_shot(
     }
     check_writable(a, shot, stats_json)?;
     check_memory(a, shot)?;
+    // Snapshots of the outputs as the rows fill in (--checkpoint), each a render cut short.
+    let written = std::sync::atomic::AtomicUsize::new(0);
+    let checkpoint = |film: integrator::film::Film| match write_outputs(shot, film, kept.as_ref()) {
+        Ok(_) => {
+            written.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        Err(e) => eprintln!("plume: warning: checkpoint not written: {e}"),
+    };
+    let rows = Rows {
+        done: kept.as_ref().map(|k| &k.done[..]),
+        checkpoints: a.checkpoint.map(|every| integrator::render::Checkpoints {
+            every: std::time::Duration::from_secs_f64(every),
+            write: &checkpoint,
+        }),
+    };
     let Rendered {
-        mut film,
+        film,
         stats,
         secs,
         cpu_secs,
         load,
         structure,
         adaptive,
-    } = match &kept {
-        Some(k) => render_film_except(&a.shot, shot, true, &k.done)?,
-        None => render_film(&a.shot, shot, true)?,
-    };
+    } = render_film_rows(&a.shot, shot, true, &rows)?;
     plume_cli::interrupt::acknowledge();
+    let checkpoints = written.load(std::sync::atomic::Ordering::Relaxed);
     let c = &shot.camera;
-    film.compression =
-        integrator::film::ExrCompression::from_name(&shot.output.compression).unwrap_or_default();
-    film.half = shot.output.half;
-    film.settings = Some(shot.rendered_settings());
-    film.colorspace =
-        integrator::film::ColorSpace::from_name(&shot.output.colorspace).unwrap_or_default();
-    // The pixels an earlier render holds go in as it wrote them.
-    let mut layer = film.exr_layer();
-    let mut samples = film.samples.clone();
-    if let Some(k) = &kept {
-        k.fill_layer(&mut layer)
-            .map_err(|e| format!("{}: {e}", shot.output.exr.display()))?;
-        for (s, _) in samples.iter_mut().zip(&k.done).filter(|(_, &d)| d) {
-            *s = shot.render.spp;
-        }
-    }
-    layer.write(&shot.output.exr)?;
-    if let Some(png) = &shot.output.png {
-        let mut preview = film.preview();
-        if let Some(k) = &kept {
-            k.fill_preview(&mut preview, film.colorspace);
-        }
-        preview.write_png(png, shot.output.exposure)?;
-    }
+    let samples = write_outputs(shot, film, kept.as_ref())?;
     // Cut short: a progressive render's passes, or pixels a fixed sample count left out.
     let missing = samples.iter().filter(|&&n| n == 0).count();
     let cut = plume_cli::interrupt::signal().filter(|_| progressive(shot) || missing > 0);
@@ -547,6 +573,7 @@ fn render_shot(
             // of the shot held (--skip-rendered).
             "missing_pixels": missing,
             "kept_pixels": kept.as_ref().map_or(0, |k| k.count),
+            "checkpoints": checkpoints,
         });
         volume_core::replace::write_bytes_replacing(path, format!("{json:#}\n").as_bytes())
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
@@ -575,6 +602,13 @@ fn render_shot(
         shown(&shot.output.exr),
         shot.output.png.as_ref().map_or(String::new(), |p| format!(", {}", shown(p))),
     );
+    if checkpoints > 0 {
+        println!(
+            "wrote {checkpoints} checkpoint{} on the way (--checkpoint {})",
+            if checkpoints == 1 { "" } else { "s" },
+            a.checkpoint.unwrap_or_default()
+        );
+    }
     if let Some(k) = &kept {
         println!(
             "kept {} of {} pixels from the earlier render in {} (--skip-rendered)",
@@ -597,6 +631,39 @@ fn render_shot(
         None => {}
     }
     Ok(cut)
+}
+
+/// Writes a render's EXR and PNG preview as the shot says, with the pixels `kept` holds
+/// (an earlier render cut short: [`plume_cli::resume`]) as it wrote them; returns every
+/// pixel's samples as written.
+fn write_outputs(
+    shot: &Shot,
+    mut film: integrator::film::Film,
+    kept: Option<&plume_cli::resume::Kept>,
+) -> Result<Vec<u32>, CmdError> {
+    use integrator::film::{ColorSpace, ExrCompression};
+    film.compression = ExrCompression::from_name(&shot.output.compression).unwrap_or_default();
+    film.half = shot.output.half;
+    film.settings = Some(shot.rendered_settings());
+    film.colorspace = ColorSpace::from_name(&shot.output.colorspace).unwrap_or_default();
+    let mut layer = film.exr_layer();
+    let mut samples = film.samples.clone();
+    if let Some(k) = kept {
+        k.fill_layer(&mut layer)
+            .map_err(|e| format!("{}: {e}", shot.output.exr.display()))?;
+        for (s, _) in samples.iter_mut().zip(&k.done).filter(|(_, &d)| d) {
+            *s = shot.render.spp;
+        }
+    }
+    layer.write(&shot.output.exr)?;
+    if let Some(png) = &shot.output.png {
+        let mut preview = film.preview();
+        if let Some(k) = kept {
+            k.fill_preview(&mut preview, film.colorspace);
+        }
+        preview.write_png(png, shot.output.exposure)?;
+    }
+    Ok(samples)
 }
 
 /// Whether the shot renders in passes that an interrupt can end between.

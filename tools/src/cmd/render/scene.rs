@@ -13,8 +13,9 @@ use integrator::motion::Motion;
 use integrator::phase::HenyeyGreenstein;
 use integrator::render::Coefficient;
 use integrator::render::{
-    render_for, render_rows, Absorption, ChromaticFlights, Emission, EmissionEstimator,
-    EmissionWeight, Filter, Instance, Medium, Scene, Settings, Stats, Temperature, Tracking,
+    render_for, render_rows, Absorption, Checkpoints, ChromaticFlights, Emission,
+    EmissionEstimator, EmissionWeight, Filter, Instance, Medium, Scene, Settings, Stats,
+    Temperature, Tracking,
 };
 use integrator::track::{Control, EventProbabilities, Transmittance};
 use volume_core::walk::{Structure, VoxelGrid};
@@ -120,18 +121,26 @@ pub fn render_film_with(
     progress_bar: bool,
     volume: Option<Volume>,
 ) -> Result<Rendered, CmdError> {
-    render_film_of(shot_path, shot, progress_bar, volume, None)
+    render_film_of(shot_path, shot, progress_bar, volume, &Rows::default())
 }
 
-/// [`render_film`] of a shot of a fixed sample count, leaving out the window's pixels
-/// `done` marks (an earlier render cut short holds them: [`plume_cli::resume`]).
-pub fn render_film_except(
+/// How a render of a fixed sample count goes row by row: the window's pixels it leaves
+/// out (`done`: an earlier render cut short holds them, [`plume_cli::resume`]), and the
+/// snapshots it writes as it goes.
+#[derive(Default)]
+pub struct Rows<'a> {
+    pub done: Option<&'a [bool]>,
+    pub checkpoints: Option<Checkpoints<'a>>,
+}
+
+/// [`render_film`], row by row as `rows` says (a progressive shot ignores it).
+pub fn render_film_rows(
     shot_path: &std::path::Path,
     shot: &Shot,
     progress_bar: bool,
-    done: &[bool],
+    rows: &Rows<'_>,
 ) -> Result<Rendered, CmdError> {
-    render_film_of(shot_path, shot, progress_bar, None, Some(done))
+    render_film_of(shot_path, shot, progress_bar, None, rows)
 }
 
 fn render_film_of(
@@ -139,7 +148,7 @@ fn render_film_of(
     shot: &Shot,
     progress_bar: bool,
     volume: Option<Volume>,
-    done: Option<&[bool]>,
+    rows: &Rows<'_>,
 ) -> Result<Rendered, CmdError> {
     let t_load = Instant::now();
     let (first, stored) = match volume {
@@ -336,7 +345,7 @@ fn render_film_of(
         )
         .into());
     }
-    let (film, stats, adaptive_report) = render_scene(&scene, &settings, shot, progress_bar, done)?;
+    let (film, stats, adaptive_report) = render_scene(&scene, &settings, shot, progress_bar, rows)?;
     let secs = t.elapsed().as_secs_f64();
     let cpu_secs = cpu_seconds() - cpu0;
     Ok(Rendered {
@@ -534,15 +543,15 @@ fn env_map(
 }
 
 /// Renders `scene` as the shot says: adaptive sampling, progressive passes under
-/// `render.time_limit`, or one pass of `render.spp` (row by row until an interrupt, and
-/// without the pixels `done` marks); with a progress bar when `progress_bar`. Adaptive
-/// sampling also reports what it did.
+/// `render.time_limit`, or one pass of `render.spp` (row by row until an interrupt, as
+/// `rows` says); with a progress bar when `progress_bar`. Adaptive sampling also reports
+/// what it did.
 fn render_scene(
     scene: &Scene<'_, Structure>,
     settings: &Settings,
     shot: &Shot,
     progress_bar: bool,
-    done: Option<&[bool]>,
+    rows: &Rows<'_>,
 ) -> Result<(Film, Stats, Option<AdaptiveReport>), CmdError> {
     Ok(if shot.render.noise_threshold > 0.0 {
         let adaptive = integrator::adaptive::Adaptive {
@@ -594,11 +603,12 @@ fn render_scene(
             bar.inc(1);
             !plume_cli::interrupt::requested()
         };
-        let todo = |i: usize| done.is_none_or(|d| !d[i]);
+        let todo = |i: usize| rows.done.is_none_or(|d| !d[i]);
+        let c = rows.checkpoints.as_ref();
         let r = match shot.render.wavelengths {
-            1 => render_rows::<_, 1>(scene, settings, &todo, &go_on),
-            8 => render_rows::<_, 8>(scene, settings, &todo, &go_on),
-            _ => render_rows::<_, 4>(scene, settings, &todo, &go_on),
+            1 => render_rows::<_, 1>(scene, settings, &todo, &go_on, c),
+            8 => render_rows::<_, 8>(scene, settings, &todo, &go_on, c),
+            _ => render_rows::<_, 4>(scene, settings, &todo, &go_on, c),
         }?;
         bar.finish_and_clear();
         (r.0, r.1, None)

@@ -646,30 +646,36 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
     }
 }
 
+/// `plume render SHOT -o OUT` of a `size` × `size` frame at 64 spp, and `extra`: the
+/// renders the tests below cut short and finish.
+fn cut_render(shot: &str, out: &str, size: u32, extra: &[&str]) -> Vec<String> {
+    let size = (
+        format!("camera.width={size}"),
+        format!("camera.height={size}"),
+    );
+    let head = [
+        "render", shot, "-o", out, "--spp", "64", "--set", &size.0, "--set", &size.1,
+    ];
+    head.iter().chain(extra).map(|a| a.to_string()).collect()
+}
+
+/// `args` as `&str`s, for [`plume`].
+fn refs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
+}
+
 #[test]
 fn an_interrupt_ends_a_fixed_sample_render_after_its_rows_and_skip_rendered_finishes_it() {
     let dir = tmp("interrupt-rows");
     let s = smoke_shot(&dir, "");
     let s = s.to_str().expect("utf-8");
-    let sets = [
-        "--spp",
-        "64",
-        "--set",
-        "camera.width=64",
-        "--set",
-        "camera.height=64",
-        "--set",
-        "output.half=true",
-    ];
-    fn with<'a>(head: [&'a str; 4], sets: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
-        [&head[..], sets, extra].concat()
-    }
     let whole = dir.join("whole.exr");
-    let r = plume(&with(
-        ["render", s, "-o", whole.to_str().expect("utf-8")],
-        &sets,
+    let r = plume(&refs(&cut_render(
+        s,
+        whole.to_str().expect("utf-8"),
+        64,
         &[],
-    ));
+    )));
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     // Interrupted as it begins (before the volume is read): the first rows are rendered,
     // the rest left out, and the EXR, PNG and figures written; exit status 128 + SIGINT.
@@ -677,7 +683,7 @@ fn an_interrupt_ends_a_fixed_sample_render_after_its_rows_and_skip_rendered_fini
     let json = dir.join("cut.json");
     let (cut_s, json_s) = (cut.to_str().expect("utf-8"), json.to_str().expect("utf-8"));
     let r = super::interrupted(
-        &with(["render", s, "-o", cut_s], &sets, &["--stats-json", json_s]),
+        &refs(&cut_render(s, cut_s, 64, &["--stats-json", json_s])),
         libc::SIGINT,
     );
     let (out, err) = crate::streams(&r);
@@ -702,18 +708,43 @@ fn an_interrupt_ends_a_fixed_sample_render_after_its_rows_and_skip_rendered_fini
     // A pixel left out is a hole: no colour, alpha 0.
     let hole = rows.iter().position(|&r| !r).expect("a row left out");
     assert_eq!(img.rgba(0, hole), [0.0; 4]);
+    let missing = 64 * (64 - done);
+    let r = plume(&["info", cut_s]);
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        out.contains(&format!(
+            "{missing} of 4096 pixels have no samples: it was cut short"
+        )),
+        "{out}"
+    );
+    // The cut EXR alone is enough: rendered from, it is finished in place, unless the
+    // render asked for is another (a new seed), which is refused with the file untouched.
+    let alone = dir.join("alone.exr");
+    std::fs::copy(&cut, &alone).expect("copy");
+    let alone_s = alone.to_str().expect("utf-8");
+    let r = plume(&["render", alone_s, "--skip-rendered", "--seed", "9"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("is the file rendered from, and not this render"),
+        "{err}"
+    );
+    let bytes = |p: &std::path::Path| std::fs::read(p).expect("read");
+    assert!(bytes(&alone) == bytes(&cut));
+    let r = plume(&["render", alone_s, "--skip-rendered"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(
+        bytes(&alone) == bytes(&whole),
+        "finished in place, as rendered whole"
+    );
     let figures = || -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(&json).expect("stats")).expect("json")
     };
     let resume = || {
-        plume(&with(
-            ["render", s, "-o", cut_s],
-            &sets,
-            &["--stats-json", json_s, "--skip-rendered"],
-        ))
+        let extra = ["--stats-json", json_s, "--skip-rendered"];
+        plume(&refs(&cut_render(s, cut_s, 64, &extra)))
     };
     assert_eq!(figures()["interrupted"], "SIGINT");
-    assert_eq!(figures()["missing_pixels"], 64 * (64 - done) as u64);
+    assert_eq!(figures()["missing_pixels"], missing as u64);
     // --skip-rendered renders only the rows left out, and the outputs are the whole
     // render's, byte for byte.
     let r = resume();
@@ -727,11 +758,11 @@ fn an_interrupt_ends_a_fixed_sample_render_after_its_rows_and_skip_rendered_fini
     assert_eq!(figures["paths"], 64 * 64 * (64 - done) as u64);
     assert_eq!(figures["interrupted"], serde_json::Value::Null);
     assert_eq!(figures["missing_pixels"], 0);
-    let bytes = |p: &std::path::Path| std::fs::read(p).expect("read");
     assert!(
         bytes(&cut) == bytes(&whole),
         "the finished EXR is the whole render's"
     );
+    // Its PNG too: the kept pixels' colour is the EXR's full floats in linear sRGB.
     assert!(
         bytes(&cut.with_extension("png")) == bytes(&whole.with_extension("png")),
         "the finished PNG is the whole render's"
@@ -743,11 +774,8 @@ fn an_interrupt_ends_a_fixed_sample_render_after_its_rows_and_skip_rendered_fini
         "{out}"
     );
     // Another seed's render at that path is not this one's: it is rendered again whole.
-    let r = plume(&with(
-        ["render", s, "-o", cut_s],
-        &sets,
-        &["--skip-rendered", "--seed", "9"],
-    ));
+    let extra = ["--skip-rendered", "--seed", "9"];
+    let r = plume(&refs(&cut_render(s, cut_s, 64, &extra)));
     let out = String::from_utf8_lossy(&r.stdout);
     assert!(r.status.success() && !out.contains("kept"), "{out}");
     assert!(bytes(&cut) != bytes(&whole));
@@ -764,7 +792,8 @@ fn a_sequence_cut_in_a_frames_rows_is_finished_by_skip_rendered() {
         .replace("out.png", "seq_####.png")
         .replace("width = 48", "width = 64")
         .replace("height = 48", "height = 64")
-        .replace("spp = 8", "spp = 64");
+        .replace("spp = 8", "spp = 64")
+        .replace("[output]", "[output]\nhalf = true");
     std::fs::write(&seq, text).expect("shot");
     // A farm's SIGTERM in the first frame: its rows in hand are written, the next frame
     // is not started.
@@ -786,7 +815,8 @@ fn a_sequence_cut_in_a_frames_rows_is_finished_by_skip_rendered() {
     }
     assert!(!dir.join("seq_0021.exr").exists());
     // Resumed: frame 20 keeps what it has, frame 21 renders whole; every pixel ends with
-    // its 64 samples.
+    // its 64 samples, and frame 20 is its uninterrupted render, byte for byte, though its
+    // colour is in half floats (a half read to f32 and written back is the same half).
     let r = plume(&["render", &seq, "--frames", "20-21", "--skip-rendered"]);
     let out = String::from_utf8_lossy(&r.stdout);
     assert!(
@@ -802,4 +832,93 @@ fn a_sequence_cut_in_a_frames_rows_is_finished_by_skip_rendered() {
             "frame {n}"
         );
     }
+    let whole = dir.join("whole_0020.exr");
+    let r = plume(&[
+        "render",
+        &seq,
+        "--frames",
+        "20",
+        "--set",
+        &format!(
+            "output.exr=\"{}\"",
+            whole.display().to_string().replace("0020", "####")
+        ),
+        "--set",
+        "output.png=\"whole_####.png\"",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let bytes = |p: &std::path::Path| std::fs::read(p).expect("read");
+    assert!(
+        bytes(&whole) == bytes(&first),
+        "frame 20 finished is frame 20 whole"
+    );
+}
+
+#[test]
+fn a_render_killed_outright_leaves_its_last_checkpoint_which_skip_rendered_finishes() {
+    let dir = tmp("checkpoint");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    let run = |out: &str, extra: &[&str]| cut_render(s, out, 96, extra);
+    let whole = dir.join("whole.exr");
+    let r = plume(&refs(&run(whole.to_str().expect("utf-8"), &[])));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // A checkpoint every 50 ms; SIGKILL, which nothing catches, as soon as the first is
+    // on disk.
+    let cut = dir.join("cut.exr");
+    let mut child = std::process::Command::new(crate::PLUME)
+        .args(run(cut.to_str().expect("utf-8"), &["--checkpoint", "0.05"]))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start plume");
+    let started = std::time::Instant::now();
+    while !cut.exists() && started.elapsed() < std::time::Duration::from_secs(60) {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().expect("SIGKILL");
+    let status = child.wait().expect("wait");
+    assert!(!status.success(), "killed before it finished: {status:?}");
+    let samples = &super::read_exr(&cut).channels["samples"];
+    let kept = samples.iter().filter(|&&n| n == 64.0).count();
+    assert!(
+        kept > 0 && samples.iter().all(|&n| n == 0.0 || n == 64.0) && kept < samples.len(),
+        "the checkpoint holds some rows whole and the rest at 0 samples: {kept} kept"
+    );
+    let r = plume(&refs(&run(
+        cut.to_str().expect("utf-8"),
+        &["--skip-rendered"],
+    )));
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert!(
+        out.contains(&format!("kept {kept} of 9216 pixels")),
+        "{out}"
+    );
+    let bytes = |p: &std::path::Path| std::fs::read(p).expect("read");
+    assert!(
+        bytes(&cut) == bytes(&whole),
+        "finished, it is the whole render"
+    );
+    // A progressive render writes no checkpoints: refused before anything renders.
+    let r = plume(&[
+        "render",
+        s,
+        "--time-limit",
+        "1",
+        "--checkpoint",
+        "1",
+        "-o",
+        dir.join("p.exr").to_str().expect("utf-8"),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("--checkpoint: only a render of a fixed sample count"),
+        "{err}"
+    );
+    assert!(!dir.join("p.exr").exists());
 }
