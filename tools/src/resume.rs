@@ -38,6 +38,12 @@ impl Kept {
         })
     }
 
+    /// The bytes it holds: the earlier render's channels (4 a value) and a flag a pixel.
+    pub fn bytes(&self) -> u64 {
+        let values: usize = self.channels.iter().map(|c| c.values.len()).sum();
+        (4 * values + self.done.len()) as u64
+    }
+
     /// Whether every pixel is done.
     pub fn all(&self) -> bool {
         self.count == self.done.len()
@@ -97,6 +103,7 @@ mod tests {
         assert_eq!(k.done, [true, false, true, false]);
         assert_eq!(k.count, 2);
         assert!(!k.all());
+        assert_eq!(k.bytes(), 2 * 4 * 4 + 4);
         let mut layer = ExrLayer {
             size: [2, 2],
             origin: [0, 0],

@@ -175,9 +175,13 @@ fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
 /// Refuses a film too large for the memory this process may still take
 /// ([`plume_cli::memory::free`]), before the render, which would otherwise end in an
 /// allocation failure: the error says how much it needs and what crops would do.
-fn check_memory(a: &Args, shot: &Shot) -> Result<(), CmdError> {
+fn check_memory(
+    a: &Args,
+    shot: &Shot,
+    kept: Option<&plume_cli::resume::Kept>,
+) -> Result<(), CmdError> {
     let [x0, y0, x1, y1] = shot.render_window();
-    let need = shot.film_bytes();
+    let need = shot.film_bytes() + kept.map_or(0, plume_cli::resume::Kept::bytes);
     let Some(free) = plume_cli::memory::short_of(need) else {
         return Ok(());
     };
@@ -490,7 +494,7 @@ fn render_shot(
         );
     }
     check_writable(a, shot, stats_json)?;
-    check_memory(a, shot)?;
+    check_memory(a, shot, kept.as_ref())?;
     // Snapshots of the outputs as the rows fill in (--checkpoint), each a render cut short.
     let written = std::sync::atomic::AtomicUsize::new(0);
     let checkpoint = |film: integrator::film::Film| match write_outputs(shot, film, kept.as_ref()) {
