@@ -80,6 +80,12 @@ pub struct Args {
     /// a crash, a lost node) leaves the last of them, which --skip-rendered finishes.
     #[arg(long, value_name = "S", value_parser = crate::cmd::args::positive::<f64>)]
     pub checkpoint: Option<f64>,
+    /// Check the shot, or each frame of --frames, as a render would, and render nothing:
+    /// its settings, its volumes read and their structures built, its outputs writable,
+    /// its film's memory. Prints what each would render (with --skip-rendered, what is
+    /// left of it); the exit status says whether all are ready. A farm's pre-flight.
+    #[arg(long)]
+    pub check: bool,
 }
 
 pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
@@ -283,7 +289,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         };
         plume_cli::interrupt::begin();
         return Ok(
-            match render_shot(a, &shot, a.stats_json.as_deref(), kept)? {
+            match render_or_check(a, &shot, a.stats_json.as_deref(), kept)? {
                 Some((_, code)) => ExitCode::from(code),
                 None => ExitCode::SUCCESS,
             },
@@ -353,7 +359,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
             Earlier::Nothing => None,
         };
         plume_cli::interrupt::begin();
-        match render_shot(a, &f, stats.as_deref(), kept) {
+        match render_or_check(a, &f, stats.as_deref(), kept) {
             Ok(c) => cut = c,
             Err(e) => {
                 eprintln!("plume: error: frame {n}: {e}");
@@ -368,7 +374,12 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         .filter(|_| done < frames.len())
         .or(cut);
     println!(
-        "rendered {} of {} frames{} in {:.2} s{}",
+        "{} {} of {} frames{} in {:.2} s{}",
+        if a.check {
+            "ready to render:"
+        } else {
+            "rendered"
+        },
         done - failed - skipped,
         frames.len(),
         if skipped > 0 {
@@ -635,6 +646,59 @@ fn render_shot(
         None => {}
     }
     Ok(cut)
+}
+
+/// [`render_shot`], or under `--check` [`check_shot`].
+fn render_or_check(
+    a: &Args,
+    shot: &Shot,
+    stats_json: Option<&Path>,
+    kept: Option<plume_cli::resume::Kept>,
+) -> Result<Option<(&'static str, u8)>, CmdError> {
+    match a.check {
+        true => check_shot(a, shot, stats_json, kept.as_ref()).map(|()| None),
+        false => render_shot(a, shot, stats_json, kept),
+    }
+}
+
+/// `--check`: every check a render of `shot` makes before its first sample, its volumes
+/// read and its scene built ([`scene::check_scene`]), and nothing rendered or written;
+/// prints what it would render.
+fn check_shot(
+    a: &Args,
+    shot: &Shot,
+    stats_json: Option<&Path>,
+    kept: Option<&plume_cli::resume::Kept>,
+) -> Result<(), CmdError> {
+    check_writable(a, shot, stats_json)?;
+    check_memory(a, shot, kept)?;
+    let loaded = scene::check_scene(&a.shot, shot)?;
+    let [x0, y0, x1, y1] = shot.render_window();
+    let pixels = (x1 - x0) as usize * (y1 - y0) as usize;
+    let left = kept.map_or(String::new(), |k| {
+        format!(
+            "; {} of its {pixels} pixels left to render (--skip-rendered)",
+            pixels - k.count
+        )
+    });
+    let c = &shot.camera;
+    println!(
+        "{}: ready: {} volume{} read and built ({} structure) in {:.2} s, {}x{} at {}, the \
+         film about {}{left}",
+        shot.output.exr.display(),
+        loaded.volumes,
+        if loaded.volumes == 1 { "" } else { "s" },
+        loaded.structure,
+        loaded.seconds,
+        c.width,
+        c.height,
+        match shot.render.time_limit {
+            Some(t) => format!("passes of {} spp for {t} s", shot.render.spp),
+            None => format!("{} spp", shot.render.spp),
+        },
+        plume_cli::memory::shown(shot.film_bytes()),
+    );
+    Ok(())
 }
 
 /// Writes a render's EXR and PNG preview as the shot says, with the pixels `kept` holds

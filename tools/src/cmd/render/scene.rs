@@ -150,6 +150,47 @@ fn render_film_of(
     volume: Option<Volume>,
     rows: &Rows<'_>,
 ) -> Result<Rendered, CmdError> {
+    with_scene(shot_path, shot, volume, |scene, settings, loaded| {
+        let t = Instant::now();
+        let cpu0 = cpu_seconds();
+        let (film, stats, adaptive) = render_scene(scene, settings, shot, progress_bar, rows)?;
+        Ok(Rendered {
+            film,
+            stats,
+            secs: t.elapsed().as_secs_f64(),
+            cpu_secs: cpu_seconds() - cpu0,
+            load: loaded.seconds,
+            structure: loaded.structure,
+            adaptive,
+        })
+    })
+}
+
+/// What loading a shot's scene took.
+pub struct Loaded {
+    /// Seconds to read the volumes and build their structures.
+    pub seconds: f64,
+    /// The first volume's majorant structure.
+    pub structure: &'static str,
+    /// How many volumes.
+    pub volumes: usize,
+}
+
+/// Loads the shot's scene, checks it as a render does, and hands it to `then`: every
+/// error a render meets before its first sample, without rendering
+/// (`plume render --check`), or the render itself ([`render_film`]).
+pub fn check_scene(shot_path: &std::path::Path, shot: &Shot) -> Result<Loaded, CmdError> {
+    with_scene(shot_path, shot, None, |_, _, loaded| Ok(loaded))
+}
+
+/// Loads the shot's scene (the shot's volume replaced by `volume` when given), makes every
+/// check a render makes before it samples, and hands the scene to `then`.
+fn with_scene<R>(
+    shot_path: &std::path::Path,
+    shot: &Shot,
+    volume: Option<Volume>,
+    then: impl FnOnce(&Scene<'_, Structure>, &Settings, Loaded) -> Result<R, CmdError>,
+) -> Result<R, CmdError> {
     let t_load = Instant::now();
     let (first, stored) = match volume {
         Some(v) => {
@@ -333,8 +374,6 @@ fn render_film_of(
     scene
         .check()
         .map_err(|e| format!("{}: {e}", shot_path.display()))?;
-    let t = Instant::now();
-    let cpu0 = cpu_seconds();
     let r = &shot.render;
     if r.noise_threshold > 0.0 && r.time_limit.is_none() && r.min_spp > r.spp {
         return Err(format!(
@@ -345,18 +384,17 @@ fn render_film_of(
         )
         .into());
     }
-    let (film, stats, adaptive_report) = render_scene(&scene, &settings, shot, progress_bar, rows)?;
-    let secs = t.elapsed().as_secs_f64();
-    let cpu_secs = cpu_seconds() - cpu0;
-    Ok(Rendered {
-        film,
-        stats,
-        secs,
-        cpu_secs,
-        load,
-        structure: loaded[0].1.kind(),
-        adaptive: adaptive_report,
-    })
+    let structure = loaded[0].1.kind();
+    let volumes = loaded.len();
+    then(
+        &scene,
+        &settings,
+        Loaded {
+            seconds: load,
+            structure,
+            volumes,
+        },
+    )
 }
 
 /// The volumes' media: `[medium]`'s coefficients `sigma_t` and `albedo`, phase function,

@@ -611,13 +611,7 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
     assert_eq!(figures["interrupted"], "SIGINT");
     // A sequence ended by a farm (SIGTERM) during its first frame: that frame is written,
     // the next is not started.
-    let seq = smoke_shot(&dir, "").to_str().expect("utf-8").to_string();
-    let text = std::fs::read_to_string(&seq)
-        .expect("shot")
-        .replace("fluid_data_0020.vdb", "fluid_data_####.vdb")
-        .replace("out.exr", "seq_####.exr")
-        .replace("out.png", "seq_####.png");
-    std::fs::write(&seq, text).expect("shot");
+    let seq = smoke_sequence(&dir, |t| t);
     let r = super::interrupted(
         &["render", &seq, "--frames", "20-21", "--time-limit", "60"],
         libc::SIGTERM,
@@ -644,6 +638,19 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
         );
         assert!(dir.join("seq_0020.exr").exists() && !dir.join("seq_0021.exr").exists());
     }
+}
+
+/// The test smoke shot as a sequence of frames 20 and 21 (`fluid_data_####.vdb`, written
+/// to `seq_####.exr` and `.png`), its text then changed by `edit`; its path.
+fn smoke_sequence(dir: &std::path::Path, edit: impl Fn(String) -> String) -> String {
+    let seq = smoke_shot(dir, "").to_str().expect("utf-8").to_string();
+    let text = std::fs::read_to_string(&seq)
+        .expect("shot")
+        .replace("fluid_data_0020.vdb", "fluid_data_####.vdb")
+        .replace("out.exr", "seq_####.exr")
+        .replace("out.png", "seq_####.png");
+    std::fs::write(&seq, edit(text)).expect("shot");
+    seq
 }
 
 /// `plume render SHOT -o OUT` of a `size` × `size` frame at 64 spp, and `extra`: the
@@ -784,17 +791,12 @@ fn an_interrupt_ends_a_fixed_sample_render_after_its_rows_and_skip_rendered_fini
 #[test]
 fn a_sequence_cut_in_a_frames_rows_is_finished_by_skip_rendered() {
     let dir = tmp("interrupt-seq-rows");
-    let seq = smoke_shot(&dir, "").to_str().expect("utf-8").to_string();
-    let text = std::fs::read_to_string(&seq)
-        .expect("shot")
-        .replace("fluid_data_0020.vdb", "fluid_data_####.vdb")
-        .replace("out.exr", "seq_####.exr")
-        .replace("out.png", "seq_####.png")
-        .replace("width = 48", "width = 64")
-        .replace("height = 48", "height = 64")
-        .replace("spp = 8", "spp = 64")
-        .replace("[output]", "[output]\nhalf = true");
-    std::fs::write(&seq, text).expect("shot");
+    let seq = smoke_sequence(&dir, |t| {
+        t.replace("width = 48", "width = 64")
+            .replace("height = 48", "height = 64")
+            .replace("spp = 8", "spp = 64")
+            .replace("[output]", "[output]\nhalf = true")
+    });
     // A farm's SIGTERM in the first frame: its rows in hand are written, the next frame
     // is not started.
     let r = super::interrupted(&["render", &seq, "--frames", "20-21"], libc::SIGTERM);
@@ -921,4 +923,78 @@ fn a_render_killed_outright_leaves_its_last_checkpoint_which_skip_rendered_finis
         "{err}"
     );
     assert!(!dir.join("p.exr").exists());
+}
+
+#[test]
+fn check_reads_every_frame_as_a_render_would_and_writes_nothing() {
+    let dir = tmp("check");
+    let seq = smoke_sequence(&dir, |t| t);
+    // Frames 19-22 of a cache that holds 20 and 21: two ready, two named as missing, and
+    // nothing written.
+    let r = plume(&["render", &seq, "--frames", "19-22", "--check"]);
+    let (out, err) = crate::streams(&r);
+    assert!(!r.status.success(), "{out}{err}");
+    assert!(
+        out.contains("seq_0020.exr: ready: 1 volume read and built")
+            && out.contains("seq_0021.exr: ready: ")
+            && out.contains("48x48 at 8 spp")
+            && out.contains("ready to render: 2 of 4 frames"),
+        "{out}"
+    );
+    for n in [19, 22] {
+        assert!(
+            err.contains(&format!("plume: error: frame {n}: "))
+                && err.contains(&format!("fluid_data_00{n}.vdb")),
+            "{err}"
+        );
+    }
+    let written: Vec<_> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("seq_"))
+        .collect();
+    assert!(written.is_empty(), "{written:?}");
+    // An output that cannot be written (a file where its folder would be) is found
+    // without rendering.
+    let r = plume(&[
+        "render",
+        &seq,
+        "--frames",
+        "20",
+        "--check",
+        "--set",
+        "output.exr=\"shot.toml/seq_####.exr\"",
+    ]);
+    let (out, err) = crate::streams(&r);
+    assert!(
+        !r.status.success() && err.contains("cannot be written"),
+        "{out}{err}"
+    );
+    let r = plume(&["render", &seq, "--frames", "20-21", "--check"]);
+    let (out, err) = crate::streams(&r);
+    assert!(
+        r.status.success() && out.contains("ready to render: 2 of 2 frames"),
+        "{out}{err}"
+    );
+    // With --skip-rendered it says what is left: a frame rendered is skipped.
+    let r = plume(&["render", &seq, "--frames", "20"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let r = plume(&[
+        "render",
+        &seq,
+        "--frames",
+        "20-21",
+        "--check",
+        "--skip-rendered",
+    ]);
+    let (out, err) = crate::streams(&r);
+    assert!(
+        r.status.success()
+            && out.contains("frame 20: ")
+            && out.contains("already rendered")
+            && out.contains("ready to render: 1 of 2 frames (1 already rendered)"),
+        "{out}{err}"
+    );
+    assert!(!dir.join("seq_0021.exr").exists());
 }
