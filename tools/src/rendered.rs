@@ -273,6 +273,17 @@ pub struct Part {
 /// The first line of a merged render's `plume/shot`, before the count.
 pub const MERGE_HEADER: &str = "# plume merge of ";
 
+/// The comment line that ends the `plume/shot` of a progressive render an interrupt cut
+/// short, before the signal's name: its settings are still the render's (the passes it
+/// holds are whole), but it is not the render it was asked for, so `--skip-rendered`
+/// renders it again.
+pub const CUT_SHORT: &str = "# cut short by ";
+
+/// [`CUT_SHORT`]'s line for `signal`.
+pub fn cut_short_line(signal: &str) -> String {
+    format!("{CUT_SHORT}{signal}: the passes before it only\n")
+}
+
 impl Part {
     /// The comment line [`Render::parts`] reads back.
     pub fn line(&self) -> String {
@@ -303,6 +314,14 @@ impl Part {
 }
 
 impl Render {
+    /// The signal that cut this progressive render short ([`CUT_SHORT`]), if one did.
+    pub fn cut_short(&self) -> Option<&str> {
+        self.shot_text
+            .lines()
+            .find_map(|l| l.strip_prefix(CUT_SHORT))
+            .map(|rest| rest.split(':').next().unwrap_or(rest))
+    }
+
     /// The renders this one holds the samples of: for a merged render the inputs its
     /// comment lines list (merges of merges list every render at the bottom), else itself.
     pub fn parts(&self) -> Vec<Part> {

@@ -95,6 +95,12 @@ pub(super) fn print(r: &Render, spp: Option<SampleCounts>, metadata: bool) {
         string("render.tracking"),
         string("volume.file")
     );
+    if let Some(signal) = r.cut_short() {
+        println!(
+            "  cut short by {signal}: a progressive render, it holds the passes before it \
+             (plume render --skip-rendered renders it again)"
+        );
+    }
     if without > 0 {
         let pixels = u64::from(x1 - x0) * u64::from(y1 - y0);
         println!(

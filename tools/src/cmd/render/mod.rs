@@ -418,7 +418,8 @@ enum Earlier {
 /// What `shot`'s outputs already hold of its render: its EXR reads whole as a plume render
 /// whose `plume/shot` is the text this render would write ([`Shot::rendered_settings`]:
 /// every setting, the seed and samples included, inputs by absolute path). A progressive
-/// render's is whole when its PNG and figures exist too; one of a fixed sample count keeps
+/// render's is whole when its PNG and figures exist too and no interrupt cut it short
+/// ([`plume_cli::rendered::CUT_SHORT`]); one of a fixed sample count keeps
 /// the pixels that have all their samples. Anything else, a missing, cut or foreign file
 /// among them, renders the frame again.
 fn earlier_render(shot: &Shot, stats_json: Option<&Path>) -> Earlier {
@@ -433,7 +434,8 @@ fn earlier_render(shot: &Shot, stats_json: Option<&Path>) -> Earlier {
     }
     let outputs = exists(shot.output.png.as_deref()) && exists(stats_json);
     if progressive(shot) {
-        return match outputs {
+        // A progressive render cut short holds fewer passes than it was asked for.
+        return match outputs && r.cut_short().is_none() {
             true => Earlier::Whole,
             false => Earlier::Nothing,
         };
@@ -712,7 +714,12 @@ fn write_outputs(
     use integrator::film::{ColorSpace, ExrCompression};
     film.compression = ExrCompression::from_name(&shot.output.compression).unwrap_or_default();
     film.half = shot.output.half;
-    film.settings = Some(shot.rendered_settings());
+    let mut settings = shot.rendered_settings();
+    // A progressive render cut short says so, for --skip-rendered to render it again.
+    if let Some((name, _)) = plume_cli::interrupt::signal().filter(|_| progressive(shot)) {
+        settings.push_str(&plume_cli::rendered::cut_short_line(name));
+    }
+    film.settings = Some(settings);
     film.colorspace = ColorSpace::from_name(&shot.output.colorspace).unwrap_or_default();
     let mut layer = film.exr_layer();
     let mut samples = film.samples.clone();

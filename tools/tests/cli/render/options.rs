@@ -998,3 +998,43 @@ fn check_reads_every_frame_as_a_render_would_and_writes_nothing() {
     );
     assert!(!dir.join("seq_0021.exr").exists());
 }
+
+#[test]
+fn skip_rendered_renders_a_progressive_render_an_interrupt_cut_short_again() {
+    let dir = tmp("interrupt-progressive-again");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    let budget = ["render", s, "--time-limit", "1.5"];
+    // Cut short at once: its settings are the render's, but it says it was cut.
+    let r = super::interrupted(&budget, libc::SIGINT);
+    assert_eq!(r.status.code(), Some(130));
+    let out = dir.join("out.exr");
+    let shot = plume_cli::rendered::shot_text(&out).expect("shot");
+    assert!(
+        shot.ends_with("# cut short by SIGINT: the passes before it only\n"),
+        "{shot}"
+    );
+    let r = plume(&["info", out.to_str().expect("utf-8")]);
+    let info = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        info.contains("cut short by SIGINT: a progressive render"),
+        "{info}"
+    );
+    // --skip-rendered renders it again, for its whole budget; that render, not cut, is
+    // then left alone.
+    let again = [&budget[..], &["--skip-rendered"]].concat();
+    let r = plume(&again);
+    let (said, err) = crate::streams(&r);
+    assert!(
+        r.status.success() && said.contains("rendered 48x48") && !said.contains("already"),
+        "{said}{err}"
+    );
+    let shot = plume_cli::rendered::shot_text(&out).expect("shot");
+    assert!(!shot.contains("# cut short by"), "{shot}");
+    let r = plume(&again);
+    let said = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success() && said.contains("already rendered"),
+        "{said}"
+    );
+}
