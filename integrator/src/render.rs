@@ -419,10 +419,11 @@ pub struct Checkpoints<'a> {
 }
 
 /// Renders, with `settings.spp` samples each, the pixels of the window that `todo` picks
-/// (by their index in the window, rows from the top), row by row. `go_on` is called with
-/// each finished row and says whether to go on: once it says no, the rows not yet begun
-/// are left out, their pixels at 0 samples, so that an interrupt ends the render after the
-/// rows in hand (and the first rows, when it came before any was done).
+/// (by their index in the window, rows from the top, asked as each pixel's turn comes),
+/// row by row. `go_on` is called with each finished row and says whether to go on: once
+/// it says no, the rows not yet begun are left out, their pixels at 0 samples. An
+/// interrupt ends the render after the rows in hand, or, when `todo` says no from then on,
+/// after the pixels in hand.
 ///
 /// Every pixel draws from its own streams, so a pixel rendered here is the whole render's,
 /// bit for bit: a render cut short is finished by rendering the pixels it left out, and

@@ -1,7 +1,7 @@
 //! Interrupting long work without losing it: a render or a frame sequence that gets SIGINT
 //! (Ctrl-C) or SIGTERM (a render farm ending or preempting a job) stops after the work in
 //! hand and writes what it has: a progressive render (`--time-limit`, adaptive sampling)
-//! after the pass in hand, a render of a fixed sample count after the rows in hand (the
+//! after the pass in hand, a render of a fixed sample count after the pixels in hand (the
 //! others at 0 samples, for `--skip-rendered` to finish: [`crate::resume`]), a sequence
 //! without starting another frame. A second signal ends the process at once, as the first
 //! would have without this (every file is written by rename, so earlier outputs stay

@@ -265,12 +265,12 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         .into());
     }
     // Renders stop cleanly at an interrupt (plume_cli::interrupt): a progressive one
-    // between passes, one of a fixed sample count after the rows in hand (finished later
+    // between passes, one of a fixed sample count after the pixels in hand (finished later
     // with --skip-rendered: plume_cli::resume); a sequence then starts no more frames.
     plume_cli::interrupt::arm(if progressive(&shot) {
         "the pass in hand"
     } else {
-        "the rows in hand"
+        "the pixels in hand"
     });
     let Some(range) = &a.frames else {
         let kept = match a.skip_rendered {

@@ -641,7 +641,9 @@ fn render_scene(
             bar.inc(1);
             !plume_cli::interrupt::requested()
         };
-        let todo = |i: usize| rows.done.is_none_or(|d| !d[i]);
+        // An interrupt ends the render after the pixels in hand: the rest of their rows
+        // are left out too, and the rows not begun.
+        let todo = |i: usize| !plume_cli::interrupt::requested() && rows.done.is_none_or(|d| !d[i]);
         let c = rows.checkpoints.as_ref();
         let r = match shot.render.wavelengths {
             1 => render_rows::<_, 1>(scene, settings, &todo, &go_on, c),

@@ -666,6 +666,29 @@ fn cut_render(shot: &str, out: &str, size: u32, extra: &[&str]) -> Vec<String> {
     head.iter().chain(extra).map(|a| a.to_string()).collect()
 }
 
+/// `plume ARGS` started, sent `signal` as soon as the checkpoint `out` it writes exists
+/// (the render is under way), and waited for.
+fn signal_after_first_checkpoint(
+    args: &[String],
+    out: &std::path::Path,
+    signal: i32,
+) -> std::process::Output {
+    let child = std::process::Command::new(crate::PLUME)
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start plume");
+    let started = std::time::Instant::now();
+    while !out.exists() && started.elapsed() < std::time::Duration::from_secs(60) {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    // SAFETY: kill(2) on the child's pid, which it keeps until waited for below.
+    let sent = unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+    assert_eq!(sent, 0, "kill");
+    child.wait_with_output().expect("wait for plume")
+}
+
 /// `args` as `&str`s, for [`plume`].
 fn refs(args: &[String]) -> Vec<&str> {
     args.iter().map(String::as_str).collect()
@@ -684,38 +707,37 @@ fn an_interrupt_ends_a_fixed_sample_render_after_its_rows_and_skip_rendered_fini
         &[],
     )));
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    // Interrupted as it begins (before the volume is read): the first rows are rendered,
-    // the rest left out, and the EXR, PNG and figures written; exit status 128 + SIGINT.
+    // Interrupted once the first checkpoint shows it under way: the pixels in hand are
+    // finished, the rest left out, and the EXR, PNG and figures written; exit status 128
+    // + SIGINT.
     let cut = dir.join("cut.exr");
     let json = dir.join("cut.json");
     let (cut_s, json_s) = (cut.to_str().expect("utf-8"), json.to_str().expect("utf-8"));
-    let r = super::interrupted(
-        &refs(&cut_render(s, cut_s, 64, &["--stats-json", json_s])),
-        libc::SIGINT,
-    );
+    let extra = ["--stats-json", json_s, "--checkpoint", "0.05"];
+    let r = signal_after_first_checkpoint(&cut_render(s, cut_s, 64, &extra), &cut, libc::SIGINT);
     let (out, err) = crate::streams(&r);
     assert_eq!(r.status.code(), Some(130), "{out}{err}");
     assert!(
         out.contains("stopped early by SIGINT: ")
             && out.contains(" of 4096 pixels not rendered")
-            && err.contains("plume: interrupted: finishing the rows in hand"),
+            && err.contains("plume: interrupted: finishing the pixels in hand"),
         "{out}{err}"
     );
     let img = super::read_exr(&cut);
     let samples = &img.channels["samples"];
-    let rows: Vec<bool> = samples.chunks(64).map(|row| row[0] == 64.0).collect();
-    for (y, row) in samples.chunks(64).enumerate() {
-        assert!(
-            row.iter().all(|&n| n == if rows[y] { 64.0 } else { 0.0 }),
-            "row {y}: every pixel rendered whole, or none: {row:?}"
-        );
-    }
-    let done = rows.iter().filter(|&&r| r).count();
-    assert!((1..64).contains(&done), "{done} rows rendered");
+    assert!(
+        samples.iter().all(|&n| n == 0.0 || n == 64.0),
+        "every pixel rendered whole, or not at all"
+    );
+    let kept = samples.iter().filter(|&&n| n == 64.0).count();
+    assert!((1..4096).contains(&kept), "{kept} pixels rendered");
     // A pixel left out is a hole: no colour, alpha 0.
-    let hole = rows.iter().position(|&r| !r).expect("a row left out");
-    assert_eq!(img.rgba(0, hole), [0.0; 4]);
-    let missing = 64 * (64 - done);
+    let hole = samples
+        .iter()
+        .position(|&n| n == 0.0)
+        .expect("a pixel left out");
+    assert_eq!(img.rgba(hole % 64, hole / 64), [0.0; 4]);
+    let missing = 4096 - kept;
     let r = plume(&["info", cut_s]);
     let out = String::from_utf8_lossy(&r.stdout);
     assert!(
@@ -758,11 +780,11 @@ fn an_interrupt_ends_a_fixed_sample_render_after_its_rows_and_skip_rendered_fini
     let (out, err) = crate::streams(&r);
     assert!(r.status.success(), "{out}{err}");
     assert!(
-        out.contains(&format!("kept {} of 4096 pixels", 64 * done)),
+        out.contains(&format!("kept {kept} of 4096 pixels")),
         "{out}"
     );
     let figures = figures();
-    assert_eq!(figures["paths"], 64 * 64 * (64 - done) as u64);
+    assert_eq!(figures["paths"], 64 * missing as u64);
     assert_eq!(figures["interrupted"], serde_json::Value::Null);
     assert_eq!(figures["missing_pixels"], 0);
     assert!(
@@ -797,24 +819,20 @@ fn a_sequence_cut_in_a_frames_rows_is_finished_by_skip_rendered() {
             .replace("spp = 8", "spp = 64")
             .replace("[output]", "[output]\nhalf = true")
     });
-    // A farm's SIGTERM in the first frame: its rows in hand are written, the next frame
-    // is not started.
-    let r = super::interrupted(&["render", &seq, "--frames", "20-21"], libc::SIGTERM);
+    // A farm's SIGTERM in the first frame, once its first checkpoint shows it under way:
+    // its pixels in hand are written, the next frame is not started.
+    let first = dir.join("seq_0020.exr");
+    let args = ["render", &seq, "--frames", "20-21", "--checkpoint", "0.05"].map(String::from);
+    let r = signal_after_first_checkpoint(&args, &first, libc::SIGTERM);
     let (out, err) = crate::streams(&r);
     assert_eq!(r.status.code(), Some(143), "{out}{err}");
-    let first = dir.join("seq_0020.exr");
-    if out.contains("rendered 0 of 2 frames") {
-        // The signal landed before the first frame began (a loaded machine).
-        assert!(!first.exists(), "{out}{err}");
-    } else {
-        assert!(
-            out.contains("stopped early by SIGTERM")
-                && out.contains("(stopped by SIGTERM after frame 20)"),
-            "{out}{err}"
-        );
-        let samples = &super::read_exr(&first).channels["samples"];
-        assert!(samples.contains(&0.0) && samples.contains(&64.0));
-    }
+    assert!(
+        out.contains("stopped early by SIGTERM")
+            && out.contains("(stopped by SIGTERM after frame 20)"),
+        "{out}{err}"
+    );
+    let samples = &super::read_exr(&first).channels["samples"];
+    assert!(samples.contains(&0.0) && samples.contains(&64.0));
     assert!(!dir.join("seq_0021.exr").exists());
     // Resumed: frame 20 keeps what it has, frame 21 renders whole; every pixel ends with
     // its 64 samples, and frame 20 is its uninterrupted render, byte for byte, though its
@@ -868,19 +886,13 @@ fn a_render_killed_outright_leaves_its_last_checkpoint_which_skip_rendered_finis
     // A checkpoint every 50 ms; SIGKILL, which nothing catches, as soon as the first is
     // on disk.
     let cut = dir.join("cut.exr");
-    let mut child = std::process::Command::new(crate::PLUME)
-        .args(run(cut.to_str().expect("utf-8"), &["--checkpoint", "0.05"]))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("start plume");
-    let started = std::time::Instant::now();
-    while !cut.exists() && started.elapsed() < std::time::Duration::from_secs(60) {
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
-    child.kill().expect("SIGKILL");
-    let status = child.wait().expect("wait");
-    assert!(!status.success(), "killed before it finished: {status:?}");
+    let args = run(cut.to_str().expect("utf-8"), &["--checkpoint", "0.05"]);
+    let r = signal_after_first_checkpoint(&args, &cut, libc::SIGKILL);
+    assert!(
+        !r.status.success(),
+        "killed before it finished: {:?}",
+        r.status
+    );
     let samples = &super::read_exr(&cut).channels["samples"];
     let kept = samples.iter().filter(|&&n| n == 64.0).count();
     assert!(
