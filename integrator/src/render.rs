@@ -558,7 +558,10 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
     };
     let last_checkpoint = std::sync::Mutex::new(std::time::Instant::now());
     (y0..y1).into_par_iter().for_each(|y| {
-        let stop = stopped.load(std::sync::atomic::Ordering::Relaxed);
+        // A row not begun before the stop is left out (its slot stays empty: 0 samples).
+        if stopped.load(std::sync::atomic::Ordering::Relaxed) {
+            return;
+        }
         let mut xyz = vec![[0.0f64; 3]; cols];
         let mut exyz = vec![[0.0f64; 3]; cols];
         let mut tr = vec![0.0f64; cols];
@@ -567,7 +570,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         let mut cost = vec![0.0f64; cols];
         let mut group_sums = vec![[0.0f64; 3]; cols * groups];
         let mut st = Stats::default();
-        for x in (x0..x1).filter(|_| !stop) {
+        for x in x0..x1 {
             let i = (x - x0) as usize;
             let Some(start) = first((y - y0) as usize * cols + i) else {
                 continue;
@@ -631,7 +634,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
             }
             cost[i] = (st.lookups - lookups_before) as f64;
         }
-        if !stop && !go_on() {
+        if !go_on() {
             stopped.store(true, std::sync::atomic::Ordering::Relaxed);
         }
         let done = (xyz, exyz, tr, y2, cost, taken, group_sums, st);
@@ -639,7 +642,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         let _ = rows[(y - y0) as usize].set(done);
         // A checkpoint when one is due, by the first thread to find it so (the others
         // render on meanwhile).
-        if let Some(c) = checkpoints.filter(|_| !stop) {
+        if let Some(c) = checkpoints {
             if let Ok(mut last) = last_checkpoint.try_lock() {
                 if last.elapsed() >= c.every {
                     (c.write)(film_of_rows().0);

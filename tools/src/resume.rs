@@ -1,9 +1,10 @@
 //! Finishing a render an interrupt cut short. A render of a fixed sample count that gets
-//! SIGINT or SIGTERM writes the rows it finished, the others at 0 samples; rendering the
-//! same shot again with `--skip-rendered` keeps the pixels that file holds and renders only
-//! the rest. Every pixel draws from its own streams, so the pixels rendered then are the
-//! ones the whole render would have made, and the kept ones are copied bit for bit: the
-//! finished EXR is the one an uninterrupted render writes.
+//! SIGINT or SIGTERM (or a checkpoint of one, `--checkpoint`) holds the pixels it finished,
+//! the others at 0 samples; rendering the same shot again with `--skip-rendered` keeps the
+//! pixels that file holds and renders only the rest. Every pixel draws from its own
+//! streams, so the pixels rendered then are the ones the whole render would have made, and
+//! the kept ones are copied bit for bit: the finished EXR is the one an uninterrupted
+//! render writes.
 
 use integrator::film::{ColorSpace, ExrChannel, ExrLayer, Preview};
 

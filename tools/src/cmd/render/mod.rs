@@ -368,7 +368,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         }
     }
     // Stopped short: frames left out, or the last frame cut short (its passes ended early,
-    // or its rows). An interrupt after the last frame's last row cut nothing.
+    // or its pixels). An interrupt after the last frame's last pixel cut nothing.
     plume_cli::interrupt::acknowledge();
     let interrupted = plume_cli::interrupt::signal()
         .filter(|_| done < frames.len())
@@ -490,7 +490,7 @@ fn bar_or_hidden(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
 
 /// Renders one shot (one frame), or the pixels of it `kept` lacks, writes its outputs and
 /// prints its summary line. Returns the signal's name and exit status when an interrupt
-/// cut the render short: a progressive render's passes, or a fixed sample count's rows.
+/// cut the render short: a progressive render's passes, or a fixed sample count's pixels.
 fn render_shot(
     a: &Args,
     shot: &Shot,
@@ -675,12 +675,11 @@ fn check_shot(
     check_writable(a, shot, stats_json)?;
     check_memory(a, shot, kept)?;
     let loaded = scene::check_scene(&a.shot, shot)?;
-    let [x0, y0, x1, y1] = shot.render_window();
-    let pixels = (x1 - x0) as usize * (y1 - y0) as usize;
     let left = kept.map_or(String::new(), |k| {
         format!(
-            "; {} of its {pixels} pixels left to render (--skip-rendered)",
-            pixels - k.count
+            "; {} of its {} pixels left to render (--skip-rendered)",
+            k.done.len() - k.count,
+            k.done.len()
         )
     });
     let c = &shot.camera;
@@ -722,14 +721,15 @@ fn write_outputs(
     film.settings = Some(settings);
     film.colorspace = ColorSpace::from_name(&shot.output.colorspace).unwrap_or_default();
     let mut layer = film.exr_layer();
-    let mut samples = film.samples.clone();
     if let Some(k) = kept {
         k.fill_layer(&mut layer)
             .map_err(|e| format!("{}: {e}", shot.output.exr.display()))?;
-        for (s, _) in samples.iter_mut().zip(&k.done).filter(|(_, &d)| d) {
-            *s = shot.render.spp;
-        }
     }
+    // The samples as written, the kept pixels' among them.
+    let samples = plume_cli::rendered::channel(&layer.channels, "samples").map_or_else(
+        || film.samples.clone(),
+        |v| v.iter().map(|&n| n as u32).collect(),
+    );
     layer.write(&shot.output.exr)?;
     if let Some(png) = &shot.output.png {
         let mut preview = film.preview();
