@@ -2,8 +2,9 @@
 //! (Ctrl-C) or SIGTERM (a render farm ending or preempting a job) stops after the work in
 //! hand and writes what it has: a progressive render (`--time-limit`, adaptive sampling)
 //! after the pass in hand, a render of a fixed sample count after the pixels in hand (the
-//! others at 0 samples, for `--skip-rendered` to finish: [`crate::resume`]), a sequence
-//! without starting another frame. A second signal ends the process at once, as the first
+//! others at 0 samples, for `--skip-rendered` to finish: [`crate::resume`]; before the
+//! first pixel, while the volumes load, it writes nothing), a sequence without starting
+//! another frame. A second signal ends the process at once, as the first
 //! would have without this (every file is written by rename, so earlier outputs stay
 //! whole).
 //!

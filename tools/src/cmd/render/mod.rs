@@ -287,10 +287,9 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
             },
             false => None,
         };
-        plume_cli::interrupt::begin();
         return Ok(
             match render_or_check(a, &shot, a.stats_json.as_deref(), kept)? {
-                Some((_, code)) => ExitCode::from(code),
+                Some(cut) => ExitCode::from(cut.signal.1),
                 None => ExitCode::SUCCESS,
             },
         );
@@ -358,9 +357,12 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
             Earlier::Part(k) => Some(k),
             Earlier::Nothing => None,
         };
-        plume_cli::interrupt::begin();
         match render_or_check(a, &f, stats.as_deref(), kept) {
-            Ok(c) => cut = c,
+            Ok(c) => {
+                // A frame stopped before its first pixel was not rendered.
+                done -= usize::from(c.is_some_and(|c| c.before_any));
+                cut = c.map(|c| c.signal);
+            }
             Err(e) => {
                 eprintln!("plume: error: frame {n}: {e}");
                 failed += 1;
@@ -488,6 +490,14 @@ fn bar_or_hidden(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
     }
 }
 
+/// An interrupt that cut a frame's render short: the signal's name and the exit status it
+/// gives, and whether it came before the first pixel (so that nothing was written).
+#[derive(Clone, Copy)]
+struct Cut {
+    signal: (&'static str, u8),
+    before_any: bool,
+}
+
 /// Renders one shot (one frame), or the pixels of it `kept` lacks, writes its outputs and
 /// prints its summary line. Returns the signal's name and exit status when an interrupt
 /// cut the render short: a progressive render's passes, or a fixed sample count's pixels.
@@ -496,7 +506,7 @@ fn render_shot(
     shot: &Shot,
     stats_json: Option<&std::path::Path>,
     kept: Option<plume_cli::resume::Kept>,
-) -> Result<Option<(&'static str, u8)>, CmdError> {
+) -> Result<Option<Cut>, CmdError> {
     if shot.render.noise_threshold > 0.0 && shot.render.min_spp < 16 {
         eprintln!(
             "plume: warning: {}: render.min_spp {} is below 16: with so few samples a pixel's \
@@ -533,6 +543,23 @@ fn render_shot(
         adaptive,
     } = render_film_rows(&a.shot, shot, true, &rows)?;
     plume_cli::interrupt::acknowledge();
+    // Stopped while the volumes loaded, before a pixel was rendered: the outputs stay as
+    // they were (a finished render among them, or the earlier render `kept` holds).
+    if let Some(signal) = plume_cli::interrupt::signal() {
+        if !progressive(shot) && film.samples.iter().all(|&n| n == 0) {
+            let exr = &shot.output.exr;
+            println!(
+                "stopped by {} before the first pixel: nothing rendered, {}",
+                signal.0,
+                match exr.exists() {
+                    true => format!("and {} left as it was", shown(exr)),
+                    false => format!("{} not written", shown(exr)),
+                }
+            );
+            let before_any = true;
+            return Ok(Some(Cut { signal, before_any }));
+        }
+    }
     let checkpoints = written.load(std::sync::atomic::Ordering::Relaxed);
     let c = &shot.camera;
     let samples = write_outputs(shot, film, kept.as_ref())?;
@@ -647,7 +674,10 @@ fn render_shot(
         ),
         None => {}
     }
-    Ok(cut)
+    Ok(cut.map(|signal| Cut {
+        signal,
+        before_any: false,
+    }))
 }
 
 /// [`render_shot`], or under `--check` [`check_shot`].
@@ -656,7 +686,7 @@ fn render_or_check(
     shot: &Shot,
     stats_json: Option<&Path>,
     kept: Option<plume_cli::resume::Kept>,
-) -> Result<Option<(&'static str, u8)>, CmdError> {
+) -> Result<Option<Cut>, CmdError> {
     match a.check {
         true => check_shot(a, shot, stats_json, kept.as_ref()).map(|()| None),
         false => render_shot(a, shot, stats_json, kept),

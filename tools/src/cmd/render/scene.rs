@@ -591,6 +591,8 @@ fn render_scene(
     progress_bar: bool,
     rows: &Rows<'_>,
 ) -> Result<(Film, Stats, Option<AdaptiveReport>), CmdError> {
+    // The volumes are loaded: an interrupt from now on finishes what is in hand.
+    plume_cli::interrupt::begin();
     Ok(if shot.render.noise_threshold > 0.0 {
         let adaptive = integrator::adaptive::Adaptive {
             threshold: shot.render.noise_threshold,

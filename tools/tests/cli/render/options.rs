@@ -1050,3 +1050,76 @@ fn skip_rendered_renders_a_progressive_render_an_interrupt_cut_short_again() {
         "{said}"
     );
 }
+
+#[test]
+fn an_interrupt_while_the_volumes_load_writes_nothing() {
+    let dir = tmp("interrupt-load");
+    // The explosion under time-resolved motion blur: advecting its voxels at load takes
+    // seconds, so a signal sent as soon as plume catches it lands before the first pixel.
+    let blur = std::fs::read_to_string(data().join("shots/explosion_blur.toml")).expect("shot");
+    // The shot beside the test's outputs, for frame 7 or a #### sequence.
+    let shot = |name: &str, frame: &str| {
+        let file = data().join(format!("explosion/fluid_data_{frame}.vdb"));
+        let text = blur.replace(
+            "\"../explosion/fluid_data_0007.vdb\"",
+            &format!("{:?}", file.to_str().expect("utf-8")),
+        );
+        let path = dir.join(name);
+        std::fs::write(&path, text).expect("shot");
+        path.to_str().expect("utf-8").to_string()
+    };
+    let (one_shot, seq_shot) = (shot("blur.toml", "0007"), shot("seq.toml", "####"));
+    let small = [
+        "--set",
+        "camera.width=40",
+        "--set",
+        "camera.height=32",
+        "--spp",
+        "1",
+    ];
+    // An earlier render stays as it was, and no preview or figures appear beside it.
+    let out = dir.join("out.exr");
+    std::fs::write(&out, b"an earlier render").expect("write");
+    let json = dir.join("out.json");
+    let (out_s, json_s) = (out.to_str().expect("utf-8"), json.to_str().expect("utf-8"));
+    let one = [
+        &["render", &one_shot, "-o", out_s][..],
+        &small,
+        &["--stats-json", json_s],
+    ];
+    let r = super::interrupted(&one.concat(), libc::SIGINT);
+    let (said, err) = crate::streams(&r);
+    assert_eq!(r.status.code(), Some(130), "{said}{err}");
+    assert!(
+        said.contains("stopped by SIGINT before the first pixel: nothing rendered, and ")
+            && said.contains("out.exr left as it was")
+            && err.contains("interrupted before any work began")
+            && !err.contains("finishing"),
+        "{said}{err}"
+    );
+    assert_eq!(std::fs::read(&out).expect("read"), b"an earlier render");
+    assert!(!dir.join("out.png").exists() && !json.exists());
+    // A sequence stopped so in its first frame rendered no frame, and wrote none.
+    let seq = dir.join("seq_####.exr");
+    let seq = [
+        &[
+            "render",
+            &seq_shot,
+            "--frames",
+            "7-8",
+            "-o",
+            seq.to_str().expect("utf-8"),
+        ][..],
+        &small,
+    ];
+    let r = super::interrupted(&seq.concat(), libc::SIGTERM);
+    let (said, err) = crate::streams(&r);
+    assert_eq!(r.status.code(), Some(143), "{said}{err}");
+    assert!(
+        said.contains("seq_0007.exr not written")
+            && said.contains("rendered 0 of 2 frames in ")
+            && said.contains("(stopped by SIGTERM before frame 7)"),
+        "{said}{err}"
+    );
+    assert!(!dir.join("seq_0007.exr").exists() && !dir.join("seq_0008.exr").exists());
+}
