@@ -1,6 +1,7 @@
 //! A look-at camera from `eye` towards `target` with a vertical field of view: a pinhole, or
-//! a thin lens of some radius focused on a plane (depth of field), with its film shifted in
-//! its plane or not (a lens shift, as Blender's `shift_x` and `shift_y`).
+//! a thin lens of some radius focused on a plane (depth of field), its aperture a disk or a
+//! polygon of straight blades (the bokeh's shape), with its film shifted in its plane or not
+//! (a lens shift, as Blender's `shift_x` and `shift_y`).
 
 use glam::DVec3;
 use volume_core::WorldRay;
@@ -18,6 +19,11 @@ pub struct Camera {
     /// direction of the plane it focuses on.
     lens_radius: f64,
     focus_distance: f64,
+    /// The aperture: a disk (0 blades), or a regular polygon of this many blades inscribed
+    /// in the lens's circle, its first vertex this many radians counter-clockwise from the
+    /// camera's right (as seen looking along the view).
+    blades: u32,
+    blade_rotation: f64,
     /// The film's shift in its plane, right and up, in units of the image's longer side
     /// (Blender's `shift_x`, `shift_y` with the sensor fitted automatically).
     shift: (f64, f64),
@@ -49,6 +55,8 @@ impl Camera {
             aspect: f64::from(width) / f64::from(height),
             lens_radius: 0.0,
             focus_distance: (target - eye).length(),
+            blades: 0,
+            blade_rotation: 0.0,
             shift: (0.0, 0.0),
         })
     }
@@ -84,6 +92,47 @@ impl Camera {
             focus_distance,
             ..self
         })
+    }
+
+    /// The camera with an aperture of `blades` straight blades (3 or more; 0 keeps the
+    /// disk): a regular polygon inscribed in the lens's circle, its first vertex
+    /// `rotation_deg` degrees counter-clockwise from the image's right as seen looking along
+    /// the view, which out-of-focus highlights take the shape of (as Blender's Cycles
+    /// shapes its bokeh from `aperture_blades` and `aperture_rotation`). `None` for 1 or 2
+    /// blades or a rotation that is not finite.
+    pub fn with_aperture(self, blades: u32, rotation_deg: f64) -> Option<Camera> {
+        (blades != 1 && blades != 2 && rotation_deg.is_finite()).then_some(Camera {
+            blades,
+            blade_rotation: rotation_deg.to_radians(),
+            ..self
+        })
+    }
+
+    /// The point of the aperture (right, up; in units of the lens radius) that lens sample
+    /// `u` in [0, 1)² maps to, uniformly over its area. A disk by polar coordinates: r =
+    /// √u₀, φ = 2π u₁. A polygon of n blades as n equal triangles from its centre: u₁
+    /// picks triangle k = ⌊n u₁⌋, between vertices V_k and V_k+1, and within it the point
+    /// √u₀ ((1 − t) V_k + t V_k+1), t = n u₁ − k, is uniform (the square root makes the
+    /// density along the triangle's height grow as its width does). Both keep u₀ radial
+    /// and u₁ around, so stratified samples stay stratified over the aperture.
+    fn lens_point(&self, u: (f64, f64)) -> (f64, f64) {
+        let r = u.0.sqrt();
+        if self.blades == 0 {
+            let phi = std::f64::consts::TAU * u.1;
+            return (r * phi.cos(), r * phi.sin());
+        }
+        let n = f64::from(self.blades);
+        let k = (u.1 * n).floor().min(n - 1.0);
+        let t = u.1 * n - k;
+        let vertex = |i: f64| {
+            let a = self.blade_rotation + std::f64::consts::TAU * i / n;
+            (a.cos(), a.sin())
+        };
+        let (a, b) = (vertex(k), vertex(k + 1.0));
+        (
+            r * ((1.0 - t) * a.0 + t * b.0),
+            r * ((1.0 - t) * a.1 + t * b.1),
+        )
     }
 
     /// The unit view direction.
@@ -143,8 +192,9 @@ impl Camera {
     }
 
     /// The ray through film point `(x, y)` from lens point `lens` in [0, 1)²: from the
-    /// point of the lens disk that `lens` maps to (uniformly over its area, by polar
-    /// coordinates r = R√u, φ = 2πv) towards where the pinhole ray through `(x, y)` meets
+    /// point of the aperture that `lens` maps to (uniformly over its area: a disk of the
+    /// lens's radius or the polygon its blades make, [`Camera::lens_point`]) towards where
+    /// the pinhole ray through `(x, y)` meets
     /// the plane of focus, so that the plane is sharp and every other depth blurs by the
     /// circle of confusion. The pinhole ray when the camera has no lens.
     pub fn ray_through_lens(&self, x: f64, y: f64, lens: (f64, f64)) -> WorldRay {
@@ -154,11 +204,8 @@ impl Camera {
         }
         let focus =
             pinhole.origin + pinhole.dir * (self.focus_distance / pinhole.dir.dot(self.forward));
-        let (r, phi) = (
-            self.lens_radius * lens.0.sqrt(),
-            std::f64::consts::TAU * lens.1,
-        );
-        let origin = self.eye + r * (phi.cos() * self.right + phi.sin() * self.up);
+        let (x, y) = self.lens_point(lens);
+        let origin = self.eye + self.lens_radius * (x * self.right + y * self.up);
         WorldRay {
             origin,
             dir: (focus - origin).normalize(),
@@ -251,6 +298,90 @@ mod tests {
         ] {
             assert!(pinhole.with_lens(r, Some(f)).is_none(), "{r} {f}");
         }
+    }
+
+    /// A polygonal aperture of n blades: every lens ray starts inside the polygon (within
+    /// the apothem R cos(π/n) of every edge's direction), reaches out to its vertices where
+    /// the rotation puts them, and covers it uniformly: over a stratified grid each of the n
+    /// triangles gets 1/n of the samples, the mean offset is 0 and the mean squared radius
+    /// the polygon's, R² (2 + cos(2π/n)) / 6 (a triangle with a vertex at the origin and
+    /// the others at A and B has E|p|² = (|A|² + |B|² + A·B) / 6). Rays still meet on the
+    /// plane of focus; 1 or 2 blades are refused.
+    #[test]
+    fn a_bladed_aperture_is_a_uniform_regular_polygon() {
+        let eye = DVec3::new(0.5, -4.0, 1.0);
+        let pinhole = Camera::look_at(eye, DVec3::new(0.2, 0.3, 1.4), DVec3::Z, 35.0, 300, 200)
+            .expect("camera");
+        let (radius, focus, m) = (0.05, 2.5, 96);
+        for (blades, rotation) in [(3u32, 0.0f64), (5, 18.0), (6, -40.0), (9, 200.0)] {
+            let c = pinhole
+                .with_lens(radius, Some(focus))
+                .and_then(|c| c.with_aperture(blades, rotation))
+                .expect("aperture");
+            let n = f64::from(blades);
+            let angle = |i: f64| rotation.to_radians() + std::f64::consts::TAU * i / n;
+            let p = pinhole.ray(0.4, 0.6);
+            let on_plane = p.origin + p.dir * (focus / p.dir.dot(c.forward));
+            let (mut r2, mut mean) = (0.0, DVec3::ZERO);
+            let mut per_triangle = vec![0usize; blades as usize];
+            let mut reach = vec![0.0f64; blades as usize];
+            for i in 0..m {
+                for j in 0..m {
+                    let u = (
+                        (f64::from(i) + 0.5) / f64::from(m),
+                        (f64::from(j) + 0.5) / f64::from(m),
+                    );
+                    let r = c.ray_through_lens(0.4, 0.6, u);
+                    let off = r.origin - eye;
+                    let (x, y) = (off.dot(c.right) / radius, off.dot(c.up) / radius);
+                    assert!(off.dot(c.forward).abs() < 1e-12);
+                    // Inside: towards each edge's midpoint, no further than the apothem.
+                    for k in 0..blades {
+                        let mid = angle(f64::from(k) + 0.5);
+                        let towards = x * mid.cos() + y * mid.sin();
+                        assert!(towards <= (std::f64::consts::PI / n).cos() + 1e-12);
+                        let v = angle(f64::from(k));
+                        let k = k as usize;
+                        reach[k] = reach[k].max(x * v.cos() + y * v.sin());
+                    }
+                    let phi =
+                        (y.atan2(x) - rotation.to_radians()).rem_euclid(std::f64::consts::TAU);
+                    per_triangle
+                        [((phi / std::f64::consts::TAU * n) as usize).min(blades as usize - 1)] +=
+                        1;
+                    let t = (on_plane - r.origin).dot(r.dir);
+                    assert!((r.origin + t * r.dir - on_plane).length() < 1e-9);
+                    r2 += off.length_squared();
+                    mean += off;
+                }
+            }
+            let k = f64::from(m * m);
+            let want = (2.0 + (std::f64::consts::TAU / n).cos()) / 6.0;
+            let got = r2 / k / (radius * radius);
+            assert!(
+                (got - want).abs() < 2e-3,
+                "{blades} blades: {got} vs {want}"
+            );
+            assert!((mean / k).length() < 2e-3 * radius, "{:?}", mean / k);
+            for (t, &count) in per_triangle.iter().enumerate() {
+                let share = count as f64 / k;
+                assert!((share - 1.0 / n).abs() < 0.01, "triangle {t}: {share}");
+            }
+            // The samples reach (nearly) every vertex where the rotation puts it.
+            assert!(
+                reach.iter().all(|&r| r > 0.97),
+                "{blades} blades: {reach:?}"
+            );
+        }
+        let lens = pinhole.with_lens(radius, None).expect("lens");
+        assert!(lens.with_aperture(1, 0.0).is_none() && lens.with_aperture(2, 0.0).is_none());
+        assert!(lens.with_aperture(6, f64::NAN).is_none());
+        // No blades: the disk, as before.
+        let disk = lens.with_aperture(0, 30.0).expect("disk");
+        assert_eq!(
+            disk.ray_through_lens(0.3, 0.2, (0.7, 0.1)),
+            lens.ray_through_lens(0.3, 0.2, (0.7, 0.1))
+        );
     }
 
     #[test]

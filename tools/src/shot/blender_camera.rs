@@ -16,6 +16,11 @@
 //!   fits (Blender's `BKE_camera_params_compute_viewplane`: the shift times the fitted
 //!   side's pixels); plume's `camera.shift` is in units of the longer side, Blender's under
 //!   `auto`.
+//! - The f-number is the focal length over the entrance pupil's diameter, so
+//!   `aperture_fstop` N with a lens of f mm is a thin lens of radius f / (2N) mm, in metres
+//!   `f · 10⁻³ / (2N)` world units (Blender's default unit scale: a unit is a metre), what
+//!   Cycles takes `dof.aperture_fstop` to. The aperture's `aperture_blades` and
+//!   `aperture_rotation` are plume's own keys of those names.
 
 use glam::{DMat3, DVec3};
 
@@ -31,6 +36,7 @@ const MATRIX: &str = "matrix_world";
 const FOCAL: &str = "focal_length";
 const SENSOR: [&str; 3] = ["sensor_width", "sensor_height", "sensor_fit"];
 const SHIFT: [&str; 2] = ["shift_x", "shift_y"];
+const FSTOP: &str = "aperture_fstop";
 
 /// Whether the shot's `[camera]` uses Blender's keys.
 pub(super) fn present(table: &toml::Table) -> bool {
@@ -39,7 +45,11 @@ pub(super) fn present(table: &toml::Table) -> bool {
     };
     c.contains_key(MATRIX)
         || c.contains_key(FOCAL)
-        || SENSOR.iter().chain(&SHIFT).any(|k| c.contains_key(*k))
+        || SENSOR
+            .iter()
+            .chain(&SHIFT)
+            .chain(&[FSTOP])
+            .any(|k| c.contains_key(*k))
 }
 
 /// Replaces Blender's camera keys in `table` by `eye`, `look_at`, `up` and `fov`, or says
@@ -98,8 +108,10 @@ pub(super) fn resolve(table: &mut toml::Table) -> Result<(), String> {
             toml::Value::Array(xy.map(toml::Value::Float).into()),
         );
     }
+    let fstop = c.remove(FSTOP);
     let Some(focal) = c.remove(FOCAL) else {
-        if let Some((key, _)) = sensor.first() {
+        let first = sensor.first().map(|(k, _)| *k);
+        if let Some(key) = first.or(fstop.as_ref().map(|_| FSTOP)) {
             return Err(format!("camera.{key} is read only with camera.{FOCAL}"));
         }
         return Ok(());
@@ -124,6 +136,20 @@ pub(super) fn resolve(table: &mut toml::Table) -> Result<(), String> {
         size("sensor_width", SENSOR_WIDTH)?,
         size("sensor_height", SENSOR_HEIGHT)?,
     );
+    if let Some(n) = fstop {
+        if c.contains_key("aperture_radius") {
+            return Err(format!(
+                "camera.aperture_radius and camera.{FSTOP} both size the lens: give one"
+            ));
+        }
+        let n = number(&n)
+            .filter(|n| n.is_finite() && *n > 0.0)
+            .ok_or_else(|| format!("camera.{FSTOP} must be a positive f-number"))?;
+        c.insert(
+            "aperture_radius".into(),
+            toml::Value::Float(focal * 1e-3 / (2.0 * n)),
+        );
+    }
     c.insert(
         "fov".into(),
         toml::Value::Float(vertical_fov(focal, sw, sh, fit, w, h)),
@@ -309,6 +335,31 @@ mod tests {
         assert!(resolve(&mut t)
             .unwrap_err()
             .contains("only with camera.focal_length"));
+        // An f-number is a lens radius: 50 mm at f/2.8 is 50 / 5.6 mm.
+        let mut t: toml::Table = format!("{text}aperture_fstop = 2.8\n")
+            .parse()
+            .expect("toml");
+        resolve(&mut t).expect("resolves");
+        let r = t["camera"]["aperture_radius"].as_float().expect("radius");
+        assert!((r - 0.035 / 5.6).abs() < 1e-15, "{r}");
+        for (extra, says) in [
+            (
+                "aperture_fstop = 2.8\naperture_radius = 0.01\n",
+                "both size the lens",
+            ),
+            (
+                "aperture_fstop = 0\n",
+                "camera.aperture_fstop must be a positive f-number",
+            ),
+        ] {
+            let mut t: toml::Table = format!("{text}{extra}").parse().expect("toml");
+            assert!(resolve(&mut t).unwrap_err().contains(says), "{extra}");
+        }
+        let mut t: toml::Table = "[camera]\naperture_fstop = 4\n".parse().expect("toml");
+        assert!(present(&t));
+        assert!(resolve(&mut t)
+            .unwrap_err()
+            .contains("camera.aperture_fstop is read only with camera.focal_length"));
         let mut t: toml::Table = "[camera]\nmatrix_world = [1, 2]\n".parse().expect("toml");
         assert!(resolve(&mut t)
             .unwrap_err()

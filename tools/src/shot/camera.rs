@@ -36,6 +36,14 @@ pub struct CameraSection {
     /// to look_at).
     #[serde(default)]
     pub focus_distance: Option<f64>,
+    /// The aperture's blades: 0 (the default) a round aperture, 3 or more a regular polygon
+    /// inscribed in the lens's circle, the shape out-of-focus highlights take.
+    #[serde(default)]
+    pub aperture_blades: u32,
+    /// The polygon's turn, degrees counter-clockwise from the image's right (its first
+    /// vertex there at 0).
+    #[serde(default)]
+    pub aperture_rotation: f64,
     /// Lens shift: the film moved in its plane, right and up, in units of the image's
     /// longer side (Blender's `shift_x` and `shift_y` under its automatic sensor fit).
     #[serde(default)]

@@ -122,6 +122,12 @@ fn camera(c: &CameraSection) -> Result<(), String> {
     if !(c.aperture_radius.is_finite() && c.aperture_radius >= 0.0) {
         return Err("camera.aperture_radius must be ≥ 0 world units (0: a pinhole)".into());
     }
+    if c.aperture_blades == 1 || c.aperture_blades == 2 {
+        return Err("camera.aperture_blades must be 0 (a round aperture) or 3 or more".into());
+    }
+    if !c.aperture_rotation.is_finite() {
+        return Err("camera.aperture_rotation must be a finite number of degrees".into());
+    }
     if c.focus_distance
         .is_some_and(|f| !(f.is_finite() && f > 0.0))
     {

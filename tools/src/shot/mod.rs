@@ -43,6 +43,8 @@
 //! # aperture_radius = 0.0   # depth of field: a thin lens of this radius (world units;
 //! #                         # 0: a pinhole), focused at
 //! # focus_distance = 4.0    # world units along the view (default: |look_at − eye|)
+//! # aperture_blades = 0     # 0: a round aperture; 3 or more: a polygon, the bokeh's shape
+//! # aperture_rotation = 0.0 # the polygon's turn, degrees counter-clockwise from the right
 //! # shift = [0.0, 0.0]      # lens shift right and up, of the image's longer side
 //! # A Blender camera instead (shot/blender_camera.rs): its object's matrix_world, four rows
 //! # as Blender prints them, for eye, look_at (10 m along the view, Blender's default focus)
@@ -52,6 +54,7 @@
 //! # sensor_width = 36.0     # mm; sensor_height = 24.0 (for sensor_fit = "vertical")
 //! # sensor_fit = "auto"     # auto (the width spans the longer side), horizontal, vertical
 //! # shift_x = 0.0  shift_y = 0.0  # lens shift, of the side the sensor fits (Blender's)
+//! # aperture_fstop = 2.8    # for aperture_radius: focal_length / (2 f-stop), mm to metres
 //!
 //! [render]
 //! spp = 64

@@ -235,6 +235,7 @@ fn with_scene<R>(
         c.height,
     )
     .and_then(|cam| cam.with_lens(c.aperture_radius, c.focus_distance))
+    .and_then(|cam| cam.with_aperture(c.aperture_blades, c.aperture_rotation))
     .and_then(|cam| cam.with_shift(c.shift[0], c.shift[1]))
     .ok_or_else(|| {
         format!(

@@ -20,9 +20,40 @@ fn luminance(path: &Path) -> (usize, Vec<f64>, Vec<f64>) {
     (e.width, y, var)
 }
 
-/// The weights of a uniform disk of `radius` pixels over a pixel grid: each offset's share
-/// of the disk's area (by 16 × 16 points a pixel), summing to 1 (radius 0: the identity).
-fn disk_kernel(radius: f64) -> Vec<(i32, i32, f64)> {
+/// A lens aperture's shape: round (0 blades) or a regular polygon of `blades` sides, its
+/// first vertex `rotation` degrees counter-clockwise from the image's right.
+#[derive(Clone, Copy, Debug)]
+struct Aperture {
+    blades: u32,
+    rotation: f64,
+}
+
+const ROUND: Aperture = Aperture {
+    blades: 0,
+    rotation: 0.0,
+};
+
+impl Aperture {
+    /// Whether the image offset (x right, y up) lies in the aperture's shape of
+    /// circumradius `radius`: within it, or within the apothem of every edge's direction.
+    fn holds(&self, x: f64, y: f64, radius: f64) -> bool {
+        if self.blades == 0 {
+            return x * x + y * y <= radius * radius;
+        }
+        let n = f64::from(self.blades);
+        (0..self.blades).all(|k| {
+            let mid = self.rotation.to_radians() + std::f64::consts::TAU * (f64::from(k) + 0.5) / n;
+            x * mid.cos() + y * mid.sin() <= radius * (std::f64::consts::PI / n).cos()
+        })
+    }
+}
+
+/// The weights of the aperture's shape of circumradius `radius` pixels over a pixel grid
+/// (offsets right and down): each offset's share of the shape's area (by 16 × 16 points a
+/// pixel), summing to 1 (radius 0: the identity). A point off the plane of focus images as
+/// the aperture scaled, upright: a film point sees it from lens offset o at o (1/F − 1/d)
+/// on the plane of focus's scale.
+fn aperture_kernel(radius: f64, aperture: Aperture) -> Vec<(i32, i32, f64)> {
     if radius == 0.0 {
         return vec![(0, 0, 1.0)];
     }
@@ -35,7 +66,7 @@ fn disk_kernel(radius: f64) -> Vec<(i32, i32, f64)> {
                 for sx in 0..16 {
                     let x = f64::from(dx) - 0.5 + (f64::from(sx) + 0.5) / 16.0;
                     let y = f64::from(dy) - 0.5 + (f64::from(sy) + 0.5) / 16.0;
-                    inside += usize::from(x * x + y * y <= radius * radius);
+                    inside += usize::from(aperture.holds(x, -y, radius));
                 }
             }
             if inside > 0 {
@@ -63,7 +94,41 @@ fn disk_kernel(radius: f64) -> Vec<(i32, i32, f64)> {
 /// blurred by 0.9ρ or 1.1ρ, fails the same test.
 #[test]
 fn a_thin_lens_blurs_what_is_off_its_focus_plane_by_the_circle_of_confusion() {
-    let dir = tmp("lens");
+    let wrong = [0.0, 0.9, 1.1].map(|r| (r, ROUND));
+    blurs_by_the_aperture("lens", 3.0, ROUND, &wrong);
+}
+
+/// The same with a bladed aperture, three blades with a vertex up: what lies behind the
+/// plane of focus blurs by the triangle scaled by ρ, upright (as a shaped aperture shows in
+/// a photograph's background). The disk of the same radius, the disk of the same area and
+/// the triangle upside down (the bokeh of what lies in front of the plane) fail the test.
+/// Five or six blades at this blur are too near a disk for the smoke's soft edges to tell
+/// them from the disk of their area.
+#[test]
+fn a_bladed_aperture_blurs_by_its_polygon() {
+    let triangle = Aperture {
+        blades: 3,
+        rotation: 90.0,
+    };
+    // The disk of the triangle's area: (3/2) sin 120° R² = π r².
+    let same_area = ((1.5 * 120f64.to_radians().sin()) / std::f64::consts::PI).sqrt();
+    let upside_down = Aperture {
+        rotation: -90.0,
+        ..triangle
+    };
+    let wrong = [(1.0, ROUND), (same_area, ROUND), (1.0, upside_down)];
+    blurs_by_the_aperture("lens-blades", 4.0, triangle, &wrong);
+}
+
+/// The test above for a circle of confusion of `radius_px` pixels through `aperture`, each
+/// of `wrong` (a share of that radius, and a shape) failing it.
+fn blurs_by_the_aperture(
+    name: &str,
+    radius_px: f64,
+    aperture: Aperture,
+    wrong: &[(f64, Aperture)],
+) {
+    let dir = tmp(name);
     let s = smoke_shot(&dir, "");
     let s = s.to_str().expect("utf-8");
     let (look_at, d) = ([1.48, 1.48, 1.35], 60.0);
@@ -76,7 +141,7 @@ fn a_thin_lens_blurs_what_is_off_its_focus_plane_by_the_circle_of_confusion() {
         look_at[2]
     );
     let fov_set = format!("camera.fov={fov}");
-    let (radius_px, focus, sky, spp) = (3.0, 6.0, 0.25, 128.0);
+    let (focus, sky, spp) = (6.0, 0.25, 128.0);
     let lens_radius = radius_px / ((1.0 / focus - 1.0 / d) * 24.0 / tan_half);
     let render = |name: &str, extra: &[&str]| {
         let out = dir.join(name);
@@ -97,12 +162,25 @@ fn a_thin_lens_blurs_what_is_off_its_focus_plane_by_the_circle_of_confusion() {
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         luminance(&out)
     };
-    let aperture = format!("camera.aperture_radius={lens_radius}");
+    let aperture_at = format!("camera.aperture_radius={lens_radius}");
     let focus_at = format!("camera.focus_distance={focus}");
+    let blades = format!("camera.aperture_blades={}", aperture.blades);
+    let rotation = format!("camera.aperture_rotation={}", aperture.rotation);
     let (w, lens, _) = render(
         "lens.exr",
         &[
-            "--spp", "128", "--seed", "3", "--set", &aperture, "--set", &focus_at,
+            "--spp",
+            "128",
+            "--seed",
+            "3",
+            "--set",
+            &aperture_at,
+            "--set",
+            &focus_at,
+            "--set",
+            &blades,
+            "--set",
+            &rotation,
         ],
     );
     let (w2, pin, pin_var) = render(
@@ -121,19 +199,21 @@ fn a_thin_lens_blurs_what_is_off_its_focus_plane_by_the_circle_of_confusion() {
     assert_eq!((w, w2), (48, 96));
     // A clear pixel is the sky's luminance exactly (grey media, exact colour).
     assert!((lens[0] - sky).abs() < 1e-6, "{}", lens[0]);
-    // The pinhole image blurred by a disk of `r` pixels (of the 48-pixel frame) and reduced
-    // to 48 × 48: each pixel's weights over the 96-pixel image (the frame's edge clamped:
-    // it is sky).
-    let blurred_weights = |r: f64| -> Vec<Vec<(usize, f64)>> {
-        let kernel = disk_kernel(2.0 * r);
+    // The pinhole image convolved with the aperture's shape of `r` pixels (of the 48-pixel
+    // frame) and reduced to 48 × 48: each pixel's weights over the 96-pixel image (the
+    // frame's edge clamped: it is sky). A convolution, L(x) = Σ K(k) P(x − k): film point x
+    // through lens offset o sees what the pinhole sees at x − o (1/F − 1/d), so a point
+    // behind the plane of focus spreads over x + that, the aperture upright.
+    let blurred_weights = |r: f64, shape: Aperture| -> Vec<Vec<(usize, f64)>> {
+        let kernel = aperture_kernel(2.0 * r, shape);
         (0..48 * 48)
             .map(|p: usize| {
                 let (px, py) = ((p % 48) as i32, (p / 48) as i32);
                 let mut weights = std::collections::HashMap::new();
                 for (sx, sy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
                     for &(dx, dy, k) in &kernel {
-                        let x = (2 * px + sx + dx).clamp(0, 95) as usize;
-                        let y = (2 * py + sy + dy).clamp(0, 95) as usize;
+                        let x = (2 * px + sx - dx).clamp(0, 95) as usize;
+                        let y = (2 * py + sy - dy).clamp(0, 95) as usize;
                         *weights.entry(y * 96 + x).or_insert(0.0) += k / 4.0;
                     }
                 }
@@ -143,8 +223,8 @@ fn a_thin_lens_blurs_what_is_off_its_focus_plane_by_the_circle_of_confusion() {
     };
     // z-scores of the 4 × 4 blocks that hold smoke (the outer ring of blocks left out), the
     // lens render against the pinhole blurred by `r`.
-    let z_scores = |r: f64| -> Vec<f64> {
-        let weights = blurred_weights(r);
+    let z_scores = |r: f64, shape: Aperture| -> Vec<f64> {
+        let weights = blurred_weights(r, shape);
         let mut z = Vec::new();
         for by in 1..11 {
             for bx in 1..11 {
@@ -184,7 +264,7 @@ fn a_thin_lens_blurs_what_is_off_its_focus_plane_by_the_circle_of_confusion() {
         let mean_sq = z.iter().map(|v| v * v).sum::<f64>() / z.len() as f64;
         (worst, mean_sq, 1.0 + 4.0 * (2.0 / z.len() as f64).sqrt())
     };
-    let z = z_scores(radius_px);
+    let z = z_scores(radius_px, aperture);
     assert!(z.len() > 30, "{} blocks hold smoke", z.len());
     let (worst, mean_sq, allowed) = summary(&z);
     assert!(
@@ -193,12 +273,14 @@ fn a_thin_lens_blurs_what_is_off_its_focus_plane_by_the_circle_of_confusion() {
          {allowed:.2}) over {} blocks",
         z.len()
     );
-    // The test tells blur from none, and a circle 10% off from the right one.
-    for wrong in [0.0, 0.9 * radius_px, 1.1 * radius_px] {
-        let (worst, mean_sq, allowed) = summary(&z_scores(wrong));
+    // The test tells the blur from others: none, a circle 10% off from the right one, the
+    // wrong shape.
+    for &(share, shape) in wrong {
+        let (worst, mean_sq, allowed) = summary(&z_scores(share * radius_px, shape));
         assert!(
             worst >= 4.5 || mean_sq >= allowed,
-            "a disk of {wrong} px passes too: worst |z| {worst:.2}, mean z² {mean_sq:.2}"
+            "{shape:?} of {share} of {radius_px} px passes too: worst |z| {worst:.2}, mean z² \
+             {mean_sq:.2}"
         );
     }
 }
@@ -214,6 +296,8 @@ fn a_lens_of_negative_radius_or_focus_is_refused_by_its_key() {
         ("camera.aperture_radius=nan", "camera.aperture_radius"),
         ("camera.focus_distance=0", "camera.focus_distance"),
         ("camera.focus_distance=-2", "camera.focus_distance"),
+        ("camera.aperture_blades=2", "camera.aperture_blades"),
+        ("camera.aperture_rotation=nan", "camera.aperture_rotation"),
     ] {
         let r = plume(&["render", s, "--set", set]);
         let err = String::from_utf8_lossy(&r.stderr);
