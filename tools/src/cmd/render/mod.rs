@@ -86,17 +86,56 @@ pub struct Args {
     /// left of it); the exit status says whether all are ready. A farm's pre-flight.
     #[arg(long)]
     pub check: bool,
+    /// With --check: print one JSON document in place of the lines, for a farm's submitter:
+    /// `{"ready", "frames": [{"frame", "exr", "status" (ready, already rendered or error),
+    /// "error", "volumes", "structure", "load_seconds", "width", "height", "crop", "spp",
+    /// "time_limit", "film_bytes", "pixels", "pixels_left"}]}`.
+    #[arg(long, requires = "check")]
+    pub json: bool,
 }
 
 pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
-    if let Some(n) = a.threads {
-        let pool = rayon::ThreadPoolBuilder::new()
+    let mut checked = Vec::new();
+    let run = |checked: &mut Vec<_>| match a.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
-            .map_err(|e| format!("--threads {n}: {e}"))?;
-        return pool.install(|| run_shots(a));
+            .map_err(|e| format!("--threads {n}: {e}").into())
+            .and_then(|pool| pool.install(|| run_shots(a, checked))),
+        None => run_shots(a, checked),
+    };
+    let done = run(&mut checked);
+    if !a.json {
+        return done;
     }
-    run_shots(a)
+    // --check --json: the document, whatever happened; an error before any frame (a bad
+    // shot, a bad --frames) is one entry without a frame, and on stderr as always.
+    let code = match done {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("plume: error: {e}");
+            checked.push(serde_json::json!({
+                "frame": null,
+                "status": "error",
+                "error": e.to_string(),
+            }));
+            ExitCode::FAILURE
+        }
+    };
+    let ready = code == ExitCode::SUCCESS;
+    let doc = serde_json::json!({ "ready": ready, "frames": checked });
+    println!("{doc:#}");
+    Ok(code)
+}
+
+/// One frame's entry in `--check --json`: which frame, its EXR, what the check found.
+fn checked_entry(frame: Option<u64>, shot: &Shot, status: &str) -> serde_json::Value {
+    serde_json::json!({
+        "frame": frame,
+        "exr": shot.output.exr.display().to_string(),
+        "status": status,
+        "error": null,
+    })
 }
 
 /// `--crop X0,Y0,X1,Y1` as the override `camera.crop=[X0,Y0,X1,Y1]`.
@@ -223,7 +262,9 @@ fn check_writable(a: &Args, shot: &Shot, stats_json: Option<&Path>) -> Result<()
     Ok(())
 }
 
-fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
+/// Renders (or checks) the shot or each frame of `--frames`; under `--check --json` each
+/// frame's entry goes into `checked` instead of a line.
+fn run_shots(a: &Args, checked: &mut Vec<serde_json::Value>) -> Result<ExitCode, CmdError> {
     let sets: Vec<_> = a.set.iter().chain(&a.crop).cloned().collect();
     let mut shot = match quick_look(&a.shot, a.frames.as_deref(), &sets)? {
         Some(shot) => shot,
@@ -276,10 +317,13 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         let kept = match a.skip_rendered {
             true => match finishes_in_place(a, &shot)? {
                 Earlier::Whole => {
-                    println!(
-                        "{}: already rendered (--skip-rendered)",
-                        shown(&shot.output.exr)
-                    );
+                    match a.json {
+                        true => checked.push(checked_entry(None, &shot, "already rendered")),
+                        false => println!(
+                            "{}: already rendered (--skip-rendered)",
+                            shown(&shot.output.exr)
+                        ),
+                    }
                     return Ok(ExitCode::SUCCESS);
                 }
                 Earlier::Part(k) => Some(k),
@@ -288,7 +332,7 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
             false => None,
         };
         return Ok(
-            match render_or_check(a, &shot, a.stats_json.as_deref(), kept)? {
+            match render_or_check(a, &shot, None, a.stats_json.as_deref(), kept, checked)? {
                 Some(cut) => ExitCode::from(cut.signal.1),
                 None => ExitCode::SUCCESS,
             },
@@ -350,14 +394,17 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
         };
         let kept = match earlier {
             Earlier::Whole => {
-                println!("frame {n}: {} already rendered", shown(&f.output.exr));
+                match a.json {
+                    true => checked.push(checked_entry(Some(n), &f, "already rendered")),
+                    false => println!("frame {n}: {} already rendered", shown(&f.output.exr)),
+                }
                 skipped += 1;
                 continue;
             }
             Earlier::Part(k) => Some(k),
             Earlier::Nothing => None,
         };
-        match render_or_check(a, &f, stats.as_deref(), kept) {
+        match render_or_check(a, &f, Some(n), stats.as_deref(), kept, checked) {
             Ok(c) => {
                 // A frame stopped before its first pixel was not rendered.
                 done -= usize::from(c.is_some_and(|c| c.before_any));
@@ -365,6 +412,11 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
             }
             Err(e) => {
                 eprintln!("plume: error: frame {n}: {e}");
+                if a.json {
+                    let mut entry = checked_entry(Some(n), &f, "error");
+                    entry["error"] = e.to_string().into();
+                    checked.push(entry);
+                }
                 failed += 1;
             }
         }
@@ -375,30 +427,32 @@ fn run_shots(a: &Args) -> Result<ExitCode, CmdError> {
     let interrupted = plume_cli::interrupt::signal()
         .filter(|_| done < frames.len())
         .or(cut);
-    println!(
-        "{} {} of {} frames{} in {:.2} s{}",
-        if a.check {
-            "ready to render:"
-        } else {
-            "rendered"
-        },
-        done - failed - skipped,
-        frames.len(),
-        if skipped > 0 {
-            format!(" ({skipped} already rendered)")
-        } else {
-            String::new()
-        },
-        t.elapsed().as_secs_f64(),
-        interrupted.map_or(String::new(), |(name, _)| match done.checked_sub(1) {
-            Some(last) => format!(" (stopped by {name} after frame {})", frames[last]),
-            // The signal came before the first frame began: nothing was started.
-            None => format!(
-                " (stopped by {name} before frame {})",
-                frames.first().map_or(String::new(), |f| f.to_string())
-            ),
-        })
-    );
+    if !a.json {
+        println!(
+            "{} {} of {} frames{} in {:.2} s{}",
+            if a.check {
+                "ready to render:"
+            } else {
+                "rendered"
+            },
+            done - failed - skipped,
+            frames.len(),
+            if skipped > 0 {
+                format!(" ({skipped} already rendered)")
+            } else {
+                String::new()
+            },
+            t.elapsed().as_secs_f64(),
+            interrupted.map_or(String::new(), |(name, _)| match done.checked_sub(1) {
+                Some(last) => format!(" (stopped by {name} after frame {})", frames[last]),
+                // The signal came before the first frame began: nothing was started.
+                None => format!(
+                    " (stopped by {name} before frame {})",
+                    frames.first().map_or(String::new(), |f| f.to_string())
+                ),
+            })
+        );
+    }
     Ok(match interrupted {
         Some((_, code)) => ExitCode::from(code),
         None if failed > 0 => ExitCode::FAILURE,
@@ -680,28 +734,44 @@ fn render_shot(
     }))
 }
 
-/// [`render_shot`], or under `--check` [`check_shot`].
+/// [`render_shot`], or under `--check` [`check_shot`] (its entry into `checked` under
+/// `--json`, for `frame`).
 fn render_or_check(
     a: &Args,
     shot: &Shot,
+    frame: Option<u64>,
     stats_json: Option<&Path>,
     kept: Option<plume_cli::resume::Kept>,
+    checked: &mut Vec<serde_json::Value>,
 ) -> Result<Option<Cut>, CmdError> {
-    match a.check {
-        true => check_shot(a, shot, stats_json, kept.as_ref()).map(|()| None),
-        false => render_shot(a, shot, stats_json, kept),
+    if !a.check {
+        return render_shot(a, shot, stats_json, kept);
     }
+    let entry = check_shot(a, shot, stats_json, kept.as_ref());
+    match (a.json, entry) {
+        (true, Ok(ready)) => {
+            let mut entry = checked_entry(frame, shot, "ready");
+            if let (Some(e), serde_json::Value::Object(r)) = (entry.as_object_mut(), ready) {
+                e.extend(r);
+            }
+            checked.push(entry);
+        }
+        // Its caller makes the error an entry: run_shots for a frame, run for a shot.
+        (_, Err(e)) => return Err(e),
+        (false, Ok(_)) => {}
+    }
+    Ok(None)
 }
 
 /// `--check`: every check a render of `shot` makes before its first sample, its volumes
 /// read and its scene built ([`scene::check_scene`]), and nothing rendered or written;
-/// prints what it would render.
+/// prints what it would render (not under `--json`), and returns its figures.
 fn check_shot(
     a: &Args,
     shot: &Shot,
     stats_json: Option<&Path>,
     kept: Option<&plume_cli::resume::Kept>,
-) -> Result<(), CmdError> {
+) -> Result<serde_json::Value, CmdError> {
     check_writable(a, shot, stats_json)?;
     check_memory(a, shot, kept)?;
     let loaded = scene::check_scene(&a.shot, shot)?;
@@ -713,6 +783,24 @@ fn check_shot(
         )
     });
     let c = &shot.camera;
+    let [x0, y0, x1, y1] = shot.render_window();
+    let pixels = (x1 - x0) as usize * (y1 - y0) as usize;
+    let figures = serde_json::json!({
+        "volumes": loaded.volumes,
+        "structure": loaded.structure,
+        "load_seconds": loaded.seconds,
+        "width": c.width,
+        "height": c.height,
+        "crop": c.crop,
+        "spp": shot.render.spp,
+        "time_limit": shot.render.time_limit,
+        "film_bytes": shot.film_bytes(),
+        "pixels": pixels,
+        "pixels_left": kept.map_or(pixels, |k| k.done.len() - k.count),
+    });
+    if a.json {
+        return Ok(figures);
+    }
     println!(
         "{}: ready: {} volume{} read and built ({} structure) in {:.2} s, {}x{} at {}, the \
          film about {}{left}",
@@ -729,7 +817,7 @@ fn check_shot(
         },
         plume_cli::memory::shown(shot.film_bytes()),
     );
-    Ok(())
+    Ok(figures)
 }
 
 /// Writes a render's EXR and PNG preview as the shot says, with the pixels `kept` holds

@@ -967,6 +967,51 @@ fn check_reads_every_frame_as_a_render_would_and_writes_nothing() {
         .filter(|n| n.starts_with("seq_"))
         .collect();
     assert!(written.is_empty(), "{written:?}");
+    // --json: the same as one document, the film's bytes those plume info names.
+    let r = plume(&["render", &seq, "--frames", "19-22", "--check", "--json"]);
+    let (out, err) = crate::streams(&r);
+    assert_eq!(r.status.code(), Some(1), "{out}{err}");
+    let doc: serde_json::Value = serde_json::from_str(&out).expect("one JSON document");
+    let info = plume(&["info", &seq, "--json"]);
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).expect("info json");
+    let film_bytes = &info["shots"][0]["film_bytes"];
+    assert!(film_bytes.as_u64().is_some_and(|b| b > 0), "{info}");
+    assert_eq!(doc["ready"], false);
+    let frames = doc["frames"].as_array().expect("frames");
+    let status: Vec<_> = frames.iter().map(|f| (&f["frame"], &f["status"])).collect();
+    assert_eq!(
+        format!("{status:?}"),
+        r#"[(Number(19), String("error")), (Number(20), String("ready")), (Number(21), String("ready")), (Number(22), String("error"))]"#
+    );
+    assert!(frames[0]["error"]
+        .as_str()
+        .is_some_and(|e| e.contains("fluid_data_0019.vdb")));
+    for f in &frames[1..3] {
+        assert!(
+            f["volumes"] == 1
+                && f["structure"] == "kdtree"
+                && f["spp"] == 8
+                && f["pixels"] == 48 * 48
+                && f["pixels_left"] == 48 * 48
+                && &f["film_bytes"] == film_bytes
+                && f["exr"]
+                    .as_str()
+                    .is_some_and(|e| e.ends_with("seq_0020.exr") || e.ends_with("seq_0021.exr")),
+            "{f}"
+        );
+    }
+    // A shot that does not read is the document's one entry, without a frame.
+    let r = plume(&["render", &seq, "--check", "--json", "--set", "render.spp=0"]);
+    let doc: serde_json::Value = serde_json::from_slice(&r.stdout).expect("json");
+    assert!(
+        !r.status.success()
+            && doc["ready"] == false
+            && doc["frames"][0]["frame"].is_null()
+            && doc["frames"][0]["error"]
+                .as_str()
+                .is_some_and(|e| e.contains("render.spp must be at least 1")),
+        "{doc}"
+    );
     // An output that cannot be written (a file where its folder would be) is found
     // without rendering.
     let r = plume(&[
@@ -992,14 +1037,15 @@ fn check_reads_every_frame_as_a_render_would_and_writes_nothing() {
     // With --skip-rendered it says what is left: a frame rendered is skipped.
     let r = plume(&["render", &seq, "--frames", "20"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let r = plume(&[
+    let left = [
         "render",
         &seq,
         "--frames",
         "20-21",
         "--check",
         "--skip-rendered",
-    ]);
+    ];
+    let r = plume(&left);
     let (out, err) = crate::streams(&r);
     assert!(
         r.status.success()
@@ -1007,6 +1053,15 @@ fn check_reads_every_frame_as_a_render_would_and_writes_nothing() {
             && out.contains("already rendered")
             && out.contains("ready to render: 1 of 2 frames (1 already rendered)"),
         "{out}{err}"
+    );
+    let r = plume(&[&left[..], &["--json"]].concat());
+    let doc: serde_json::Value = serde_json::from_slice(&r.stdout).expect("json");
+    assert!(
+        r.status.success()
+            && doc["ready"] == true
+            && doc["frames"][0]["status"] == "already rendered"
+            && doc["frames"][1]["status"] == "ready",
+        "{doc}"
     );
     assert!(!dir.join("seq_0021.exr").exists());
 }
