@@ -478,11 +478,16 @@ impl Plan<'_> {
         // Per shared pixel: each channel's count-weighted sum, and the pooled luminance.
         let mut sums = vec![0.0f64; shared * names.len()];
         let mut pooled = vec![Pooled::default(); shared];
+        // The inputs an interrupt cut short: some of their pixels have no samples.
+        let mut cut = Vec::new();
         for r in renders {
             let mut cols = pixels(r)?;
             // The layouts are the same (planned); put this input's channels in the first's
             // order.
             cols.sort_by_key(|c| index(&c.name));
+            if samples_at.is_some_and(|c| cols[c].values.contains(&0.0)) {
+                cut.push(r.path.display().to_string());
+            }
             let at = |c: Option<usize>, j: usize| c.map_or(0.0, |c| f64::from(cols[c].values[j]));
             for (j, i) in pixels_of(r.window(), window) {
                 let slot = slots[i];
@@ -528,6 +533,8 @@ impl Plan<'_> {
         }
         drop((sums, pooled));
         let spp = samples_at.map_or((0, 0), |c| spp_range(out[c].iter().map(|&n| n as u32)));
+        // Holes: pixels no input rendered (an interrupt cut every render that covers them).
+        let holes = samples_at.map_or(0, |c| out[c].iter().filter(|&&n| n == 0.0).count());
         let channels = first
             .channels
             .iter()
@@ -559,19 +566,33 @@ impl Plan<'_> {
             transparent: value_at(&first.shot, "environment.visible_to_camera")
                 .and_then(|v| v.as_bool())
                 == Some(false),
-            warnings: if adaptive_crops_meet(renders) {
-                vec![
-                    "crops of an adaptive render (render.noise_threshold > 0) are merged: \
-                      adaptive sampling decides on 3 × 3 neighbourhoods, which each crop cut \
-                      at its border, so the merged frame is not the full render and may show \
-                      where the crops meet"
-                        .to_string(),
-                ]
-            } else {
-                Vec::new()
-            },
+            warnings: merge_warnings(renders, holes, w * h, &cut),
         })
     }
+}
+
+/// What the merge tells of its result: crops of an adaptive render, which do not make the
+/// full render, and `holes` of the merged `pixels` without samples (`cut`: the inputs with
+/// some).
+fn merge_warnings(renders: &[Render], holes: usize, pixels: usize, cut: &[String]) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if adaptive_crops_meet(renders) {
+        warnings.push(
+            "crops of an adaptive render (render.noise_threshold > 0) are merged: adaptive \
+             sampling decides on 3 × 3 neighbourhoods, which each crop cut at its border, so \
+             the merged frame is not the full render and may show where the crops meet"
+                .to_string(),
+        );
+    }
+    if holes > 0 {
+        warnings.push(format!(
+            "{holes} of {pixels} merged pixels have no samples (0 samples, alpha 0): no input \
+             rendered them, as an interrupt cut {} short; plume render --skip-rendered \
+             finishes a cut render, to merge again",
+            cut.join(", ")
+        ));
+    }
+    warnings
 }
 
 /// The merged EXR's `plume/shot`: the first input's settings with the merged window as its

@@ -746,6 +746,23 @@ fn an_interrupt_ends_a_fixed_sample_render_after_its_rows_and_skip_rendered_fini
         )),
         "{out}"
     );
+    // Merged, the holes stay holes, and the merge says so and names the cut input.
+    let merged = dir.join("merged.exr");
+    let r = plume(&["merge", cut_s, "-o", merged.to_str().expect("utf-8")]);
+    let (said, err) = crate::streams(&r);
+    assert!(
+        r.status.success()
+            && err.contains(&format!(
+                "plume: warning: {missing} of 4096 merged pixels have no samples"
+            ))
+            && err.contains(cut_s),
+        "{said}{err}"
+    );
+    let holes = super::read_exr(&merged).channels["samples"]
+        .iter()
+        .filter(|&&n| n == 0.0)
+        .count();
+    assert_eq!(holes, missing);
     // The cut EXR alone is enough: rendered from, it is finished in place, unless the
     // render asked for is another (a new seed), which is refused with the file untouched.
     let alone = dir.join("alone.exr");
