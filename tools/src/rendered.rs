@@ -322,6 +322,19 @@ impl Render {
             .map(|rest| rest.split(':').next().unwrap_or(rest))
     }
 
+    /// The seeds of the renders this one holds the samples of ([`Render::parts`]), each
+    /// once, in the order listed: two or more for a merge of seeds, whose shot (the first
+    /// input's) renders the first seed's samples alone.
+    pub fn seeds(&self) -> Vec<String> {
+        let mut seeds: Vec<String> = Vec::new();
+        for p in self.parts() {
+            if !seeds.contains(&p.seed) {
+                seeds.push(p.seed);
+            }
+        }
+        seeds
+    }
+
     /// The renders this one holds the samples of: for a merged render the inputs its
     /// comment lines list (merges of merges list every render at the bottom), else itself.
     pub fn parts(&self) -> Vec<Part> {

@@ -113,6 +113,23 @@ fn crops_that_tile_a_frame_merge_into_its_full_render_bit_for_bit() {
             text.starts_with("# plume merge of 3 renders:") && text.contains("crop2.exr: seed 1"),
             "{text}"
         );
+        // Under one seed the merge's shot is the whole render, which renders it again
+        // (bit for bit), as plume info says, without a warning.
+        let info = plume(&["info", out.to_str().expect("utf-8")]);
+        assert!(String::from_utf8_lossy(&info.stdout).contains("-o OUT.exr renders it again)"));
+        let again = dir.join("again.exr");
+        let r = plume(&[
+            "render",
+            out.to_str().expect("utf-8"),
+            "-o",
+            again.to_str().expect("utf-8"),
+        ]);
+        assert!(
+            r.status.success() && r.stderr.is_empty(),
+            "{}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        assert!(std::fs::read(&again).expect("again") == std::fs::read(&full).expect("full"));
     }
 }
 
@@ -160,6 +177,29 @@ fn renders_under_other_seeds_merge_into_their_samples_with_their_variance() {
         said.contains("merged 10 renders under 10 seeds into 64x64 at 16 spp"),
         "{said}"
     );
+    // Its shot is the first input's: rendering it renders seed 1's sample, which plume
+    // info and the render say, unless the render asks for samples of its own.
+    let out_s = out.to_str().expect("utf-8");
+    let info = plume(&["info", out_s]);
+    let info = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        info.contains(
+            "renders the first seed's part again, seed 1 at 1 spp, not the merge of 10 seeds"
+        ),
+        "{info}"
+    );
+    let again = dir.join("again.exr");
+    let again = ["render", out_s, "-o", again.to_str().expect("utf-8")];
+    let r = plume(&again);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        r.status.success()
+            && err.contains("merges renders under 10 seeds (1, 2, 3, 4, 5, 6, 7, 8, 9, 10)")
+            && err.contains("this renders seed 1 at 1 spp alone, not the merge"),
+        "{err}"
+    );
+    let r = plume(&[&again[..], &["--spp", "16"]].concat());
+    assert!(r.status.success() && r.stderr.is_empty());
     let m = read_exr(&out);
     let parts: Vec<_> = parts.iter().map(|p| read_exr(p)).collect();
     let n = 64 * 64;

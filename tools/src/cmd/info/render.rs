@@ -141,8 +141,21 @@ pub(super) fn print(r: &Render, spp: Option<SampleCounts>, metadata: bool) {
             println!("    {line}");
         }
     } else {
+        let seeds = r.seeds();
+        let again = match seeds.len() {
+            // A merge of seeds: its shot is its first input's.
+            2.. => format!(
+                "renders the first seed's part again, seed {} at {} spp, not the merge of {} \
+                 seeds",
+                seeds[0],
+                plume_cli::rendered::value_at(&r.shot, "render.spp")
+                    .map_or("?".into(), ToString::to_string),
+                seeds.len()
+            ),
+            _ => "renders it again".into(),
+        };
         println!(
-            "  its shot: plume info --shot {} (plume render {0} -o OUT.exr renders it again)",
+            "  its shot: plume info --shot {} (plume render {0} -o OUT.exr {again})",
             r.path.display()
         );
     }

@@ -217,6 +217,32 @@ fn check_image_names(shot: &Shot, a: &Args) -> Result<(), CmdError> {
     Ok(())
 }
 
+/// Warns when the shot rendered from is a merge of renders under several seeds: its shot is
+/// the first input's, so what renders is that seed's samples alone, not the merge.
+fn warn_of_merged_seeds(a: &Args, shot: &Shot) {
+    // Asked for samples of its own (--seed, --spp, --time-limit), it is a new render.
+    let own = a.seed.is_some() || a.spp.is_some() || a.time_limit.is_some();
+    if own || !plume_cli::rendered::is_openexr_file(&a.shot) {
+        return;
+    }
+    let Ok(r) = plume_cli::rendered::Render::read_header(&a.shot) else {
+        return;
+    };
+    let seeds = r.seeds();
+    if seeds.len() >= 2 {
+        eprintln!(
+            "plume: warning: {} merges renders under {} seeds ({}): its shot is the first's, \
+             so this renders seed {} at {} spp alone, not the merge (--spp N renders N \
+             samples under one seed)",
+            a.shot.display(),
+            seeds.len(),
+            seeds.join(", "),
+            shot.render.seed,
+            shot.render.spp
+        );
+    }
+}
+
 /// Refuses a film too large for the memory this process may still take
 /// ([`plume_cli::memory::free`]), before the render, which would otherwise end in an
 /// allocation failure: the error says how much it needs and what crops would do.
@@ -296,6 +322,7 @@ fn run_shots(a: &Args, checked: &mut Vec<serde_json::Value>) -> Result<ExitCode,
         shot.volume.structure = st.clone();
     }
     check_image_names(&shot, a)?;
+    warn_of_merged_seeds(a, &shot);
     if a.checkpoint.is_some() && progressive(&shot) {
         return Err(format!(
             "{}: --checkpoint: only a render of a fixed sample count writes checkpoints (a \
