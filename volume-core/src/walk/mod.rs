@@ -68,6 +68,17 @@ impl Structure {
             Structure::KdTree(_) => "kdtree",
         }
     }
+
+    /// The largest majorant anywhere under `mix` (density units): the field's bound at
+    /// its peak, as the trackers see it.
+    pub fn peak(&self, mix: Mix) -> f32 {
+        let of = |b: &crate::bounds::Bounds| crate::bounds::mixed(b, mix).0;
+        match self {
+            Structure::Global(g) => of(&g.bounds()),
+            Structure::SuperVoxel(s) => s.block_bounds().iter().map(of).fold(0.0, f32::max),
+            Structure::KdTree(k) => k.leaves().map(|(_, b)| of(b)).fold(0.0, f32::max),
+        }
+    }
 }
 
 /// The walk of whichever structure a [`Structure`] holds.

@@ -371,6 +371,7 @@ fn with_scene<R>(
             })
             .collect(),
     };
+    check_collisions(shot_path, shot, &scene, &loaded)?;
     let settings = settings_of(shot);
     scene
         .check()
@@ -396,6 +397,73 @@ fn with_scene<R>(
             volumes,
         },
     )
+}
+
+/// The most (tentative) collisions a voxel's length at a volume's peak that a render is
+/// allowed: the trackers' cost grows with them, and dense smoke has 1–100 (the shipped
+/// frames 1.4–4), so a million would take a path seconds and a render years, with no
+/// interrupt able to end the pixel in hand. An opaque solid is a holdout, not a medium.
+const MAX_COLLISIONS_PER_VOXEL: f64 = 1e5;
+
+/// Refuses a shot whose extinction (`medium.sigma_t` by the densities, `volume.density_scale`
+/// and the smoke and flame weights), or whose emission sampling rate by the flame, makes
+/// more than [`MAX_COLLISIONS_PER_VOXEL`] (tentative) collisions a voxel at a volume's
+/// peak under delta tracking, whose cost grows with them: such a render would not end.
+/// The error gives the figures and the keys.
+fn check_collisions(
+    shot_path: &std::path::Path,
+    shot: &Shot,
+    scene: &Scene<'_, Structure>,
+    loaded: &[(Volume, Structure)],
+) -> Result<(), CmdError> {
+    // Regular tracking steps voxel by voxel whatever the extinction.
+    if scene.tracking == Tracking::Regular {
+        return Ok(());
+    }
+    let sections = std::iter::once(&shot.volume).chain(&shot.instances);
+    for ((sec, instance), (v, s)) in sections.zip(&scene.instances).zip(loaded) {
+        let Some(voxel) = v
+            .reference()
+            .map(|c| c.transform().voxel_size().max_element())
+        else {
+            continue;
+        };
+        let m = &instance.medium;
+        let extinction = f64::from(m.sigma_t.range().1) * f64::from(s.peak(m.mix)) * voxel;
+        let flame = Mix {
+            weights: [0.0, 1.0],
+        };
+        let rate = m
+            .emission
+            .as_ref()
+            .map_or(0.0, |e| f64::from(e.sampling_rate));
+        let tentative = rate * f64::from(s.peak(flame)) * voxel;
+        let (figure, what, keys) = if extinction > tentative {
+            (
+                extinction,
+                "collisions",
+                "lower medium.sigma_t, volume.density_scale or medium.smoke_density and \
+                 flame_density",
+            )
+        } else {
+            (
+                tentative,
+                "tentative collisions (emission.sampling_rate by the flame)",
+                "lower emission.sampling_rate",
+            )
+        };
+        if figure > MAX_COLLISIONS_PER_VOXEL || figure.is_nan() {
+            return Err(format!(
+                "{}: {}: {figure:.3e} {what} a voxel at its peak (voxel size {voxel}): over \
+                 {MAX_COLLISIONS_PER_VOXEL:e} the render would not end (dense smoke has 1–100): \
+                 {keys}",
+                shot_path.display(),
+                sec.file.display(),
+            )
+            .into());
+        }
+    }
+    Ok(())
 }
 
 /// The volumes' media: `[medium]`'s coefficients `sigma_t` and `albedo`, phase function,

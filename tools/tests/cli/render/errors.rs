@@ -318,3 +318,60 @@ fn a_film_too_large_for_the_memory_left_is_refused_before_the_render() {
     let r = largest(&["--crop", "8000,8000,8016,8016", "--spp", "1"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 }
+
+/// An extinction or emission sampling rate so high that delta tracking's collisions a voxel
+/// run into the millions would make a render that never ends (a fuzz of every shot key
+/// found `medium.sigma_t = 4294967296` still running after 20 minutes on a 16 × 20 image):
+/// it is refused before the render with the figure and the keys, and nothing is written.
+/// The shipped fire's own extinction, a thousand times over, still renders.
+#[test]
+fn an_extinction_that_would_never_finish_rendering_is_refused_by_its_figure() {
+    let dir = tmp("collisions");
+    let fire = data().join("shots/fire.toml");
+    let fire = fire.to_str().expect("utf-8");
+    let out = dir.join("out.exr");
+    let out = out.to_str().expect("utf-8");
+    let small = [
+        "--spp",
+        "1",
+        "-o",
+        out,
+        "--set",
+        "camera.width=16",
+        "--set",
+        "camera.height=20",
+    ];
+    for (set, says) in [
+        (
+            "medium.sigma_t=4294967296",
+            "4.002e7 collisions a voxel at its peak",
+        ),
+        ("medium.sigma_t=1e30", "collisions a voxel at its peak"),
+        (
+            "volume.density_scale=1e9",
+            "lower medium.sigma_t, volume.density_scale",
+        ),
+        (
+            "emission.sampling_rate=1e30",
+            "tentative collisions (emission.sampling_rate by the flame)",
+        ),
+    ] {
+        let r = plume(&[&["render", fire, "--set", set][..], &small].concat());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            r.status.code() == Some(1) && err.contains(says) && err.contains("fluid_data_0024.vdb"),
+            "{set}: {err}"
+        );
+        assert!(!std::path::Path::new(out).exists(), "{set}");
+    }
+    // 1.4 collisions a voxel at the peak by default: 1400 renders (in well under a second
+    // at this size).
+    let r = plume(
+        &[
+            &["render", fire, "--set", "medium.sigma_t=150000"][..],
+            &small,
+        ]
+        .concat(),
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+}
