@@ -313,7 +313,9 @@ typedef struct {
 /**
  * The medium a tracker sees: extinction `σ_t · (mix.density·density + mix.flame·flame)`
  * per world unit, with `sigma_t` per density unit per world unit (one wavelength: call
- * once per wavelength, or with the maximum over them).
+ * once per wavelength, or with the maximum over them). The trackers refuse one that makes
+ * over 10⁵ collisions a voxel at the volume's peak (`sigma_t` × the mixed channels'
+ * largest values × the voxel size), where a flight would not end.
  */
 typedef struct {
   float sigma_t;

@@ -143,7 +143,9 @@ pub unsafe extern "C" fn plume_random_next(
 
 /// The medium a tracker sees: extinction `σ_t · (mix.density·density + mix.flame·flame)`
 /// per world unit, with `sigma_t` per density unit per world unit (one wavelength: call
-/// once per wavelength, or with the maximum over them).
+/// once per wavelength, or with the maximum over them). The trackers refuse one that makes
+/// over 10⁵ collisions a voxel at the volume's peak (`sigma_t` × the mixed channels'
+/// largest values × the voxel size), where a flight would not end.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlumeMedium {
@@ -226,9 +228,19 @@ unsafe fn with_ray_medium<T>(
     let r = arg(ray, "ray")?;
     let rnd = out(random, "random")?;
     let (world, walk) = rays_of(v, r, "ray")?;
+    let mix = mix_of(&m.mix, "medium->mix")?;
+    let collisions = v.peak_collisions(sigma_of(m)?, mix);
+    if collisions > volume_core::walk::MAX_COLLISIONS_PER_VOXEL {
+        return Err(Error::invalid(format!(
+            "medium->sigma_t = {}: {collisions:.3e} collisions a voxel at the volume's peak \
+             under medium->mix, over {:e}: the flight would not end (dense smoke has 1–100)",
+            m.sigma_t,
+            volume_core::walk::MAX_COLLISIONS_PER_VOXEL
+        )));
+    }
     let ext = Extinction {
         volume: &v.volume,
-        mix: mix_of(&m.mix, "medium->mix")?,
+        mix,
         sigma: sigma_of(m)? * world.dir.length() as f32,
         // A time-resolved volume at the ray's time, under structures bounding it over the
         // shutter.

@@ -139,6 +139,8 @@ pub(crate) struct VolumeData {
     kd: Mutex<KdBuild>,
     /// Per channel (by `PlumeChannel`): value min and max over active voxels.
     ranges: [Option<(f32, f32)>; 4],
+    /// The largest side of a voxel, world units (0 without channels).
+    voxel: f64,
 }
 
 /// The kd-tree's build settings until it is built.
@@ -188,6 +190,9 @@ impl VolumeData {
             }
             ranges[kind_index(c.kind())] = r;
         }
+        let voxel = volume
+            .reference()
+            .map_or(0.0, |c| c.transform().voxel_size().max_element());
         VolumeData {
             volume,
             temporal,
@@ -197,6 +202,7 @@ impl VolumeData {
                 frozen,
             }),
             ranges,
+            voxel,
         }
     }
 
@@ -210,6 +216,17 @@ impl VolumeData {
         }
         kd.params = params;
         Ok(())
+    }
+
+    /// Delta tracking's collisions a voxel at the volume's peak under extinction `sigma`
+    /// per density unit per world unit and `mix`: `sigma` × the mixed channels' largest
+    /// values (a bound on the mixed field's) × the largest voxel side, for the trackers'
+    /// [`volume_core::walk::MAX_COLLISIONS_PER_VOXEL`].
+    pub fn peak_collisions(&self, sigma: f32, mix: volume_core::Mix) -> f64 {
+        let max = |k| self.ranges[kind_index(k)].map_or(0.0, |(_, hi): (f32, f32)| hi.max(0.0));
+        let peak = f64::from(mix.weights[0]) * f64::from(max(ChannelKind::Density))
+            + f64::from(mix.weights[1]) * f64::from(max(ChannelKind::Flame));
+        f64::from(sigma) * peak * self.voxel
     }
 
     /// The structure of kind `raw` (a `PlumeStructure`), built on first use.

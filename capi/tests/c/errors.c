@@ -134,6 +134,11 @@ int main(int argc, char **argv) {
     EXPECT(plume_random_seed(&rng, 1, 2), PLUME_STATUS_OK, NULL);
     EXPECT(plume_free_flight(v, 2, 5, &medium, &ray, &rng, &f), PLUME_STATUS_INVALID_ARGUMENT, "tracker");
     EXPECT(plume_free_flight(v, 2, 0, &neg, &ray, &rng, &f), PLUME_STATUS_INVALID_ARGUMENT, "sigma_t");
+    /* Finite but so dense that a flight would never end (10^38 collisions a voxel). */
+    PlumeMedium opaque = {3.0e38f, {1.0f, 0.0f}};
+    EXPECT(plume_free_flight(v, 2, 0, &opaque, &ray, &rng, &f), PLUME_STATUS_INVALID_ARGUMENT,
+           "collisions a voxel at the volume's peak");
+    EXPECT(plume_transmittance(v, 2, 0, &opaque, &ray, &rng, &e), PLUME_STATUS_INVALID_ARGUMENT, "medium->sigma_t");
     EXPECT(plume_free_flight(v, 2, 0, &medium, &ray, NULL, &f), PLUME_STATUS_NULL_ARGUMENT, "random");
     EXPECT(plume_transmittance(v, 2, 9, &medium, &ray, &rng, &e), PLUME_STATUS_INVALID_ARGUMENT, "estimator");
     EXPECT(plume_transmittance(v, 2, 0, &medium, &nan_ray, &rng, &e), PLUME_STATUS_INVALID_ARGUMENT, "ray");

@@ -51,6 +51,13 @@ pub trait MajorantWalk {
     fn walk(&self, ray: &WalkRay, t_min: f32, t_max: f32, mix: Mix) -> Self::Walk<'_>;
 }
 
+/// The most collisions a voxel's length at a volume's peak that delta tracking is asked to
+/// meet (σ_t × the peak density × the voxel size): its cost grows with them, and dense
+/// smoke has 1–100 (the shipped frames 1.4–4). At a million a path takes seconds and a
+/// frame years, with no interrupt able to end the pixel in hand; an opaque solid is a
+/// holdout, not a medium. `plume render` and the C ABI's trackers refuse more.
+pub const MAX_COLLISIONS_PER_VOXEL: f64 = 1e5;
+
 /// Which structure, for code that chooses at run time.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Structure {

@@ -18,7 +18,7 @@ use integrator::render::{
     Temperature, Tracking,
 };
 use integrator::track::{Control, EventProbabilities, Transmittance};
-use volume_core::walk::{Structure, VoxelGrid};
+use volume_core::walk::{Structure, VoxelGrid, MAX_COLLISIONS_PER_VOXEL};
 use volume_core::{ChannelKind, Mix, Volume};
 
 use super::motion::{cells_over_time, motion_scale, resolve_motion, stored_motion, velocity_of};
@@ -398,12 +398,6 @@ fn with_scene<R>(
         },
     )
 }
-
-/// The most (tentative) collisions a voxel's length at a volume's peak that a render is
-/// allowed: the trackers' cost grows with them, and dense smoke has 1–100 (the shipped
-/// frames 1.4–4), so a million would take a path seconds and a render years, with no
-/// interrupt able to end the pixel in hand. An opaque solid is a holdout, not a medium.
-const MAX_COLLISIONS_PER_VOXEL: f64 = 1e5;
 
 /// Refuses a shot whose extinction (`medium.sigma_t` by the densities, `volume.density_scale`
 /// and the smoke and flame weights), or whose emission sampling rate by the flame, makes
