@@ -108,18 +108,19 @@ impl Camera {
         })
     }
 
-    /// The point of the aperture (right, up; in units of the lens radius) that lens sample
-    /// `u` in [0, 1)² maps to, uniformly over its area. A disk by polar coordinates: r =
-    /// √u₀, φ = 2π u₁. A polygon of n blades as n equal triangles from its centre: u₁
-    /// picks triangle k = ⌊n u₁⌋, between vertices V_k and V_k+1, and within it the point
-    /// √u₀ ((1 − t) V_k + t V_k+1), t = n u₁ − k, is uniform (the square root makes the
-    /// density along the triangle's height grow as its width does). Both keep u₀ radial
-    /// and u₁ around, so stratified samples stay stratified over the aperture.
-    fn lens_point(&self, u: (f64, f64)) -> (f64, f64) {
+    /// The point of the aperture that lens sample `u` in [0, 1)² maps to, uniformly over
+    /// its area, as a scale s and an offset (right, up) in units of the lens radius: the
+    /// point is s times the offset. A disk by polar coordinates: s = √u₀, the offset (cos
+    /// φ, sin φ) with φ = 2π u₁. A polygon of n blades as n equal triangles from its
+    /// centre: u₁ picks triangle k = ⌊n u₁⌋, between vertices V_k and V_k+1, and within it
+    /// the point √u₀ ((1 − t) V_k + t V_k+1), t = n u₁ − k, is uniform (the square root
+    /// makes the density along the triangle's height grow as its width does). Both keep u₀
+    /// radial and u₁ around, so stratified samples stay stratified over the aperture.
+    fn lens_point(&self, u: (f64, f64)) -> (f64, (f64, f64)) {
         let r = u.0.sqrt();
         if self.blades == 0 {
             let phi = std::f64::consts::TAU * u.1;
-            return (r * phi.cos(), r * phi.sin());
+            return (r, (phi.cos(), phi.sin()));
         }
         let n = f64::from(self.blades);
         let k = (u.1 * n).floor().min(n - 1.0);
@@ -129,10 +130,7 @@ impl Camera {
             (a.cos(), a.sin())
         };
         let (a, b) = (vertex(k), vertex(k + 1.0));
-        (
-            r * ((1.0 - t) * a.0 + t * b.0),
-            r * ((1.0 - t) * a.1 + t * b.1),
-        )
+        (r, ((1.0 - t) * a.0 + t * b.0, (1.0 - t) * a.1 + t * b.1))
     }
 
     /// The unit view direction.
@@ -204,8 +202,11 @@ impl Camera {
         }
         let focus =
             pinhole.origin + pinhole.dir * (self.focus_distance / pinhole.dir.dot(self.forward));
-        let (x, y) = self.lens_point(lens);
-        let origin = self.eye + self.lens_radius * (x * self.right + y * self.up);
+        // The radius first and then the offset, in this order, so a round lens's rays are
+        // bit for bit those of before bladed apertures.
+        let (s, (x, y)) = self.lens_point(lens);
+        let r = self.lens_radius * s;
+        let origin = self.eye + r * (x * self.right + y * self.up);
         WorldRay {
             origin,
             dir: (focus - origin).normalize(),
@@ -376,12 +377,23 @@ mod tests {
         let lens = pinhole.with_lens(radius, None).expect("lens");
         assert!(lens.with_aperture(1, 0.0).is_none() && lens.with_aperture(2, 0.0).is_none());
         assert!(lens.with_aperture(6, f64::NAN).is_none());
-        // No blades: the disk, as before.
+        // No blades: the disk, bit for bit as it was drawn before blades existed (r = R√u,
+        // φ = 2πv, the origin the eye plus r (cos φ right + sin φ up)).
         let disk = lens.with_aperture(0, 30.0).expect("disk");
-        assert_eq!(
-            disk.ray_through_lens(0.3, 0.2, (0.7, 0.1)),
-            lens.ray_through_lens(0.3, 0.2, (0.7, 0.1))
-        );
+        let points = (1..=4096).map(|i| {
+            let a = f64::from(i);
+            (
+                (a * 0.618_033_988_749_894_9).fract(),
+                (a * 0.754_877_666_246_692_8).fract(),
+            )
+        });
+        for u in points {
+            let ray = disk.ray_through_lens(0.3, 0.2, u);
+            let (r, phi) = (radius * u.0.sqrt(), std::f64::consts::TAU * u.1);
+            let origin = eye + r * (phi.cos() * disk.right + phi.sin() * disk.up);
+            assert_eq!(ray.origin, origin, "{u:?}");
+            assert_eq!(ray, lens.ray_through_lens(0.3, 0.2, u));
+        }
     }
 
     #[test]
