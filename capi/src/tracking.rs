@@ -229,7 +229,8 @@ unsafe fn with_ray_medium<T>(
     let rnd = out(random, "random")?;
     let (world, walk) = rays_of(v, r, "ray")?;
     let mix = mix_of(&m.mix, "medium->mix")?;
-    let collisions = v.peak_collisions(sigma_of(m)?, mix);
+    let sigma = sigma_of(m)?;
+    let collisions = v.peak_collisions(sigma, mix);
     if collisions > volume_core::walk::MAX_COLLISIONS_PER_VOXEL {
         return Err(Error::invalid(format!(
             "medium->sigma_t = {}: {collisions:.3e} collisions a voxel at the volume's peak \
@@ -241,7 +242,7 @@ unsafe fn with_ray_medium<T>(
     let ext = Extinction {
         volume: &v.volume,
         mix,
-        sigma: sigma_of(m)? * world.dir.length() as f32,
+        sigma: sigma * world.dir.length() as f32,
         // A time-resolved volume at the ray's time, under structures bounding it over the
         // shutter.
         temporal: v.temporal.as_ref().map(|t| (t, r.time)),

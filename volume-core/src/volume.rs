@@ -23,6 +23,11 @@ impl Mix {
         weights: [1.0, 0.0],
     };
 
+    /// Flame alone.
+    pub const FLAME: Mix = Mix {
+        weights: [0.0, 1.0],
+    };
+
     /// Density and flame with weight 1 each.
     pub const SUM: Mix = Mix {
         weights: [1.0, 1.0],

@@ -134,8 +134,10 @@ int main(int argc, char **argv) {
     EXPECT(plume_random_seed(&rng, 1, 2), PLUME_STATUS_OK, NULL);
     EXPECT(plume_free_flight(v, 2, 5, &medium, &ray, &rng, &f), PLUME_STATUS_INVALID_ARGUMENT, "tracker");
     EXPECT(plume_free_flight(v, 2, 0, &neg, &ray, &rng, &f), PLUME_STATUS_INVALID_ARGUMENT, "sigma_t");
-    /* Finite but so dense that a flight would never end (10^38 collisions a voxel). */
-    PlumeMedium opaque = {3.0e38f, {1.0f, 0.0f}};
+    /* Over 10^5 collisions a voxel at the fire's peak (2.3e5): refused. Not much over, so
+       that without the check the calls return (in a fraction of a second) and fail here,
+       rather than never return. */
+    PlumeMedium opaque = {2.5e7f, {1.0f, 0.0f}};
     EXPECT(plume_free_flight(v, 2, 0, &opaque, &ray, &rng, &f), PLUME_STATUS_INVALID_ARGUMENT,
            "collisions a voxel at the volume's peak");
     EXPECT(plume_transmittance(v, 2, 0, &opaque, &ray, &rng, &e), PLUME_STATUS_INVALID_ARGUMENT, "medium->sigma_t");

@@ -121,16 +121,10 @@ pub(super) fn resolve(table: &mut toml::Table) -> Result<(), String> {
             "camera.fov and camera.{FOCAL} both set the field of view: give one"
         ));
     }
-    let focal = number(&focal)
-        .filter(|f| f.is_finite() && *f > 0.0)
-        .ok_or_else(|| format!("camera.{FOCAL} must be a positive number of millimetres"))?;
+    let mm = |key: &str| format!("camera.{key} must be a positive number of millimetres");
+    let focal = positive(&focal, || mm(FOCAL))?;
     let size = |key: &str, default: f64| -> Result<f64, String> {
-        match get(key) {
-            None => Ok(default),
-            Some(v) => number(v)
-                .filter(|s| s.is_finite() && *s > 0.0)
-                .ok_or_else(|| format!("camera.{key} must be a positive number of millimetres")),
-        }
+        get(key).map_or(Ok(default), |v| positive(v, || mm(key)))
     };
     let (sw, sh) = (
         size("sensor_width", SENSOR_WIDTH)?,
@@ -142,9 +136,7 @@ pub(super) fn resolve(table: &mut toml::Table) -> Result<(), String> {
                 "camera.aperture_radius and camera.{FSTOP} both size the lens: give one"
             ));
         }
-        let n = number(&n)
-            .filter(|n| n.is_finite() && *n > 0.0)
-            .ok_or_else(|| format!("camera.{FSTOP} must be a positive f-number"))?;
+        let n = positive(&n, || format!("camera.{FSTOP} must be a positive f-number"))?;
         c.insert(
             "aperture_radius".into(),
             toml::Value::Float(focal * 1e-3 / (2.0 * n)),
@@ -208,6 +200,13 @@ fn view(m: &[[f64; 4]; 4], distance: f64) -> Result<(DVec3, DVec3, DVec3), Strin
     }
     let eye = column(3);
     Ok((eye, eye - z * distance, y))
+}
+
+/// `v` as a finite positive number, or the error `why` says.
+fn positive(v: &toml::Value, why: impl FnOnce() -> String) -> Result<f64, String> {
+    number(v)
+        .filter(|x| x.is_finite() && *x > 0.0)
+        .ok_or_else(why)
 }
 
 /// A 4 × 4 matrix given as four rows of four numbers.

@@ -774,18 +774,14 @@ fn render_or_check(
     if !a.check {
         return render_shot(a, shot, stats_json, kept);
     }
-    let entry = check_shot(a, shot, stats_json, kept.as_ref());
-    match (a.json, entry) {
-        (true, Ok(ready)) => {
-            let mut entry = checked_entry(frame, shot, "ready");
-            if let (Some(e), serde_json::Value::Object(r)) = (entry.as_object_mut(), ready) {
-                e.extend(r);
-            }
-            checked.push(entry);
+    // An error is its caller's entry: run_shots makes a frame's, run a shot's.
+    let ready = check_shot(a, shot, stats_json, kept.as_ref())?;
+    if a.json {
+        let mut entry = checked_entry(frame, shot, "ready");
+        if let (Some(e), serde_json::Value::Object(r)) = (entry.as_object_mut(), ready) {
+            e.extend(r);
         }
-        // Its caller makes the error an entry: run_shots for a frame, run for a shot.
-        (_, Err(e)) => return Err(e),
-        (false, Ok(_)) => {}
+        checked.push(entry);
     }
     Ok(None)
 }
@@ -802,16 +798,13 @@ fn check_shot(
     check_writable(a, shot, stats_json)?;
     check_memory(a, shot, kept)?;
     let loaded = scene::check_scene(&a.shot, shot)?;
-    let left = kept.map_or(String::new(), |k| {
-        format!(
-            "; {} of its {} pixels left to render (--skip-rendered)",
-            k.done.len() - k.count,
-            k.done.len()
-        )
-    });
-    let c = &shot.camera;
     let [x0, y0, x1, y1] = shot.render_window();
     let pixels = (x1 - x0) as usize * (y1 - y0) as usize;
+    let pixels_left = kept.map_or(pixels, |k| pixels - k.count);
+    let left = kept.map_or(String::new(), |_| {
+        format!("; {pixels_left} of its {pixels} pixels left to render (--skip-rendered)")
+    });
+    let c = &shot.camera;
     let figures = serde_json::json!({
         "volumes": loaded.volumes,
         "structure": loaded.structure,
@@ -823,7 +816,7 @@ fn check_shot(
         "time_limit": shot.render.time_limit,
         "film_bytes": shot.film_bytes(),
         "pixels": pixels,
-        "pixels_left": kept.map_or(pixels, |k| k.done.len() - k.count),
+        "pixels_left": pixels_left,
     });
     if a.json {
         return Ok(figures);

@@ -424,14 +424,11 @@ fn check_collisions(
         };
         let m = &instance.medium;
         let extinction = f64::from(m.sigma_t.range().1) * f64::from(s.peak(m.mix)) * voxel;
-        let flame = Mix {
-            weights: [0.0, 1.0],
-        };
         let rate = m
             .emission
             .as_ref()
             .map_or(0.0, |e| f64::from(e.sampling_rate));
-        let tentative = rate * f64::from(s.peak(flame)) * voxel;
+        let tentative = rate * f64::from(s.peak(Mix::FLAME)) * voxel;
         let (figure, what, keys) = if extinction > tentative {
             (
                 extinction,

@@ -322,8 +322,11 @@ fn a_film_too_large_for_the_memory_left_is_refused_before_the_render() {
 /// An extinction or emission sampling rate so high that delta tracking's collisions a voxel
 /// run into the millions would make a render that never ends (a fuzz of every shot key
 /// found `medium.sigma_t = 4294967296` still running after 20 minutes on a 16 × 20 image):
-/// it is refused before the render with the figure and the keys, and nothing is written.
-/// The shipped fire's own extinction, a thousand times over, still renders.
+/// it is refused once the volumes are read, with the figure and the keys, and nothing is
+/// written. The values far over the limit go through `--check`, which loads the scene as a
+/// render does and so fails at once, not never, if the check goes; a render is refused
+/// just over the limit (2.33·10⁵ a voxel), which without the check would finish in seconds
+/// and fail here. The shipped fire's own extinction, a thousand times over, still renders.
 #[test]
 fn an_extinction_that_would_never_finish_rendering_is_refused_by_its_figure() {
     let dir = tmp("collisions");
@@ -341,6 +344,15 @@ fn an_extinction_that_would_never_finish_rendering_is_refused_by_its_figure() {
         "--set",
         "camera.height=20",
     ];
+    let refused = |extra: &[&str], set: &str, says: &str| {
+        let r = plume(&[&["render", fire, "--set", set][..], extra, &small].concat());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            r.status.code() == Some(1) && err.contains(says) && err.contains("fluid_data_0024.vdb"),
+            "{set}: {err}"
+        );
+        assert!(!std::path::Path::new(out).exists(), "{set}");
+    };
     for (set, says) in [
         (
             "medium.sigma_t=4294967296",
@@ -356,14 +368,13 @@ fn an_extinction_that_would_never_finish_rendering_is_refused_by_its_figure() {
             "tentative collisions (emission.sampling_rate by the flame)",
         ),
     ] {
-        let r = plume(&[&["render", fire, "--set", set][..], &small].concat());
-        let err = String::from_utf8_lossy(&r.stderr);
-        assert!(
-            r.status.code() == Some(1) && err.contains(says) && err.contains("fluid_data_0024.vdb"),
-            "{set}: {err}"
-        );
-        assert!(!std::path::Path::new(out).exists(), "{set}");
+        refused(&["--check"], set, says);
     }
+    refused(
+        &[],
+        "medium.sigma_t=2.5e7",
+        "2.329e5 collisions a voxel at its peak",
+    );
     // 1.4 collisions a voxel at the peak by default: 1400 renders (in well under a second
     // at this size).
     let r = plume(
