@@ -74,16 +74,23 @@ fn inverse(g: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
 /// Planck's law's XYZ ([`xyz_of`] of `B(λ, T)` in W·sr⁻¹·m⁻²·nm⁻¹, as
 /// [`PlanckAt::radiance`]) at `kelvin`: from a table, 300 K to 10⁵ K, integrated directly
 /// above it; 0 below 300 K, where a blackbody's visible radiance is under 10⁻¹² of a 1000 K
-/// one's. The table is indexed by the bits of the f32 temperature (1024 steps an octave, so
-/// no logarithm), `ln Y`, `X / Y` and `Z / Y` linear between its nodes: relative error under
-/// 10⁻⁵ from 1000 K, under 2·10⁻⁵ below (tested), at one `exp` an evaluation where Planck's
-/// law at four wavelengths takes four.
+/// one's. The table is indexed by the bits of the f32 temperature (64 intervals an octave,
+/// so no logarithm) and holds `ln Y`, `X / Y` and `Z / Y` as cubic Hermite polynomials
+/// between its nodes, from the values and temperature derivatives there (`∂B/∂T` in closed
+/// form): relative error under 4·10⁻⁶ from 1000 K, under 10⁻⁵ below (tested; f32 rounding
+/// of the coefficients, not the cubic, sets it), at one `exp`
+/// an evaluation where Planck's law at four wavelengths takes four. Linear interpolation
+/// needed 1024 nodes an octave for twice that error, whose 8,600 integrals took 0.2 s of
+/// the first flame a process met (measured); these 540 nodes take an eighth of the work.
 pub fn planck_xyz(kelvin: f32) -> [f32; 3] {
     const LO: f32 = 300.0;
     const HI: f32 = 1e5;
-    /// Mantissa bits below the index: 2^(23 − 13) = 1024 steps an octave.
-    const SHIFT: u32 = 13;
-    static T: OnceLock<Vec<[f32; 3]>> = OnceLock::new();
+    /// Mantissa bits below the index: 2^(23 − 17) = 64 intervals an octave. Octave
+    /// boundaries fall on nodes (300 = 2⁸ · (1 + 11/64)), where the bits stop being linear in
+    /// the temperature.
+    const SHIFT: u32 = 17;
+    /// Per interval and channel, the cubic's coefficients in the fraction `f` of the way.
+    static T: OnceLock<Vec<[[f32; 4]; 3]>> = OnceLock::new();
     if kelvin.is_nan() || kelvin < LO {
         return [0.0; 3];
     }
@@ -92,31 +99,57 @@ pub fn planck_xyz(kelvin: f32) -> [f32; 3] {
         return xyz_of(|nm| planck_f64(f64::from(nm), k)).map(|v| v as f32);
     }
     let rows = T.get_or_init(|| {
-        let n = ((HI.to_bits() - LO.to_bits()) >> SHIFT) as usize + 2;
-        (0..n)
-            .map(|i| {
-                let t = f64::from(f32::from_bits(LO.to_bits() + ((i as u32) << SHIFT)));
-                let [x, y, z] = xyz_of(|nm| planck_f64(f64::from(nm), t));
-                [y.ln() as f32, (x / y) as f32, (z / y) as f32]
+        let n = ((HI.to_bits() - LO.to_bits()) >> SHIFT) as usize + 1;
+        let node = |i: usize| f64::from(f32::from_bits(LO.to_bits() + ((i as u32) << SHIFT)));
+        // Each node's channels and their derivatives in the temperature.
+        let at = |t: f64| {
+            let [x, y, z] = xyz_of(|nm| planck_f64(f64::from(nm), t));
+            let [dx, dy, dz] = xyz_of(|nm| planck_dt_f64(f64::from(nm), t));
+            let dln = dy / y;
+            (
+                [y.ln(), x / y, z / y],
+                [dln, dx / y - x / y * dln, dz / y - z / y * dln],
+            )
+        };
+        let nodes: Vec<_> = (0..=n).map(|i| (node(i), at(node(i)))).collect();
+        nodes
+            .windows(2)
+            .map(|w| {
+                let ((t0, (p0, m0)), (t1, (p1, m1))) = (w[0], w[1]);
+                let h = t1 - t0;
+                [0, 1, 2].map(|k| {
+                    let (d0, d1) = (h * m0[k], h * m1[k]);
+                    let c2 = 3.0 * (p1[k] - p0[k]) - 2.0 * d0 - d1;
+                    let c3 = 2.0 * (p0[k] - p1[k]) + d0 + d1;
+                    [p0[k], d0, c2, c3].map(|c| c as f32)
+                })
             })
             .collect()
     });
     let d = kelvin.to_bits() - LO.to_bits();
-    let i = (d >> SHIFT) as usize;
+    let row = &rows[(d >> SHIFT) as usize];
     let f = (d & ((1 << SHIFT) - 1)) as f32 * (1.0 / (1u32 << SHIFT) as f32);
-    let (a, b) = (rows[i], rows[i + 1]);
-    let lerp = |k: usize| a[k] + f * (b[k] - a[k]);
-    let y = lerp(0).exp();
-    [y * lerp(1), y, y * lerp(2)]
+    let cubic = |c: &[f32; 4]| c[0] + f * (c[1] + f * (c[2] + f * c[3]));
+    let y = cubic(&row[0]).exp();
+    [y * cubic(&row[1]), y, y * cubic(&row[2])]
 }
 
 /// Planck's law in f64 with [`PlanckAt`]'s units (W·sr⁻¹·m⁻²·nm⁻¹, λ in nm), for the table:
 /// [`crate::spectrum::planck`] is f32, whose `exp` overflows below ~540 nm at 300 K and whose
 /// rounding at large `c2/(λT)` would put 4·10⁻⁵ of error into the table's cool end (measured).
 fn planck_f64(nm: f64, kelvin: f64) -> f64 {
-    const C1: f64 = 1.191_042_972e20;
-    const C2: f64 = 1.438_776_877e7;
     C1 / nm.powi(5) / ((C2 / (nm * kelvin)).exp_m1())
+}
+
+/// The radiation constants of [`planck_f64`]: `c₁ = 2hc²` (W·nm⁴·sr⁻¹·m⁻², so that `B` is
+/// per nm with λ in nm) and `c₂ = hc/k` (nm·K).
+const C1: f64 = 1.191_042_972e20;
+const C2: f64 = 1.438_776_877e7;
+
+/// `∂B/∂T` of [`planck_f64`]: `B · (x / T) / (1 − e⁻ˣ)` with `x = c₂ / (λ T)`.
+fn planck_dt_f64(nm: f64, kelvin: f64) -> f64 {
+    let x = C2 / (nm * kelvin);
+    planck_f64(nm, kelvin) * (x / kelvin) / -(-x).exp_m1()
 }
 
 /// Blackbody radiance at a path's wavelengths: Planck's law at each, or in a grey scene with
@@ -183,7 +216,7 @@ mod tests {
             }
         }
         assert!(
-            worst[0] < 2e-5 && worst[1] < 1e-5,
+            worst[0] < 1e-5 && worst[1] < 4e-6,
             "relative errors {worst:?}"
         );
         assert_eq!(planck_xyz(299.0), [0.0; 3]);
