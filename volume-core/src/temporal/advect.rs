@@ -191,7 +191,6 @@ impl ExtendedVelocity {
     }
 }
 
-/// The point the characteristic through world point `x` at time `t` started from at time 0:
 /// The largest speed `|v|` over a velocity channel's active voxels.
 pub fn max_speed(velocity: &Channel) -> f32 {
     velocity
@@ -200,7 +199,9 @@ pub fn max_speed(velocity: &Channel) -> f32 {
         .fold(0.0f32, f32::max)
 }
 
-/// `steps` midpoint (RK2) steps back through `velocity`.
+/// The point the characteristic through world point `x` at time `t` started from at time 0
+/// (in frames; `scale` converts the field's units to world units a frame): `steps` midpoint
+/// (RK2) steps back through the frame's `velocity`, held fixed over the shutter.
 pub fn trace_back(velocity: &ExtendedVelocity, x: DVec3, t: f32, scale: f32, steps: u32) -> DVec3 {
     let dt = f64::from(t) / f64::from(steps.max(1)) * f64::from(scale);
     let mut p = x;
@@ -365,17 +366,28 @@ impl Advection<'_> {
                 for n in 0..512 {
                     let v = o + IVec3::new(n >> 6, (n >> 3) & 7, n & 7);
                     let x = transform.index_to_world(v.as_dvec3() + DVec3::splat(offset));
-                    let samples: Vec<(f32, f32)> = times
-                        .iter()
-                        .map(|&t| {
+                    // Outward from the frame's time on each side, each time's point traced
+                    // on from the one before: the field is held fixed, so tracing back over
+                    // t₂ is tracing back over t₁ and then over t₂ − t₁. From the frame each
+                    // time, the nine sub-frames of a shutter took 2.5 times the steps.
+                    let mut samples = vec![(0.0f32, 0.0f32); times.len()];
+                    let zero = times.partition_point(|&t| t < 0.0);
+                    let sides: [&mut dyn Iterator<Item = usize>; 2] =
+                        [&mut (zero..times.len()), &mut (0..zero).rev()];
+                    for side in sides {
+                        let (mut p, mut at) = (x, 0.0f32);
+                        for i in side {
+                            let t = times[i];
                             // Steps of at most `max_step_voxels` of displacement.
-                            let steps = (self.max_speed * s.scale * t.abs() / (edge * step))
-                                .ceil()
-                                .max(1.0) as u32;
-                            let p = trace_back(self.velocity, x, t, s.scale, steps);
-                            (t, channel.sample_world(p, lookup, center, 0).max(0.0))
-                        })
-                        .collect();
+                            let steps = (self.max_speed * s.scale * (t - at).abs() / (edge * step))
+                                .ceil() as u32;
+                            if steps > 0 {
+                                p = trace_back(self.velocity, p, t - at, s.scale, steps);
+                            }
+                            at = t;
+                            samples[i] = (t, channel.sample_world(p, lookup, center, 0).max(0.0));
+                        }
+                    }
                     if samples.iter().any(|p| p.1 != 0.0) {
                         out.push(VoxelCurve { voxel: v, samples });
                     }

@@ -1,6 +1,6 @@
 //! Time-resolved channels: a single time sample is the static channel; temporal majorants
 //! bound the field at every time of the shutter (property test); advection by a constant
-//! velocity moves the field rigidly.
+//! velocity moves the field rigidly, and by a rotation turns it.
 
 use glam::{DVec3, IVec3, Vec3};
 use proptest::prelude::*;
@@ -236,6 +236,102 @@ fn a_constant_velocity_moves_the_field_rigidly() {
     let a = t.sample_world(p, Lookup::Trilinear, VoxelCenter::Cell, 0.25);
     let b = density.sample_world(p, Lookup::Trilinear, VoxelCenter::Cell, 0);
     assert!((a - b).abs() > 0.05, "{a} vs {b}");
+}
+
+#[test]
+fn a_rotating_velocity_turns_the_field_about_its_axis() {
+    // A Gaussian blob (σ 2.5 voxels) 6 voxels off the z axis of a solid-body rotation at
+    // 2 radians a frame, over a half-frame shutter: ±0.5 rad, an arc of 3 voxels to each
+    // side. The characteristics are circles; each sub-frame's point is traced on from the
+    // one before (advect.rs), so the pieces must compose to the turn.
+    let tr = IndexTransform::uniform(0.1);
+    let world = |v: IVec3| (v.as_dvec3() + DVec3::splat(0.5)) * 0.1;
+    let (blob, axis, omega) = (DVec3::new(2.2, 1.6, 1.6), DVec3::new(1.6, 1.6, 0.0), 2.0);
+    let leaf = |b: IVec3, f: &dyn Fn(DVec3) -> Vec<f32>| -> Vec<f32> {
+        (0..512)
+            .flat_map(|n: i32| f(world(b * 8 + IVec3::new(n >> 6, (n >> 3) & 7, n & 7))))
+            .collect()
+    };
+    let mut d = ChannelBuilder::new(ChannelKind::Density, tr, NonFinitePolicy::Reject);
+    let mut vel = ChannelBuilder::new(ChannelKind::Velocity, tr, NonFinitePolicy::Reject);
+    for bx in -1..6 {
+        for by in -1..6 {
+            for bz in -1..6 {
+                let b = IVec3::new(bx, by, bz);
+                let origin = (b * 8).to_array();
+                if (0..5).contains(&bx) && (0..5).contains(&by) && (0..5).contains(&bz) {
+                    let values = leaf(b, &|p| {
+                        vec![(-(p - blob).length_squared() / (2.0 * 0.25 * 0.25)).exp() as f32]
+                    });
+                    d.add_leaf(&LeafInput {
+                        origin,
+                        values: &values,
+                        mask: &[u64::MAX; 8],
+                    })
+                    .expect("density leaf");
+                }
+                // ω ẑ × (p − axis) in world units a frame, over the scale of 0.1.
+                let values = leaf(b, &|p| {
+                    let r = p - axis;
+                    vec![(-omega * r.y / 0.1) as f32, (omega * r.x / 0.1) as f32, 0.0]
+                });
+                vel.add_leaf(&LeafInput {
+                    origin,
+                    values: &values,
+                    mask: &[u64::MAX; 8],
+                })
+                .expect("velocity leaf");
+            }
+        }
+    }
+    let density = d.finish().expect("density").0;
+    let volume = Volume::new(
+        vec![density.clone(), vel.finish().expect("velocity").0],
+        Lookup::Trilinear,
+        VoxelCenter::Cell,
+    )
+    .expect("volume");
+    let settings = AdvectSettings {
+        shutter: [-0.25, 0.25],
+        sub_frames: 9,
+        max_step_voxels: 1.0,
+        scale: 0.1,
+        tolerance: Tolerance {
+            absolute: 1e-3,
+            relative: 0.01,
+        },
+    };
+    let (t, _) = advect_channel(&volume, ChannelKind::Density, &settings).expect("advect");
+    // At voxel centres and sub-frame times the curves hold the traced samples themselves
+    // (to the RDP tolerance), so what is left is the tracing's error.
+    let mut s = 5u64;
+    let mut worst = 0.0f32;
+    for _ in 0..5000 {
+        let v = IVec3::new(
+            13 + (12.0 * lcg(&mut s)) as i32,
+            9 + (14.0 * lcg(&mut s)) as i32,
+            12 + (8.0 * lcg(&mut s)) as i32,
+        );
+        let p = world(v);
+        let time = -0.25 + 0.0625 * (9.0 * lcg(&mut s)).floor();
+        // Where the point came from: turned back by ω t about the axis.
+        let (sin, cos) = (-omega * f64::from(time)).sin_cos();
+        let r = p - axis;
+        let from = axis + DVec3::new(cos * r.x - sin * r.y, sin * r.x + cos * r.y, r.z);
+        let want = density.sample_world(from, Lookup::Trilinear, VoxelCenter::Cell, 0);
+        let got = t.sample_world(p, Lookup::Trilinear, VoxelCenter::Cell, time);
+        worst = worst.max((got - want).abs());
+    }
+    // The RDP tolerance (1% and 10⁻³) and the midpoint steps' error.
+    assert!(worst < 0.015, "largest error {worst}");
+    // At the shutter's end the blob has turned: its centre is 3 voxels round the arc.
+    let (sin, cos) = (omega * 0.25f64).sin_cos();
+    let turned = axis + DVec3::new(0.6 * cos, 0.6 * sin, 1.6);
+    let at = t.sample_world(turned, Lookup::Trilinear, VoxelCenter::Cell, 0.25);
+    assert!(
+        at > 0.9,
+        "the blob's centre at the shutter's end reads {at}"
+    );
 }
 
 #[test]
