@@ -20,8 +20,14 @@ fn main() {
         );
     }
 
+    // Line tables only when the profile wants debug info, as Cargo's `line-tables-only`
+    // does for the Rust side: full DWARF of OpenVDB's templates made a 44 MB object (3 MB
+    // with -g1) that slowed its compile and every link of a binary holding it.
+    let debug = env::var("DEBUG").is_ok_and(|d| d != "false");
     cc::Build::new()
         .cpp(true)
+        .debug(false)
+        .flags(if debug { &["-g1"][..] } else { &[] })
         .std("c++17")
         .file(source)
         .include("shim")

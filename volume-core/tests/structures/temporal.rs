@@ -148,6 +148,39 @@ proptest! {
     }
 }
 
+/// The density of `d` advected by the velocity of `vel` (trilinear, cell-centred) over a
+/// half-frame shutter in nine sub-frames, steps of at most a voxel, a scale of one voxel of
+/// 0.1 per velocity unit per frame, RDP within 1% and 10⁻³: the frame's density, its curves
+/// and the report.
+fn advect_half_frame(
+    d: ChannelBuilder,
+    vel: ChannelBuilder,
+) -> (
+    Channel,
+    TemporalChannel,
+    volume_core::temporal::AdvectReport,
+) {
+    let density = d.finish().expect("density").0;
+    let volume = Volume::new(
+        vec![density.clone(), vel.finish().expect("velocity").0],
+        Lookup::Trilinear,
+        VoxelCenter::Cell,
+    )
+    .expect("volume");
+    let settings = AdvectSettings {
+        shutter: [-0.25, 0.25],
+        sub_frames: 9,
+        max_step_voxels: 1.0,
+        scale: 0.1,
+        tolerance: Tolerance {
+            absolute: 1e-3,
+            relative: 0.01,
+        },
+    };
+    let (t, report) = advect_channel(&volume, ChannelKind::Density, &settings).expect("advect");
+    (density, t, report)
+}
+
 #[test]
 fn a_constant_velocity_moves_the_field_rigidly() {
     // A Gaussian blob in a box of 32³ voxels (voxel 0.1), moving at (12, 0, -6) voxels per
@@ -186,24 +219,7 @@ fn a_constant_velocity_moves_the_field_rigidly() {
             }
         }
     }
-    let density = d.finish().expect("density").0;
-    let volume = Volume::new(
-        vec![density.clone(), vel.finish().expect("velocity").0],
-        Lookup::Trilinear,
-        VoxelCenter::Cell,
-    )
-    .expect("volume");
-    let settings = AdvectSettings {
-        shutter: [-0.25, 0.25],
-        sub_frames: 9,
-        max_step_voxels: 1.0,
-        scale: 0.1, // one voxel of 0.1 per velocity unit per frame
-        tolerance: Tolerance {
-            absolute: 1e-3,
-            relative: 0.01,
-        },
-    };
-    let (t, report) = advect_channel(&volume, ChannelKind::Density, &settings).expect("advect");
+    let (density, t, report) = advect_half_frame(d, vel);
     // The moving blob covers more voxels over the shutter than at the frame.
     let nonzero = density
         .active_voxels_iter()
@@ -284,24 +300,7 @@ fn a_rotating_velocity_turns_the_field_about_its_axis() {
             }
         }
     }
-    let density = d.finish().expect("density").0;
-    let volume = Volume::new(
-        vec![density.clone(), vel.finish().expect("velocity").0],
-        Lookup::Trilinear,
-        VoxelCenter::Cell,
-    )
-    .expect("volume");
-    let settings = AdvectSettings {
-        shutter: [-0.25, 0.25],
-        sub_frames: 9,
-        max_step_voxels: 1.0,
-        scale: 0.1,
-        tolerance: Tolerance {
-            absolute: 1e-3,
-            relative: 0.01,
-        },
-    };
-    let (t, _) = advect_channel(&volume, ChannelKind::Density, &settings).expect("advect");
+    let (density, t, _) = advect_half_frame(d, vel);
     // At voxel centres and sub-frame times the curves hold the traced samples themselves
     // (to the RDP tolerance), so what is left is the tracing's error.
     let mut s = 5u64;
