@@ -307,9 +307,12 @@ pub fn camera(eye: [f64; 3], at: [f64; 3], fov: f64, width: u32, height: u32) ->
     .expect("camera")
 }
 
-/// A unit cube of density 1, flame 0.5 and heat 2 (64³ voxels of 1/64, as tiles): a burning
-/// medium whose chords are exact under nearest lookups.
+/// A unit cube of density 1, flame 0.5 and heat 2 (16³ voxels of 1/16, as tiles): a burning
+/// medium whose chords are exact under nearest lookups. (At 64³ the line estimators' voxel
+/// walks made its tests the suite's slowest, for the same truths.)
 pub fn burning_cube(lookup: Lookup) -> Volume {
+    let filled =
+        |kind, value| tiles_sized(kind, 1.0 / 16.0, 0..2, 0..2, 0..2, |_| [value, 0.0, 0.0]);
     Volume::new(
         vec![
             filled(ChannelKind::Density, 1.0),
