@@ -291,10 +291,11 @@ fn check_equal_time(name: &str, out: &str, rows_expected: usize, first: &[&str])
         for k in [9, 7, 5] {
             let gain: f64 = row[n - k].trim_end_matches('x').parse().expect("gain");
             let se: f64 = row[n - k + 1].parse().expect("standard error");
-            // (The MSE gain may print 0.00x at these tiny sizes, where the reference's
-            // own noise swamps a row's MSE; relMSE and sRGB MSE weigh the dim pixels in.)
-            let floor = if k == 9 { 0.0 } else { f64::MIN_POSITIVE };
-            assert!(gain >= floor && gain.is_finite(), "{name}: {out}");
+            // Any gain may print 0.00x at these tiny sizes: the MSE where the reference's
+            // own noise swamps a row's, any of them where one firefly does (point + NEE on
+            // the fire, 24 × 30 at 39 spp: an RMSE of 0.74 against 0.037, max/mean 141,
+            // sRGB gain 0.00x, in a run on a loaded machine).
+            assert!(gain >= 0.0 && gain.is_finite(), "{name}: {out}");
             assert!(se >= 0.0 && se.is_finite(), "{name}: {out}");
         }
         let lookups: f64 = row[n - 1].parse().expect("lookups per path");
