@@ -50,6 +50,38 @@ pub struct CameraSection {
     pub shift: [f64; 2],
 }
 
+impl CameraSection {
+    /// The film scaled by `f` (`plume render --resolution-scale`, Blender's resolution %):
+    /// width and height rounded to whole pixels, and the crop's edges rounded alike, so
+    /// crops that tile the frame still tile it. The view, the lens and the filter (in
+    /// pixels) stay. An error names the size out of range or the crop that vanishes.
+    pub fn scale_resolution(&mut self, f: f64) -> Result<(), String> {
+        let scaled = |n: u32| (f64::from(n) * f).round();
+        let (w, h) = (scaled(self.width), scaled(self.height));
+        if !(f.is_finite()
+            && f > 0.0
+            && (1.0..=16384.0).contains(&w)
+            && (1.0..=16384.0).contains(&h))
+        {
+            return Err(format!(
+                "--resolution-scale {f}: the {}x{} film would be {w}x{h} pixels; each side must be 1 … 16384",
+                self.width, self.height
+            ));
+        }
+        if let Some(c) = self.crop {
+            let [x0, y0, x1, y1] = c.map(|e| scaled(e) as u32);
+            if x0 >= x1 || y0 >= y1 {
+                return Err(format!(
+                    "--resolution-scale {f}: camera.crop {c:?} vanishes at {w}x{h} ([{x0}, {y0}, {x1}, {y1}])"
+                ));
+            }
+            self.crop = Some([x0, y0, x1, y1]);
+        }
+        (self.width, self.height) = (w as u32, h as u32);
+        Ok(())
+    }
+}
+
 fn default_filter() -> String {
     "box".into()
 }

@@ -52,6 +52,10 @@ pub struct Args {
     /// Majorant structure (overrides the shot's): global, supervoxel or kdtree.
     #[arg(long, value_parser = ["global", "supervoxel", "kdtree"])]
     pub structure: Option<String>,
+    /// Scale the film by F (0.25: a quarter of the width and height, Blender's resolution
+    /// 25%): the same view at another size, crops scaled alike, the shot file unchanged.
+    #[arg(long, value_name = "F", value_parser = crate::cmd::args::positive::<f64>)]
+    pub resolution_scale: Option<f64>,
     /// Render only the pixels `[X0, Y0, X1, Y1)` from the top left (as `--set
     /// camera.crop=[X0,Y0,X1,Y1]`): the EXR's data window inside the full display window.
     #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = crop_override)]
@@ -320,6 +324,11 @@ fn run_shots(a: &Args, checked: &mut Vec<serde_json::Value>) -> Result<ExitCode,
     }
     if let Some(st) = &a.structure {
         shot.volume.structure = st.clone();
+    }
+    if let Some(f) = a.resolution_scale {
+        shot.camera
+            .scale_resolution(f)
+            .map_err(|e| format!("{}: {e}", a.shot.display()))?;
     }
     check_image_names(&shot, a)?;
     warn_of_merged_seeds(a, &shot);

@@ -169,7 +169,8 @@ pub(super) fn shot_attribute(exr: &std::path::Path) -> (String, toml::Table) {
     (text, table)
 }
 
-/// `plume render VOLUME -o OUT --spp 2`, which must succeed: its stdout and stderr.
+/// `plume render VOLUME -o OUT --spp 2 --resolution-scale 0.25`, which must succeed: its
+/// stdout and stderr. (A quarter of the quick look's 400 rows: its framing is the same.)
 pub(super) fn quick_look_at(volume: &std::path::Path, out: &std::path::Path) -> String {
     let r = plume(&[
         "render",
@@ -178,6 +179,8 @@ pub(super) fn quick_look_at(volume: &std::path::Path, out: &std::path::Path) -> 
         out.to_str().expect("utf-8"),
         "--spp",
         "2",
+        "--resolution-scale",
+        "0.25",
     ]);
     let said = format!(
         "{}{}",

@@ -447,6 +447,8 @@ fn a_volume_alone_renders_as_a_quick_look() {
         out.to_str().expect("utf-8"),
         "--spp",
         "1",
+        "--resolution-scale",
+        "0.25",
     ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     for n in ["0024", "0025"] {
@@ -458,6 +460,116 @@ fn a_volume_alone_renders_as_a_quick_look() {
             file.ends_with(&format!("fire/fluid_data_{n}.vdb")),
             "{text}"
         );
+    }
+}
+
+#[test]
+fn resolution_scale_renders_the_same_view_at_another_size() {
+    let dir = tmp("resolution-scale");
+    let s = smoke_shot(&dir, "");
+    let s = s.to_str().expect("utf-8");
+    // The 48 × 48 smoke at half size, with the same samples in all (64 spp against 16): the
+    // same view, so the same share of the film covered and the same mean colour, within
+    // the noise (block means of the full film against the half one's pixels, 4 × 4 of them).
+    let render = |scale: &str, spp: &str, name: &str| {
+        let out = dir.join(name);
+        let o = out.to_str().expect("utf-8");
+        let r = plume(&[
+            "render",
+            s,
+            "-o",
+            o,
+            "--spp",
+            spp,
+            "--resolution-scale",
+            scale,
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        super::read_exr(&out)
+    };
+    let (full, half) = (
+        render("1", "16", "full.exr"),
+        render("0.5", "64", "half.exr"),
+    );
+    assert_eq!((half.width, half.height), (24, 24));
+    let (_, table) = shot_attribute(&dir.join("half.exr"));
+    assert_eq!(table["camera"]["width"].as_integer(), Some(24));
+    for c in ["A", "R", "G", "B"] {
+        let mean = |img: &super::super::Exr| {
+            img.channels[c].iter().map(|&v| f64::from(v)).sum::<f64>()
+                / img.channels[c].len() as f64
+        };
+        let (m_full, m_half) = (mean(&full), mean(&half));
+        assert!(
+            (m_full - m_half).abs() < 0.03 * m_full.max(0.01),
+            "{c}: mean {m_full} at 48 × 48, {m_half} at half size"
+        );
+    }
+    // Pixel by pixel the half film is the full one's 2 × 2 boxes: the framing did not move
+    // (the coverage's centroid within a tenth of a pixel of the half film).
+    let centroid = |img: &super::super::Exr| {
+        let a = &img.channels["A"];
+        let (mut sx, mut sy, mut sw) = (0.0f64, 0.0f64, 0.0f64);
+        for y in 0..img.height {
+            for x in 0..img.width {
+                let w = f64::from(a[y * img.width + x]);
+                sx += w * (x as f64 + 0.5) / img.width as f64;
+                sy += w * (y as f64 + 0.5) / img.height as f64;
+                sw += w;
+            }
+        }
+        (sx / sw, sy / sw)
+    };
+    let ((fx, fy), (hx, hy)) = (centroid(&full), centroid(&half));
+    assert!(
+        (fx - hx).abs() < 0.1 / 24.0 && (fy - hy).abs() < 0.1 / 24.0,
+        "coverage centroid ({fx}, {fy}) at full size, ({hx}, {hy}) at half"
+    );
+    // A crop scales with the film: its edges rounded alike, so tiles still tile.
+    let out = dir.join("crop.exr");
+    let r = plume(&[
+        "render",
+        s,
+        "-o",
+        out.to_str().expect("utf-8"),
+        "--spp",
+        "1",
+        "--crop",
+        "10,0,30,47",
+        "--resolution-scale",
+        "0.5",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (data, display) = super::exr_windows(&out);
+    assert_eq!(
+        (data.as_str(), display.as_str()),
+        ("(5 0) - (14 23)", "(0 0) - (23 23)")
+    );
+    // Too small a film, or a crop that vanishes, is an error naming the flag; nothing is
+    // written.
+    for (args, says) in [
+        (
+            &["--resolution-scale", "0.001"][..],
+            "the 48x48 film would be 0x0 pixels",
+        ),
+        (
+            &["--resolution-scale", "400"][..],
+            "would be 19200x19200 pixels",
+        ),
+        (
+            &["--resolution-scale", "0.05", "--crop", "0,0,5,5"][..],
+            "vanishes at 2x2",
+        ),
+    ] {
+        let out = dir.join("bad.exr");
+        let r = plume(&[&["render", s, "-o", out.to_str().expect("utf-8")][..], args].concat());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("--resolution-scale") && err.contains(says),
+            "{args:?}: {err}"
+        );
+        assert!(!out.exists(), "{args:?}");
     }
 }
 
