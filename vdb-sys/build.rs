@@ -21,7 +21,7 @@ fn main() {
     }
 
     // Line tables only when the profile wants debug info, as Cargo's `line-tables-only`
-    // does for the Rust side: full DWARF of OpenVDB's templates made a 44 MB object (3 MB
+    // does for the Rust side: full DWARF of OpenVDB's templates made a 44 MB object (12 MB
     // with -g1) that slowed its compile and every link of a binary holding it.
     let debug = env::var("DEBUG").is_ok_and(|d| d != "false");
     cc::Build::new()

@@ -78,10 +78,10 @@ fn inverse(g: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
 /// so no logarithm) and holds `ln Y`, `X / Y` and `Z / Y` as cubic Hermite polynomials
 /// between its nodes, from the values and temperature derivatives there (`∂B/∂T` in closed
 /// form): relative error under 4·10⁻⁶ from 1000 K, under 10⁻⁵ below (tested; f32 rounding
-/// of the coefficients, not the cubic, sets it), at one `exp`
-/// an evaluation where Planck's law at four wavelengths takes four. Linear interpolation
-/// needed 1024 nodes an octave for twice that error, whose 8,600 integrals took 0.2 s of
-/// the first flame a process met (measured); these 540 nodes take an eighth of the work.
+/// of the coefficients, not the cubic, sets it), at one `exp` an evaluation where Planck's
+/// law at four wavelengths takes four. Linear pieces needed 1024 nodes an octave to stay
+/// within 10⁻⁵ and 2·10⁻⁵, and their 8,600 integrals took 0.2 s of the first flame a
+/// process met (measured); these 540 nodes, two integrals each, take an eighth of the work.
 pub fn planck_xyz(kelvin: f32) -> [f32; 3] {
     const LO: f32 = 300.0;
     const HI: f32 = 1e5;

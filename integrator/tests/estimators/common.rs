@@ -311,13 +311,14 @@ pub fn camera(eye: [f64; 3], at: [f64; 3], fov: f64, width: u32, height: u32) ->
 /// medium whose chords are exact under nearest lookups. (At 64³ the line estimators' voxel
 /// walks made its tests the suite's slowest, for the same truths.)
 pub fn burning_cube(lookup: Lookup) -> Volume {
-    let filled =
+    // Not [`filled`], which is 64³.
+    let coarse =
         |kind, value| tiles_sized(kind, 1.0 / 16.0, 0..2, 0..2, 0..2, |_| [value, 0.0, 0.0]);
     Volume::new(
         vec![
-            filled(ChannelKind::Density, 1.0),
-            filled(ChannelKind::Flame, 0.5),
-            filled(ChannelKind::Temperature, 2.0),
+            coarse(ChannelKind::Density, 1.0),
+            coarse(ChannelKind::Flame, 0.5),
+            coarse(ChannelKind::Temperature, 2.0),
         ],
         lookup,
         VoxelCenter::Cell,

@@ -50,6 +50,10 @@ pub struct CameraSection {
     pub shift: [f64; 2],
 }
 
+/// The largest film side a shot may ask for, pixels (the merge's 32-bit slots hold a
+/// frame of this squared).
+pub const MAX_FILM_SIDE: u32 = 16384;
+
 impl CameraSection {
     /// The film scaled by `f` (`plume render --resolution-scale`, Blender's resolution %):
     /// width and height rounded to whole pixels, and the crop's edges rounded alike, so
@@ -58,13 +62,10 @@ impl CameraSection {
     pub fn scale_resolution(&mut self, f: f64) -> Result<(), String> {
         let scaled = |n: u32| (f64::from(n) * f).round();
         let (w, h) = (scaled(self.width), scaled(self.height));
-        if !(f.is_finite()
-            && f > 0.0
-            && (1.0..=16384.0).contains(&w)
-            && (1.0..=16384.0).contains(&h))
-        {
+        let side = 1.0..=f64::from(MAX_FILM_SIDE);
+        if !(f.is_finite() && f > 0.0 && side.contains(&w) && side.contains(&h)) {
             return Err(format!(
-                "--resolution-scale {f}: the {}x{} film would be {w}x{h} pixels; each side must be 1 … 16384",
+                "--resolution-scale {f}: the {}x{} film would be {w}x{h} pixels; each side must be 1 … {MAX_FILM_SIDE}",
                 self.width, self.height
             ));
         }

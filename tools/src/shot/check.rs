@@ -81,8 +81,11 @@ fn medium(m: &MediumSection) -> Result<(), String> {
 /// lens and the shutter.
 fn camera(c: &CameraSection) -> Result<(), String> {
     for (key, n) in [("camera.width", c.width), ("camera.height", c.height)] {
-        if !(1..=16384).contains(&n) {
-            return Err(format!("{key} must be 1 … 16384 pixels"));
+        if !(1..=super::camera::MAX_FILM_SIDE).contains(&n) {
+            return Err(format!(
+                "{key} must be 1 … {} pixels",
+                super::camera::MAX_FILM_SIDE
+            ));
         }
     }
     if !["box", "gaussian"].contains(&c.filter.as_str()) {
