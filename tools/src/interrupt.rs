@@ -2,8 +2,8 @@
 //! (Ctrl-C) or SIGTERM (a render farm ending or preempting a job) stops after the work in
 //! hand and writes what it has: a progressive render (`--time-limit`, adaptive sampling)
 //! after the pass in hand, a render of a fixed sample count after the pixels in hand (the
-//! others at 0 samples, for `--skip-rendered` to finish: [`crate::resume`]; before the
-//! first pixel, while the volumes load, it writes nothing), a sequence without starting
+//! others at 0 samples, for `--skip-rendered` to finish: [`crate::resume`]), a render of
+//! either kind stopped while its volumes load writes nothing, a sequence without starting
 //! another frame. A second signal ends the process at once, as the first
 //! would have without this (every file is written by rename, so earlier outputs stay
 //! whole).
@@ -11,7 +11,7 @@
 //! Only the work that can stop cleanly [`arm`]s it (`plume render`, and `plume convert` of
 //! a sequence).
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
 
 use signal_hook::consts::{SIGINT, SIGTERM};
@@ -20,18 +20,37 @@ use signal_hook::consts::{SIGINT, SIGTERM};
 struct State {
     signal: Arc<AtomicUsize>,
     stop: Arc<AtomicBool>,
-    /// What the note says is being finished; whether any of it has begun ([`begin`]);
-    /// whether the note has been said.
+    /// What the note says is being finished; whether any of it has begun ([`begin`]), or
+    /// an interrupt came first (one of [`IDLE`], [`BEGUN`], [`BEFORE`]); whether the note
+    /// has been said.
     what: &'static str,
-    begun: AtomicBool,
+    phase: AtomicU8,
     noted: AtomicBool,
 }
 
+/// No work begun and no interrupt seen.
+const IDLE: u8 = 0;
+/// Work has begun: an interrupt finishes what is in hand.
+const BEGUN: u8 = 1;
+/// An interrupt came before any work began: none will.
+const BEFORE: u8 = 2;
+
 impl State {
+    /// The phase once an interrupt is seen: work that had not begun never will.
+    fn stopped_phase(&self) -> u8 {
+        match self
+            .phase
+            .compare_exchange(IDLE, BEFORE, Ordering::SeqCst, Ordering::SeqCst)
+        {
+            Ok(_) => BEFORE,
+            Err(p) => p,
+        }
+    }
+
     /// The note on stderr, once.
     fn note(&self) {
         if !self.noted.swap(true, Ordering::SeqCst) {
-            if self.begun.load(Ordering::SeqCst) {
+            if self.stopped_phase() == BEGUN {
                 eprintln!(
                     "plume: interrupted: finishing {} and writing what it has (interrupt again \
                      to stop at once)",
@@ -85,17 +104,32 @@ pub fn arm(what: &'static str) {
             signal,
             stop,
             what,
-            begun: AtomicBool::new(false),
+            phase: AtomicU8::new(IDLE),
             noted: AtomicBool::new(false),
         })
     });
 }
 
-/// Marks that the work [`arm`] named has begun (a pass, a frame), so that an interrupt's
-/// note says it is being finished; before, the note says nothing was in hand.
-pub fn begin() {
-    if let Some(Some(s)) = STATE.get() {
-        s.begun.store(true, Ordering::SeqCst);
+/// Asks to begin a piece of the work [`arm`] named (a render's passes or pixels, a frame):
+/// whether to. It is no once an interrupt has been requested. The first yes marks the work
+/// begun, so that an interrupt's note says what is in hand is being finished. An interrupt
+/// seen before that (by this call or by the note) means no work begins at all, and the
+/// note says so. One atomic decides between the two, so the note and the work never
+/// disagree. Always yes when nothing is armed.
+pub fn begin() -> bool {
+    let Some(Some(s)) = STATE.get() else {
+        return true;
+    };
+    if s.stop.load(Ordering::SeqCst) {
+        s.stopped_phase();
+        return false;
+    }
+    match s
+        .phase
+        .compare_exchange(IDLE, BEGUN, Ordering::SeqCst, Ordering::SeqCst)
+    {
+        Ok(_) | Err(BEGUN) => true,
+        Err(_) => false,
     }
 }
 

@@ -528,10 +528,9 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
     let results: Vec<Option<Result<Converted, String>>> = jobs
         .par_iter()
         .map(|(inp, out)| {
-            if plume_cli::interrupt::requested() {
+            if !plume_cli::interrupt::begin() {
                 return None;
             }
-            plume_cli::interrupt::begin();
             // One frame: the bar follows its advection (the long part of `--shutter`).
             let step = (!several).then_some(&bar);
             let r = convert_frame(inp, out, a, &s, shot.as_ref(), step).map_err(|e| e.to_string());

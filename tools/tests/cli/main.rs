@@ -86,6 +86,16 @@ pub fn streams(o: &Output) -> (String, String) {
 
 /// `plume ARGS` started, interrupted by `signal` once it catches it, and waited for.
 pub fn interrupted(args: &[&str], signal: i32) -> std::process::Output {
+    interrupted_after(args, signal, std::time::Duration::ZERO)
+}
+
+/// `plume ARGS` started, interrupted by `signal` `after` it catches it (for the signal to
+/// land after a small frame's load, while it renders), and waited for.
+pub fn interrupted_after(
+    args: &[&str],
+    signal: i32,
+    after: std::time::Duration,
+) -> std::process::Output {
     let child = std::process::Command::new(PLUME)
         .args(args)
         .current_dir(plume_tests::root())
@@ -94,6 +104,7 @@ pub fn interrupted(args: &[&str], signal: i32) -> std::process::Output {
         .spawn()
         .expect("start plume");
     wait_until_catching(child.id());
+    std::thread::sleep(after);
     // SAFETY: kill(2) on the child's pid, which it keeps until waited for below.
     let sent = unsafe { libc::kill(child.id() as libc::pid_t, signal) };
     assert_eq!(sent, 0, "kill");

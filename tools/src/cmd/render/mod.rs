@@ -633,10 +633,11 @@ fn render_shot(
         adaptive,
     } = render_film_rows(&a.shot, shot, true, &rows)?;
     plume_cli::interrupt::acknowledge();
-    // Stopped while the volumes loaded, before a pixel was rendered: the outputs stay as
-    // they were (a finished render among them, or the earlier render `kept` holds).
+    // Stopped while the volumes loaded, before a pixel was rendered (a progressive render
+    // too: its first pass gives every pixel a sample): the outputs stay as they were (a
+    // finished render among them, or the earlier render `kept` holds).
     if let Some(signal) = plume_cli::interrupt::signal() {
-        if !progressive(shot) && film.samples.iter().all(|&n| n == 0) {
+        if film.samples.iter().all(|&n| n == 0) {
             let exr = &shot.output.exr;
             println!(
                 "stopped by {} before the first pixel: nothing rendered, {}",

@@ -651,9 +651,11 @@ fn render_scene(
     progress_bar: bool,
     rows: &Rows<'_>,
 ) -> Result<(Film, Stats, Option<AdaptiveReport>), CmdError> {
-    // The volumes are loaded: an interrupt from now on finishes what is in hand.
-    plume_cli::interrupt::begin();
-    Ok(if shot.render.noise_threshold > 0.0 {
+    // The volumes are loaded: an interrupt from now on finishes what is in hand. One that
+    // came during the load renders nothing: the fixed-sample branch below, whose `todo`
+    // then says no to every pixel (a progressive render would render a whole first pass).
+    let go = plume_cli::interrupt::begin();
+    Ok(if go && shot.render.noise_threshold > 0.0 {
         let adaptive = integrator::adaptive::Adaptive {
             threshold: shot.render.noise_threshold,
             min_spp: shot.render.min_spp,
@@ -676,7 +678,7 @@ fn render_scene(
         }?;
         bar.finish_and_clear();
         (film, stats, Some(report))
-    } else if let Some(limit) = shot.render.time_limit {
+    } else if let Some(limit) = shot.render.time_limit.filter(|_| go) {
         // One sample per pixel per pass, so the budget is met closely.
         let settings = &Settings {
             spp: 1,

@@ -13,7 +13,7 @@ mod motion;
 mod options;
 mod outputs;
 
-use super::{convert_file, interrupted, plume, read_exr, tmp};
+use super::{convert_file, interrupted, interrupted_after, plume, read_exr, tmp};
 use plume_tests::data;
 
 pub(super) fn shot(dir: &std::path::Path, body: &str) -> std::path::PathBuf {

@@ -691,9 +691,9 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
     let s = s.to_str().expect("utf-8");
     let json = dir.join("stats.json");
     // A budget of a minute (a render that ignored the signal fails after it), interrupted
-    // at once: the first pass (at least one) and then the EXR, PNG and figures, exit status
-    // 128 + SIGINT.
-    let r = super::interrupted(
+    // a second after the load began (the small frame loads in milliseconds): the pass in
+    // hand and then the EXR, PNG and figures, exit status 128 + SIGINT.
+    let r = super::interrupted_after(
         &[
             "render",
             s,
@@ -703,36 +703,46 @@ fn an_interrupt_stops_a_progressive_render_or_a_sequence_and_writes_what_it_has(
             json.to_str().expect("utf-8"),
         ],
         libc::SIGINT,
+        std::time::Duration::from_secs(1),
     );
     let (out, err) = crate::streams(&r);
     assert_eq!(r.status.code(), Some(130), "{out}{err}");
-    assert!(
-        out.contains("stopped early by SIGINT")
-            && err.contains("plume: interrupted: finishing the pass in hand"),
-        "{out}{err}"
-    );
-    let img = super::read_exr(&dir.join("out.exr"));
-    let samples = &img.channels["samples"];
-    assert!(
-        samples[0] >= 1.0 && samples.iter().all(|&n| n == samples[0]),
-        "every pixel has the same passes"
-    );
-    assert!(dir.join("out.png").exists());
-    let figures: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).expect("stats")).expect("json");
-    assert_eq!(figures["interrupted"], "SIGINT");
+    if out.contains("before the first pixel") {
+        // A machine so loaded that the load took the second: nothing was rendered.
+        assert!(
+            err.contains("interrupted before any work began") && !dir.join("out.exr").exists(),
+            "{out}{err}"
+        );
+    } else {
+        assert!(
+            out.contains("stopped early by SIGINT")
+                && err.contains("plume: interrupted: finishing the pass in hand"),
+            "{out}{err}"
+        );
+        let img = super::read_exr(&dir.join("out.exr"));
+        let samples = &img.channels["samples"];
+        assert!(
+            samples[0] >= 1.0 && samples.iter().all(|&n| n == samples[0]),
+            "every pixel has the same passes"
+        );
+        assert!(dir.join("out.png").exists());
+        let figures: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).expect("stats")).expect("json");
+        assert_eq!(figures["interrupted"], "SIGINT");
+    }
     // A sequence ended by a farm (SIGTERM) during its first frame: that frame is written,
     // the next is not started.
     let seq = smoke_sequence(&dir, |t| t);
-    let r = super::interrupted(
+    let r = super::interrupted_after(
         &["render", &seq, "--frames", "20-21", "--time-limit", "60"],
         libc::SIGTERM,
+        std::time::Duration::from_secs(1),
     );
     let (out, err) = crate::streams(&r);
     assert_eq!(r.status.code(), Some(143), "{out}{err}");
-    // On a loaded machine the signal can land after plume catches it but before the first
-    // frame begins: then no frame is started (and until 2026-12-20 the summary line
-    // panicked on it). Either way the summary says what was done and nothing more is.
+    // On a loaded machine the signal can land before the first frame's load ends: then no
+    // frame is rendered (and until 2026-12-20 the summary line panicked on it). Either way
+    // the summary says what was done and nothing more is.
     if out.contains("rendered 0 of 2 frames") {
         assert!(
             out.contains("(stopped by SIGTERM before frame 20)")
@@ -1201,8 +1211,9 @@ fn skip_rendered_renders_a_progressive_render_an_interrupt_cut_short_again() {
     let s = smoke_shot(&dir, "");
     let s = s.to_str().expect("utf-8");
     let budget = ["render", s, "--time-limit", "1.5"];
-    // Cut short at once: its settings are the render's, but it says it was cut.
-    let r = super::interrupted(&budget, libc::SIGINT);
+    // Cut short half a second in (the frame loads in hundredths of one): its settings are
+    // the render's, but it says it was cut.
+    let r = super::interrupted_after(&budget, libc::SIGINT, std::time::Duration::from_millis(500));
     assert_eq!(r.status.code(), Some(130));
     let out = dir.join("out.exr");
     let shot = plume_cli::rendered::shot_text(&out).expect("shot");
@@ -1283,7 +1294,9 @@ fn an_interrupt_while_the_volumes_load_writes_nothing() {
     );
     assert_eq!(std::fs::read(&out).expect("read"), b"an earlier render");
     assert!(!dir.join("out.png").exists() && !json.exists());
-    // A sequence stopped so in its first frame rendered no frame, and wrote none.
+    // A sequence stopped so in its first frame rendered no frame, and wrote none: a
+    // progressive render too, which until 2026-12-21 rendered its first pass after the
+    // load (the note meanwhile said that no work had begun).
     let seq = dir.join("seq_####.exr");
     let seq = [
         &[
@@ -1294,7 +1307,8 @@ fn an_interrupt_while_the_volumes_load_writes_nothing() {
             "-o",
             seq.to_str().expect("utf-8"),
         ][..],
-        &small,
+        &small[..4],
+        &["--time-limit", "60"],
     ];
     let r = super::interrupted(&seq.concat(), libc::SIGTERM);
     let (said, err) = crate::streams(&r);
@@ -1302,7 +1316,9 @@ fn an_interrupt_while_the_volumes_load_writes_nothing() {
     assert!(
         said.contains("seq_0007.exr not written")
             && said.contains("rendered 0 of 2 frames in ")
-            && said.contains("(stopped by SIGTERM before frame 7)"),
+            && said.contains("(stopped by SIGTERM before frame 7)")
+            && err.contains("interrupted before any work began")
+            && !err.contains("finishing"),
         "{said}{err}"
     );
     assert!(!dir.join("seq_0007.exr").exists() && !dir.join("seq_0008.exr").exists());
