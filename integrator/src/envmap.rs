@@ -1,8 +1,13 @@
 //! A lat-long environment map (linear Rec.709 RGB pixels, which the `plume` CLI reads from
 //! OpenEXR or through OpenImageIO) with importance sampling.
 //!
-//! Direction ↔ image: `θ = acos(z)` (z up) runs down the rows, `φ = atan2(y, x)` across the
-//! columns, `u = φ / 2π`, `v = θ / π`. Pixels are drawn with probability proportional to
+//! Direction ↔ image, Blender's lat-long (Cycles' equirectangular projection): `θ = acos(z)`
+//! (z up) runs down the rows, `v = θ / π`, and the azimuth `φ = atan2(y, x)` across the
+//! columns the other way, `u = 1/2 − φ / 2π` (mod 1). The image's centre is seen towards
+//! +x and its columns run clockwise seen from above, so that from inside the sphere the
+//! image reads as photographed, its left on the viewer's left. (Until 2026-12-21 `u` was
+//! `φ / 2π`, pbrt-v3's raw form: every map was seen mirrored, its centre towards −x.)
+//! Pixels are drawn with probability proportional to
 //! luminance × sin θ (a marginal distribution over rows, a conditional one over columns),
 //! then uniformly inside, so the solid-angle density is
 //! `p(ω) = P(pixel) · W · H / (2π² sin θ)`.
@@ -157,8 +162,8 @@ impl EnvMap {
     fn pixel_of(&self, d: DVec3) -> (usize, usize, f64) {
         let d = self.to_map(d);
         let theta = d.z.clamp(-1.0, 1.0).acos();
-        let phi = d.y.atan2(d.x).rem_euclid(std::f64::consts::TAU);
-        let x = ((phi / std::f64::consts::TAU) * self.width as f64) as usize;
+        let u = (0.5 - d.y.atan2(d.x) / std::f64::consts::TAU).rem_euclid(1.0);
+        let x = (u * self.width as f64) as usize;
         let y = ((theta / std::f64::consts::PI) * self.height as f64) as usize;
         (x.min(self.width - 1), y.min(self.height - 1), theta.sin())
     }
@@ -204,7 +209,10 @@ impl EnvMap {
         let x = find(row, f64::from(u[1]) * row[self.width]);
         let uu = (x as f64 + f64::from(u[2])) / self.width as f64;
         let vv = (y as f64 + f64::from(u[3])) / self.height as f64;
-        let (theta, phi) = (vv * std::f64::consts::PI, uu * std::f64::consts::TAU);
+        let (theta, phi) = (
+            vv * std::f64::consts::PI,
+            (0.5 - uu) * std::f64::consts::TAU,
+        );
         let d = self.to_world(DVec3::new(
             theta.sin() * phi.cos(),
             theta.sin() * phi.sin(),
@@ -283,6 +291,54 @@ mod tests {
         }
     }
 
+    /// Blender's lat-long: the map's centre column is seen towards +x, its first column
+    /// towards −x (the seam), its columns run clockwise seen from above (column W/4
+    /// towards +y, 3W/4 towards −y), so that a viewer inside looking towards +x, z up,
+    /// sees the columns to the right of the centre on the right (towards −y); the top
+    /// row is the zenith. A mirrored map fails each but the ±y columns.
+    #[test]
+    fn the_map_is_seen_from_inside_as_photographed() {
+        let (w, h) = (8usize, 4usize);
+        // Column x holds x + 1 in red, row y holds y + 1 in green.
+        let rgb: Vec<[f32; 3]> = (0..w * h)
+            .map(|i| [(i % w + 1) as f32, (i / w + 1) as f32, 0.0])
+            .collect();
+        let m = EnvMap::from_rgb(w, h, &rgb, 1.0);
+        let column = |phi_deg: f64| {
+            let phi = phi_deg.to_radians();
+            m.pixel_of(DVec3::new(phi.cos(), phi.sin(), 0.05)).0
+        };
+        assert_eq!(column(1.0), 3, "just left of +x");
+        assert_eq!(column(-1.0), 4, "just right of +x");
+        assert_eq!(column(90.0 - 1.0), 2, "+y: a quarter in");
+        assert_eq!(column(-90.0 + 1.0), 5, "−y: three quarters in");
+        assert_eq!(column(179.0), 0, "−x, left of the seam");
+        assert_eq!(column(-179.0), 7, "−x, right of the seam");
+        assert_eq!(
+            m.pixel_of(DVec3::new(0.01, 0.0, 1.0)).1,
+            0,
+            "zenith: the top row"
+        );
+        assert_eq!(m.pixel_of(DVec3::new(0.01, 0.0, -1.0)).1, h - 1);
+        // A sample drawn in a pixel points where that pixel is seen.
+        let only = (0..w * h)
+            .map(|i| {
+                if i == 2 * w + 6 {
+                    [1.0f32; 3]
+                } else {
+                    [0.0; 3]
+                }
+            })
+            .collect::<Vec<_>>();
+        let lone = EnvMap::from_rgb(w, h, &only, 1.0);
+        let mut rng = Pcg32::new(5, 5);
+        for _ in 0..100 {
+            let (d, _) = lone.sample([0.0; 4].map(|_: f32| rng.next_f32()));
+            assert_eq!(lone.pixel_of(d).0, 6);
+            assert_eq!(lone.pixel_of(d).1, 2);
+        }
+    }
+
     /// A turn of 90° shows at +y what the map showed at +x, counterclockwise from above,
     /// and leaves the zenith where it was.
     #[test]
@@ -294,7 +350,7 @@ mod tests {
         let turned = m.clone().rotated(90.0);
         let horizon = |phi: f64| DVec3::new(phi.cos(), phi.sin(), 0.05);
         for k in 0..w {
-            let phi = (k as f64 + 0.5) / w as f64 * std::f64::consts::TAU;
+            let phi = (0.5 - (k as f64 + 0.5) / w as f64) * std::f64::consts::TAU;
             let quarter = phi + std::f64::consts::FRAC_PI_2;
             assert_eq!(
                 m.xyz(horizon(phi)),

@@ -20,7 +20,9 @@ pub struct EnvironmentSection {
     pub map_intensity: f32,
     /// Degrees the map turns about the up axis (+z), counterclockwise seen from above:
     /// what the map shows at azimuth φ = atan2(y, x) is seen at φ + `map_rotation` (to put
-    /// an HDRI's sun where the shot wants it).
+    /// an HDRI's sun where the shot wants it). Unturned, the map lies as in Blender: its
+    /// centre towards +x ([`integrator::envmap`]); a Blender world's Mapping node (type
+    /// Point) turns the lookup instead, so its Z rotation θ is `map_rotation = −θ`.
     #[serde(default)]
     pub map_rotation: f64,
     /// Clamps the map's negative components (colours outside Rec.709's gamut) to 0, with a

@@ -93,7 +93,8 @@
 //! [environment]
 //! intensity = 0.3     # luminance of a constant D65 sky
 //! # map = "sky.exr"   # optional lat-long RGB map added to it (z up), importance-sampled:
-//! #                   # OpenEXR, or any image OpenImageIO reads (.hdr, float TIFF, PNG, …)
+//! #                   # OpenEXR, or any image OpenImageIO reads (.hdr, float TIFF, PNG, …);
+//! #                   # as Blender lays it out: its centre towards +x, unmirrored from inside
 //! # map_intensity = 1.0
 //! # map_rotation = 0.0  # degrees about z, counterclockwise from above
 //! # map_clamp_negative = false  # true: clamp out-of-gamut (negative) components to 0

@@ -160,6 +160,23 @@ fn a_map_in_another_format_lights_the_shot_as_its_pixels_in_an_exr_do() {
         (top[1] - 1.05).abs() < 0.08 && (top[0] - 0.36).abs() < 0.05,
         "sky {top:?}"
     );
+    // Seen from inside as photographed (Blender's lat-long): the camera's right is +x,
+    // clockwise from +y seen from above, where the map's columns, and R with them, grow.
+    // Mirrored, as plume's maps were until 2026-12-21, R would fall to the right. (Column
+    // 8 is seen along ±y either way.)
+    let side = |cols: std::ops::Range<usize>| {
+        let n = (4 * cols.len()) as f64;
+        (0..4)
+            .flat_map(|y| cols.clone().map(move |x| y * 48 + x))
+            .map(|i| f64::from(from_hdr[0][i]))
+            .sum::<f64>()
+            / n
+    };
+    let (left, right) = (side(0..12), side(36..48));
+    assert!(
+        right - left > 0.02,
+        "sky R {left} on the left, {right} on the right"
+    );
     // Turned by 180° about z, the camera (looking along +y, azimuth 90°) sees the map's
     // azimuth 270°, column 24: R ≈ 0.69. A non-finite turn is refused by its key.
     let turned = with_map(&hdr).replace(
