@@ -1117,6 +1117,18 @@ fn check_reads_every_frame_as_a_render_would_and_writes_nothing() {
     assert!(film_bytes.as_u64().is_some_and(|b| b > 0), "{info}");
     assert_eq!(doc["ready"], false);
     let frames = doc["frames"].as_array().expect("frames");
+    // Keys in the order written, the verdict and each frame's name and status first (they
+    // came out alphabetically until 2026-12-21).
+    let keys = |v: &serde_json::Value| -> Vec<String> {
+        v.as_object()
+            .expect("object")
+            .keys()
+            .take(3)
+            .cloned()
+            .collect()
+    };
+    assert_eq!(keys(&doc), ["ready", "frames"]);
+    assert_eq!(keys(&frames[1]), ["frame", "exr", "status"]);
     let status: Vec<_> = frames.iter().map(|f| (&f["frame"], &f["status"])).collect();
     assert_eq!(
         format!("{status:?}"),
