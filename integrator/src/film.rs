@@ -108,13 +108,15 @@ pub struct Film {
     /// Density lookups per pixel, summed over its samples (the `lookups` AOV: where the
     /// render's time goes).
     pub lookups: Vec<f64>,
-    /// XYZ sums of each light group's part of the radiance, pixel by pixel, each pixel's
-    /// groups in the order of [`Film::light_group_names`] (the light-group AOVs); empty
-    /// when the render does not keep them.
-    pub light_groups: Vec<[f64; 3]>,
-    /// The light groups' names, the prefixes of their AOVs' channels (`sky`, `sun`,
-    /// `lights` by kind, or the shot's names); empty when the groups are not kept.
-    pub light_group_names: Vec<String>,
+    /// XYZ sums of the named parts of the radiance, pixel by pixel, each pixel's parts in
+    /// the order of [`Film::part_names`]: each light group's part (the light-group AOVs),
+    /// then the light that scattered once and more often (the scattering AOVs,
+    /// [`crate::render::SCATTERING_AOVS`]), those the render keeps; empty when it keeps
+    /// none.
+    pub parts: Vec<[f64; 3]>,
+    /// The parts' names, the prefixes of their AOVs' channels (the light groups' `sky`,
+    /// `sun`, `lights` by kind, or the shot's names; `direct`, `indirect`).
+    pub part_names: Vec<String>,
     /// The EXR's colour space.
     pub colorspace: ColorSpace,
     /// The EXR's compression.
@@ -155,8 +157,8 @@ impl Film {
             emission: vec![[0.0; 3]; n],
             y_squared: vec![0.0; n],
             lookups: vec![0.0; n],
-            light_groups: Vec::new(),
-            light_group_names: Vec::new(),
+            parts: Vec::new(),
+            part_names: Vec::new(),
             colorspace: ColorSpace::LinearSrgb,
             compression: ExrCompression::default(),
             half: false,
@@ -176,21 +178,21 @@ impl Film {
     }
 
     /// About the most memory, in bytes, that rendering `pixels` pixels holds at once with
-    /// `light_groups` light-group AOVs kept: a film's sums (76 bytes a pixel, and 24 a
+    /// `parts` named parts kept (light groups, scattering AOVs): a film's sums (76 bytes a pixel, and 24 a
     /// group) three times over (the rows of a pass, the pass's film and the film it is added
     /// to), and the EXR's channels (10 floats a pixel, and 3 a group). At 2048 × 2048 on the
     /// smoke shot the peak resident size was 163 bytes a pixel at a fixed sample count and
     /// 233 progressively, against the 268 this gives without groups.
-    pub fn bytes_to_render(pixels: u64, light_groups: usize) -> u64 {
-        let g = light_groups as u64;
-        3 * Film::bytes(pixels, light_groups) + pixels * 4 * (10 + 3 * g)
+    pub fn bytes_to_render(pixels: u64, parts: usize) -> u64 {
+        let g = parts as u64;
+        3 * Film::bytes(pixels, parts) + pixels * 4 * (10 + 3 * g)
     }
 
-    /// The bytes a film of `pixels` pixels with `light_groups` light-group AOVs holds: 76 a
+    /// The bytes a film of `pixels` pixels with `parts` named parts holds: 76 a
     /// pixel (its colour, emission, transmittance, variance and lookup sums and its sample
     /// count) and 24 a group.
-    pub fn bytes(pixels: u64, light_groups: usize) -> u64 {
-        pixels * (76 + 24 * light_groups as u64)
+    pub fn bytes(pixels: u64, parts: usize) -> u64 {
+        pixels * (76 + 24 * parts as u64)
     }
 
     /// Adds another film's samples of the same image (a further pass).
@@ -217,7 +219,7 @@ impl Film {
         for (a, b) in self.samples.iter_mut().zip(&o.samples) {
             *a += b;
         }
-        for (a, b) in self.light_groups.iter_mut().zip(&o.light_groups) {
+        for (a, b) in self.parts.iter_mut().zip(&o.parts) {
             *a = [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
         }
     }
@@ -271,16 +273,16 @@ impl Film {
     }
 
     /// Light group `g`'s AOV of pixel `i` in the film's colour space
-    /// ([`Film::light_groups`], which must be kept).
-    pub fn output_light_group(&self, i: usize, g: usize) -> [f32; 3] {
-        let groups = self.light_group_names.len();
-        self.output_mean(i, self.light_groups[i * groups + g])
+    /// ([`Film::parts`], which must be kept).
+    pub fn output_part(&self, i: usize, g: usize) -> [f32; 3] {
+        let parts = self.part_names.len();
+        self.output_mean(i, self.parts[i * parts + g])
     }
 
     /// Writes an OpenEXR file: R, G, B (the film's colour space) and A (1 − transmittance of
     /// the camera ray), plus the AOVs `emission.R`, `emission.G`, `emission.B` (the emitted
-    /// part of the radiance), with [`Film::light_groups`] kept `NAME.R/G/B` for each group
-    /// of [`Film::light_group_names`] (each group's part: they and the emission sum to the
+    /// part of the radiance), with [`Film::parts`] kept `NAME.R/G/B` for each part
+    /// of [`Film::part_names`] (each light group's part: they and the emission sum to the
     /// colour), `samples`
     /// (samples per pixel), `variance` (the estimated variance of the pixel's mean
     /// luminance, Y of XYZ) and `lookups` (density lookups per sample: the pixel's cost).
@@ -313,9 +315,9 @@ impl Film {
             }
         };
         colour("emission", &em);
-        if !self.light_groups.is_empty() {
-            for (g, prefix) in self.light_group_names.iter().enumerate() {
-                let values: Vec<[f32; 3]> = (0..n).map(|i| self.output_light_group(i, g)).collect();
+        if !self.parts.is_empty() {
+            for (g, prefix) in self.part_names.iter().enumerate() {
+                let values: Vec<[f32; 3]> = (0..n).map(|i| self.output_part(i, g)).collect();
                 colour(prefix, &values);
             }
         }

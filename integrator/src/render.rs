@@ -309,7 +309,14 @@ pub struct Settings {
     /// Keep each light group's part of the radiance on the film (the scene's
     /// [`LightGroups`]), for the light-group AOVs.
     pub light_groups: bool,
+    /// Keep the parts of the radiance that scattered once (`direct`) and more than once
+    /// (`indirect`) on the film, for the scattering AOVs ([`SCATTERING_AOVS`]).
+    pub scattering: bool,
 }
+
+/// The names of the scattering AOVs ([`Settings::scattering`]): light that scattered once
+/// on its way to the eye, and light that scattered more often.
+pub const SCATTERING_AOVS: [&str; 2] = ["direct", "indirect"];
 
 impl Settings {
     /// The window rendered: the crop, or the whole frame.
@@ -521,21 +528,33 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         Vec<[f64; 3]>,
         Stats,
     );
-    // Each pixel's light-group sums, `groups` of them, when kept.
+    // Each pixel's sums of its named parts, `parts` of them: the light groups' when kept,
+    // then the scattering AOVs' when kept.
     let groups = if settings.light_groups {
         scene.light_groups.len()
     } else {
         0
     };
+    let part_names: Vec<String> = scene.light_groups.names()[..groups]
+        .iter()
+        .cloned()
+        .chain(
+            SCATTERING_AOVS
+                .iter()
+                .filter(|_| settings.scattering)
+                .map(|n| n.to_string()),
+        )
+        .collect();
+    let parts = part_names.len();
     let stopped = std::sync::atomic::AtomicBool::new(false);
     // Each row's sums once it is done, so that a checkpoint sees the rows done so far.
     let rows: Vec<std::sync::OnceLock<Row>> = (y0..y1).map(|_| Default::default()).collect();
     // The rows done so far, as a film.
     let film_of_rows = || {
         let mut film = Film::window([wd, ht], window);
-        if settings.light_groups {
-            film.light_groups = vec![[0.0; 3]; film.xyz.len() * groups];
-            film.light_group_names = scene.light_groups.names().to_vec();
+        if parts > 0 {
+            film.parts = vec![[0.0; 3]; film.xyz.len() * parts];
+            film.part_names = part_names.clone();
         }
         film.camera = Some(scene.camera);
         film.transparent = !scene.camera_sees_environment;
@@ -551,7 +570,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
             film.y_squared[o..o + cols].copy_from_slice(y2);
             film.lookups[o..o + cols].copy_from_slice(cost);
             film.samples[o..o + cols].copy_from_slice(taken);
-            film.light_groups[o * groups..(o + cols) * groups].copy_from_slice(sums);
+            film.parts[o * parts..(o + cols) * parts].copy_from_slice(sums);
             stats.add(st);
         }
         (film, stats)
@@ -568,7 +587,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         let mut y2 = vec![0.0f64; cols];
         let mut taken = vec![0u32; cols];
         let mut cost = vec![0.0f64; cols];
-        let mut group_sums = vec![[0.0f64; 3]; cols * groups];
+        let mut group_sums = vec![[0.0f64; 3]; cols * parts];
         let mut st = Stats::default();
         for x in x0..x1 {
             let i = (x - x0) as usize;
@@ -617,10 +636,14 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                         exyz[i][a] += f64::from(ce[a]);
                     }
                     y2[i] += f64::from(c[1]) * f64::from(c[1]);
-                    // The groups' parts are finite where the whole is.
-                    if groups > 0 {
-                        let sums = &mut group_sums[i * groups..(i + 1) * groups];
-                        for (sum, part) in sums.iter_mut().zip(&r.groups) {
+                    // The parts are finite where the whole is.
+                    if parts > 0 {
+                        let sums = &mut group_sums[i * parts..(i + 1) * parts];
+                        let scattered = r.scattered.iter().filter(|_| settings.scattering);
+                        for (sum, part) in sums
+                            .iter_mut()
+                            .zip(r.groups[..groups].iter().chain(scattered))
+                        {
                             let g = k.xyz(part);
                             for a in 0..3 {
                                 sum[a] += f64::from(g[a]);

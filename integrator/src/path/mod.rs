@@ -55,13 +55,35 @@ fn add<const N: usize>(l: &mut Spectrum<N>, k: &Spectrum<N>, e: &Spectrum<N>) {
 /// One path's radiance at `N` wavelengths: the whole, the emitted part of the volumes in no
 /// light group, the part each light group gave (the scene's
 /// [`LightGroups`](crate::light_groups::LightGroups), in their order: its lights' light, and
-/// its volumes' emission; the whole is their sum plus that emitted part), and its camera
-/// ray's transmittance estimate (the first flight's escape, weighted).
+/// its volumes' emission; the whole is their sum plus that emitted part), the parts that
+/// scattered once (direct) and more than once (indirect) on their way to the eye
+/// ([`Scattered`]), and its camera ray's transmittance estimate (the first flight's escape,
+/// weighted).
 pub(crate) struct Radiance<const N: usize> {
     pub l: Spectrum<N>,
     pub le: Spectrum<N>,
     pub groups: [Spectrum<N>; MAX_LIGHT_GROUPS],
+    pub scattered: Scattered<N>,
     pub escaped: f32,
+}
+
+/// A path's radiance by how often its light scattered on the way to the eye, the split of
+/// Arnold's `volume_direct` and `volume_indirect` AOVs: `[once, twice or more]`. What is
+/// left of the whole (never scattered) is the background and the emission the camera ray
+/// saw through the volume. Orthogonal to the light groups: each part holds every light's
+/// and every volume's emission.
+pub(crate) type Scattered<const N: usize> = [Spectrum<N>; 2];
+
+/// `e` added to the part of `scattered` of light that scattered `bounces` times (none for
+/// light that never scattered).
+#[inline(always)]
+fn add_scattered<const N: usize>(scattered: &mut Scattered<N>, bounces: u32, e: &Spectrum<N>) {
+    if bounces > 0 {
+        let part = &mut scattered[(bounces.min(2) - 1) as usize];
+        for (a, v) in part.iter_mut().zip(e) {
+            *a += v;
+        }
+    }
 }
 
 /// Where a path's emission goes, volume by volume: the emitted part (`le`, the emission
@@ -71,6 +93,9 @@ pub(super) struct Emitted<'a, const N: usize> {
     l: &'a mut Spectrum<N>,
     le: &'a mut Spectrum<N>,
     groups: &'a mut [Spectrum<N>; MAX_LIGHT_GROUPS],
+    /// And, by [`add_scattered`], to the part of light that scattered `bounces` times.
+    scattered: &'a mut Scattered<N>,
+    bounces: u32,
     of: &'a LightGroups,
 }
 
@@ -82,6 +107,8 @@ impl<const N: usize> Emitted<'_, N> {
             l: &mut *self.l,
             le: &mut *self.le,
             groups: &mut *self.groups,
+            scattered: &mut *self.scattered,
+            bounces: self.bounces,
             of: self.of,
         }
     }
@@ -101,6 +128,7 @@ impl<const N: usize> Emitted<'_, N> {
                 sum(self.l);
             }
         }
+        add_scattered(self.scattered, self.bounces, e);
     }
 }
 
@@ -118,6 +146,12 @@ struct PathState<const N: usize> {
     /// `l` by the light group it came from (the scene's
     /// [`LightGroups`](crate::light_groups::LightGroups)).
     groups: [Spectrum<N>; MAX_LIGHT_GROUPS],
+    /// The whole (`l` and `le`) by how often its light scattered ([`Scattered`]).
+    scattered: Scattered<N>,
+    /// How often the light added now has scattered on its way to the eye: the segment's
+    /// depth for what its flight gathers or escapes to, one more for what a vertex on it
+    /// (a collision, an equi-angular point) sends on. Set before each step.
+    bounces: u32,
     /// The camera ray's transmittance estimate: its flight's weight when it escapes (1 for
     /// unweighted flights; spectral tracking's mean weight over the wavelengths).
     escaped_first: f32,
@@ -134,6 +168,8 @@ impl<const N: usize> PathState<N> {
     fn light(&mut self, group: usize, k: &Spectrum<N>, e: &Spectrum<N>) {
         add(&mut self.l, k, e);
         add(&mut self.groups[group], k, e);
+        let ke: Spectrum<N> = std::array::from_fn(|j| k[j] * e[j]);
+        add_scattered(&mut self.scattered, self.bounces, &ke);
     }
 
     /// Where the emission the path gathers goes, by the volumes' light groups `of`.
@@ -143,6 +179,8 @@ impl<const N: usize> PathState<N> {
             l: &mut self.l,
             le: &mut self.le,
             groups: &mut self.groups,
+            scattered: &mut self.scattered,
+            bounces: self.bounces,
             of,
         }
     }
@@ -294,6 +332,8 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         l: [0.0; N],
         le: [0.0; N],
         groups: [[0.0; N]; MAX_LIGHT_GROUPS],
+        scattered: [[0.0; N]; 2],
+        bounces: 0,
         escaped_first: 0.0,
         phase_pdf: None,
         depth: 0,
@@ -307,7 +347,11 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             break;
         };
         let seg = tr.segment(&world, &rays, far, &path);
+        // Equi-angular points scatter the lights' light once more; the flight gathers and
+        // escapes to light that scattered at the vertices before it.
+        path.bounces = path.depth + 1;
         tr.equiangular_lights(&seg, &mut path, rng, st);
+        path.bounces = path.depth;
         tr.near_field(&world, &rays, &mut path, rng, st);
         // (Regular tracking has its own camera flights.)
         let forced = s.forced_first && path.depth == 0 && tr.voxels.is_none();
@@ -326,6 +370,8 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         let phase = s.instances[k].medium.phase;
         let p = origin + f64::from(t) * dir;
         let wi = dir.as_vec3();
+        // What the vertex sends on scatters here once more.
+        path.bounces = path.depth + 1;
         let thr = tr.light_vertex(&seg, p, wi, phase, t, flight_depth, &mut path, rng, st);
         path.depth += 1;
         if settings.max_depth > 0 && path.depth >= settings.max_depth {
@@ -358,6 +404,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         mut l,
         le,
         groups,
+        scattered,
         escaped_first,
         ..
     } = path;
@@ -368,6 +415,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         l,
         le,
         groups,
+        scattered,
         escaped: escaped_first,
     }
 }

@@ -427,6 +427,7 @@ fn extreme_densities_and_grazing_rays_stay_finite() {
                 shutter: (0.0, 0.5),
                 crop: None,
                 light_groups: false,
+                scattering: false,
             };
             let (film, stats) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
             assert_eq!(stats.non_finite, 0, "σ_t {sigma_t}: non-finite samples");
@@ -610,6 +611,7 @@ fn a_constant_map_with_mis_matches_the_constant_sky_by_phase_sampling() {
             shutter: (0.0, 0.0),
             crop: None,
             light_groups: false,
+            scattering: false,
         };
         render::<_, 4>(&scene, &settings, &|| {}).expect("render").0
     };

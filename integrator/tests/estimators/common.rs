@@ -137,6 +137,7 @@ pub fn settings(width: u32, height: u32, spp: u32, seed: u64, max_depth: u32) ->
         shutter: (0.0, 0.0),
         crop: None,
         light_groups: false,
+        scattering: false,
     }
 }
 

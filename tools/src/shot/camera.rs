@@ -128,6 +128,12 @@ pub struct OutputSection {
     /// `[environment]`, `[sun]` and each `[[light]]` names them.
     #[serde(default)]
     pub light_groups: bool,
+    /// Scattering AOVs: the part of the colour whose light scattered once on its way to
+    /// the eye (`direct.R/G/B`) and more than once (`indirect.R/G/B`), every light's and
+    /// every volume's emission alike (what is left, the colour less both, never scattered:
+    /// the background through the volume, and the emission the camera sees).
+    #[serde(default)]
+    pub scattering: bool,
 }
 
 impl OutputSection {
@@ -143,6 +149,7 @@ impl OutputSection {
             compression: default_compression(),
             half: false,
             light_groups: false,
+            scattering: false,
         }
     }
 }

@@ -284,6 +284,16 @@ fn lights(shot: &Shot) -> Result<(), String> {
             names.join(", ")
         ));
     }
+    // The scattering AOVs' channels beside the light groups'.
+    let aovs = integrator::render::SCATTERING_AOVS;
+    if let Some(name) = names.iter().find(|n| aovs.contains(&n.as_str())) {
+        if shot.output.light_groups && shot.output.scattering {
+            return Err(format!(
+                "light group {name:?}: output.scattering writes the AOV {name}.R/G/B; name \
+                 the group otherwise"
+            ));
+        }
+    }
     if !non_negative(shot.environment.map_intensity) {
         return Err("environment.map_intensity must be ≥ 0".into());
     }

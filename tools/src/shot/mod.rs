@@ -153,6 +153,8 @@
 //! light_groups = false # AOVs NAME.R/G/B per light group (by default sky, sun, lights; the
 //!                      # lights' and volumes' light_group names them): with emission, the
 //!                      # colour
+//! scattering = false  # AOVs direct.R/G/B and indirect.R/G/B: the light that scattered once,
+//!                      # and more often, on its way to the eye
 //!
 //! [holdout]          # optional: composite into a CG plate (needs visible_to_camera = false)
 //! depth = "plate_depth.exr" # the plate's OpenEXR depth pass, camera.width × camera.height
@@ -229,7 +231,12 @@ impl Shot {
         } else {
             0
         };
-        integrator::film::Film::bytes_to_render(pixels, groups)
+        let scattering = if self.output.scattering {
+            integrator::render::SCATTERING_AOVS.len()
+        } else {
+            0
+        };
+        integrator::film::Film::bytes_to_render(pixels, groups + scattering)
     }
 
     /// The settings a film was rendered with, as a shot file: every section and key as

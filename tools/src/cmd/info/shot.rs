@@ -139,7 +139,15 @@ pub(super) fn print(path: &Path, s: &Shot, metadata: bool) {
     } else {
         String::new()
     };
-    println!("  lights: {}{groups}", lights.join(", "));
+    let scattering = if s.output.scattering {
+        format!(
+            "; scattering AOVs {}",
+            integrator::render::SCATTERING_AOVS.join(" ")
+        )
+    } else {
+        String::new()
+    };
+    println!("  lights: {}{groups}{scattering}", lights.join(", "));
     if let Some(m) = &s.motion_blur {
         let [open, close] = s.camera.shutter;
         println!(

@@ -557,6 +557,7 @@ fn settings_of(shot: &Shot) -> Settings {
         shutter: (c.shutter[0], c.shutter[1]),
         crop: c.crop,
         light_groups: shot.output.light_groups,
+        scattering: shot.output.scattering,
     }
 }
 

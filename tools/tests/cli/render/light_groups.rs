@@ -16,7 +16,7 @@ fn lit_fire(dir: &Path, seed: u64) -> String {
 }
 
 /// Renders `body` to `dir/out.exr` with `extra` flags: every channel.
-fn render(dir: &Path, body: &str, extra: &[&str]) -> HashMap<String, Vec<f32>> {
+pub(super) fn render(dir: &Path, body: &str, extra: &[&str]) -> HashMap<String, Vec<f32>> {
     let s = shot(dir, body);
     // No earlier render's file is read as this one's.
     let _ = std::fs::remove_file(dir.join("out.exr"));
@@ -28,7 +28,7 @@ fn render(dir: &Path, body: &str, extra: &[&str]) -> HashMap<String, Vec<f32>> {
 }
 
 /// The RGB of the channels `PREFIX.R/G/B` (the colour itself for an empty prefix).
-fn colour(channels: &HashMap<String, Vec<f32>>, prefix: &str) -> Vec<[f64; 3]> {
+pub(super) fn colour(channels: &HashMap<String, Vec<f32>>, prefix: &str) -> Vec<[f64; 3]> {
     let name = |c: &str| {
         if prefix.is_empty() {
             c.to_string()

@@ -12,6 +12,7 @@ mod light_groups;
 mod motion;
 mod options;
 mod outputs;
+mod scattering;
 
 use super::{convert_file, interrupted, interrupted_after, plume, read_exr, tmp};
 use plume_tests::data;
