@@ -290,7 +290,13 @@ pub struct Settings {
     pub height: u32,
     pub spp: u32,
     pub seed: u64,
-    /// Bounces after which paths stop (0: no limit; Russian roulette ends them).
+    /// The most scattering events a path's light may have had (0: no limit; Russian
+    /// roulette ends paths): a path stops at its collision past them, after the flight
+    /// that gathers the light of that many (what Mitsuba's `max_depth` one higher gives,
+    /// the camera vertex counted). Until 2026-12-21 it stopped at the last vertex, which
+    /// left out that vertex's phase-sampled half of the light MIS weighs against its
+    /// next-event estimation (the map, the flames) and the constant sky's single
+    /// scattering, which only escapes reach.
     pub max_depth: u32,
     /// Bounces before Russian roulette starts.
     pub rr_depth: u32,

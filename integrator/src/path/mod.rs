@@ -347,10 +347,17 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             break;
         };
         let seg = tr.segment(&world, &rays, far, &path);
+        // A path cut at `max_depth` scattering events ends with this segment when it has
+        // had them: its flight's light (the emission it gathers, the sky it escapes to,
+        // each MIS-weighted against the last vertex's next-event estimation) scattered that
+        // often, and what a point on it sends on would scatter once more.
+        let last = settings.max_depth > 0 && path.depth >= settings.max_depth;
         // Equi-angular points scatter the lights' light once more; the flight gathers and
         // escapes to light that scattered at the vertices before it.
         path.bounces = path.depth + 1;
-        tr.equiangular_lights(&seg, &mut path, rng, st);
+        if !last {
+            tr.equiangular_lights(&seg, &mut path, rng, st);
+        }
         path.bounces = path.depth;
         tr.near_field(&world, &rays, &mut path, rng, st);
         // (Regular tracking has its own camera flights.)
@@ -367,6 +374,9 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         let Some(k) = tr.scatter(&rays, t, forced, &mut path, rng, st) else {
             break;
         };
+        if last {
+            break;
+        }
         let phase = s.instances[k].medium.phase;
         let p = origin + f64::from(t) * dir;
         let wi = dir.as_vec3();
@@ -374,9 +384,6 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         path.bounces = path.depth + 1;
         let thr = tr.light_vertex(&seg, p, wi, phase, t, flight_depth, &mut path, rng, st);
         path.depth += 1;
-        if settings.max_depth > 0 && path.depth >= settings.max_depth {
-            break;
-        }
         if path.depth >= settings.rr_depth {
             // The largest wavelength's throughput, or under hero-wavelength MIS with delta
             // tracking the mean: there a deep path's one live wavelength carries up to N

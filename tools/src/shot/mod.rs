@@ -59,7 +59,8 @@
 //! [render]
 //! spp = 64
 //! seed = 1
-//! max_depth = 0       # 0: Russian roulette ends paths
+//! max_depth = 0       # the most scattering events light may have had (0: no limit, Russian
+//!                     # roulette ends paths)
 //! rr_depth = 3        # scattering events before Russian roulette plays
 //! absorption = "weight" # a real collision scatters with the albedo as weight; "event":
 //!                       # Russian roulette on the albedo first (the analog absorption)

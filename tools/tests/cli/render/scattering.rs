@@ -35,8 +35,8 @@ fn mean(px: &[[f64; 3]]) -> f64 {
     px.iter().map(|p| p[0] + p[1] + p[2]).sum::<f64>() / (3 * px.len()) as f64
 }
 
-/// Without emission or a visible background, under the sun: `direct` is the colour of the
-/// render stopped at its first scattering, bit for bit, `indirect` the rest of the colour,
+/// Without emission or a visible background, under the sun and under the sky: `direct` is
+/// the colour of the render of at most one scattering event, `indirect` the rest of it,
 /// and every other channel keeps its bits. With the sky seen behind the smoke, the sky's
 /// pixels scattered nothing. A light group named like an AOV is refused.
 #[test]
@@ -60,19 +60,51 @@ fn the_scattering_aovs_split_the_sun_light_by_its_scattering_events() {
         colour(&split, "direct"),
         colour(&split, "indirect"),
     );
-    let once = render(&dir, &body, &["--spp", "1", "--set", "render.max_depth=1"]);
-    let first = colour(&once, "");
+    let once = |body: &str| {
+        colour(
+            &render(&dir, body, &["--spp", "1", "--set", "render.max_depth=1"]),
+            "",
+        )
+    };
     assert_close(
         &direct,
-        &first,
+        &once(&body),
         &all,
-        "direct is the first scattering's light",
+        "sun: direct is one event's light",
     );
     assert_close(
         &indirect,
         &minus(&all, &direct),
         &all,
-        "indirect is the rest",
+        "sun: indirect is the rest",
+    );
+    // Under the sky alone, whose single scattering only escapes from the first vertex
+    // reach: a render stopped at one event (max_depth 1) traces that flight too. (Until
+    // 2026-12-21 it stopped at the vertex and had none of it.)
+    let sky_lit = body
+        .replace(
+            "intensity = 0.0
+visible",
+            "intensity = 0.5
+visible",
+        )
+        .replace(
+            "[sun]
+direction = [-0.6, -0.5, 0.8]
+intensity = 2.5
+",
+            "",
+        );
+    assert!(!sky_lit.contains("[sun]"), "{sky_lit}");
+    let by_sky = render(&dir, &sky_lit, &on);
+    let sky_direct = colour(&by_sky, "direct");
+    let sky_all = colour(&by_sky, "");
+    assert!(mean(&sky_direct) > 1e-3, "{}", mean(&sky_direct));
+    assert_close(
+        &sky_direct,
+        &once(&sky_lit),
+        &sky_all,
+        "sky: direct is one event's light",
     );
     // The dense smoke scatters most of its light more than once (albedo 0.95).
     let (d, n) = (mean(&direct), mean(&indirect));
@@ -112,9 +144,9 @@ fn the_scattering_aovs_split_the_sun_light_by_its_scattering_events() {
 }
 
 /// The fire lit by its flames alone, emission gathered at the flights' tentative
-/// collisions: what never scattered (the colour less both AOVs) is the render stopped at
-/// its first scattering event, and `direct` what the second flight adds. With forced
-/// camera rays (the shipped shots' choice, the camera ray ratio-tracked) and without.
+/// collisions: the light that scattered at most once (the colour less `indirect`) is the
+/// render of at most one scattering event. With forced camera rays (the shipped shots'
+/// choice, the camera ray ratio-tracked) and without.
 #[test]
 fn the_scattering_aovs_split_the_flames_light_by_its_scattering_events() {
     let dir = tmp("scattering-fire");
@@ -148,19 +180,13 @@ fn the_scattering_aovs_split_the_flames_light_by_its_scattering_events() {
             colour(&split, "direct"),
             colour(&split, "indirect"),
         );
-        let (one, two) = (depth(1), depth(2));
         let unscattered = minus(&minus(&all, &direct), &indirect);
+        let at_most_once = minus(&all, &indirect);
         assert_close(
-            &unscattered,
-            &one,
+            &at_most_once,
+            &depth(1),
             &all,
-            &format!("{rays}: never scattered"),
-        );
-        assert_close(
-            &direct,
-            &minus(&two, &one),
-            &all,
-            &format!("{rays}: direct"),
+            &format!("{rays}: at most one event"),
         );
         let (u, d, n) = (mean(&unscattered), mean(&direct), mean(&indirect));
         assert!(u > 1e-3 && d > 1e-3 * u && n > 0.0, "{rays}: {u} {d} {n}");
