@@ -36,6 +36,8 @@ pub(super) struct ShotJson {
     emission_estimator: Option<String>,
     /// The light groups in the order of their AOVs (written with `output.light_groups`).
     light_groups: Vec<String>,
+    /// The scattering AOVs it writes (`output.scattering`; none without).
+    scattering: Vec<String>,
     /// `motion_blur.mode`, or null without motion blur.
     motion_blur: Option<String>,
     /// The holdout's depth pass, or null.
@@ -82,6 +84,11 @@ pub(super) fn to_json(path: &Path, s: &Shot) -> ShotJson {
         tracking: s.render.tracking.clone(),
         emission_estimator: s.emission.as_ref().map(|e| e.estimator.clone()),
         light_groups: s.light_groups().names,
+        scattering: integrator::render::SCATTERING_AOVS
+            .iter()
+            .filter(|_| s.output.scattering)
+            .map(|n| n.to_string())
+            .collect(),
         motion_blur: s.motion_blur.as_ref().map(|m| m.mode.clone()),
         holdout: s
             .holdout

@@ -110,6 +110,19 @@ intensity = 2.5
     let (d, n) = (mean(&direct), mean(&indirect));
     assert!(d > 1e-3 && n > 0.5 * d, "direct {d}, indirect {n}");
 
+    // plume info names the AOVs a shot writes.
+    for (text, aovs) in [
+        (body.clone(), serde_json::json!([])),
+        (
+            body.replace("[output]\n", "[output]\nscattering = true\n"),
+            serde_json::json!(["direct", "indirect"]),
+        ),
+    ] {
+        let s = super::shot(&dir, &text);
+        let r = super::plume(&["info", "--json", s.to_str().expect("utf-8")]);
+        let info: serde_json::Value = serde_json::from_slice(&r.stdout).expect("info json");
+        assert_eq!(info["shots"][0]["scattering"], aovs, "{info}");
+    }
     // The sky seen past the smoke never scattered: the top rows, which miss the smoke.
     let sky = smoke_body(&dir, "");
     let seen = render(&dir, &sky, &on);
@@ -191,4 +204,54 @@ fn the_scattering_aovs_split_the_flames_light_by_its_scattering_events() {
         let (u, d, n) = (mean(&unscattered), mean(&direct), mean(&indirect));
         assert!(u > 1e-3 && d > 1e-3 * u && n > 0.0, "{rays}: {u} {d} {n}");
     }
+}
+
+/// A point light in the smoke under regular tracking with equi-angular sampling, whose
+/// points along each flight scatter the light once more than the flight's own light: the
+/// light that scattered once is the render of at most one scattering event, which leaves
+/// out the points on its last flight.
+#[test]
+fn equi_angular_points_count_as_one_more_scattering_event() {
+    let dir = tmp("scattering-equiangular");
+    let body = smoke_body(
+        &dir,
+        "tracking = \"regular\"\nlight_sampling = \"equiangular\"",
+    )
+    .replace(
+        "[environment]\nintensity = 0.25",
+        "[environment]\nintensity = 0.0\nvisible_to_camera = false",
+    )
+    .replace(
+        "[sun]\ndirection = [-0.6, -0.5, 0.8]\nintensity = 2.5\n",
+        "[[light]]\nposition = [1.48, 1.0, 1.3]\nintensity = 2.0\n",
+    );
+    assert!(
+        body.contains("[[light]]") && !body.contains("[sun]"),
+        "{body}"
+    );
+    let split = render(
+        &dir,
+        &body,
+        &["--spp", "1", "--set", "output.scattering=true"],
+    );
+    let (all, direct, indirect) = (
+        colour(&split, ""),
+        colour(&split, "direct"),
+        colour(&split, "indirect"),
+    );
+    let once = render(&dir, &body, &["--spp", "1", "--set", "render.max_depth=1"]);
+    assert_close(
+        &direct,
+        &colour(&once, ""),
+        &all,
+        "direct is one event's light",
+    );
+    assert_close(
+        &indirect,
+        &minus(&all, &direct),
+        &all,
+        "indirect is the rest",
+    );
+    let (d, n) = (mean(&direct), mean(&indirect));
+    assert!(d > 1e-3 && n > 0.1 * d, "direct {d}, indirect {n}");
 }
