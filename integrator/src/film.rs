@@ -272,7 +272,7 @@ impl Film {
         self.output_mean(i, self.emission[i])
     }
 
-    /// Light group `g`'s AOV of pixel `i` in the film's colour space
+    /// Part `g`'s AOV of pixel `i` (in the order of [`Film::part_names`]) in the film's colour space
     /// ([`Film::parts`], which must be kept).
     pub fn output_part(&self, i: usize, g: usize) -> [f32; 3] {
         let parts = self.part_names.len();

@@ -324,6 +324,15 @@ pub struct Settings {
 /// on its way to the eye, and light that scattered more often.
 pub const SCATTERING_AOVS: [&str; 2] = ["direct", "indirect"];
 
+/// The scattering AOVs a render writes: [`SCATTERING_AOVS`] when `kept`, else none.
+pub fn scattering_aovs(kept: bool) -> &'static [&'static str] {
+    if kept {
+        &SCATTERING_AOVS
+    } else {
+        &[]
+    }
+}
+
 impl Settings {
     /// The window rendered: the crop, or the whole frame.
     pub fn window(&self) -> [u32; 4] {
@@ -545,9 +554,8 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         .iter()
         .cloned()
         .chain(
-            SCATTERING_AOVS
+            scattering_aovs(settings.scattering)
                 .iter()
-                .filter(|_| settings.scattering)
                 .map(|n| n.to_string()),
         )
         .collect();
@@ -645,7 +653,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                     // The parts are finite where the whole is.
                     if parts > 0 {
                         let sums = &mut group_sums[i * parts..(i + 1) * parts];
-                        let scattered = r.scattered.iter().filter(|_| settings.scattering);
+                        let scattered = r.scattered.iter().take(parts - groups);
                         for (sum, part) in sums
                             .iter_mut()
                             .zip(r.groups[..groups].iter().chain(scattered))

@@ -74,16 +74,14 @@ pub(crate) struct Radiance<const N: usize> {
 /// and every volume's emission.
 pub(crate) type Scattered<const N: usize> = [Spectrum<N>; 2];
 
-/// `e` added to the part of `scattered` of light that scattered `bounces` times (none for
-/// light that never scattered).
+/// The part of `scattered` for light that scattered `bounces` times (none for light that
+/// never scattered).
 #[inline(always)]
-fn add_scattered<const N: usize>(scattered: &mut Scattered<N>, bounces: u32, e: &Spectrum<N>) {
-    if bounces > 0 {
-        let part = &mut scattered[(bounces.min(2) - 1) as usize];
-        for (a, v) in part.iter_mut().zip(e) {
-            *a += v;
-        }
-    }
+fn scattered_part<const N: usize>(
+    scattered: &mut Scattered<N>,
+    bounces: u32,
+) -> Option<&mut Spectrum<N>> {
+    (bounces > 0).then(|| &mut scattered[(bounces.min(2) - 1) as usize])
 }
 
 /// Where a path's emission goes, volume by volume: the emitted part (`le`, the emission
@@ -93,7 +91,7 @@ pub(super) struct Emitted<'a, const N: usize> {
     l: &'a mut Spectrum<N>,
     le: &'a mut Spectrum<N>,
     groups: &'a mut [Spectrum<N>; MAX_LIGHT_GROUPS],
-    /// And, by [`add_scattered`], to the part of light that scattered `bounces` times.
+    /// And to the part of light that scattered `bounces` times ([`scattered_part`]).
     scattered: &'a mut Scattered<N>,
     bounces: u32,
     of: &'a LightGroups,
@@ -128,7 +126,9 @@ impl<const N: usize> Emitted<'_, N> {
                 sum(self.l);
             }
         }
-        add_scattered(self.scattered, self.bounces, e);
+        if let Some(part) = scattered_part(self.scattered, self.bounces) {
+            sum(part);
+        }
     }
 }
 
@@ -168,8 +168,9 @@ impl<const N: usize> PathState<N> {
     fn light(&mut self, group: usize, k: &Spectrum<N>, e: &Spectrum<N>) {
         add(&mut self.l, k, e);
         add(&mut self.groups[group], k, e);
-        let ke: Spectrum<N> = std::array::from_fn(|j| k[j] * e[j]);
-        add_scattered(&mut self.scattered, self.bounces, &ke);
+        if let Some(part) = scattered_part(&mut self.scattered, self.bounces) {
+            add(part, k, e);
+        }
     }
 
     /// Where the emission the path gathers goes, by the volumes' light groups `of`.

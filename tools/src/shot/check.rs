@@ -284,10 +284,10 @@ fn lights(shot: &Shot) -> Result<(), String> {
             names.join(", ")
         ));
     }
-    // The scattering AOVs' channels beside the light groups'.
-    let aovs = integrator::render::SCATTERING_AOVS;
+    // The scattering AOVs' channels beside the light groups' (when both are written).
+    let aovs = integrator::render::scattering_aovs(shot.output.scattering);
     if let Some(name) = names.iter().find(|n| aovs.contains(&n.as_str())) {
-        if shot.output.light_groups && shot.output.scattering {
+        if shot.output.light_groups {
             return Err(format!(
                 "light group {name:?}: output.scattering writes the AOV {name}.R/G/B; name \
                  the group otherwise"

@@ -232,11 +232,7 @@ impl Shot {
         } else {
             0
         };
-        let scattering = if self.output.scattering {
-            integrator::render::SCATTERING_AOVS.len()
-        } else {
-            0
-        };
+        let scattering = integrator::render::scattering_aovs(self.output.scattering).len();
         integrator::film::Film::bytes_to_render(pixels, groups + scattering)
     }
 

@@ -84,9 +84,8 @@ pub(super) fn to_json(path: &Path, s: &Shot) -> ShotJson {
         tracking: s.render.tracking.clone(),
         emission_estimator: s.emission.as_ref().map(|e| e.estimator.clone()),
         light_groups: s.light_groups().names,
-        scattering: integrator::render::SCATTERING_AOVS
+        scattering: integrator::render::scattering_aovs(s.output.scattering)
             .iter()
-            .filter(|_| s.output.scattering)
             .map(|n| n.to_string())
             .collect(),
         motion_blur: s.motion_blur.as_ref().map(|m| m.mode.clone()),
@@ -146,13 +145,9 @@ pub(super) fn print(path: &Path, s: &Shot, metadata: bool) {
     } else {
         String::new()
     };
-    let scattering = if s.output.scattering {
-        format!(
-            "; scattering AOVs {}",
-            integrator::render::SCATTERING_AOVS.join(" ")
-        )
-    } else {
-        String::new()
+    let scattering = match integrator::render::scattering_aovs(s.output.scattering) {
+        [] => String::new(),
+        aovs => format!("; scattering AOVs {}", aovs.join(" ")),
     };
     println!("  lights: {}{groups}{scattering}", lights.join(", "));
     if let Some(m) = &s.motion_blur {
