@@ -4,6 +4,9 @@
 
 #include "plume_oiio.h"
 
+#include <OpenImageIO/deepdata.h>
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
 
 #include <filesystem>
@@ -19,6 +22,10 @@ struct PoImage {
     std::string colorspace;
     std::vector<std::string> channels;
     size_t values = 0;
+};
+
+struct PoDeep {
+    OIIO::ImageBuf buf;
 };
 
 namespace {
@@ -157,5 +164,182 @@ void po_image_close(PoImage *image) {
     }
     delete image;
 }
+
+PoStatus po_deep_write(const char *path, const PoDeepImage *image, const char *const *string_names,
+                       const char *const *string_values, int32_t string_count,
+                       const char *const *matrix_names, const float *matrices,
+                       int32_t matrix_count) {
+    return guarded([&]() -> PoStatus {
+        if (path == nullptr || image == nullptr || image->names == nullptr ||
+            image->counts == nullptr || (image->values == nullptr && image->value_count > 0) ||
+            (string_count > 0 && (string_names == nullptr || string_values == nullptr)) ||
+            (matrix_count > 0 && (matrix_names == nullptr || matrices == nullptr))) {
+            return fail(PO_ERR_INVALID_ARGUMENT, "NULL argument to po_deep_write");
+        }
+        const int channels = image->channels;
+        if (image->width <= 0 || image->height <= 0 || channels <= 0 || image->x < 0 ||
+            image->y < 0 || image->x + image->width > image->full_width ||
+            image->y + image->height > image->full_height) {
+            return fail(PO_ERR_INVALID_ARGUMENT, "a deep image's window outside its frame");
+        }
+        const int64_t pixels = int64_t(image->width) * int64_t(image->height);
+        uint64_t samples = 0;
+        for (int64_t p = 0; p < pixels; ++p) samples += image->counts[p];
+        if (samples * uint64_t(channels) != image->value_count) {
+            return fail(PO_ERR_INVALID_ARGUMENT,
+                        std::to_string(image->value_count) + " values for " +
+                            std::to_string(samples) + " samples of " + std::to_string(channels) +
+                            " channels");
+        }
+        OIIO::ImageSpec spec(image->width, image->height, channels, OIIO::TypeDesc::FLOAT);
+        spec.x = image->x;
+        spec.y = image->y;
+        spec.full_x = 0;
+        spec.full_y = 0;
+        spec.full_width = image->full_width;
+        spec.full_height = image->full_height;
+        spec.deep = true;
+        spec.channelnames.clear();
+        for (int c = 0; c < channels; ++c) {
+            if (image->names[c] == nullptr) {
+                return fail(PO_ERR_INVALID_ARGUMENT, "a NULL channel name");
+            }
+            spec.channelnames.emplace_back(image->names[c]);
+            if (spec.channelnames.back() == "A") spec.alpha_channel = c;
+            if (spec.channelnames.back() == "Z") spec.z_channel = c;
+        }
+        spec.attribute("compression", "zips");
+        for (int32_t i = 0; i < string_count; ++i) {
+            if (string_names[i] == nullptr || string_values[i] == nullptr) {
+                return fail(PO_ERR_INVALID_ARGUMENT, "a NULL attribute");
+            }
+            spec.attribute(string_names[i], string_values[i]);
+        }
+        for (int32_t i = 0; i < matrix_count; ++i) {
+            if (matrix_names[i] == nullptr) {
+                return fail(PO_ERR_INVALID_ARGUMENT, "a NULL attribute name");
+            }
+            spec.attribute(matrix_names[i], OIIO::TypeMatrix44, matrices + 16 * i);
+        }
+        OIIO::DeepData deep;
+        deep.init(spec);
+        deep.set_all_samples(OIIO::cspan<unsigned int>(image->counts, size_t(pixels)));
+        const float *v = image->values;
+        for (int64_t p = 0; p < pixels; ++p) {
+            for (uint32_t s = 0; s < image->counts[p]; ++s) {
+                for (int c = 0; c < channels; ++c) {
+                    deep.set_deep_value(p, c, int(s), *v++);
+                }
+            }
+        }
+        auto out = OIIO::ImageOutput::create("openexr");
+        if (!out) {
+            return fail(PO_ERR_INTERNAL, "no OpenEXR writer: " + one_line(OIIO::geterror()));
+        }
+        if (!out->supports("deepdata")) {
+            return fail(PO_ERR_UNSUPPORTED, "this OpenImageIO's OpenEXR writer has no deep data");
+        }
+        if (!out->open(path, spec)) {
+            return fail(PO_ERR_NOT_FOUND, one_line(out->geterror()));
+        }
+        if (!out->write_deep_image(deep)) {
+            const std::string why = one_line(out->geterror());
+            out->close();
+            return fail(PO_ERR_INTERNAL, why);
+        }
+        if (!out->close()) {
+            return fail(PO_ERR_INTERNAL, one_line(out->geterror()));
+        }
+        return PO_OK;
+    });
+}
+
+PoStatus po_deep_open(const char *path, PoDeep **out, PoDeepInfo *info) {
+    return guarded([&]() -> PoStatus {
+        if (path == nullptr || out == nullptr || info == nullptr) {
+            return fail(PO_ERR_INVALID_ARGUMENT, "NULL argument to po_deep_open");
+        }
+        *out = nullptr;
+        std::error_code ec;
+        if (!std::filesystem::is_regular_file(path, ec)) {
+            return fail(PO_ERR_NOT_FOUND, "no such file");
+        }
+        auto deep = std::make_unique<PoDeep>();
+        deep->buf.reset(path);
+        if (!deep->buf.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
+            return fail(PO_ERR_CORRUPT, one_line(deep->buf.geterror()));
+        }
+        if (!deep->buf.deep()) {
+            return fail(PO_ERR_UNSUPPORTED, "not a deep image");
+        }
+        const OIIO::ImageSpec &spec = deep->buf.spec();
+        const OIIO::DeepData *data = deep->buf.deepdata();
+        info->width = spec.width;
+        info->height = spec.height;
+        info->x = spec.x;
+        info->y = spec.y;
+        info->channels = spec.nchannels;
+        info->samples = 0;
+        for (int64_t p = 0; p < data->pixels(); ++p) info->samples += data->samples(p);
+        *out = deep.release();
+        return PO_OK;
+    });
+}
+
+const char *po_deep_channel_name(const PoDeep *deep, int32_t index) {
+    if (deep == nullptr || index < 0 || index >= deep->buf.spec().nchannels) return nullptr;
+    return deep->buf.spec().channelnames[size_t(index)].c_str();
+}
+
+PoStatus po_deep_read(const PoDeep *deep, uint32_t *counts, size_t count_len, float *values,
+                      size_t value_len) {
+    return guarded([&]() -> PoStatus {
+        if (deep == nullptr || counts == nullptr || (values == nullptr && value_len > 0)) {
+            return fail(PO_ERR_INVALID_ARGUMENT, "NULL argument to po_deep_read");
+        }
+        const OIIO::DeepData *data = deep->buf.deepdata();
+        const int channels = deep->buf.spec().nchannels;
+        if (count_len != size_t(data->pixels())) {
+            return fail(PO_ERR_INVALID_ARGUMENT, "a count buffer of the wrong size");
+        }
+        size_t n = 0;
+        for (int64_t p = 0; p < data->pixels(); ++p) {
+            counts[p] = uint32_t(data->samples(p));
+            n += size_t(counts[p]) * size_t(channels);
+        }
+        if (n != value_len) {
+            return fail(PO_ERR_INVALID_ARGUMENT, "a value buffer of the wrong size");
+        }
+        float *v = values;
+        for (int64_t p = 0; p < data->pixels(); ++p) {
+            for (uint32_t s = 0; s < counts[p]; ++s) {
+                for (int c = 0; c < channels; ++c) *v++ = data->deep_value(p, c, int(s));
+            }
+        }
+        return PO_OK;
+    });
+}
+
+PoStatus po_deep_flatten(const PoDeep *deep, float *pixels, size_t len) {
+    return guarded([&]() -> PoStatus {
+        if (deep == nullptr || pixels == nullptr) {
+            return fail(PO_ERR_INVALID_ARGUMENT, "NULL argument to po_deep_flatten");
+        }
+        const OIIO::ImageSpec &spec = deep->buf.spec();
+        if (len != size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels)) {
+            return fail(PO_ERR_INVALID_ARGUMENT, "a pixel buffer of the wrong size");
+        }
+        OIIO::ImageBuf flat = OIIO::ImageBufAlgo::flatten(deep->buf);
+        if (flat.has_error()) {
+            return fail(PO_ERR_INTERNAL, one_line(flat.geterror()));
+        }
+        if (!flat.get_pixels(flat.roi(), OIIO::TypeDesc::FLOAT, pixels)) {
+            return fail(PO_ERR_INTERNAL, one_line(flat.geterror()));
+        }
+        return PO_OK;
+    });
+}
+
+void po_deep_close(PoDeep *deep) { delete deep; }
 
 } // extern "C"

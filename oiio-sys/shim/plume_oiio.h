@@ -77,6 +77,74 @@ PoStatus po_image_read(PoImage *image, float *pixels, size_t count);
 /** Closes a handle (NULL is allowed). */
 void po_image_close(PoImage *image);
 
+/**
+ * A deep image: `width × height` pixels of a data window whose top-left pixel is (`x`, `y`)
+ * in a display window of `full_width × full_height` from (0, 0); `channels` channels named
+ * `names`, every one 32-bit float; pixel `p` (rows from the top) has `counts[p]` samples,
+ * and `values` holds every sample's channels interleaved, pixel after pixel, a pixel's
+ * samples in order: `value_count` floats, the counts' sum times `channels`.
+ */
+typedef struct PoDeepImage {
+    int32_t width;
+    int32_t height;
+    int32_t x;
+    int32_t y;
+    int32_t full_width;
+    int32_t full_height;
+    int32_t channels;
+    const char *const *names;
+    const uint32_t *counts;
+    const float *values;
+    size_t value_count;
+} PoDeepImage;
+
+/**
+ * Writes `image` to `path` as a deep scanline OpenEXR (ZIPS-compressed), whatever the
+ * path's extension, with `string_count` string attributes (`string_names[i]` =
+ * `string_values[i]`) and `matrix_count` 4×4 float matrix attributes (`matrix_names[i]`,
+ * the 16 floats from `matrices + 16 i`, row-major).
+ */
+PoStatus po_deep_write(const char *path, const PoDeepImage *image, const char *const *string_names,
+                       const char *const *string_values, int32_t string_count,
+                       const char *const *matrix_names, const float *matrices,
+                       int32_t matrix_count);
+
+/** What an opened deep image holds. */
+typedef struct PoDeepInfo {
+    int32_t width;
+    int32_t height;
+    int32_t x;
+    int32_t y;
+    int32_t channels;
+    /** The samples over all pixels. */
+    uint64_t samples;
+} PoDeepInfo;
+
+/** An open deep image, its samples read. */
+typedef struct PoDeep PoDeep;
+
+/** Opens the deep image at `path` and reads its samples; a flat image is PO_ERR_UNSUPPORTED. */
+PoStatus po_deep_open(const char *path, PoDeep **out, PoDeepInfo *info);
+
+/** The name of channel `index`; NULL when out of range. */
+const char *po_deep_channel_name(const PoDeep *deep, int32_t index);
+
+/**
+ * Every pixel's sample count (`count_len` = width × height) and every sample's channels as
+ * float (`value_len` = samples × channels), laid out as in PoDeepImage.
+ */
+PoStatus po_deep_read(const PoDeep *deep, uint32_t *counts, size_t count_len, float *values,
+                      size_t value_len);
+
+/**
+ * The image flattened by OpenImageIO (ImageBufAlgo::flatten: its samples composited front
+ * to back): every channel of every pixel, interleaved, `len` = width × height × channels.
+ */
+PoStatus po_deep_flatten(const PoDeep *deep, float *pixels, size_t len);
+
+/** Closes a deep image (NULL is allowed). */
+void po_deep_close(PoDeep *deep);
+
 #ifdef __cplusplus
 }
 #endif

@@ -4,7 +4,9 @@
 //! (`shim/plume_oiio.cpp`, built by `cc`; bindings generated from `shim/plume_oiio.h` by
 //! `bindgen`), with one safe call: [`read`] opens an image in any format OpenImageIO has a
 //! reader for (Radiance HDR, TIFF, PNG, JPEG, OpenEXR, …) and returns its first subimage
-//! as float pixels, with its channel names and the colour space OpenImageIO gives it.
+//! as float pixels, with its channel names and the colour space OpenImageIO gives it;
+//! [`write_deep`] writes a deep OpenEXR (the exr crate writes no deep data), and
+//! [`read_deep`] reads one back with OpenImageIO's own flattening of it.
 //!
 //! plume reads and writes its own EXRs with the `exr` crate; OpenImageIO reads the other
 //! formats a pipeline hands it (environment maps from HDRI libraries come as `.hdr`), and
@@ -21,7 +23,10 @@
 //! build wrote it, unless `PLUME_OIIO_SHIM` names the one file to load; a machine without it (or without
 //! OpenImageIO) gets [`ErrorKind::Unavailable`] for such files and nothing else changes.
 
+mod deep;
 mod ffi;
+
+pub use deep::{read_deep, write_deep, DeepImage};
 
 use std::ffi::{c_char, CStr, CString};
 use std::fmt;
@@ -177,29 +182,41 @@ fn shim() -> Result<&'static ffi::Shim, String> {
         .map_err(Clone::clone)
 }
 
+/// `path` as a C string, or the error that it holds a NUL byte.
+fn c_path(path: &Path) -> Result<CString, ImageError> {
+    use std::os::unix::ffi::OsStrExt;
+    CString::new(path.as_os_str().as_bytes())
+        .map_err(|_| ImageError::of(path, ErrorKind::InvalidArgument, "path contains a NUL byte"))
+}
+
+impl ImageError {
+    fn of(path: &Path, kind: ErrorKind, message: impl Into<String>) -> ImageError {
+        ImageError {
+            kind,
+            path: path.to_path_buf(),
+            message: message.into(),
+        }
+    }
+
+    /// The shim's failure `status` on `path`, with the calling thread's message.
+    fn failed(shim: &ffi::Shim, path: &Path, status: ffi::PoStatus) -> ImageError {
+        // SAFETY: po_last_error returns the calling thread's message, NUL-terminated.
+        let message = unsafe { cstr(shim.po_last_error()) };
+        ImageError::of(path, ErrorKind::from_status(status), message)
+    }
+}
+
+/// The shim, or the error on `path` that it cannot be loaded.
+fn shim_for(path: &Path) -> Result<&'static ffi::Shim, ImageError> {
+    shim().map_err(|why| ImageError::of(path, ErrorKind::Unavailable, why))
+}
+
 /// Reads `path` with whichever OpenImageIO reader recognises it.
 pub fn read(path: &Path) -> Result<Image, ImageError> {
-    let error = |kind, message: String| ImageError {
-        kind,
-        path: path.to_path_buf(),
-        message,
-    };
-    let c_path = {
-        use std::os::unix::ffi::OsStrExt;
-        CString::new(path.as_os_str().as_bytes()).map_err(|_| {
-            error(
-                ErrorKind::InvalidArgument,
-                "path contains a NUL byte".into(),
-            )
-        })?
-    };
-    let shim = shim().map_err(|why| error(ErrorKind::Unavailable, why))?;
-    let failed = |status: ffi::PoStatus| {
-        // SAFETY: po_last_error returns the calling thread's message, NUL-terminated.
-        error(ErrorKind::from_status(status), unsafe {
-            cstr(shim.po_last_error())
-        })
-    };
+    let error = |kind, message: String| ImageError::of(path, kind, message);
+    let c_path = c_path(path)?;
+    let shim = shim_for(path)?;
+    let failed = |status: ffi::PoStatus| ImageError::failed(shim, path, status);
     let mut handle: *mut ffi::PoImage = std::ptr::null_mut();
     let mut info = ffi::PoImageInfo::default();
     // SAFETY: c_path is NUL-terminated; handle and info are valid for writes.

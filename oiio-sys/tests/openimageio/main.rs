@@ -111,3 +111,76 @@ fn bad_files_are_named_with_what_is_wrong() {
         }
     });
 }
+
+#[test]
+fn a_deep_exr_reads_back_as_written_and_flattens_front_to_back() {
+    use oiio_sys::{read_deep, write_deep, DeepImage};
+    let d = Scratch::new("oiio-deep");
+    let path = d.join("deep.exr");
+    // A 3 × 2 window at (1, 1) of a 5 × 4 frame: pixel 0 with two volume samples, pixel 1
+    // with none, the others with one each.
+    let channels: Vec<String> = ["R", "G", "B", "A", "Z", "ZBack"]
+        .map(String::from)
+        .to_vec();
+    let counts = vec![2, 0, 1, 1, 1, 1];
+    let mut values = vec![
+        0.2, 0.1, 0.05, 0.25, 1.0, 2.0, // front sample of pixel 0: colour premultiplied
+        0.4, 0.3, 0.2, 0.5, 2.0, 3.0, // its back one
+    ];
+    for p in 2..6 {
+        let a = 0.1 * p as f32;
+        values.extend([a, 0.5 * a, 0.25 * a, a, p as f32, p as f32 + 0.5]);
+    }
+    let image = DeepImage {
+        width: 3,
+        height: 2,
+        origin: [1, 1],
+        full: [5, 4],
+        channels: channels.clone(),
+        counts: counts.clone(),
+        values: values.clone(),
+    };
+    let m: [f32; 16] = std::array::from_fn(|i| i as f32);
+    write_deep(
+        &path,
+        &image,
+        &[("software", "plume test")],
+        &[("worldToCamera", m)],
+    )
+    .expect("write the deep EXR");
+    let (back, flat) = read_deep(&path).expect("read it back");
+    assert_eq!((back.width, back.height, back.origin), (3, 2, [1, 1]));
+    assert_eq!(back.counts, counts);
+    // OpenImageIO may order the channels as OpenEXR stores them (alphabetically).
+    for (s, sample) in values.chunks_exact(6).enumerate() {
+        for (c, name) in channels.iter().enumerate() {
+            let k = back.channel(name).expect("channel");
+            assert_eq!(back.values[s * 6 + k], sample[c], "sample {s} {name}");
+        }
+    }
+    // Pixel 0 flattened: front over back, C = C0 + (1 − A0) C1, A = A0 + (1 − A0) A1.
+    let (r, a) = (back.channel("R").unwrap(), back.channel("A").unwrap());
+    assert!((flat[r] - (0.2 + 0.75 * 0.4)).abs() < 1e-6, "R {}", flat[r]);
+    assert!(
+        (flat[a] - (0.25 + 0.75 * 0.5)).abs() < 1e-6,
+        "A {}",
+        flat[a]
+    );
+    // An empty pixel flattens to nothing.
+    assert_eq!(flat[6 + a], 0.0);
+    // OpenEXR's own tool sees a deep scanline file with the attributes.
+    let header = std::process::Command::new("exrheader")
+        .arg(&path)
+        .output()
+        .expect("run exrheader");
+    let text = String::from_utf8_lossy(&header.stdout);
+    assert!(text.contains("deepscanline"), "{text}");
+    assert!(
+        text.contains("plume test") && text.contains("worldToCamera"),
+        "{text}"
+    );
+    // A flat image is not read as deep.
+    let hdr = d.join("flat.hdr");
+    write_radiance_hdr(&hdr, 4, 4, pattern);
+    assert_eq!(read_deep(&hdr).unwrap_err().kind, ErrorKind::Unsupported);
+}

@@ -1,0 +1,177 @@
+//! Deep OpenEXR images through the shim: written by OpenImageIO's OpenEXR writer (the exr
+//! crate has no deep data), read back with OpenImageIO's flattening of them
+//! (`ImageBufAlgo::flatten`, an implementation of the compositing that OpenEXR's
+//! "Interpreting OpenEXR Deep Pixels" defines, independent of the writer's).
+
+use std::ffi::{c_char, CString};
+use std::path::Path;
+
+use crate::{c_path, cstr, ffi, shim_for, ErrorKind, ImageError};
+
+/// A deep image: a data window of `width × height` pixels at `origin` in a display window
+/// of `full` pixels; pixel `p` (rows from the top) has `counts[p]` samples, whose channels
+/// lie interleaved in `values`, pixel after pixel, each pixel's samples in their order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeepImage {
+    pub width: u32,
+    pub height: u32,
+    pub origin: [u32; 2],
+    pub full: [u32; 2],
+    pub channels: Vec<String>,
+    pub counts: Vec<u32>,
+    pub values: Vec<f32>,
+}
+
+impl DeepImage {
+    /// The index of the channel named `name`, if there is one.
+    pub fn channel(&self, name: &str) -> Option<usize> {
+        self.channels.iter().position(|c| c == name)
+    }
+}
+
+/// Writes `image` to `path` as a deep scanline OpenEXR (ZIPS), whatever its extension,
+/// with string attributes `strings` and 4×4 matrix attributes `matrices` (row-major).
+pub fn write_deep(
+    path: &Path,
+    image: &DeepImage,
+    strings: &[(&str, &str)],
+    matrices: &[(&str, [f32; 16])],
+) -> Result<(), ImageError> {
+    let invalid = |m: &str| ImageError::of(path, ErrorKind::InvalidArgument, m);
+    let c = |s: &str| CString::new(s).map_err(|_| invalid("a name with a NUL byte"));
+    let c_path = c_path(path)?;
+    let names = image
+        .channels
+        .iter()
+        .map(|n| c(n))
+        .collect::<Result<Vec<_>, _>>()?;
+    let name_ptrs: Vec<*const c_char> = names.iter().map(|n| n.as_ptr()).collect();
+    let (string_names, string_values) = (
+        strings
+            .iter()
+            .map(|(k, _)| c(k))
+            .collect::<Result<Vec<_>, _>>()?,
+        strings
+            .iter()
+            .map(|(_, v)| c(v))
+            .collect::<Result<Vec<_>, _>>()?,
+    );
+    let sn: Vec<*const c_char> = string_names.iter().map(|n| n.as_ptr()).collect();
+    let sv: Vec<*const c_char> = string_values.iter().map(|n| n.as_ptr()).collect();
+    let matrix_names = matrices
+        .iter()
+        .map(|(k, _)| c(k))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mn: Vec<*const c_char> = matrix_names.iter().map(|n| n.as_ptr()).collect();
+    let mv: Vec<f32> = matrices.iter().flat_map(|(_, m)| *m).collect();
+    let pixels = image.width as usize * image.height as usize;
+    if image.counts.len() != pixels {
+        return Err(invalid("sample counts for another number of pixels"));
+    }
+    let dims = [image.width, image.height, image.origin[0], image.origin[1]]
+        .into_iter()
+        .chain(image.full)
+        .map(i32::try_from)
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|_| invalid("a window too large"))?;
+    let raw = ffi::PoDeepImage {
+        width: dims[0],
+        height: dims[1],
+        x: dims[2],
+        y: dims[3],
+        full_width: dims[4],
+        full_height: dims[5],
+        channels: i32::try_from(names.len()).map_err(|_| invalid("too many channels"))?,
+        names: name_ptrs.as_ptr(),
+        counts: image.counts.as_ptr(),
+        values: image.values.as_ptr(),
+        value_count: image.values.len(),
+    };
+    let shim = shim_for(path)?;
+    // SAFETY: every pointer points into a live buffer of the length given beside it (the
+    // shim checks the values against the counts), every string is NUL-terminated.
+    let status = unsafe {
+        shim.po_deep_write(
+            c_path.as_ptr(),
+            &raw,
+            sn.as_ptr(),
+            sv.as_ptr(),
+            sn.len() as i32,
+            mn.as_ptr(),
+            mv.as_ptr(),
+            mn.len() as i32,
+        )
+    };
+    if status != ffi::PoStatus::PO_OK {
+        return Err(ImageError::failed(shim, path, status));
+    }
+    Ok(())
+}
+
+/// Reads the deep image at `path`: its samples (its `full` is its data window's far
+/// corner: the shim does not read the display window), and OpenImageIO's flattening of it,
+/// every channel of every pixel interleaved.
+pub fn read_deep(path: &Path) -> Result<(DeepImage, Vec<f32>), ImageError> {
+    let c_path = c_path(path)?;
+    let shim = shim_for(path)?;
+    let failed = |status| ImageError::failed(shim, path, status);
+    let mut handle: *mut ffi::PoDeep = std::ptr::null_mut();
+    let mut info = ffi::PoDeepInfo::default();
+    // SAFETY: c_path is NUL-terminated; handle and info are valid for writes.
+    let status = unsafe { shim.po_deep_open(c_path.as_ptr(), &mut handle, &mut info) };
+    if status != ffi::PoStatus::PO_OK {
+        return Err(failed(status));
+    }
+    let open = DeepHandle(shim, handle);
+    let (w, h, ch) = (
+        info.width.max(0) as usize,
+        info.height.max(0) as usize,
+        info.channels.max(0) as usize,
+    );
+    // SAFETY: the handle is open; the names are copied.
+    let channels = (0..info.channels)
+        .map(|c| unsafe { cstr(shim.po_deep_channel_name(open.1, c)) })
+        .collect::<Vec<_>>();
+    let mut counts = vec![0u32; w * h];
+    let mut values = vec![0.0f32; info.samples as usize * ch];
+    // SAFETY: both buffers have the lengths given, which the shim checks.
+    let status = unsafe {
+        shim.po_deep_read(
+            open.1,
+            counts.as_mut_ptr(),
+            counts.len(),
+            values.as_mut_ptr(),
+            values.len(),
+        )
+    };
+    if status != ffi::PoStatus::PO_OK {
+        return Err(failed(status));
+    }
+    let mut flat = vec![0.0f32; w * h * ch];
+    // SAFETY: the buffer has the length given, which the shim checks.
+    let status = unsafe { shim.po_deep_flatten(open.1, flat.as_mut_ptr(), flat.len()) };
+    if status != ffi::PoStatus::PO_OK {
+        return Err(failed(status));
+    }
+    let origin = [info.x.max(0) as u32, info.y.max(0) as u32];
+    let image = DeepImage {
+        width: w as u32,
+        height: h as u32,
+        origin,
+        full: [origin[0] + w as u32, origin[1] + h as u32],
+        channels,
+        counts,
+        values,
+    };
+    Ok((image, flat))
+}
+
+/// Closes a deep handle however [`read_deep`] returns.
+struct DeepHandle(&'static ffi::Shim, *mut ffi::PoDeep);
+
+impl Drop for DeepHandle {
+    fn drop(&mut self) {
+        // SAFETY: the pointer came from po_deep_open and is closed exactly once.
+        unsafe { self.0.po_deep_close(self.1) }
+    }
+}
