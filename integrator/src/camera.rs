@@ -133,6 +133,11 @@ impl Camera {
         (r, ((1.0 - t) * a.0 + t * b.0, (1.0 - t) * a.1 + t * b.1))
     }
 
+    /// The eye (the pinhole, or the lens's centre).
+    pub fn eye(&self) -> DVec3 {
+        self.eye
+    }
+
     /// The unit view direction.
     pub fn forward(&self) -> DVec3 {
         self.forward

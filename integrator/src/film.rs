@@ -117,6 +117,9 @@ pub struct Film {
     /// The parts' names, the prefixes of their AOVs' channels (the light groups' `sky`,
     /// `sun`, `lights` by kind, or the shot's names; `direct`, `indirect`).
     pub part_names: Vec<String>,
+    /// Each pixel's light and opacity by slab of camera depth, for a deep image
+    /// ([`crate::deep`]; `None`: the render kept none).
+    pub deep: Option<crate::deep::DeepFilm>,
     /// The EXR's colour space.
     pub colorspace: ColorSpace,
     /// The EXR's compression.
@@ -159,6 +162,7 @@ impl Film {
             lookups: vec![0.0; n],
             parts: Vec::new(),
             part_names: Vec::new(),
+            deep: None,
             colorspace: ColorSpace::LinearSrgb,
             compression: ExrCompression::default(),
             half: false,
@@ -221,6 +225,9 @@ impl Film {
         }
         for (a, b) in self.parts.iter_mut().zip(&o.parts) {
             *a = [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+        }
+        if let (Some(a), Some(b)) = (&mut self.deep, &o.deep) {
+            a.add(b);
         }
     }
 
@@ -550,7 +557,7 @@ impl ExrLayer {
 pub const SHOT_ATTRIBUTE: &str = "plume/shot";
 
 /// What the EXR header's `software` attribute names.
-const SOFTWARE: &str = concat!("plume ", env!("CARGO_PKG_VERSION"));
+pub const SOFTWARE: &str = concat!("plume ", env!("CARGO_PKG_VERSION"));
 
 /// [`volume_core::replace::write_replacing`], its error naming `path`.
 fn write_replacing(

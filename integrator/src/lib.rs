@@ -9,6 +9,7 @@
 pub mod adaptive;
 pub mod camera;
 pub mod colour;
+pub mod deep;
 pub mod emitters;
 pub mod envmap;
 pub mod equiangular;

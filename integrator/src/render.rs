@@ -318,6 +318,10 @@ pub struct Settings {
     /// Keep the parts of the radiance that scattered once (`direct`) and more than once
     /// (`indirect`) on the film, for the scattering AOVs ([`SCATTERING_AOVS`]).
     pub scattering: bool,
+    /// Deep output: the film keeps each pixel's light and opacity in this many slabs of
+    /// camera depth over the volumes ([`crate::deep`]; 0: none, at most
+    /// [`DeepSlabs::MAX`](crate::deep::DeepSlabs::MAX)).
+    pub deep: u32,
 }
 
 /// The names of the scattering AOVs ([`Settings::scattering`]): light that scattered once
@@ -331,6 +335,34 @@ pub fn scattering_aovs(kept: bool) -> &'static [&'static str] {
     } else {
         &[]
     }
+}
+
+/// The deep slabs of a render of `scene` with `count` of them: over the camera depths of the
+/// instances' grids (each grid's box of active bricks, a voxel wider on every side; density moved
+/// beyond it by motion blur goes to the last or first slab).
+pub fn deep_slabs<W>(scene: &Scene<'_, W>, count: u32) -> crate::deep::DeepSlabs {
+    let bounds: Vec<(glam::DVec3, glam::DVec3)> = scene
+        .instances
+        .iter()
+        .filter_map(|inst| {
+            let c = inst.volume.reference()?;
+            let (lo, hi) = c.voxel_bounds()?;
+            let (lo, hi) = (lo.as_dvec3() - 1.0, hi.as_dvec3() + 1.0);
+            let (mut a, mut b) = (glam::DVec3::INFINITY, glam::DVec3::NEG_INFINITY);
+            for k in 0..8 {
+                let p = glam::DVec3::new(
+                    if k & 1 == 0 { lo.x } else { hi.x },
+                    if k & 2 == 0 { lo.y } else { hi.y },
+                    if k & 4 == 0 { lo.z } else { hi.z },
+                );
+                let w = c.transform().index_to_world(p);
+                a = a.min(w);
+                b = b.max(w);
+            }
+            Some((a, b))
+        })
+        .collect();
+    crate::deep::DeepSlabs::over(&scene.camera, &bounds, count)
 }
 
 impl Settings {
@@ -541,6 +573,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         Vec<f64>,
         Vec<u32>,
         Vec<[f64; 3]>,
+        (Vec<u32>, Vec<crate::deep::DeepBin>),
         Stats,
     );
     // Each pixel's sums of its named parts, `parts` of them: the light groups' when kept,
@@ -560,6 +593,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         )
         .collect();
     let parts = part_names.len();
+    let deep = (settings.deep > 0).then(|| deep_slabs(scene, settings.deep));
     let stopped = std::sync::atomic::AtomicBool::new(false);
     // Each row's sums once it is done, so that a checkpoint sees the rows done so far.
     let rows: Vec<std::sync::OnceLock<Row>> = (y0..y1).map(|_| Default::default()).collect();
@@ -572,9 +606,24 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         }
         film.camera = Some(scene.camera);
         film.transparent = !scene.camera_sees_environment;
+        film.deep = deep.map(|sl| crate::deep::DeepFilm::new(sl, film.xyz.len()));
+        if let Some(d) = &mut film.deep {
+            // Each row's slabs after those of the rows above (a row not done has none).
+            for (y, row) in rows.iter().enumerate() {
+                let o = y * cols;
+                let counts = row.get().map(|r| &(r.7).0);
+                for i in 0..cols {
+                    let n = counts.map_or(0, |c| c[i]);
+                    d.offsets[o + i + 1] = d.offsets[o + i] + n;
+                }
+                if let Some(r) = row.get() {
+                    d.bins.extend_from_slice(&(r.7).1);
+                }
+            }
+        }
         let mut stats = Stats::default();
         for (y, row) in rows.iter().enumerate() {
-            let Some((xyz, exyz, tr, y2, cost, taken, sums, st)) = row.get() else {
+            let Some((xyz, exyz, tr, y2, cost, taken, sums, _, st)) = row.get() else {
                 continue;
             };
             let o = y * cols;
@@ -602,6 +651,13 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         let mut taken = vec![0u32; cols];
         let mut cost = vec![0.0f64; cols];
         let mut group_sums = vec![[0.0f64; 3]; cols * parts];
+        // The row's deep slabs: each path's, each pixel's sums, and the row's.
+        let mut deep_path = deep.map(|sl| crate::deep::DeepPath::<N>::new(sl, &scene.camera));
+        let mut deep_pixel = deep.map(|sl| crate::deep::DeepPixel::new(&sl));
+        let mut deep_row = (
+            vec![0u32; if deep.is_some() { cols } else { 0 }],
+            Vec::new(),
+        );
         let mut st = Stats::default();
         for x in x0..x1 {
             let i = (x - x0) as usize;
@@ -641,10 +697,28 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                     open
                 };
                 let k = XyzWeights::new(&w);
-                let r = trace(scene, settings, ray, far, time, &w, &k, &mut rng, &mut st);
+                if let Some(d) = &mut deep_path {
+                    d.begin(&ray);
+                }
+                let r = trace(
+                    scene,
+                    settings,
+                    ray,
+                    far,
+                    time,
+                    &w,
+                    &k,
+                    deep_path.as_mut(),
+                    &mut rng,
+                    &mut st,
+                );
                 st.paths += 1;
                 let (c, ce) = (k.xyz(&r.l), k.xyz(&r.le));
-                if c.iter().chain(&ce).all(|v| v.is_finite()) {
+                let finite = c.iter().chain(&ce).all(|v| v.is_finite());
+                if let (Some(d), Some(px)) = (&deep_path, &mut deep_pixel) {
+                    px.add(d, &k, finite);
+                }
+                if finite {
                     for a in 0..3 {
                         xyz[i][a] += f64::from(c[a]);
                         exyz[i][a] += f64::from(ce[a]);
@@ -670,11 +744,14 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
                 tr[i] += f64::from(r.escaped);
             }
             cost[i] = (st.lookups - lookups_before) as f64;
+            if let Some(px) = &mut deep_pixel {
+                deep_row.0[i] = px.drain_into(&mut deep_row.1);
+            }
         }
         if !go_on() {
             stopped.store(true, std::sync::atomic::Ordering::Relaxed);
         }
-        let done = (xyz, exyz, tr, y2, cost, taken, group_sums, st);
+        let done = (xyz, exyz, tr, y2, cost, taken, group_sums, deep_row, st);
         // Each row is set once, by the one task that renders it.
         let _ = rows[(y - y0) as usize].set(done);
         // A checkpoint when one is due, by the first thread to find it so (the others

@@ -209,6 +209,9 @@ PoStatus po_deep_write(const char *path, const PoDeepImage *image, const char *c
             if (spec.channelnames.back() == "Z") spec.z_channel = c;
         }
         spec.attribute("compression", "zips");
+        // No capture date (OpenImageIO's writer stamps one otherwise): the same render
+        // writes the same bytes.
+        spec.attribute("DateTime", "");
         for (int32_t i = 0; i < string_count; ++i) {
             if (string_names[i] == nullptr || string_values[i] == nullptr) {
                 return fail(PO_ERR_INVALID_ARGUMENT, "a NULL attribute");

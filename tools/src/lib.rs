@@ -1,6 +1,7 @@
 //! The `plume` library behind the command: wires `vdb-sys` to `volume-core` (reading
 //! simulation caches into volumes) for the CLI, and later the C ABI.
 
+pub mod deep_image;
 pub mod depth_pass;
 pub mod frame;
 pub mod image;

@@ -33,14 +33,29 @@ pub fn write_replacing(
     path: &Path,
     write: impl FnOnce(&mut File) -> Result<(), String>,
 ) -> Result<(), String> {
+    write_replacing_at(path, |tmp| {
+        let mut file = File::create(tmp).map_err(|e| e.to_string())?;
+        write(&mut file)?;
+        file.sync_all().map_err(|e| e.to_string())
+    })
+}
+
+/// [`write_replacing`] for a writer that takes a path (a library that opens the file
+/// itself): `write` creates the temporary at the path it is given, which is then synced
+/// and renamed over `path`.
+pub fn write_replacing_at(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), String>,
+) -> Result<(), String> {
     if path.is_dir() {
         return Err("is a directory".into());
     }
     let tmp = temporary(path)?;
     let result = (|| {
-        let mut file = File::create(&tmp).map_err(|e| e.to_string())?;
-        write(&mut file)?;
-        file.sync_all().map_err(|e| e.to_string())?;
+        write(&tmp)?;
+        File::open(&tmp)
+            .and_then(|f| f.sync_all())
+            .map_err(|e| e.to_string())?;
         std::fs::rename(&tmp, path).map_err(|e| e.to_string())
     })();
     if result.is_err() {

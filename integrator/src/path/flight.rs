@@ -45,7 +45,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
         world: &WorldRay,
         rays: &Rays<'_, W>,
         far: f32,
-        path: &PathState<N>,
+        path: &PathState<'_, N>,
     ) -> Segment<N> {
         let (origin, dir) = (world.origin, world.dir);
         let prefix_ratio = path.ratio;
@@ -77,7 +77,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
     pub(super) fn equiangular_lights(
         &self,
         seg: &Segment<N>,
-        path: &mut PathState<N>,
+        path: &mut PathState<'_, N>,
         rng: &mut Pcg32,
         st: &mut Stats,
     ) {
@@ -119,8 +119,10 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
                 let sig = c0.sigma_t[j];
                 beta[j] * c0.albedo[j] * sig * rho * (-sig * de).exp() * f * tr[j] / denom
             });
+            path.deep_at(Some(te as f32));
             path.light(self.s.light_groups.light(i), &k, spectrum);
         }
+        path.deep_at(None);
     }
 
     /// Under `Nee`, the near field of the last vertex's emission, which its NEE leaves out:
@@ -130,7 +132,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
         &self,
         world: &WorldRay,
         rays: &Rays<'_, W>,
-        path: &mut PathState<N>,
+        path: &mut PathState<'_, N>,
         rng: &mut Pcg32,
         st: &mut Stats,
     ) {
@@ -159,7 +161,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
         rays: &Rays<'_, W>,
         seg: &Segment<N>,
         forced: bool,
-        path: &mut PathState<N>,
+        path: &mut PathState<'_, N>,
         rng: &mut Pcg32,
         st: &mut Stats,
     ) -> Option<(Option<f32>, f32)> {
@@ -200,7 +202,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
             let walk =
                 delta_tracking_emissive(media, &along, gather, Span::Whole, Some(&mut f), rng, st);
             st.null_collisions += u64::from(walk.null_collisions - u32::from(f.chosen.is_some()));
-            path.escaped_first = f.w.iter().sum::<f32>() / N as f32;
+            path.escaped_first = f.transmittance();
             if s.camera_sees_environment {
                 let seen: Spectrum<N> = std::array::from_fn(|j| path.beta[j] * f.w[j]);
                 path.light(s.light_groups.sky(), &seen, &self.env);
@@ -320,7 +322,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
         &self,
         hit: bool,
         flight_depth: f32,
-        path: &mut PathState<N>,
+        path: &mut PathState<'_, N>,
     ) {
         let c0 = &self.media.coeff[0];
         if c0.chromatic && self.voxels.is_some() {
@@ -340,7 +342,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
     /// whole, unless the camera does not see the environment), and on the camera ray its
     /// transmittance estimate (to the holdout, when the ray ends on one: a holdout needs a
     /// camera that does not see the environment, `Scene::check`).
-    pub(super) fn escape(&self, dir: DVec3, path: &mut PathState<N>) {
+    pub(super) fn escape(&self, dir: DVec3, path: &mut PathState<'_, N>) {
         let thr = throughput(&path.beta, &path.ratio);
         if path.depth == 0 {
             path.escaped_first = thr.iter().sum::<f32>() / N as f32;

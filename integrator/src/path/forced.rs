@@ -32,6 +32,13 @@ impl<const N: usize> Forced<N> {
     /// probability `max_j w_j / FLOOR`, every `w_j` scaled so that the largest is `FLOOR`).
     pub(super) const FLOOR: f32 = 0.05;
 
+    /// The camera ray's transmittance estimate so far: the mean of the weights (the
+    /// path's `escaped_first` once the walk ends).
+    #[inline]
+    pub(super) fn transmittance(&self) -> f32 {
+        self.w.iter().sum::<f32>() / N as f32
+    }
+
     pub(super) fn new(scale: Spectrum<N>) -> Self {
         Forced {
             w: [1.0; N],

@@ -135,6 +135,7 @@ pub(super) fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
                 l.add(
                     k,
                     &std::array::from_fn(|j| beta[j] * e[j] * share[j] * wk[j]),
+                    t,
                 );
             }
             probe = Some(p);
@@ -148,7 +149,11 @@ pub(super) fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
             // Every tentative collision but the vertex kept is a null one of the walk's
             // (counted once the walk ends).
             flight.null_collisions += 1;
-            if !f.collide(t, mu, mu_bar, rng) {
+            let before = f.transmittance();
+            let going = f.collide(t, mu, mu_bar, rng);
+            // The drop of the camera ray's transmittance estimate is its opacity here.
+            l.opaque(t, before - f.transmittance());
+            if !going {
                 break;
             }
             continue;
@@ -211,7 +216,7 @@ pub(super) fn spectral_tracking_emissive<W: MajorantWalk, const N: usize>(
             let e = emission_at(inst, em, c, &p, st);
             if e.iter().any(|&v| v != 0.0) {
                 let wk = weights.of(0, || media.direction_pdf(0, world)) / mu_bar;
-                l.add(0, &std::array::from_fn(|j| beta[j] * e[j] * wk));
+                l.add(0, &std::array::from_fn(|j| beta[j] * e[j] * wk), t);
             }
         }
         st.lookups += 1;

@@ -115,7 +115,7 @@ pub(super) fn line_flight<W: MajorantWalk, const N: usize>(
                 }
             };
             let k = (t1 - t0) * wt;
-            le.add(0, &std::array::from_fn(|j| reach.thr[j] * k * e[j]));
+            le.add(0, &std::array::from_fn(|j| reach.thr[j] * k * e[j]), t);
         },
     );
     st.lookups += u64::from(f.lookups);

@@ -35,6 +35,7 @@ use volume_core::walk::{MajorantWalk, VoxelGrid};
 use volume_core::WorldRay;
 
 use crate::colour::{BlackbodyAt, XyzProxy};
+use crate::deep::DeepPath;
 use crate::envmap::EnvMap;
 use crate::light_groups::{LightGroups, MAX_LIGHT_GROUPS};
 use crate::render::{ChromaticFlights, Scene, Settings, Stats, Tracking};
@@ -95,6 +96,8 @@ pub(super) struct Emitted<'a, const N: usize> {
     scattered: &'a mut Scattered<N>,
     bounces: u32,
     of: &'a LightGroups,
+    /// And to the deep slab where it leaves the camera ray ([`DeepPath::gathered`]).
+    deep: Option<&'a mut DeepPath<N>>,
 }
 
 impl<const N: usize> Emitted<'_, N> {
@@ -108,12 +111,25 @@ impl<const N: usize> Emitted<'_, N> {
             scattered: &mut *self.scattered,
             bounces: self.bounces,
             of: self.of,
+            deep: self.deep.as_deref_mut(),
         }
     }
 
-    /// Volume `k`'s emission `e`, gathered.
+    /// The camera ray's opacity `o` at `t` (a forced camera ray's drop of its ratio-tracking
+    /// weight there), for the deep slabs.
     #[inline(always)]
-    pub(super) fn add(&mut self, k: usize, e: &Spectrum<N>) {
+    pub(super) fn opaque(&mut self, t: f32, o: f32) {
+        if let Some(d) = self.deep.as_deref_mut() {
+            d.opaque(t, o);
+        }
+    }
+
+    /// Volume `k`'s emission `e`, gathered at `t` along the flight.
+    #[inline(always)]
+    pub(super) fn add(&mut self, k: usize, e: &Spectrum<N>, t: f32) {
+        if let Some(d) = self.deep.as_deref_mut() {
+            d.gathered(t, e);
+        }
         let sum = |to: &mut Spectrum<N>| {
             for (a, v) in to.iter_mut().zip(e) {
                 *a += v;
@@ -133,7 +149,7 @@ impl<const N: usize> Emitted<'_, N> {
 }
 
 /// A path between its vertices: its weights and what it has gathered so far.
-struct PathState<const N: usize> {
+struct PathState<'d, const N: usize> {
     /// `β_j = f_j / p_h`.
     beta: Spectrum<N>,
     /// `r_j = p_j / p_h`; with grey extinction it stays 1.
@@ -159,9 +175,11 @@ struct PathState<const N: usize> {
     phase_pdf: Option<f32>,
     /// Scattering events so far.
     depth: u32,
+    /// Its light and opacity by deep slab, when the render keeps them.
+    deep: Option<&'d mut DeepPath<N>>,
 }
 
-impl<const N: usize> PathState<N> {
+impl<const N: usize> PathState<'_, N> {
     /// `k · e` of light from light group `group` added to the radiance (and to the
     /// group's part).
     #[inline]
@@ -170,6 +188,9 @@ impl<const N: usize> PathState<N> {
         add(&mut self.groups[group], k, e);
         if let Some(part) = scattered_part(&mut self.scattered, self.bounces) {
             add(part, k, e);
+        }
+        if let Some(d) = self.deep.as_deref_mut() {
+            d.light(k, e);
         }
     }
 
@@ -183,6 +204,16 @@ impl<const N: usize> PathState<N> {
             scattered: &mut self.scattered,
             bounces: self.bounces,
             of,
+            deep: self.deep.as_deref_mut(),
+        }
+    }
+
+    /// The lights' light added from now on leaves the camera ray at `t` (an equi-angular
+    /// point on it), for the deep slabs; `None`: it is the background.
+    #[inline]
+    fn deep_at(&mut self, t: Option<f32>) {
+        if let Some(d) = self.deep.as_deref_mut() {
+            d.set_at(t);
         }
     }
 }
@@ -323,6 +354,8 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
     w: &Wavelengths<N>,
     // The film's XYZ weights of the path's wavelengths (exact colour's proxy needs them).
     xyz: &XyzWeights<N>,
+    // The path's deep slabs, begun on `ray`, when the render keeps them.
+    deep: Option<&mut DeepPath<N>>,
     rng: &mut Pcg32,
     st: &mut Stats,
 ) -> Radiance<N> {
@@ -338,6 +371,7 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         escaped_first: 0.0,
         phase_pdf: None,
         depth: 0,
+        deep,
     };
     let (mut origin, mut dir) = (ray.origin, ray.dir);
     loop {
@@ -372,6 +406,11 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
             tr.escape(dir, &mut path);
             break;
         };
+        if path.depth == 0 {
+            if let Some(d) = path.deep.as_deref_mut() {
+                d.first_vertex(t);
+            }
+        }
         let Some(k) = tr.scatter(&rays, t, forced, &mut path, rng, st) else {
             break;
         };
@@ -414,8 +453,12 @@ pub(crate) fn trace<W: MajorantWalk, const N: usize>(
         groups,
         scattered,
         escaped_first,
+        deep,
         ..
     } = path;
+    if let Some(d) = deep {
+        d.finish(escaped_first);
+    }
     for (a, e) in l.iter_mut().zip(le) {
         *a += e;
     }

@@ -89,7 +89,8 @@ pub(super) fn emission_nee<W: MajorantWalk, const N: usize>(
                     wt = p_nee / (p_nee + p_line);
                 }
                 let kf = f * wt / (pv * r32 * r32);
-                le.add(k, &std::array::from_fn(|j| thr[j] * kf * tr[j] * e[j]));
+                // (From a vertex: the deep slab is the first vertex's.)
+                le.add(k, &std::array::from_fn(|j| thr[j] * kf * tr[j] * e[j]), 0.0);
             }
         }
     }

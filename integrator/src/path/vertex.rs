@@ -28,7 +28,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
         rays: &Rays<'_, W>,
         t: f32,
         forced: bool,
-        path: &mut PathState<N>,
+        path: &mut PathState<'_, N>,
         rng: &mut Pcg32,
         st: &mut Stats,
     ) -> Option<usize> {
@@ -96,7 +96,7 @@ impl<W: MajorantWalk, const N: usize> Tracer<'_, '_, '_, W, N> {
         phase: HenyeyGreenstein,
         t: f32,
         flight_depth: f32,
-        path: &mut PathState<N>,
+        path: &mut PathState<'_, N>,
         rng: &mut Pcg32,
         st: &mut Stats,
     ) -> Spectrum<N> {

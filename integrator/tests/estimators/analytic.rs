@@ -428,6 +428,7 @@ fn extreme_densities_and_grazing_rays_stay_finite() {
                 crop: None,
                 light_groups: false,
                 scattering: false,
+                deep: 0,
             };
             let (film, stats) = render::<_, 4>(&scene, &settings, &|| {}).expect("render");
             assert_eq!(stats.non_finite, 0, "σ_t {sigma_t}: non-finite samples");
@@ -506,19 +507,7 @@ fn single_scattering_from_a_point_or_sphere_light_matches_quadrature() {
     let (kd, voxels) = walks(&v);
     let (mu, albedo, intensity) = (1.5f64, 0.5f64, 2.0f32);
     let truth = |z: f64| {
-        let n = 200_000;
-        (0..n)
-            .map(|k| {
-                let t = (k as f64 + 0.5) / n as f64;
-                let h = z - 0.5;
-                let r2 = (t - 0.5).powi(2) + h * h;
-                let inside = r2.sqrt() * (0.5 / h).min(1.0);
-                (-mu * t).exp() * albedo * mu / (4.0 * std::f64::consts::PI) * f64::from(intensity)
-                    / r2
-                    * (-mu * inside).exp()
-                    / n as f64
-            })
-            .sum::<f64>()
+        common::point_light_single_scattering(mu, albedo, f64::from(intensity), z, 1.0, 200_000)
     };
     // Like `along_x`, with a footprint so narrow (10⁻⁵) that even the light 0.1 from the ray
     // looks the same from every pixel: the pixels' spread is then the estimator's noise.
@@ -612,6 +601,7 @@ fn a_constant_map_with_mis_matches_the_constant_sky_by_phase_sampling() {
             crop: None,
             light_groups: false,
             scattering: false,
+            deep: 0,
         };
         render::<_, 4>(&scene, &settings, &|| {}).expect("render").0
     };

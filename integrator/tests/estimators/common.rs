@@ -138,6 +138,7 @@ pub fn settings(width: u32, height: u32, spp: u32, seed: u64, max_depth: u32) ->
         crop: None,
         light_groups: false,
         scattering: false,
+        deep: 0,
     }
 }
 
@@ -341,4 +342,31 @@ pub fn physical_emission(intensity: f32) -> integrator::render::Emission {
         Some(2000.0),
         5.0,
     )
+}
+
+/// Single scattering seen along x through y = z = ½ in the unit cube of extinction `mu`,
+/// `albedo`, isotropic, from a point light of `intensity` at (½, ½, `z`), over the camera
+/// ray's first `depth` into the cube: the midpoint quadrature (`n` points) of
+/// `e^{−μt} · albedo·μ · (1/4π) · I/r² · e^{−μ·inside}` over t in [0, depth], with
+/// `r² = (t − ½)² + (z − ½)²` and the shadow ray's `r · min(1, ½ / (z − ½))` inside the cube.
+pub fn point_light_single_scattering(
+    mu: f64,
+    albedo: f64,
+    intensity: f64,
+    z: f64,
+    depth: f64,
+    n: usize,
+) -> f64 {
+    (0..n)
+        .map(|k| {
+            let t = depth * (k as f64 + 0.5) / n as f64;
+            let h = z - 0.5;
+            let r2 = (t - 0.5).powi(2) + h * h;
+            let inside = r2.sqrt() * (0.5 / h).min(1.0);
+            (-mu * t).exp() * albedo * mu / (4.0 * std::f64::consts::PI) * intensity / r2
+                * (-mu * inside).exp()
+                * depth
+                / n as f64
+        })
+        .sum::<f64>()
 }

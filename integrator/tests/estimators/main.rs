@@ -5,6 +5,7 @@ mod adaptive;
 mod analytic;
 mod chromatic;
 mod common;
+mod deep;
 mod holdout;
 mod instances;
 mod motion;

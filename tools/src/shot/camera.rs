@@ -134,6 +134,18 @@ pub struct OutputSection {
     /// the background through the volume, and the emission the camera sees).
     #[serde(default)]
     pub scattering: bool,
+    /// A deep OpenEXR to write beside the flat one (relative to the shot; `None`: none):
+    /// each pixel's light and opacity by slab of camera depth over the volumes, for deep
+    /// compositing ([`integrator::deep`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deep: Option<PathBuf>,
+    /// The deep image's slabs of camera depth, 1 to 64.
+    #[serde(default = "default_deep_slabs")]
+    pub deep_slabs: u32,
+}
+
+fn default_deep_slabs() -> u32 {
+    32
 }
 
 impl OutputSection {
@@ -150,6 +162,8 @@ impl OutputSection {
             half: false,
             light_groups: false,
             scattering: false,
+            deep: None,
+            deep_slabs: default_deep_slabs(),
         }
     }
 }

@@ -199,7 +199,7 @@ fn render(r: &RenderSection) -> Result<(), String> {
     Ok(())
 }
 
-/// `[output]`: the exposure, the EXR's compression and colour space.
+/// `[output]`: the exposure, the EXR's compression and colour space, the deep slabs.
 fn output(o: &OutputSection) -> Result<(), String> {
     if !o.exposure.is_finite() {
         return Err("output.exposure must be a finite number of stops".into());
@@ -209,6 +209,10 @@ fn output(o: &OutputSection) -> Result<(), String> {
     }
     if !["srgb", "acescg"].contains(&o.colorspace.as_str()) {
         return Err("output.colorspace must be srgb or acescg".into());
+    }
+    let most = integrator::deep::DeepSlabs::MAX;
+    if !(1..=most).contains(&o.deep_slabs) {
+        return Err(format!("output.deep_slabs must be 1 to {most}"));
     }
     Ok(())
 }

@@ -156,6 +156,9 @@
 //!                      # colour
 //! scattering = false  # AOVs direct.R/G/B and indirect.R/G/B: the light that scattered once,
 //!                      # and more often, on its way to the eye
+//! deep = "smoke_deep.exr" # optional: a deep OpenEXR too (relative to this file): each
+//!                      # pixel's light and opacity by slab of camera depth, for deep comp
+//! deep_slabs = 32      # its slabs of equal camera depth over the volumes, 1 to 64
 //!
 //! [holdout]          # optional: composite into a CG plate (needs visible_to_camera = false)
 //! depth = "plate_depth.exr" # the plate's OpenEXR depth pass, camera.width × camera.height
@@ -234,6 +237,16 @@ impl Shot {
         };
         let scattering = integrator::render::scattering_aovs(self.output.scattering).len();
         integrator::film::Film::bytes_to_render(pixels, groups + scattering)
+            + integrator::deep::DeepFilm::bytes_to_render(pixels, self.deep_slabs())
+    }
+
+    /// The deep image's slabs ([`integrator::render::Settings::deep`]): 0 without
+    /// `output.deep`.
+    pub fn deep_slabs(&self) -> u32 {
+        match self.output.deep {
+            Some(_) => self.output.deep_slabs,
+            None => 0,
+        }
     }
 
     /// The settings a film was rendered with, as a shot file: every section and key as
@@ -271,6 +284,7 @@ impl Shot {
         if let Some(toml::Value::Table(out)) = table.get_mut("output") {
             out.remove("exr");
             out.remove("png");
+            out.remove("deep");
         }
         // No `instance = []` or `light = []` for a shot that has none.
         table.retain(|_, v| !matches!(v, toml::Value::Array(a) if a.is_empty()));
@@ -507,6 +521,7 @@ impl Shot {
         }
         shot.output.exr = resolve(&shot.output.exr);
         shot.output.png = shot.output.png.as_deref().map(resolve);
+        shot.output.deep = shot.output.deep.as_deref().map(resolve);
         shot.environment.map = shot.environment.map.as_deref().map(resolve);
         if let Some(h) = shot.holdout.as_mut() {
             h.depth = resolve(&h.depth);

@@ -44,6 +44,10 @@ pub(super) struct ShotJson {
     holdout: Option<String>,
     exr: String,
     png: Option<String>,
+    /// The deep EXR (`output.deep`), or null.
+    deep: Option<String>,
+    /// Its slabs of camera depth (0 without one).
+    deep_slabs: u32,
     /// About the most memory the render will hold (the check `plume render` makes).
     film_bytes: u64,
     /// Every setting, defaults included: a shot file (`plume info --shot`).
@@ -95,6 +99,12 @@ pub(super) fn to_json(path: &Path, s: &Shot) -> ShotJson {
             .map(|h| tidy(&h.depth).display().to_string()),
         exr: tidy(&s.output.exr).display().to_string(),
         png: s.output.png.as_ref().map(|p| tidy(p).display().to_string()),
+        deep: s
+            .output
+            .deep
+            .as_ref()
+            .map(|p| tidy(p).display().to_string()),
+        deep_slabs: s.deep_slabs(),
         film_bytes: s.film_bytes(),
         settings: s.rendered_settings(),
     }
@@ -170,8 +180,15 @@ pub(super) fn print(path: &Path, s: &Shot, metadata: bool) {
         .png
         .as_ref()
         .map_or(String::new(), |p| format!(" and {}", tidy(p).display()));
+    let deep = s.output.deep.as_ref().map_or(String::new(), |p| {
+        format!(
+            ", {} (deep, {} slabs)",
+            tidy(p).display(),
+            s.output.deep_slabs
+        )
+    });
     println!(
-        "  writes {}{png}; the film needs about {}",
+        "  writes {}{deep}{png}; the film needs about {}",
         tidy(&s.output.exr).display(),
         plume_cli::memory::shown(s.film_bytes())
     );

@@ -174,6 +174,9 @@ fn outputs<'s>(
             Some(("png", "a PNG")),
         ));
     }
+    if let Some(deep) = &shot.output.deep {
+        files.push((deep.as_path(), "output.deep", Some(("exr", "an EXR"))));
+    }
     if let Some(json) = stats_json {
         files.push((json, "--stats-json", None));
     }
@@ -318,6 +321,10 @@ fn run_shots(a: &Args, checked: &mut Vec<serde_json::Value>) -> Result<ExitCode,
         if shot.output.png.is_some() {
             shot.output.png = Some(o.with_extension("png"));
         }
+        // So does the deep image, as `shots/a_deep.exr`.
+        if shot.output.deep.is_some() {
+            shot.output.deep = Some(deep_beside(o));
+        }
     }
     if let Some(p) = &a.png {
         shot.output.png = Some(p.clone());
@@ -394,6 +401,12 @@ fn run_shots(a: &Args, checked: &mut Vec<serde_json::Value>) -> Result<ExitCode,
         .as_deref()
         .map(|p| pattern(p, "output.png"))
         .transpose()?;
+    let deep = shot
+        .output
+        .deep
+        .as_deref()
+        .map(|p| pattern(p, "output.deep"))
+        .transpose()?;
     let stats_json = a
         .stats_json
         .as_deref()
@@ -423,6 +436,7 @@ fn run_shots(a: &Args, checked: &mut Vec<serde_json::Value>) -> Result<ExitCode,
         }
         f.output.exr = fill(&exr);
         f.output.png = png.as_deref().map(fill);
+        f.output.deep = deep.as_deref().map(fill);
         let stats = stats_json.as_deref().map(fill);
         let earlier = match a.skip_rendered {
             true => earlier_render(&f, stats.as_deref()),
@@ -524,7 +538,9 @@ fn earlier_render(shot: &Shot, stats_json: Option<&Path>) -> Earlier {
     if now.and_then(|t| Shot::settings_in_todays_form(&t)).as_ref() != Some(&r.shot) {
         return Earlier::Nothing;
     }
-    let outputs = exists(shot.output.png.as_deref()) && exists(stats_json);
+    let outputs = exists(shot.output.png.as_deref())
+        && exists(shot.output.deep.as_deref())
+        && exists(stats_json);
     if progressive(shot) {
         // A progressive render cut short holds fewer passes than it was asked for.
         return match outputs && r.cut_short().is_none() {
@@ -536,7 +552,8 @@ fn earlier_render(shot: &Shot, stats_json: Option<&Path>) -> Earlier {
     let window = (x1 - x0) as usize * (y1 - y0) as usize;
     match plume_cli::resume::Kept::new(pixels, window, shot.render.spp) {
         Some(k) if k.all() && outputs => Earlier::Whole,
-        Some(k) if k.count > 0 => Earlier::Part(k),
+        // A deep image is not read back: a deep render cut short renders again whole.
+        Some(k) if k.count > 0 && shot.output.deep.is_none() => Earlier::Part(k),
         _ => Earlier::Nothing,
     }
 }
@@ -879,6 +896,10 @@ fn write_outputs(
         |v| v.iter().map(|&n| n as u32).collect(),
     );
     layer.write(&shot.output.exr)?;
+    if let Some(path) = &shot.output.deep {
+        plume_cli::deep_image::write_deep(path, &film)
+            .map_err(|e| format!("{}: cannot write the deep image: {e}", path.display()))?;
+    }
     if let Some(png) = &shot.output.png {
         let mut preview = film.preview();
         if let Some(k) = kept {
@@ -887,6 +908,14 @@ fn write_outputs(
         preview.write_png(png, shot.output.exposure)?;
     }
     Ok(samples)
+}
+
+/// The deep image beside EXR `o`: `NAME_deep.exr` for `NAME.exr`.
+fn deep_beside(o: &Path) -> std::path::PathBuf {
+    let stem = o
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    o.with_file_name(format!("{stem}_deep.exr"))
 }
 
 /// Whether the shot renders in passes that an interrupt can end between.

@@ -558,6 +558,7 @@ fn settings_of(shot: &Shot) -> Settings {
         crop: c.crop,
         light_groups: shot.output.light_groups,
         scattering: shot.output.scattering,
+        deep: shot.deep_slabs(),
     }
 }
 

@@ -4,6 +4,7 @@
 
 mod agreement;
 mod blender_camera;
+mod deep;
 mod errors;
 mod from_render;
 mod holdout;

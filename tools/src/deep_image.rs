@@ -1,0 +1,53 @@
+//! The deep OpenEXR a render writes beside its flat one (`output.deep`), through
+//! OpenImageIO (`oiio_sys::write_deep`; the exr crate writes no deep data): each pixel's
+//! slabs of camera depth as samples `R, G, B, A, Z, ZBack` ([`integrator::deep`]), in the
+//! EXR's colour space, with the flat EXR's `software`, `plume/shot`, `worldToCamera` and
+//! `worldToNDC`.
+
+use std::path::Path;
+
+use integrator::deep::DEEP_CHANNELS;
+use integrator::film::{Film, SHOT_ATTRIBUTE, SOFTWARE};
+
+/// The deep image of `film` (which must have kept its deep slabs), as written.
+pub fn deep_image(film: &Film) -> Result<oiio_sys::DeepImage, String> {
+    let deep = film.deep.as_ref().ok_or("the render kept no deep slabs")?;
+    let mut counts = Vec::with_capacity(film.samples.len());
+    let mut values = Vec::new();
+    for (i, &n) in film.samples.iter().enumerate() {
+        counts.push(deep.samples(i, n, |xyz| film.colorspace.from_xyz(xyz), &mut values));
+    }
+    Ok(oiio_sys::DeepImage {
+        width: film.width,
+        height: film.height,
+        origin: film.origin,
+        full: film.full,
+        channels: DEEP_CHANNELS.map(String::from).to_vec(),
+        counts,
+        values,
+    })
+}
+
+/// Writes `film`'s deep image to `path`, whole or not at all (beside it and renamed over
+/// it, as every output). The error is the cause alone.
+pub fn write_deep(path: &Path, film: &Film) -> Result<(), String> {
+    let image = deep_image(film)?;
+    let mut strings = vec![("software", SOFTWARE)];
+    if let Some(s) = &film.settings {
+        strings.push((SHOT_ATTRIBUTE, s.as_str()));
+    }
+    let matrices: Vec<(&str, [f32; 16])> = film
+        .camera
+        .iter()
+        .flat_map(|c| {
+            [
+                ("worldToCamera", c.world_to_camera().map(|v| v as f32)),
+                ("worldToNDC", c.world_to_ndc().map(|v| v as f32)),
+            ]
+        })
+        .collect();
+    volume_core::replace::write_replacing_at(path, |tmp| {
+        oiio_sys::write_deep(tmp, &image, &strings, &matrices)
+            .map_err(|e| format!("{}: {}", e.kind_label(), e.message))
+    })
+}

@@ -1,0 +1,209 @@
+//! Deep output (`output.deep`): a deep OpenEXR beside the flat one, each pixel's light and
+//! opacity by slab of camera depth. OpenImageIO's own flattening of it (an implementation
+//! of OpenEXR's deep compositing independent of plume's) gives the flat render back, the
+//! flat EXR keeps its every bit, and the deep file follows the outputs' rules.
+
+use super::light_groups::render;
+use super::{fire_body, plume, tmp};
+
+/// The fire lit by its flames and the sky, the sky not seen (a transparent render: its
+/// colour is the volume's alone, as the deep image's), with collision gathering of
+/// emission along forced camera rays, at `spp`.
+fn transparent_fire(dir: &std::path::Path) -> String {
+    fire_body(dir, 1, "delta", "collision")
+        .replace(
+            "[render]\nspp = 16",
+            "[render]\nspp = 4\ncamera_rays = \"forced\"",
+        )
+        .replace(
+            "[environment]\nintensity = 0.25",
+            "[environment]\nintensity = 0.25\nvisible_to_camera = false",
+        )
+}
+
+#[test]
+fn a_deep_render_flattens_to_the_flat_one_and_leaves_its_bits() {
+    let dir = tmp("deep-flatten");
+    let body = transparent_fire(&dir);
+    let flat = render(&dir, &body, &[]);
+    let with_deep = render(
+        &dir,
+        &body,
+        &[
+            "--set",
+            "output.deep=deep.exr",
+            "--set",
+            "output.deep_slabs=24",
+        ],
+    );
+    for (name, values) in &flat {
+        assert_eq!(with_deep.get(name), Some(values), "{name} changed");
+    }
+    let (image, flattened) = oiio_sys::read_deep(&dir.join("deep.exr")).expect("read the deep EXR");
+    assert_eq!((image.width, image.height), (48, 48));
+    let ch = image.channels.len();
+    let [r, g, b, a, z, zb] = ["R", "G", "B", "A", "Z", "ZBack"]
+        .map(|c| image.channel(c).unwrap_or_else(|| panic!("no channel {c}")));
+    // Samples front to back without overlap, each at most one slab deep, 24 slabs at most.
+    let mut k = 0;
+    let mut slab_depth = None;
+    for &n in &image.counts {
+        assert!(n <= 24, "{n} samples in a pixel");
+        let mut back = f32::NEG_INFINITY;
+        for s in &image.values[k * ch..(k + n as usize) * ch]
+            .chunks_exact(ch)
+            .collect::<Vec<_>>()
+        {
+            assert!(s[z] >= back && s[zb] > s[z], "samples overlap: {s:?}");
+            let d = s[zb] - s[z];
+            let d0 = *slab_depth.get_or_insert(d);
+            assert!((d - d0).abs() < 1e-4 * d0, "slabs of {d} and {d0}");
+            assert!((0.0..=1.0).contains(&s[a]), "alpha {}", s[a]);
+            back = s[zb];
+        }
+        k += n as usize;
+    }
+    let filled = image.counts.iter().filter(|&&n| n > 1).count();
+    assert!(filled > 200, "only {filled} pixels with several samples");
+    // OpenImageIO's flattening is the flat render, colour and alpha.
+    let mut worst = 0.0f32;
+    for i in 0..48 * 48 {
+        for (c, name) in [(r, "R"), (g, "G"), (b, "B"), (a, "A")] {
+            let want = flat[name][i];
+            let got = flattened[i * ch + c];
+            let err = (got - want).abs() / want.abs().max(0.05);
+            worst = worst.max(err);
+            assert!(
+                err < 1e-4,
+                "pixel {i} {name}: flattened {got} vs flat {want}"
+            );
+        }
+    }
+    eprintln!("worst relative difference {worst:e}");
+    // OpenEXR's own tool reads a deep scanline file that says what made it.
+    let header = std::process::Command::new("exrheader")
+        .arg(dir.join("deep.exr"))
+        .output()
+        .expect("run exrheader");
+    let text = String::from_utf8_lossy(&header.stdout);
+    for key in [
+        "deepscanline",
+        "plume/shot",
+        "worldToCamera",
+        "worldToNDC",
+        "plume ",
+    ] {
+        assert!(text.contains(key), "no {key} in {text}");
+    }
+}
+
+#[test]
+fn the_deep_output_follows_the_outputs_rules() {
+    let dir = tmp("deep-rules");
+    let body = transparent_fire(&dir).replace("width = 48\nheight = 48", "width = 16\nheight = 16");
+    let s = super::shot(&dir, &body);
+    let shot = s.to_str().expect("utf-8");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["render", shot];
+        args.extend_from_slice(extra);
+        let r = plume(&args);
+        let said = format!(
+            "{}{}",
+            String::from_utf8_lossy(&r.stdout),
+            String::from_utf8_lossy(&r.stderr)
+        );
+        (r.status.success(), said)
+    };
+    // plume info names it, and its memory.
+    let deep_shot = super::shot(
+        &dir,
+        &body.replace(
+            "[output]\n",
+            "[output]\ndeep = \"d.exr\"\ndeep_slabs = 20\n",
+        ),
+    );
+    let info = plume(&["info", deep_shot.to_str().expect("utf-8"), "--json"]);
+    let doc: serde_json::Value = serde_json::from_slice(&info.stdout).expect("json");
+    let entry = &doc["shots"][0];
+    assert!(
+        entry["deep"].as_str().is_some_and(|d| d.ends_with("d.exr")),
+        "{entry}"
+    );
+    assert_eq!(entry["deep_slabs"], 20);
+    let text = plume(&["info", deep_shot.to_str().expect("utf-8")]);
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(text.contains("d.exr (deep, 20 slabs)"), "{text}");
+    super::shot(&dir, &body);
+    // Bad slabs and a name of another format are refused before rendering.
+    for (set, says) in [
+        ("output.deep_slabs=0", "output.deep_slabs must be 1 to 64"),
+        ("output.deep_slabs=65", "output.deep_slabs must be 1 to 64"),
+    ] {
+        let (ok, said) = run(&["--set", "output.deep=d.exr", "--set", set]);
+        assert!(!ok && said.contains(says), "{set}: {said}");
+    }
+    let (ok, said) = run(&["--set", "output.deep=d.png"]);
+    assert!(
+        !ok && said.contains("output.deep") && said.contains("d.png"),
+        "{said}"
+    );
+    assert!(!dir.join("out.exr").exists(), "rendered after a refusal");
+    // A deep path that cannot be written is refused in the first second.
+    std::fs::create_dir_all(dir.join("taken.exr")).expect("mkdir");
+    let (ok, said) = run(&["--set", "output.deep=taken.exr"]);
+    assert!(
+        !ok && said.contains("output.deep") && said.contains("nothing was rendered"),
+        "{said}"
+    );
+    // -o moves it beside the EXR it goes with.
+    let (ok, said) = run(&[
+        "--set",
+        "output.deep=d.exr",
+        "-o",
+        dir.join("moved.exr").to_str().unwrap(),
+    ]);
+    assert!(ok, "{said}");
+    assert!(
+        dir.join("moved_deep.exr").exists() && !dir.join("d.exr").exists(),
+        "{said}"
+    );
+    // A sequence names its frames in it.
+    let seq = body
+        .replace("fluid_data_0024.vdb", "fluid_data_####.vdb")
+        .replace("out.exr", "out_####.exr")
+        .replace("out.png", "out_####.png");
+    let seq_shot = super::shot(&dir, &seq);
+    let frames = |deep: &str| {
+        let r = plume(&[
+            "render",
+            seq_shot.to_str().expect("utf-8"),
+            "--frames",
+            "24",
+            "--set",
+            deep,
+        ]);
+        (
+            r.status.success(),
+            String::from_utf8_lossy(&r.stderr).into_owned(),
+        )
+    };
+    let (ok, said) = frames("output.deep=d.exr");
+    assert!(
+        !ok && said.contains("#### frame pattern in output.deep"),
+        "{said}"
+    );
+    let (ok, said) = frames("output.deep=d_####.exr");
+    assert!(ok && dir.join("d_0024.exr").exists(), "{said}");
+    super::shot(&dir, &body);
+    // --skip-rendered takes a render as done only with its deep image there, and the deep
+    // image's bytes are the same again.
+    let (ok, said) = run(&["--set", "output.deep=d.exr"]);
+    assert!(ok, "{said}");
+    let bytes = std::fs::read(dir.join("d.exr")).expect("the deep EXR");
+    let (ok, said) = run(&["--set", "output.deep=d.exr", "--skip-rendered"]);
+    assert!(ok && said.contains("already rendered"), "{said}");
+    std::fs::remove_file(dir.join("d.exr")).expect("rm");
+    let (ok, said) = run(&["--set", "output.deep=d.exr", "--skip-rendered"]);
+    assert!(ok && said.contains("rendered 16x16"), "{said}");
+    assert_eq!(std::fs::read(dir.join("d.exr")).expect("again"), bytes);
+}
