@@ -116,11 +116,14 @@ impl Render {
         else {
             return Err(not_plume(&name, "no plume/shot attribute"));
         };
+        if header.deep {
+            return Err(format!(
+                "{name}: a deep image (a render's output.deep): plume merge and --skip-rendered \
+                 read the flat EXR rendered with it, and plume info describes it"
+            ));
+        }
         if !header.channels.list.iter().any(|c| c.name.eq("samples")) {
             return Err(not_plume(&name, "no samples channel"));
-        }
-        if header.deep {
-            return Err(not_plume(&name, "deep data"));
         }
         let written: toml::Table = text
             .parse()

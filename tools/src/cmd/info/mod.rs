@@ -14,6 +14,7 @@ use super::CmdError;
 use plume_cli::inputs::{self, Sequence};
 use plume_cli::rendered::{is_openexr_file, sample_counts, Render};
 
+mod deep;
 mod render;
 mod shot;
 
@@ -94,6 +95,10 @@ struct Document {
     /// The renders (EXRs plume wrote) among the inputs; absent when there are none.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     renders: Vec<render::RenderJson>,
+    /// The deep images plume wrote (`output.deep`) among the inputs; absent when there
+    /// are none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    deep_images: Vec<deep::DeepJson>,
     /// The shots (`.toml`) among the inputs; absent when there are none.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     shots: Vec<shot::ShotJson>,
@@ -442,6 +447,7 @@ pub fn run(args: &Args) -> Result<ExitCode, CmdError> {
         openvdb: vdb_sys::openvdb_version(),
         files: Vec::new(),
         renders: Vec::new(),
+        deep_images: Vec::new(),
         shots: Vec::new(),
     };
     for p in &shots {
@@ -454,7 +460,22 @@ pub fn run(args: &Args) -> Result<ExitCode, CmdError> {
             }
         }
     }
-    let read = |p: &PathBuf| Render::read(p).map(|(r, pixels)| (r, sample_counts(&pixels)));
+    let (deep_exrs, exrs): (Vec<_>, Vec<_>) = exrs.iter().partition(|p| deep::is_deep(p));
+    for d in deep_exrs
+        .par_iter()
+        .map(|p| deep::read(p))
+        .collect::<Vec<_>>()
+    {
+        match d {
+            Ok(d) if args.json => doc.deep_images.push(d),
+            Ok(d) => deep::print(&d, args.metadata),
+            Err(e) => {
+                eprintln!("plume: error: {e}");
+                failed = true;
+            }
+        }
+    }
+    let read = |p: &&PathBuf| Render::read(p).map(|(r, pixels)| (r, sample_counts(&pixels)));
     for r in exrs.par_iter().map(read).collect::<Vec<_>>() {
         match r {
             Ok((r, spp)) if args.json => doc.renders.push(render::to_json(&r, spp)),

@@ -80,6 +80,30 @@ fn a_deep_render_flattens_to_the_flat_one_and_leaves_its_bits() {
         }
     }
     eprintln!("worst relative difference {worst:e}");
+    // plume info describes it; plume merge refuses it by name.
+    let deep = dir.join("deep.exr");
+    let deep = deep.to_str().expect("utf-8");
+    let info = plume(&["info", deep]);
+    let text = String::from_utf8_lossy(&info.stdout);
+    let samples: u32 = image.counts.iter().sum();
+    assert!(
+        info.status.success() && text.contains("a plume deep image"),
+        "{text}"
+    );
+    // (Thousands apart, as plume info writes counts: here between a thousand and a million.)
+    assert!((1000..1_000_000).contains(&samples), "{samples} samples");
+    let shown = format!("48x48: {},{:03} samples", samples / 1000, samples % 1000);
+    assert!(text.contains(&shown), "{text}");
+    let json = plume(&["info", "--json", deep]);
+    let doc: serde_json::Value = serde_json::from_slice(&json.stdout).expect("json");
+    assert_eq!(doc["deep_images"][0]["samples"], u64::from(samples));
+    let merged = dir.join("merged.exr");
+    let merge = plume(&["merge", deep, "-o", merged.to_str().expect("utf-8")]);
+    let said = String::from_utf8_lossy(&merge.stderr);
+    assert!(
+        !merge.status.success() && said.contains("a deep image"),
+        "{said}"
+    );
     // OpenEXR's own tool reads a deep scanline file that says what made it.
     let header = std::process::Command::new("exrheader")
         .arg(dir.join("deep.exr"))
