@@ -447,15 +447,18 @@ fn a_shot_says_what_it_will_render_without_rendering_it() {
         "volume data/fire/fluid_data_0025.vdb (kdtree, its emission in light group back)",
         "480x320 at 32 spp, 4 wavelengths, delta tracking, fnee emission",
         "lights: sky 0.03, sun 0.6 (6500 K); light groups sky sun lights front back",
-        // 153,600 pixels at 3 x (76 + 5 x 24) + 4 x (10 + 5 x 3) bytes.
-        "writes out/two_fires.exr and out/two_fires.png; the film needs about 106 MB",
+        // 153,600 pixels at 3 x (76 + 5 x 24) + 4 x (10 + 5 x 3) bytes, and for the deep
+        // image 4 + 32 x (3 x 20 + 24).
+        "writes out/two_fires.exr, out/two_fires_deep.exr (deep, 32 slabs) and \
+         out/two_fires.png; the film needs about 519 MB",
     ] {
         assert!(text.contains(want), "no {want:?} in\n{text}");
     }
     let doc = info_json(&[shot]);
     let s = &doc["shots"][0];
     assert_eq!(s["volumes"][1]["light_group"], "back");
-    assert_eq!(s["film_bytes"], 153_600 * 688);
+    assert_eq!(s["film_bytes"], 153_600 * (688 + 4 + 32 * 84));
+    assert_eq!(s["deep_slabs"], 32);
     assert_eq!(s["holdout"], Value::Null);
     let held = info_json(&["data/shots/explosion_holdout.toml"]);
     assert_eq!(held["shots"][0]["holdout"], "data/holdout/wall_depth.exr");
@@ -471,9 +474,12 @@ fn a_shot_says_what_it_will_render_without_rendering_it() {
     let again = dir.join("again.toml");
     std::fs::write(&again, &settings).expect("write");
     let a = info_json(&[again.to_str().expect("utf-8")]);
-    for key in ["film_bytes", "light_groups", "settings"] {
+    for key in ["light_groups", "settings"] {
         assert_eq!(a["shots"][0][key], s[key], "{key}");
     }
+    // Output paths are not settings: saved, the shot writes no deep image (its slabs stay).
+    assert_eq!(a["shots"][0]["film_bytes"], 153_600 * 688);
+    assert_eq!(a["shots"][0]["deep"], Value::Null);
     // Its inputs by absolute path, the same files.
     let file = a["shots"][0]["volumes"][1]["file"].as_str().expect("file");
     assert!(file.starts_with('/') && file.ends_with("data/fire/fluid_data_0025.vdb"));

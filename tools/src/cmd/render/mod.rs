@@ -731,7 +731,7 @@ fn render_shot(
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
     }
     println!(
-        "rendered {}x{}{} at {}, {} wavelengths, {}{}, {} structure in {secs:.2} s ({threads} thread{}; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{}{} → {}{}",
+        "rendered {}x{}{} at {}, {} wavelengths, {}{}, {} structure in {secs:.2} s ({threads} thread{}; load {load:.2} s): {:.2} M paths/s ({:.2} M per core), {:.1} lookups and {:.1} null collisions per path{}{} → {}{}{}",
         c.width,
         c.height,
         c.crop.map_or(String::new(), |[x0, y0, x1, y1]| format!(
@@ -752,6 +752,7 @@ fn render_shot(
         if stats.wavelengths_dropped > 0 { format!(", {:.2} wavelengths dropped per 100 paths", 100.0 * stats.wavelengths_dropped as f64 / paths) } else { String::new() },
         if stats.non_finite > 0 { format!(", {} non-finite samples dropped", stats.non_finite) } else { String::new() },
         shown(&shot.output.exr),
+        shot.output.deep.as_ref().map_or(String::new(), |p| format!(", {}", shown(p))),
         shot.output.png.as_ref().map_or(String::new(), |p| format!(", {}", shown(p))),
     );
     if checkpoints > 0 {

@@ -228,6 +228,9 @@ fn the_deep_output_follows_the_outputs_rules() {
     assert!(ok && said.contains("already rendered"), "{said}");
     std::fs::remove_file(dir.join("d.exr")).expect("rm");
     let (ok, said) = run(&["--set", "output.deep=d.exr", "--skip-rendered"]);
-    assert!(ok && said.contains("rendered 16x16"), "{said}");
+    assert!(
+        ok && said.contains("rendered 16x16") && said.contains("d.exr, "),
+        "{said}"
+    );
     assert_eq!(std::fs::read(dir.join("d.exr")).expect("again"), bytes);
 }
