@@ -46,13 +46,8 @@ impl DeepSlabs {
     pub fn over(camera: &Camera, bounds: &[(DVec3, DVec3)], count: u32) -> DeepSlabs {
         let (eye, fwd) = (camera.eye(), camera.forward());
         let (mut near, mut far) = (f64::INFINITY, f64::NEG_INFINITY);
-        for (lo, hi) in bounds {
-            for c in 0..8 {
-                let p = DVec3::new(
-                    if c & 1 == 0 { lo.x } else { hi.x },
-                    if c & 2 == 0 { lo.y } else { hi.y },
-                    if c & 4 == 0 { lo.z } else { hi.z },
-                );
+        for &(lo, hi) in bounds {
+            for p in corners(lo, hi) {
                 let z = (p - eye).dot(fwd);
                 near = near.min(z);
                 far = far.max(z);
@@ -84,6 +79,17 @@ impl DeepSlabs {
         let d = (self.far - self.near) / self.count as f32;
         (self.near + d * i as f32, self.near + d * (i + 1) as f32)
     }
+}
+
+/// The eight corners of the box from `lo` to `hi`.
+pub fn corners(lo: DVec3, hi: DVec3) -> [DVec3; 8] {
+    std::array::from_fn(|c| {
+        DVec3::new(
+            if c & 1 == 0 { lo.x } else { hi.x },
+            if c & 2 == 0 { lo.y } else { hi.y },
+            if c & 4 == 0 { lo.z } else { hi.z },
+        )
+    })
 }
 
 /// One path's light and opacity by slab, as it gathers them (a scratch each row reuses for

@@ -349,12 +349,7 @@ pub fn deep_slabs<W>(scene: &Scene<'_, W>, count: u32) -> crate::deep::DeepSlabs
             let (lo, hi) = c.voxel_bounds()?;
             let (lo, hi) = (lo.as_dvec3() - 1.0, hi.as_dvec3() + 1.0);
             let (mut a, mut b) = (glam::DVec3::INFINITY, glam::DVec3::NEG_INFINITY);
-            for k in 0..8 {
-                let p = glam::DVec3::new(
-                    if k & 1 == 0 { lo.x } else { hi.x },
-                    if k & 2 == 0 { lo.y } else { hi.y },
-                    if k & 4 == 0 { lo.z } else { hi.z },
-                );
+            for p in crate::deep::corners(lo, hi) {
                 let w = c.transform().index_to_world(p);
                 a = a.min(w);
                 b = b.max(w);

@@ -281,6 +281,8 @@ PoStatus po_deep_open(const char *path, PoDeep **out, PoDeepInfo *info) {
         info->height = spec.height;
         info->x = spec.x;
         info->y = spec.y;
+        info->full_width = spec.full_width;
+        info->full_height = spec.full_height;
         info->channels = spec.nchannels;
         info->samples = 0;
         for (int64_t p = 0; p < data->pixels(); ++p) info->samples += data->samples(p);

@@ -115,6 +115,9 @@ typedef struct PoDeepInfo {
     int32_t height;
     int32_t x;
     int32_t y;
+    /** The display window's size (from (0, 0)). */
+    int32_t full_width;
+    int32_t full_height;
     int32_t channels;
     /** The samples over all pixels. */
     uint64_t samples;

@@ -108,9 +108,8 @@ pub fn write_deep(
     Ok(())
 }
 
-/// Reads the deep image at `path`: its samples (its `full` is its data window's far
-/// corner: the shim does not read the display window), and OpenImageIO's flattening of it,
-/// every channel of every pixel interleaved.
+/// Reads the deep image at `path`: its samples, and OpenImageIO's flattening of it, every
+/// channel of every pixel interleaved.
 pub fn read_deep(path: &Path) -> Result<(DeepImage, Vec<f32>), ImageError> {
     let c_path = c_path(path)?;
     let shim = shim_for(path)?;
@@ -158,7 +157,10 @@ pub fn read_deep(path: &Path) -> Result<(DeepImage, Vec<f32>), ImageError> {
         width: w as u32,
         height: h as u32,
         origin,
-        full: [origin[0] + w as u32, origin[1] + h as u32],
+        full: [
+            info.full_width.max(0) as u32,
+            info.full_height.max(0) as u32,
+        ],
         channels,
         counts,
         values,

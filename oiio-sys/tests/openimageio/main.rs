@@ -149,7 +149,10 @@ fn a_deep_exr_reads_back_as_written_and_flattens_front_to_back() {
     )
     .expect("write the deep EXR");
     let (back, flat) = read_deep(&path).expect("read it back");
-    assert_eq!((back.width, back.height, back.origin), (3, 2, [1, 1]));
+    assert_eq!(
+        (back.width, back.height, back.origin, back.full),
+        (3, 2, [1, 1], [5, 4])
+    );
     assert_eq!(back.counts, counts);
     // OpenImageIO may order the channels as OpenEXR stores them (alphabetically).
     for (s, sample) in values.chunks_exact(6).enumerate() {

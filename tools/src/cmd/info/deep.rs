@@ -49,14 +49,7 @@ pub(super) fn read(path: &PathBuf) -> Result<DeepJson, String> {
     }
     let [x0, y0] = image.origin;
     let [x1, y1] = [x0 + image.width, y0 + image.height];
-    let (width, height) = exr::meta::MetaData::read_from_file(path, false)
-        .ok()
-        .and_then(|m| {
-            m.headers
-                .first()
-                .map(|h| h.shared_attributes.display_window.size)
-        })
-        .map_or((x1, y1), |s| (s.0 as u32, s.1 as u32));
+    let [width, height] = image.full;
     Ok(DeepJson {
         path: name,
         bytes,
