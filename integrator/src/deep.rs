@@ -81,6 +81,17 @@ impl DeepSlabs {
     }
 }
 
+/// The slabs marked in `mask` (bit `i`: slab `i`), front to back.
+fn marked(mut mask: u64) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let i = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            i
+        })
+    })
+}
+
 /// The eight corners of the box from `lo` to `hi`.
 pub fn corners(lo: DVec3, hi: DVec3) -> [DVec3; 8] {
     std::array::from_fn(|c| {
@@ -131,12 +142,9 @@ impl<const N: usize> DeepPath<N> {
 
     /// A new path along camera ray `ray`.
     pub(crate) fn begin(&mut self, ray: &WorldRay) {
-        let mut t = self.touched;
-        while t != 0 {
-            let i = t.trailing_zeros() as usize;
+        for i in marked(self.touched) {
             self.light[i] = [0.0; N];
             self.opacity[i] = 0.0;
-            t &= t - 1;
         }
         self.touched = 0;
         let (eye, fwd) = self.camera;
@@ -241,11 +249,8 @@ impl DeepPixel {
     /// A path's slabs: its opacity always, its light when `finite` (the film's test of the
     /// whole).
     pub(crate) fn add<const N: usize>(&mut self, p: &DeepPath<N>, k: &XyzWeights<N>, finite: bool) {
-        let mut t = p.touched;
-        self.touched |= t;
-        while t != 0 {
-            let i = t.trailing_zeros() as usize;
-            t &= t - 1;
+        self.touched |= p.touched;
+        for i in marked(p.touched) {
             self.opacity[i] += f64::from(p.opacity[i]);
             if finite {
                 let c = k.xyz(&p.light[i]);
@@ -260,11 +265,8 @@ impl DeepPixel {
 
     /// Moves the pixel's slabs into `out` (front to back) and clears it; how many.
     pub(crate) fn drain_into(&mut self, out: &mut Vec<DeepBin>) -> u32 {
-        let mut t = self.touched;
         let mut n = 0;
-        while t != 0 {
-            let i = t.trailing_zeros() as usize;
-            t &= t - 1;
+        for i in marked(self.touched) {
             let x = self.xyz[i];
             out.push(DeepBin {
                 slab: i as u16,

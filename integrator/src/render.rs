@@ -606,13 +606,13 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
             // Each row's slabs after those of the rows above (a row not done has none).
             for (y, row) in rows.iter().enumerate() {
                 let o = y * cols;
-                let counts = row.get().map(|r| &(r.7).0);
+                let done = row.get().map(|r| &r.7);
                 for i in 0..cols {
-                    let n = counts.map_or(0, |c| c[i]);
+                    let n = done.map_or(0, |(counts, _)| counts[i]);
                     d.offsets[o + i + 1] = d.offsets[o + i] + n;
                 }
-                if let Some(r) = row.get() {
-                    d.bins.extend_from_slice(&(r.7).1);
+                if let Some((_, bins)) = done {
+                    d.bins.extend_from_slice(bins);
                 }
             }
         }

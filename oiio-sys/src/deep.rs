@@ -102,10 +102,7 @@ pub fn write_deep(
             mn.len() as i32,
         )
     };
-    if status != ffi::PoStatus::PO_OK {
-        return Err(ImageError::failed(shim, path, status));
-    }
-    Ok(())
+    ImageError::check(shim, path, status)
 }
 
 /// Reads the deep image at `path`: its samples, and OpenImageIO's flattening of it, every
@@ -113,14 +110,12 @@ pub fn write_deep(
 pub fn read_deep(path: &Path) -> Result<(DeepImage, Vec<f32>), ImageError> {
     let c_path = c_path(path)?;
     let shim = shim_for(path)?;
-    let failed = |status| ImageError::failed(shim, path, status);
+    let check = |status| ImageError::check(shim, path, status);
     let mut handle: *mut ffi::PoDeep = std::ptr::null_mut();
     let mut info = ffi::PoDeepInfo::default();
     // SAFETY: c_path is NUL-terminated; handle and info are valid for writes.
     let status = unsafe { shim.po_deep_open(c_path.as_ptr(), &mut handle, &mut info) };
-    if status != ffi::PoStatus::PO_OK {
-        return Err(failed(status));
-    }
+    check(status)?;
     let open = DeepHandle(shim, handle);
     let (w, h, ch) = (
         info.width.max(0) as usize,
@@ -143,15 +138,11 @@ pub fn read_deep(path: &Path) -> Result<(DeepImage, Vec<f32>), ImageError> {
             values.len(),
         )
     };
-    if status != ffi::PoStatus::PO_OK {
-        return Err(failed(status));
-    }
+    check(status)?;
     let mut flat = vec![0.0f32; w * h * ch];
     // SAFETY: the buffer has the length given, which the shim checks.
     let status = unsafe { shim.po_deep_flatten(open.1, flat.as_mut_ptr(), flat.len()) };
-    if status != ffi::PoStatus::PO_OK {
-        return Err(failed(status));
-    }
+    check(status)?;
     let origin = [info.x.max(0) as u32, info.y.max(0) as u32];
     let image = DeepImage {
         width: w as u32,

@@ -198,11 +198,19 @@ impl ImageError {
         }
     }
 
-    /// The shim's failure `status` on `path`, with the calling thread's message.
-    fn failed(shim: &ffi::Shim, path: &Path, status: ffi::PoStatus) -> ImageError {
+    /// `Ok` for the shim's `PO_OK`, else its failure `status` on `path` with the calling
+    /// thread's message.
+    fn check(shim: &ffi::Shim, path: &Path, status: ffi::PoStatus) -> Result<(), ImageError> {
+        if status == ffi::PoStatus::PO_OK {
+            return Ok(());
+        }
         // SAFETY: po_last_error returns the calling thread's message, NUL-terminated.
         let message = unsafe { cstr(shim.po_last_error()) };
-        ImageError::of(path, ErrorKind::from_status(status), message)
+        Err(ImageError::of(
+            path,
+            ErrorKind::from_status(status),
+            message,
+        ))
     }
 }
 
@@ -216,14 +224,12 @@ pub fn read(path: &Path) -> Result<Image, ImageError> {
     let error = |kind, message: String| ImageError::of(path, kind, message);
     let c_path = c_path(path)?;
     let shim = shim_for(path)?;
-    let failed = |status: ffi::PoStatus| ImageError::failed(shim, path, status);
+    let check = |status| ImageError::check(shim, path, status);
     let mut handle: *mut ffi::PoImage = std::ptr::null_mut();
     let mut info = ffi::PoImageInfo::default();
     // SAFETY: c_path is NUL-terminated; handle and info are valid for writes.
     let status = unsafe { shim.po_image_open(c_path.as_ptr(), &mut handle, &mut info) };
-    if status != ffi::PoStatus::PO_OK {
-        return Err(failed(status));
-    }
+    check(status)?;
     let open = Handle(shim, handle);
     let (width, height, count) = (
         info.width as usize,
@@ -259,9 +265,7 @@ pub fn read(path: &Path) -> Result<Image, ImageError> {
     pixels.resize(values, 0.0f32);
     // SAFETY: pixels holds exactly `values` floats, the count the shim checks against.
     let status = unsafe { shim.po_image_read(open.1, pixels.as_mut_ptr(), values) };
-    if status != ffi::PoStatus::PO_OK {
-        return Err(failed(status));
-    }
+    check(status)?;
     Ok(Image {
         width,
         height,

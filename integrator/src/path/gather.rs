@@ -149,10 +149,13 @@ pub(super) fn delta_tracking_emissive<W: MajorantWalk, const N: usize>(
             // Every tentative collision but the vertex kept is a null one of the walk's
             // (counted once the walk ends).
             flight.null_collisions += 1;
-            let before = f.transmittance();
+            // The drop of the camera ray's transmittance estimate is its opacity here (for
+            // the deep slabs, when the render keeps them).
+            let before = l.keeps_deep().then(|| f.transmittance());
             let going = f.collide(t, mu, mu_bar, rng);
-            // The drop of the camera ray's transmittance estimate is its opacity here.
-            l.opaque(t, before - f.transmittance());
+            if let Some(before) = before {
+                l.opaque(t, before - f.transmittance());
+            }
             if !going {
                 break;
             }

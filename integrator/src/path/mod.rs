@@ -115,6 +115,12 @@ impl<const N: usize> Emitted<'_, N> {
         }
     }
 
+    /// Whether the render keeps deep slabs (so that a walk works out their opacity).
+    #[inline(always)]
+    pub(super) fn keeps_deep(&self) -> bool {
+        self.deep.is_some()
+    }
+
     /// The camera ray's opacity `o` at `t` (a forced camera ray's drop of its ratio-tracking
     /// weight there), for the deep slabs.
     #[inline(always)]
