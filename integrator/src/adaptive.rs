@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 use volume_core::walk::MajorantWalk;
 
 use crate::film::Film;
-use crate::render::{render_pass, Scene, SceneError, Settings, Stats};
+use crate::render::{render_pass, Checkpoints, Scene, SceneError, Settings, Stats};
 
 /// Adaptive sampling's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -100,15 +100,18 @@ pub fn neighbourhood_error(film: &Film) -> Vec<f64> {
 /// the time) before each pass and says whether to go on: `false` ends the render there
 /// (an interrupt), with the passes done. Each pass draws from its own streams; a pixel's hero wavelengths continue its
 /// stratified sequence, so the first pass is exactly a uniform render of `min_spp`.
+/// `checkpoints`, when given, get the passes so far between two passes as they fall due.
 pub fn render_adaptive<W: MajorantWalk + Sync, const N: usize>(
     scene: &Scene<'_, W>,
     settings: &Settings,
     adaptive: &Adaptive,
     limit: Option<Duration>,
     progress: &dyn Fn(f64) -> bool,
+    checkpoints: Option<&Checkpoints<'_>>,
 ) -> Result<(Film, Stats, AdaptiveReport), SceneError> {
     scene.check()?;
     let start = Instant::now();
+    let mut last_checkpoint = start;
     let min_spp = adaptive.min_spp.max(2);
     let first_pass = Settings {
         spp: min_spp,
@@ -163,6 +166,9 @@ pub fn render_adaptive<W: MajorantWalk + Sync, const N: usize>(
                     break;
                 }
             }
+        }
+        if let Some(c) = checkpoints {
+            c.offer(&mut last_checkpoint, || film.clone());
         }
         let t = Instant::now();
         let samples = &film.samples;

@@ -457,14 +457,28 @@ pub fn render<W: MajorantWalk + Sync, const N: usize>(
     render_rows::<W, N>(scene, settings, &|_| true, &go_on, None)
 }
 
-/// Snapshots of a render as its rows fill in: once `every` has passed since the render
-/// began or the last snapshot, the film of the rows done so far goes to `write`, on the
-/// thread that finished the row then (the others render on). A snapshot written to disk
-/// is a render cut short, which a process killed outright (SIGKILL, a crash, a node
-/// lost) leaves behind to be finished ([`render_rows`]).
+/// Snapshots of a render as it goes: once `every` has passed since the render began or the
+/// last snapshot, the film so far goes to `write`. A render of a fixed sample count offers
+/// the rows done so far, on the thread that finished the row then (the others render on):
+/// a render cut short, which a process killed outright (SIGKILL, a crash, a node lost)
+/// leaves behind to be finished ([`render_rows`]). A progressive render offers its passes
+/// so far between two passes ([`render_for`], [`crate::adaptive::render_adaptive`]): a
+/// whole image with fewer samples.
 pub struct Checkpoints<'a> {
     pub every: std::time::Duration,
     pub write: &'a (dyn Fn(Film) + Sync),
+}
+
+impl Checkpoints<'_> {
+    /// Writes `film()` when a snapshot is due, `last` being when the last one was written
+    /// (or the render began); the clock restarts once it is written, so that a slow write
+    /// does not make the next one due at once.
+    pub(crate) fn offer(&self, last: &mut std::time::Instant, film: impl FnOnce() -> Film) {
+        if last.elapsed() >= self.every {
+            (self.write)(film());
+            *last = std::time::Instant::now();
+        }
+    }
 }
 
 /// Renders, with `settings.spp` samples each, the pixels of the window that `todo` picks
@@ -502,15 +516,18 @@ pub fn render_rows<W: MajorantWalk + Sync, const N: usize>(
 /// least one pass), summing them into one film: progressive rendering for a time budget.
 /// `progress` gets the seconds spent after each pass and says whether to go on: `false`
 /// ends the render there (an interrupt), with the passes done. Pass `p` draws from its own
-/// streams, so its samples are independent of every other pass's.
+/// streams, so its samples are independent of every other pass's. `checkpoints`, when
+/// given, get the passes so far between two passes as they fall due.
 pub fn render_for<W: MajorantWalk + Sync, const N: usize>(
     scene: &Scene<'_, W>,
     settings: &Settings,
     limit: std::time::Duration,
     progress: &dyn Fn(f64) -> bool,
+    checkpoints: Option<&Checkpoints<'_>>,
 ) -> Result<(Film, Stats, u32), SceneError> {
     scene.check()?;
     let start = std::time::Instant::now();
+    let mut last_checkpoint = start;
     let all = |_: usize| Some(0);
     let (mut film, mut stats) = render_pass::<W, N>(scene, settings, 0, &all, &|| true, None);
     let mut passes = 1u32;
@@ -520,6 +537,9 @@ pub fn render_for<W: MajorantWalk + Sync, const N: usize>(
         // The next pass would take about as long as the mean pass so far.
         if !go_on || spent + spent / passes > limit {
             break;
+        }
+        if let Some(c) = checkpoints {
+            c.offer(&mut last_checkpoint, || film.clone());
         }
         let first = passes * settings.spp;
         let (f, s) = render_pass::<W, N>(scene, settings, passes, &|_| Some(first), &|| true, None);
@@ -753,10 +773,7 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         // render on meanwhile).
         if let Some(c) = checkpoints {
             if let Ok(mut last) = last_checkpoint.try_lock() {
-                if last.elapsed() >= c.every {
-                    (c.write)(film_of_rows().0);
-                    *last = std::time::Instant::now();
-                }
+                c.offer(&mut last, || film_of_rows().0);
             }
         }
     });

@@ -277,12 +277,15 @@ pub struct Part {
 pub const MERGE_HEADER: &str = "# plume merge of ";
 
 /// The comment line that ends the `plume/shot` of a progressive render an interrupt cut
-/// short, before the signal's name: its settings are still the render's (the passes it
+/// short, before the signal's name (or of a checkpoint of one, [`CHECKPOINT`]): its settings are still the render's (the passes it
 /// holds are whole), but it is not the render it was asked for, so `--skip-rendered`
 /// renders it again.
 pub const CUT_SHORT: &str = "# cut short by ";
 
-/// [`CUT_SHORT`]'s line for `signal`.
+/// What cuts short a progressive render's checkpoint ([`CUT_SHORT`]): its passes so far.
+pub const CHECKPOINT: &str = "a checkpoint";
+
+/// [`CUT_SHORT`]'s line for `signal` (or [`CHECKPOINT`]).
 pub fn cut_short_line(signal: &str) -> String {
     format!("{CUT_SHORT}{signal}: the passes before it only\n")
 }
@@ -317,7 +320,8 @@ impl Part {
 }
 
 impl Render {
-    /// The signal that cut this progressive render short ([`CUT_SHORT`]), if one did.
+    /// The signal that cut this progressive render short ([`CUT_SHORT`]), or
+    /// [`CHECKPOINT`], if one did.
     pub fn cut_short(&self) -> Option<&str> {
         self.shot_text
             .lines()

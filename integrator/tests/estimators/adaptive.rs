@@ -29,7 +29,7 @@ fn adaptive_sampling_spends_its_samples_on_the_noisy_pixels_and_agrees_with_the_
         min_spp: 16,
     };
     let (film, stats, report) =
-        render_adaptive::<_, 4>(&s, &base, &adaptive, None, &|_| true).expect("render");
+        render_adaptive::<_, 4>(&s, &base, &adaptive, None, &|_| true, None).expect("render");
     assert_eq!(
         stats.paths,
         film.samples.iter().map(|&n| u64::from(n)).sum::<u64>()
@@ -86,14 +86,26 @@ fn a_threshold_no_pixel_exceeds_renders_the_uniform_first_pass_bit_for_bit() {
         threshold: 1e9,
         min_spp: 8,
     };
-    let (film, _, report) =
-        render_adaptive::<_, 4>(&s, &settings(24, 24, 64, 3, 0), &adaptive, None, &|_| true)
-            .expect("adaptive");
+    let (film, _, report) = render_adaptive::<_, 4>(
+        &s,
+        &settings(24, 24, 64, 3, 0),
+        &adaptive,
+        None,
+        &|_| true,
+        None,
+    )
+    .expect("adaptive");
     let (uniform, _) = render::<_, 4>(&s, &settings(24, 24, 8, 3, 0), &|| {}).expect("uniform");
     assert_eq!(report.passes, 1);
     assert!(film.samples.iter().all(|&n| n == 8));
     assert_eq!(film.xyz, uniform.xyz);
     assert_eq!(film.y_squared, uniform.y_squared);
+}
+
+/// A render's progress that says to stop at its `n`th call (`calls` counts them, from 0).
+fn stop_after_calls(calls: &std::sync::atomic::AtomicU32, n: u32) -> impl Fn(f64) -> bool + '_ {
+    calls.store(0, std::sync::atomic::Ordering::SeqCst);
+    move |_: f64| calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1 < n
 }
 
 #[test]
@@ -106,15 +118,16 @@ fn progressive_renders_stop_after_the_pass_whose_progress_says_so() {
     let (kd, _) = walks(&v);
     let s = scene(&v, &kd, grey(1.0, 0.0, 0.0), view(), 1.0);
     let calls = std::sync::atomic::AtomicU32::new(0);
-    let stop_at = |n: u32| {
-        let calls = &calls;
-        calls.store(0, std::sync::atomic::Ordering::SeqCst);
-        move |_: f64| calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1 < n
-    };
+    let stop_at = |n: u32| stop_after_calls(&calls, n);
     let budget = std::time::Duration::from_secs(20);
-    let (film, _, passes) =
-        integrator::render::render_for::<_, 4>(&s, &settings(24, 24, 2, 1, 0), budget, &stop_at(3))
-            .expect("render");
+    let (film, _, passes) = integrator::render::render_for::<_, 4>(
+        &s,
+        &settings(24, 24, 2, 1, 0),
+        budget,
+        &stop_at(3),
+        None,
+    )
+    .expect("render");
     assert_eq!(passes, 3);
     assert!(
         film.samples.iter().all(|&n| n == 6),
@@ -132,10 +145,93 @@ fn progressive_renders_stop_after_the_pass_whose_progress_says_so() {
             &adaptive,
             limit,
             &stop_at(2),
+            None,
         )
         .expect("render");
         assert_eq!(report.passes, 2, "limit {limit:?}");
         let most = film.samples.iter().max().copied().unwrap_or(0);
         assert_eq!(most, 16 + adaptive.step(), "limit {limit:?}");
     }
+}
+
+#[test]
+fn progressive_checkpoints_get_the_passes_so_far_between_two_passes() {
+    // Checkpoints due at once: each pass but the last is offered, whole, with the samples
+    // of the passes before it; the last goes to the caller, not to a checkpoint. Progress
+    // stops the render after its fourth call (four passes).
+    let v = cube(1.0, 1.0);
+    let (kd, _) = walks(&v);
+    let s = scene(&v, &kd, grey(1.0, 0.0, 0.0), view(), 1.0);
+    let snapshots = std::sync::Mutex::new(Vec::<integrator::film::Film>::new());
+    let write = |f: integrator::film::Film| snapshots.lock().expect("lock").push(f);
+    let every = integrator::render::Checkpoints {
+        every: std::time::Duration::ZERO,
+        write: &write,
+    };
+    let calls = std::sync::atomic::AtomicU32::new(0);
+    let stop_after = |n: u32| stop_after_calls(&calls, n);
+    let budget = std::time::Duration::from_secs(20);
+    let (film, _, passes) = integrator::render::render_for::<_, 4>(
+        &s,
+        &settings(16, 16, 2, 1, 0),
+        budget,
+        &stop_after(4),
+        Some(&every),
+    )
+    .expect("render");
+    assert_eq!(passes, 4);
+    let taken = std::mem::take(&mut *snapshots.lock().expect("lock"));
+    let counts: Vec<Vec<u32>> = taken.iter().map(|f| f.samples.clone()).collect();
+    assert_eq!(counts.len(), 3, "a snapshot before each later pass");
+    for (k, c) in counts.iter().enumerate() {
+        assert!(
+            c.iter().all(|&n| n == 2 * (k as u32 + 1)),
+            "snapshot {k}: {:?}",
+            &c[..4]
+        );
+    }
+    // A snapshot is the render so far, bit for bit: the third is a render of three passes.
+    let (three, _, _) = integrator::render::render_for::<_, 4>(
+        &s,
+        &settings(16, 16, 2, 1, 0),
+        budget,
+        &stop_after(3),
+        None,
+    )
+    .expect("render");
+    assert!(taken[2].xyz == three.xyz && taken[2].samples == three.samples);
+    assert!(film.xyz != three.xyz, "the fourth pass adds to it");
+    // A time budget that is never due writes nothing; adaptive sampling offers its first
+    // pass, uniform at min_spp, before its second.
+    let never = integrator::render::Checkpoints {
+        every: std::time::Duration::from_secs(3600),
+        write: &write,
+    };
+    integrator::render::render_for::<_, 4>(
+        &s,
+        &settings(16, 16, 2, 1, 0),
+        budget,
+        &stop_after(3),
+        Some(&never),
+    )
+    .expect("render");
+    assert!(snapshots.lock().expect("lock").is_empty());
+    let adaptive = Adaptive {
+        threshold: 1e-6,
+        min_spp: 16,
+    };
+    render_adaptive::<_, 4>(
+        &s,
+        &settings(16, 16, 4096, 1, 0),
+        &adaptive,
+        None,
+        &stop_after(3),
+        Some(&every),
+    )
+    .expect("render");
+    let taken = snapshots.lock().expect("lock");
+    assert_eq!(taken.len(), 2, "before the second and third passes");
+    assert!(taken[0].samples.iter().all(|&n| n == 16));
+    let most = taken[1].samples.iter().max().copied().unwrap_or(0);
+    assert_eq!(most, 16 + adaptive.step());
 }

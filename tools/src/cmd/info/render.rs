@@ -95,11 +95,16 @@ pub(super) fn print(r: &Render, spp: Option<SampleCounts>, metadata: bool) {
         string("render.tracking"),
         string("volume.file")
     );
-    if let Some(signal) = r.cut_short() {
-        println!(
+    match r.cut_short() {
+        Some(plume_cli::rendered::CHECKPOINT) => println!(
+            "  a checkpoint of a progressive render: it holds the passes rendered by then \
+             (plume render --skip-rendered renders it again)"
+        ),
+        Some(signal) => println!(
             "  cut short by {signal}: a progressive render, it holds the passes before it \
              (plume render --skip-rendered renders it again)"
-        );
+        ),
+        None => {}
     }
     if without > 0 {
         let pixels = u64::from(x1 - x0) * u64::from(y1 - y0);

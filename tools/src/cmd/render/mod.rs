@@ -79,9 +79,11 @@ pub struct Args {
     /// interrupt.
     #[arg(long)]
     pub skip_rendered: bool,
-    /// Write the outputs every S seconds while a render of a fixed sample count runs, with
-    /// the rows done so far (the others at 0 samples): a render killed outright (SIGKILL,
-    /// a crash, a lost node) leaves the last of them, which --skip-rendered finishes.
+    /// Write the outputs every S seconds while the render runs: a render of a fixed sample
+    /// count with the rows done so far (the others at 0 samples), which --skip-rendered
+    /// finishes; a progressive one with its passes so far (whole, with fewer samples),
+    /// which --skip-rendered renders again. A render killed outright (SIGKILL, a crash, a
+    /// lost node) leaves the last of them.
     #[arg(long, value_name = "S", value_parser = crate::cmd::args::positive::<f64>)]
     pub checkpoint: Option<f64>,
     /// Check the shot, or each frame of --frames, as a render would, and render nothing:
@@ -339,15 +341,6 @@ fn run_shots(a: &Args, checked: &mut Vec<serde_json::Value>) -> Result<ExitCode,
     }
     check_image_names(&shot, a)?;
     warn_of_merged_seeds(a, &shot);
-    if a.checkpoint.is_some() && progressive(&shot) {
-        return Err(format!(
-            "{}: --checkpoint: only a render of a fixed sample count writes checkpoints (a \
-             progressive render, under --time-limit or render.noise_threshold, writes its \
-             passes at an interrupt)",
-            a.shot.display()
-        )
-        .into());
-    }
     // Renders stop cleanly at an interrupt (plume_cli::interrupt): a progressive one
     // between passes, one of a fixed sample count after the pixels in hand (finished later
     // with --skip-rendered: plume_cli::resume); a sequence then starts no more frames.
@@ -625,14 +618,17 @@ fn render_shot(
     }
     check_writable(a, shot, stats_json)?;
     check_memory(a, shot, kept.as_ref())?;
-    // Snapshots of the outputs as the rows fill in (--checkpoint), each a render cut short.
+    // Snapshots of the outputs as the rows fill in, or as a progressive render's passes add
+    // up (--checkpoint), each a render cut short: a progressive one's says so.
     let written = std::sync::atomic::AtomicUsize::new(0);
-    let checkpoint = |film: integrator::film::Film| match write_outputs(shot, film, kept.as_ref()) {
-        Ok(_) => {
-            written.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        }
-        Err(e) => eprintln!("plume: warning: checkpoint not written: {e}"),
-    };
+    let snapshot = progressive(shot).then_some(plume_cli::rendered::CHECKPOINT);
+    let checkpoint =
+        |film: integrator::film::Film| match write_outputs(shot, film, kept.as_ref(), snapshot) {
+            Ok(_) => {
+                written.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
+            Err(e) => eprintln!("plume: warning: checkpoint not written: {e}"),
+        };
     let rows = Rows {
         done: kept.as_ref().map(|k| &k.done[..]),
         checkpoints: a.checkpoint.map(|every| integrator::render::Checkpoints {
@@ -670,7 +666,9 @@ fn render_shot(
     }
     let checkpoints = written.load(std::sync::atomic::Ordering::Relaxed);
     let c = &shot.camera;
-    let samples = write_outputs(shot, film, kept.as_ref())?;
+    // A progressive render cut short says so, for --skip-rendered to render it again.
+    let signal = plume_cli::interrupt::signal().filter(|_| progressive(shot));
+    let samples = write_outputs(shot, film, kept.as_ref(), signal.map(|s| s.0))?;
     // Cut short: a progressive render's passes, or pixels a fixed sample count left out.
     let missing = samples.iter().filter(|&&n| n == 0).count();
     let cut = plume_cli::interrupt::signal().filter(|_| progressive(shot) || missing > 0);
@@ -870,18 +868,19 @@ fn check_shot(
 
 /// Writes a render's EXR and PNG preview as the shot says, with the pixels `kept` holds
 /// (an earlier render cut short: [`plume_cli::resume`]) as it wrote them; returns every
-/// pixel's samples as written.
+/// pixel's samples as written. `cut_by` names what cut a progressive render short (a
+/// signal, or a checkpoint), which its `plume/shot` then says ([`plume_cli::rendered::CUT_SHORT`]).
 fn write_outputs(
     shot: &Shot,
     mut film: integrator::film::Film,
     kept: Option<&plume_cli::resume::Kept>,
+    cut_by: Option<&str>,
 ) -> Result<Vec<u32>, CmdError> {
     use integrator::film::{ColorSpace, ExrCompression};
     film.compression = ExrCompression::from_name(&shot.output.compression).unwrap_or_default();
     film.half = shot.output.half;
     let mut settings = shot.rendered_settings();
-    // A progressive render cut short says so, for --skip-rendered to render it again.
-    if let Some((name, _)) = plume_cli::interrupt::signal().filter(|_| progressive(shot)) {
+    if let Some(name) = cut_by {
         settings.push_str(&plume_cli::rendered::cut_short_line(name));
     }
     film.settings = Some(settings);

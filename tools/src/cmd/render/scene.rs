@@ -124,16 +124,17 @@ pub fn render_film_with(
     render_film_of(shot_path, shot, progress_bar, volume, &Rows::default())
 }
 
-/// How a render of a fixed sample count goes row by row: the window's pixels it leaves
-/// out (`done`: an earlier render cut short holds them, [`plume_cli::resume`]), and the
-/// snapshots it writes as it goes.
+/// How a render goes: the window's pixels a render of a fixed sample count leaves out
+/// (`done`: an earlier render cut short holds them, [`plume_cli::resume`]; a progressive
+/// render renders every pixel), and the snapshots it writes as it goes (the rows done so
+/// far, or a progressive render's passes so far).
 #[derive(Default)]
 pub struct Rows<'a> {
     pub done: Option<&'a [bool]>,
     pub checkpoints: Option<Checkpoints<'a>>,
 }
 
-/// [`render_film`], row by row as `rows` says (a progressive shot ignores it).
+/// [`render_film`], as `rows` says.
 pub fn render_film_rows(
     shot_path: &std::path::Path,
     shot: &Shot,
@@ -657,6 +658,7 @@ fn render_scene(
     // came during the load renders nothing: the fixed-sample branch below, whose `todo`
     // then says no to every pixel (a progressive render would render a whole first pass).
     let go = plume_cli::interrupt::begin();
+    let c = rows.checkpoints.as_ref();
     Ok(if go && shot.render.noise_threshold > 0.0 {
         let adaptive = integrator::adaptive::Adaptive {
             threshold: shot.render.noise_threshold,
@@ -674,9 +676,9 @@ fn render_scene(
         };
         use integrator::adaptive::render_adaptive;
         let (film, stats, report) = match shot.render.wavelengths {
-            1 => render_adaptive::<_, 1>(scene, settings, &adaptive, limit, &progress),
-            8 => render_adaptive::<_, 8>(scene, settings, &adaptive, limit, &progress),
-            _ => render_adaptive::<_, 4>(scene, settings, &adaptive, limit, &progress),
+            1 => render_adaptive::<_, 1>(scene, settings, &adaptive, limit, &progress, c),
+            8 => render_adaptive::<_, 8>(scene, settings, &adaptive, limit, &progress, c),
+            _ => render_adaptive::<_, 4>(scene, settings, &adaptive, limit, &progress, c),
         }?;
         bar.finish_and_clear();
         (film, stats, Some(report))
@@ -694,9 +696,9 @@ fn render_scene(
         };
         let limit = std::time::Duration::from_secs_f64(limit);
         let (film, stats, _passes) = match shot.render.wavelengths {
-            1 => render_for::<_, 1>(scene, settings, limit, &progress),
-            8 => render_for::<_, 8>(scene, settings, limit, &progress),
-            _ => render_for::<_, 4>(scene, settings, limit, &progress),
+            1 => render_for::<_, 1>(scene, settings, limit, &progress, c),
+            8 => render_for::<_, 8>(scene, settings, limit, &progress, c),
+            _ => render_for::<_, 4>(scene, settings, limit, &progress, c),
         }?;
         bar.finish_and_clear();
         (film, stats, None)
@@ -710,7 +712,6 @@ fn render_scene(
         // An interrupt ends the render after the pixels in hand: the rest of their rows
         // are left out too, and the rows not begun.
         let todo = |i: usize| !plume_cli::interrupt::requested() && rows.done.is_none_or(|d| !d[i]);
-        let c = rows.checkpoints.as_ref();
         let r = match shot.render.wavelengths {
             1 => render_rows::<_, 1>(scene, settings, &todo, &go_on, c),
             8 => render_rows::<_, 8>(scene, settings, &todo, &go_on, c),

@@ -1057,23 +1057,39 @@ fn a_render_killed_outright_leaves_its_last_checkpoint_which_skip_rendered_finis
         bytes(&cut) == bytes(&whole),
         "finished, it is the whole render"
     );
-    // A progressive render writes no checkpoints: refused before anything renders.
-    let r = plume(&[
-        "render",
-        s,
-        "--time-limit",
-        "1",
-        "--checkpoint",
-        "1",
-        "-o",
-        dir.join("p.exr").to_str().expect("utf-8"),
-    ]);
-    let err = String::from_utf8_lossy(&r.stderr);
+    // A progressive render's checkpoint holds its passes so far, whole: every pixel the
+    // same samples. It says it is a checkpoint, and --skip-rendered would render it again.
+    let p = dir.join("p.exr");
+    let p_s = p.to_str().expect("utf-8");
+    let budget = ["render", s, "-o", p_s, "--time-limit", "60"].map(String::from);
+    let args = [&budget[..], &["--checkpoint".into(), "0.05".into()]].concat();
+    let r = signal_after_first_checkpoint(&args, &p, libc::SIGKILL);
     assert!(
-        !r.status.success() && err.contains("--checkpoint: only a render of a fixed sample count"),
-        "{err}"
+        !r.status.success(),
+        "killed before its minute: {:?}",
+        r.status
     );
-    assert!(!dir.join("p.exr").exists());
+    let samples = &super::read_exr(&p).channels["samples"];
+    assert!(
+        samples[0] >= 1.0 && samples.iter().all(|&n| n == samples[0]),
+        "whole passes: {} to {} samples",
+        samples.iter().copied().fold(f32::INFINITY, f32::min),
+        samples.iter().copied().fold(0.0, f32::max)
+    );
+    let r = plume(&["info", p_s]);
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        out.contains("a checkpoint of a progressive render: it holds the passes rendered by then"),
+        "{out}"
+    );
+    let r = plume(&refs(
+        &[&budget[..], &["--skip-rendered".into(), "--check".into()]].concat(),
+    ));
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success() && out.contains("p.exr: ready: "),
+        "{out}"
+    );
 }
 
 #[test]
