@@ -177,12 +177,12 @@ PoStatus po_deep_write(const char *path, const PoDeepImage *image, const char *c
             return fail(PO_ERR_INVALID_ARGUMENT, "NULL argument to po_deep_write");
         }
         const int channels = image->channels;
-        if (image->width <= 0 || image->height <= 0 || channels <= 0 || image->x < 0 ||
-            image->y < 0 || image->x + image->width > image->full_width ||
-            image->y + image->height > image->full_height) {
+        const PoDeepWindow &w = image->window;
+        if (w.width <= 0 || w.height <= 0 || channels <= 0 || w.x < 0 || w.y < 0 ||
+            int64_t(w.x) + w.width > w.full_width || int64_t(w.y) + w.height > w.full_height) {
             return fail(PO_ERR_INVALID_ARGUMENT, "a deep image's window outside its frame");
         }
-        const int64_t pixels = int64_t(image->width) * int64_t(image->height);
+        const int64_t pixels = int64_t(w.width) * int64_t(w.height);
         uint64_t samples = 0;
         for (int64_t p = 0; p < pixels; ++p) samples += image->counts[p];
         if (samples * uint64_t(channels) != image->value_count) {
@@ -191,14 +191,21 @@ PoStatus po_deep_write(const char *path, const PoDeepImage *image, const char *c
                             std::to_string(samples) + " samples of " + std::to_string(channels) +
                             " channels");
         }
-        OIIO::ImageSpec spec(image->width, image->height, channels, OIIO::TypeDesc::FLOAT);
-        spec.x = image->x;
-        spec.y = image->y;
+        OIIO::ImageSpec spec(w.width, w.height, channels, OIIO::TypeDesc::FLOAT);
+        spec.x = w.x;
+        spec.y = w.y;
         spec.full_x = 0;
         spec.full_y = 0;
-        spec.full_width = image->full_width;
-        spec.full_height = image->full_height;
+        spec.full_width = w.full_width;
+        spec.full_height = w.full_height;
         spec.deep = true;
+        if (image->half != nullptr) {
+            spec.channelformats.clear();
+            for (int c = 0; c < channels; ++c) {
+                spec.channelformats.push_back(image->half[c] != 0 ? OIIO::TypeDesc::HALF
+                                                                  : OIIO::TypeDesc::FLOAT);
+            }
+        }
         spec.channelnames.clear();
         for (int c = 0; c < channels; ++c) {
             if (image->names[c] == nullptr) {
@@ -277,13 +284,17 @@ PoStatus po_deep_open(const char *path, PoDeep **out, PoDeepInfo *info) {
         }
         const OIIO::ImageSpec &spec = deep->buf.spec();
         const OIIO::DeepData *data = deep->buf.deepdata();
-        info->width = spec.width;
-        info->height = spec.height;
-        info->x = spec.x;
-        info->y = spec.y;
-        info->full_width = spec.full_width;
-        info->full_height = spec.full_height;
+        info->window = PoDeepWindow{spec.width,  spec.height,     spec.x,
+                                    spec.y,      spec.full_width, spec.full_height};
         info->channels = spec.nchannels;
+        // The file's own channel types (the buffer holds them as float).
+        const OIIO::ImageSpec &native = deep->buf.nativespec();
+        info->half_channels = 0;
+        for (int c = 0; c < native.nchannels && c < 64; ++c) {
+            if (native.channelformat(c) == OIIO::TypeDesc::HALF) {
+                info->half_channels |= uint64_t(1) << c;
+            }
+        }
         info->samples = 0;
         for (int64_t p = 0; p < data->pixels(); ++p) info->samples += data->samples(p);
         *out = deep.release();

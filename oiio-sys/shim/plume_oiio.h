@@ -78,21 +78,30 @@ PoStatus po_image_read(PoImage *image, float *pixels, size_t count);
 void po_image_close(PoImage *image);
 
 /**
- * A deep image: `width × height` pixels of a data window whose top-left pixel is (`x`, `y`)
- * in a display window of `full_width × full_height` from (0, 0); `channels` channels named
- * `names`, every one 32-bit float; pixel `p` (rows from the top) has `counts[p]` samples,
- * and `values` holds every sample's channels interleaved, pixel after pixel, a pixel's
- * samples in order: `value_count` floats, the counts' sum times `channels`.
+ * A deep image's windows: `width × height` pixels of a data window whose top-left pixel is
+ * (`x`, `y`) in a display window of `full_width × full_height` from (0, 0).
  */
-typedef struct PoDeepImage {
+typedef struct PoDeepWindow {
     int32_t width;
     int32_t height;
     int32_t x;
     int32_t y;
     int32_t full_width;
     int32_t full_height;
+} PoDeepWindow;
+
+/**
+ * A deep image: the pixels of `window`, `channels` channels named `names`, stored in the
+ * file as 16-bit half where `half[c]` is nonzero and as 32-bit float elsewhere (`half`
+ * NULL: every channel float); pixel `p` (rows from the top) has `counts[p]` samples, and
+ * `values` holds every sample's channels interleaved, pixel after pixel, a pixel's samples
+ * in order: `value_count` floats, the counts' sum times `channels`.
+ */
+typedef struct PoDeepImage {
+    PoDeepWindow window;
     int32_t channels;
     const char *const *names;
+    const uint8_t *half;
     const uint32_t *counts;
     const float *values;
     size_t value_count;
@@ -111,16 +120,12 @@ PoStatus po_deep_write(const char *path, const PoDeepImage *image, const char *c
 
 /** What an opened deep image holds. */
 typedef struct PoDeepInfo {
-    int32_t width;
-    int32_t height;
-    int32_t x;
-    int32_t y;
-    /** The display window's size (from (0, 0)). */
-    int32_t full_width;
-    int32_t full_height;
+    PoDeepWindow window;
     int32_t channels;
     /** The samples over all pixels. */
     uint64_t samples;
+    /** Bit `c` set: channel `c` (of the first 64) is stored as 16-bit half. */
+    uint64_t half_channels;
 } PoDeepInfo;
 
 /** An open deep image, its samples read. */

@@ -11,6 +11,8 @@ use crate::{c_path, cstr, ffi, shim_for, ErrorKind, ImageError};
 /// A deep image: a data window of `width × height` pixels at `origin` in a display window
 /// of `full` pixels; pixel `p` (rows from the top) has `counts[p]` samples, whose channels
 /// lie interleaved in `values`, pixel after pixel, each pixel's samples in their order.
+/// `half[c]`: channel `c` is stored as 16-bit half in the file (the values are f32 here,
+/// rounded to half when written).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DeepImage {
     pub width: u32,
@@ -18,6 +20,7 @@ pub struct DeepImage {
     pub origin: [u32; 2],
     pub full: [u32; 2],
     pub channels: Vec<String>,
+    pub half: Vec<bool>,
     pub counts: Vec<u32>,
     pub values: Vec<f32>,
 }
@@ -29,8 +32,9 @@ impl DeepImage {
     }
 }
 
-/// Writes `image` to `path` as a deep scanline OpenEXR (ZIPS), whatever its extension,
-/// with string attributes `strings` and 4×4 matrix attributes `matrices` (row-major).
+/// Writes `image` to `path` as a deep scanline OpenEXR (ZIPS), whatever its extension, its
+/// channels in the types `image.half` says, with string attributes `strings` and 4×4 matrix
+/// attributes `matrices` (row-major).
 pub fn write_deep(
     path: &Path,
     image: &DeepImage,
@@ -74,15 +78,22 @@ pub fn write_deep(
         .map(i32::try_from)
         .collect::<Result<Vec<_>, _>>()
         .map_err(|_| invalid("a window too large"))?;
+    if image.half.len() != names.len() {
+        return Err(invalid("a half flag for another number of channels"));
+    }
+    let half: Vec<u8> = image.half.iter().map(|&h| u8::from(h)).collect();
     let raw = ffi::PoDeepImage {
-        width: dims[0],
-        height: dims[1],
-        x: dims[2],
-        y: dims[3],
-        full_width: dims[4],
-        full_height: dims[5],
+        window: ffi::PoDeepWindow {
+            width: dims[0],
+            height: dims[1],
+            x: dims[2],
+            y: dims[3],
+            full_width: dims[4],
+            full_height: dims[5],
+        },
         channels: i32::try_from(names.len()).map_err(|_| invalid("too many channels"))?,
         names: name_ptrs.as_ptr(),
+        half: half.as_ptr(),
         counts: image.counts.as_ptr(),
         values: image.values.as_ptr(),
         value_count: image.values.len(),
@@ -117,9 +128,10 @@ pub fn read_deep(path: &Path) -> Result<(DeepImage, Vec<f32>), ImageError> {
     let status = unsafe { shim.po_deep_open(c_path.as_ptr(), &mut handle, &mut info) };
     check(status)?;
     let open = DeepHandle(shim, handle);
+    let win = info.window;
     let (w, h, ch) = (
-        info.width.max(0) as usize,
-        info.height.max(0) as usize,
+        win.width.max(0) as usize,
+        win.height.max(0) as usize,
         info.channels.max(0) as usize,
     );
     // SAFETY: the handle is open; the names are copied.
@@ -143,16 +155,16 @@ pub fn read_deep(path: &Path) -> Result<(DeepImage, Vec<f32>), ImageError> {
     // SAFETY: the buffer has the length given, which the shim checks.
     let status = unsafe { shim.po_deep_flatten(open.1, flat.as_mut_ptr(), flat.len()) };
     check(status)?;
-    let origin = [info.x.max(0) as u32, info.y.max(0) as u32];
+    let origin = [win.x.max(0) as u32, win.y.max(0) as u32];
     let image = DeepImage {
         width: w as u32,
         height: h as u32,
         origin,
-        full: [
-            info.full_width.max(0) as u32,
-            info.full_height.max(0) as u32,
-        ],
+        full: [win.full_width.max(0) as u32, win.full_height.max(0) as u32],
         channels,
+        half: (0..ch)
+            .map(|c| c < 64 && info.half_channels >> c & 1 == 1)
+            .collect(),
         counts,
         values,
     };

@@ -1,7 +1,7 @@
 //! The deep OpenEXR a render writes beside its flat one (`output.deep`), through
 //! OpenImageIO (`oiio_sys::write_deep`; the exr crate writes no deep data): each pixel's
 //! slabs of camera depth as samples `R, G, B, A, Z, ZBack` ([`integrator::deep`]), in the
-//! EXR's colour space, with the flat EXR's `software`, `plume/shot`, `worldToCamera` and
+//! EXR's colour space (`R, G, B, A` as half floats with `output.half`, the depths float), with the flat EXR's `software`, `plume/shot`, `worldToCamera` and
 //! `worldToNDC`.
 
 use std::path::Path;
@@ -23,6 +23,10 @@ pub fn deep_image(film: &Film) -> Result<oiio_sys::DeepImage, String> {
         origin: film.origin,
         full: film.full,
         channels: DEEP_CHANNELS.map(String::from).to_vec(),
+        // Colour and alpha as the flat EXR has them (`output.half`); depths always float.
+        half: DEEP_CHANNELS
+            .map(|c| film.half && !c.starts_with('Z'))
+            .to_vec(),
         counts,
         values,
     })

@@ -137,6 +137,7 @@ fn a_deep_exr_reads_back_as_written_and_flattens_front_to_back() {
         origin: [1, 1],
         full: [5, 4],
         channels: channels.clone(),
+        half: vec![false; 6],
         counts: counts.clone(),
         values: values.clone(),
     };
@@ -180,6 +181,33 @@ fn a_deep_exr_reads_back_as_written_and_flattens_front_to_back() {
     assert!(text.contains("deepscanline"), "{text}");
     assert!(
         text.contains("plume test") && text.contains("worldToCamera"),
+        "{text}"
+    );
+    assert!(back.half.iter().all(|&h| !h), "{:?}", back.half);
+    // Colour and alpha as half, depths as float: each value comes back rounded to its
+    // channel's type, and exrheader names the types.
+    let halves = d.join("deep_half.exr");
+    let half = channels.iter().map(|c| !c.starts_with('Z')).collect();
+    write_deep(&halves, &DeepImage { half, ..image }, &[], &[]).expect("write half");
+    let (back, _) = read_deep(&halves).expect("read it back");
+    for (s, sample) in values.chunks_exact(6).enumerate() {
+        for (c, name) in channels.iter().enumerate() {
+            let k = back.channel(name).expect("channel");
+            let want = match name.starts_with('Z') {
+                true => sample[c],
+                false => half::f16::from_f32(sample[c]).to_f32(),
+            };
+            assert_eq!(back.values[s * 6 + k], want, "sample {s} {name}");
+            assert_eq!(back.half[k], !name.starts_with('Z'), "{name}");
+        }
+    }
+    let header = std::process::Command::new("exrheader")
+        .arg(&halves)
+        .output()
+        .expect("run exrheader");
+    let text = String::from_utf8_lossy(&header.stdout);
+    assert!(
+        text.contains("R, 16-bit floating-point") && text.contains("ZBack, 32-bit floating-point"),
         "{text}"
     );
     // A flat image is not read as deep.

@@ -22,6 +22,9 @@ pub(super) struct DeepJson {
     /// when there are none.
     z_min: Option<f32>,
     z_max: Option<f32>,
+    /// The channels, and those stored as 16-bit half floats (`output.half`).
+    channels: Vec<String>,
+    half: Vec<String>,
     /// The `plume/shot` text the file holds.
     shot: String,
 }
@@ -60,6 +63,14 @@ pub(super) fn read(path: &PathBuf) -> Result<DeepJson, String> {
         samples_max: image.counts.iter().copied().max().unwrap_or(0),
         z_min,
         z_max,
+        half: image
+            .channels
+            .iter()
+            .zip(&image.half)
+            .filter(|(_, &h)| h)
+            .map(|(c, _)| c.clone())
+            .collect(),
+        channels: image.channels,
         shot,
     })
 }
@@ -89,6 +100,15 @@ pub(super) fn print(d: &DeepJson, metadata: bool) {
         super::thousands(d.samples),
         d.samples as f64 / pixels.max(1) as f64,
         d.samples_max
+    );
+    println!(
+        "  channels {}{}",
+        d.channels.join(" "),
+        if d.half.is_empty() {
+            String::new()
+        } else {
+            format!(" (half floats: {})", d.half.join(" "))
+        }
     );
     if metadata {
         println!("  its settings:");

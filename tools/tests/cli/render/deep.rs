@@ -104,6 +104,46 @@ fn a_deep_render_flattens_to_the_flat_one_and_leaves_its_bits() {
         !merge.status.success() && said.contains("a deep image"),
         "{said}"
     );
+    // With output.half, colour and alpha are halves as in the flat EXR, the depths floats:
+    // a smaller file that flattens to the half render within half's rounding.
+    let halves = render(
+        &dir,
+        &body,
+        &[
+            "--set",
+            "output.deep=deep_half.exr",
+            "--set",
+            "output.deep_slabs=24",
+            "--set",
+            "output.half=true",
+        ],
+    );
+    let half_path = dir.join("deep_half.exr");
+    let (image, flattened) = oiio_sys::read_deep(&half_path).expect("read the half deep EXR");
+    for (name, &half) in image.channels.iter().zip(&image.half) {
+        assert_eq!(half, !name.starts_with('Z'), "{name}");
+    }
+    let size = |p: &std::path::Path| std::fs::metadata(p).expect("size").len();
+    let (full, half) = (size(&dir.join("deep.exr")), size(&half_path));
+    assert!(
+        half * 10 < full * 8,
+        "{half} bytes in half, {full} in float"
+    );
+    let mut worst = 0.0f32;
+    for i in 0..48 * 48 {
+        for (c, name) in [(r, "R"), (g, "G"), (b, "B"), (a, "A")] {
+            let (want, got) = (halves[name][i], flattened[i * ch + c]);
+            worst = worst.max((got - want).abs() / want.abs().max(0.05));
+        }
+    }
+    eprintln!("half: worst relative difference {worst:e}, {half} bytes against {full}");
+    assert!(
+        worst < 4e-3,
+        "flattened halves {worst:e} from the flat render"
+    );
+    let text = plume(&["info", half_path.to_str().expect("utf-8")]);
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(text.contains(" (half floats: "), "{text}");
     // OpenEXR's own tool reads a deep scanline file that says what made it.
     let header = std::process::Command::new("exrheader")
         .arg(dir.join("deep.exr"))
