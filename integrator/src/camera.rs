@@ -218,6 +218,53 @@ impl Camera {
         }
     }
 
+    /// Where on a `width × height` film (raster pixels, y down from the top left) the convex
+    /// hull of `points` can be seen, through any point of the lens: the box of the points'
+    /// pinhole projections (perspective keeps a convex hull's image the hull of its
+    /// points' images), widened by the largest circle of confusion among them. A point at
+    /// camera depth `z`, seen from the lens point `l`, lies `l (1/z − 1/f)` (tan-space
+    /// units, `f` the focus distance) from its pinhole projection: the radius times
+    /// `|1/z − 1/f|` at most, greatest at the least or the greatest depth. Also the points'
+    /// least and greatest camera depths. `None` when a point lies at or behind the eye's
+    /// plane, where the projection has no bound.
+    pub fn raster_box(
+        &self,
+        points: &[DVec3],
+        width: u32,
+        height: u32,
+    ) -> Option<([f64; 4], (f64, f64))> {
+        let (dx, dy) = self.shift_on_plane();
+        let (w, h) = (f64::from(width), f64::from(height));
+        let mut b = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let (mut near, mut far) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &p in points {
+            let v = p - self.eye;
+            let z = v.dot(self.forward);
+            // (NaN too: a point that is no point has no bound either.)
+            if z.is_nan() || z <= 1e-9 {
+                return None;
+            }
+            let (sx, sy) = (v.dot(self.right) / z, v.dot(self.up) / z);
+            let x = ((sx - dx) / (self.tan_half * self.aspect) + 1.0) * 0.5 * w;
+            let y = (1.0 - (sy - dy) / self.tan_half) * 0.5 * h;
+            b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+            near = near.min(z);
+            far = far.max(z);
+        }
+        let focus = 1.0 / self.focus_distance;
+        let blur = (1.0 / near - focus).abs().max((1.0 / far - focus).abs());
+        let coc = self.lens_radius * blur * h / (2.0 * self.tan_half);
+        Some((
+            [b[0] - coc, b[1] - coc, b[2] + coc, b[3] + coc],
+            (near, far),
+        ))
+    }
+
     /// The ray through film point `(x, y)` in [0, 1]² (y down) from the eye (the pinhole),
     /// unit direction.
     pub fn ray(&self, x: f64, y: f64) -> WorldRay {
@@ -234,6 +281,87 @@ impl Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_box_is_seen_within_its_raster_box_through_every_lens_point() {
+        // Rays through random film points and lens points, shifted, defocused, a bladed
+        // aperture among them: every ray that meets the box starts in the box's raster box.
+        let (lo, hi) = (DVec3::new(-0.4, 0.8, -0.3), DVec3::new(0.5, 1.9, 0.6));
+        let corners = crate::deep::corners(lo, hi);
+        let base = Camera::look_at(
+            DVec3::new(0.3, -2.5, 0.4),
+            DVec3::new(0.0, 1.0, 0.0),
+            DVec3::Z,
+            35.0,
+            64,
+            48,
+        )
+        .expect("camera");
+        let cameras = [
+            base,
+            base.with_shift(0.1, -0.05).expect("shift"),
+            base.with_lens(0.2, Some(2.0)).expect("lens"),
+            base.with_lens(0.3, Some(6.0))
+                .and_then(|c| c.with_aperture(5, 20.0))
+                .expect("blades"),
+        ];
+        let mut rng = crate::rng::Pcg32::new(3, 7);
+        for (k, cam) in cameras.iter().enumerate() {
+            let ([x0, y0, x1, y1], (near, far)) =
+                cam.raster_box(&corners, 64, 48).expect("in front");
+            let mut hits = 0;
+            let mut seen = [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ];
+            for _ in 0..200_000 {
+                let (u, v) = (f64::from(rng.next_f32()), f64::from(rng.next_f32()));
+                let lens = (f64::from(rng.next_f32()), f64::from(rng.next_f32()));
+                let r = cam.ray_through_lens(u, v, lens);
+                // The slab test.
+                let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+                for a in 0..3 {
+                    let (ta, tb) = (
+                        (lo[a] - r.origin[a]) / r.dir[a],
+                        (hi[a] - r.origin[a]) / r.dir[a],
+                    );
+                    t0 = t0.max(ta.min(tb));
+                    t1 = t1.min(ta.max(tb));
+                }
+                if t0 <= t1 {
+                    hits += 1;
+                    let (x, y) = (u * 64.0, v * 48.0);
+                    assert!(
+                        (x0..=x1).contains(&x) && (y0..=y1).contains(&y),
+                        "camera {k}: ({x}, {y}) outside [{x0}, {y0}, {x1}, {y1}]"
+                    );
+                    seen = [
+                        seen[0].min(x),
+                        seen[1].min(y),
+                        seen[2].max(x),
+                        seen[3].max(y),
+                    ];
+                    let z = (r.origin + r.dir * t0 - cam.eye()).dot(cam.forward());
+                    assert!(z >= near - 1e-9 && z <= far + 1e-9, "depth {z}");
+                }
+            }
+            assert!(hits > 1000, "camera {k}: {hits} hits");
+            // Not a box so wide that nothing tests it: the hits reach near each of its sides.
+            let slack = [seen[0] - x0, seen[1] - y0, x1 - seen[2], y1 - seen[3]];
+            // (Measured: 0.03 px at most through the pinhole, 1.6 px through the lenses,
+            // whose circles of confusion are taken at the box's worst depth.)
+            let most = if cam.has_lens() { 3.0 } else { 0.25 };
+            assert!(
+                slack.iter().all(|&d| d < most),
+                "camera {k}: slack {slack:?} px"
+            );
+        }
+        // Behind the eye: no bound.
+        let behind = [DVec3::new(0.3, -3.0, 0.4)];
+        assert!(base.raster_box(&behind, 64, 48).is_none());
+    }
 
     fn apply(m: &[f64; 16], p: DVec3) -> [f64; 4] {
         let v = [p.x, p.y, p.z, 1.0];

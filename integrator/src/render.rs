@@ -400,6 +400,14 @@ pub enum Filter {
 }
 
 impl Filter {
+    /// The farthest a sample lands from its pixel's centre on either axis, in pixels.
+    pub fn radius(&self) -> f32 {
+        match *self {
+            Filter::Box => 0.5,
+            Filter::Gaussian { sigma } => 3.0 * sigma,
+        }
+    }
+
     /// An offset from the pixel centre, in pixels.
     fn sample(&self, rng: &mut Pcg32) -> (f32, f32) {
         match *self {

@@ -123,6 +123,11 @@ impl Channel {
         }
     }
 
+    /// Each brick's brick coordinate (its voxels are `c · 8 .. c · 8 + 8` on each axis).
+    pub fn brick_coords(&self) -> &[IVec3] {
+        &self.brick_coords
+    }
+
     /// Inclusive-exclusive voxel box of the bricks `[min, max)`, or `None` when empty.
     pub fn voxel_bounds(&self) -> Option<(IVec3, IVec3)> {
         let mut lo = IVec3::MAX;

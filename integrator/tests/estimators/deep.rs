@@ -230,3 +230,85 @@ fn equiangular_points_send_their_light_from_where_they_lie() {
         );
     }
 }
+
+#[test]
+fn a_pixels_deep_slabs_are_among_those_its_reach_allows() {
+    // Two half-unit cubes of smoke apart (one 8³-voxel tile each), at different depths and
+    // places in the frame, lit by the sky: each pixel's slabs filled lie within the slabs
+    // the memory check counts for it (reach::slab_masks), through a pinhole and a Gaussian
+    // filter, analog and forced camera rays, a lens out of focus, a crop; and the count is
+    // well below every slab of every pixel.
+    use integrator::deep::reach::{reach, slab_masks};
+    let tile = |at: [i32; 3]| {
+        let d = common::tiles_sized(
+            volume_core::ChannelKind::Density,
+            1.0 / 16.0,
+            at[0]..at[0] + 1,
+            at[1]..at[1] + 1,
+            at[2]..at[2] + 1,
+            |_| [3.0, 0.0, 0.0],
+        );
+        volume_core::Volume::new(vec![d], Lookup::Trilinear, volume_core::VoxelCenter::Cell)
+            .expect("volume")
+    };
+    let (near, far) = (tile([0, 0, 0]), tile([3, 3, 1]));
+    let (kn, _) = walks(&near);
+    let (kf, _) = walks(&far);
+    let view = camera([-1.2, -2.0, 1.4], [1.0, 1.0, 0.5], 40.0, 40, 32);
+    let lens = view.with_lens(0.4, Some(1.2)).expect("lens");
+    for (what, cam, forced, crop) in [
+        ("pinhole", view, false, None),
+        ("forced", view, true, None),
+        ("lens", lens, true, None),
+        ("crop", view, false, Some([6, 4, 30, 26])),
+    ] {
+        let mut s = common::scene(&near, &kn, grey(4.0, 0.8, 0.0), cam, 1.0);
+        s.forced_first = forced;
+        s.camera_sees_environment = false;
+        s.instances.push(integrator::render::Instance {
+            volume: &far,
+            walk: &kf,
+            voxels: None,
+            medium: grey(4.0, 0.8, 0.0),
+            emitter: None,
+            motion: None,
+        });
+        let set = integrator::render::Settings {
+            deep: 32,
+            filter: integrator::render::Filter::Gaussian { sigma: 0.7 },
+            crop,
+            ..settings(40, 32, 16, 5, 0)
+        };
+        let film = render::<_, 4>(&s, &set, &|| {}).expect("render").0;
+        let deep = film.deep.as_ref().expect("deep");
+        let masks = slab_masks(&s, &set);
+        assert_eq!(masks.len(), film.samples.len(), "{what}");
+        let (mut filled, mut several) = (0u64, 0);
+        for (i, &m) in masks.iter().enumerate() {
+            let bins = deep.pixel(i);
+            for b in bins {
+                assert!(
+                    m >> b.slab & 1 == 1,
+                    "{what}, pixel {i}: slab {} filled, outside {m:#b}",
+                    b.slab
+                );
+            }
+            filled += bins.len() as u64;
+            several += usize::from(bins.len() > 1);
+        }
+        let counted = reach(&s, &set);
+        let every = masks.len() as u64 * 32;
+        eprintln!("{what}: {filled} slabs filled, {counted} counted, {every} in all");
+        assert!(
+            several > 20,
+            "{what}: only {several} pixels with several slabs"
+        );
+        // (The lens blurs each cube over a third of the frame: more of it counts.)
+        let most = if cam.has_lens() {
+            2 * every / 3
+        } else {
+            every / 3
+        };
+        assert!(counted < most, "{what}: {counted} of {every} counted");
+    }
+}

@@ -224,10 +224,22 @@ impl Shot {
         c.crop.unwrap_or([0, 0, c.width, c.height])
     }
 
-    /// About the most memory rendering the shot holds
-    /// ([`integrator::film::Film::bytes_to_render`] of its pixels, with the light groups it
-    /// keeps): what `plume render` checks is free before it starts.
+    /// About the most memory rendering the shot holds: [`Shot::flat_film_bytes`], and its
+    /// deep slabs as if every ray crossed all of them
+    /// ([`integrator::deep::DeepFilm::bytes_to_render`]); what `plume info` can say before
+    /// the volumes are read.
     pub fn film_bytes(&self) -> u64 {
+        let [x0, y0, x1, y1] = self.render_window();
+        let pixels = u64::from(x1 - x0) * u64::from(y1 - y0);
+        self.flat_film_bytes()
+            + integrator::deep::DeepFilm::bytes_to_render(pixels, self.deep_slabs())
+    }
+
+    /// About the most memory rendering the shot's flat film holds
+    /// ([`integrator::film::Film::bytes_to_render`] of its pixels, with the light groups it
+    /// keeps): what `plume render` checks is free before it reads the volumes (and then,
+    /// with deep output, with the deep slabs its volumes can fill).
+    pub fn flat_film_bytes(&self) -> u64 {
         let [x0, y0, x1, y1] = self.render_window();
         let pixels = u64::from(x1 - x0) * u64::from(y1 - y0);
         let groups = if self.output.light_groups {
@@ -237,7 +249,6 @@ impl Shot {
         };
         let scattering = integrator::render::scattering_aovs(self.output.scattering).len();
         integrator::film::Film::bytes_to_render(pixels, groups + scattering)
-            + integrator::deep::DeepFilm::bytes_to_render(pixels, self.deep_slabs())
     }
 
     /// The deep image's slabs ([`integrator::render::Settings::deep`]): 0 without

@@ -448,9 +448,10 @@ fn a_shot_says_what_it_will_render_without_rendering_it() {
         "480x320 at 32 spp, 4 wavelengths, delta tracking, fnee emission",
         "lights: sky 0.03, sun 0.6 (6500 K); light groups sky sun lights front back",
         // 153,600 pixels at 3 x (76 + 5 x 24) + 4 x (10 + 5 x 3) bytes, and for the deep
-        // image 4 + 32 x (3 x 20 + 24).
+        // image at most 4 + 32 x (3 x 20 + 24).
         "writes out/two_fires.exr, out/two_fires_deep.exr (deep, 32 slabs) and \
-         out/two_fires.png; the film needs about 519 MB",
+         out/two_fires.png; the film needs about 106 MB, and its deep slabs at most 413 MB \
+         (plume render --check counts those its volumes can fill)",
     ] {
         assert!(text.contains(want), "no {want:?} in\n{text}");
     }

@@ -48,7 +48,9 @@ pub(super) struct ShotJson {
     deep: Option<String>,
     /// Its slabs of camera depth (0 without one).
     deep_slabs: u32,
-    /// About the most memory the render will hold (the check `plume render` makes).
+    /// About the most memory the render will hold (the check `plume render` makes; with
+    /// deep output, as if every ray crossed every slab: `plume render --check` gives the
+    /// figure for the slabs its volumes can fill).
     film_bytes: u64,
     /// Every setting, defaults included: a shot file (`plume info --shot`).
     settings: String,
@@ -187,10 +189,20 @@ pub(super) fn print(path: &Path, s: &Shot, metadata: bool) {
             s.output.deep_slabs
         )
     });
+    // The deep slabs as if every ray crossed them all: which of them the volumes can fill
+    // is known once they are read.
+    let deep_bytes = match s.film_bytes() - s.flat_film_bytes() {
+        0 => String::new(),
+        d => format!(
+            ", and its deep slabs at most {} (plume render --check counts those its volumes \
+             can fill)",
+            plume_cli::memory::shown(d)
+        ),
+    };
     println!(
-        "  writes {}{deep}{png}; the film needs about {}",
+        "  writes {}{deep}{png}; the film needs about {}{deep_bytes}",
         tidy(&s.output.exr).display(),
-        plume_cli::memory::shown(s.film_bytes())
+        plume_cli::memory::shown(s.flat_film_bytes())
     );
     if metadata {
         println!("  its settings (plume info --shot prints them alone):");

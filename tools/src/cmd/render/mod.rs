@@ -260,18 +260,29 @@ fn check_memory(
     shot: &Shot,
     kept: Option<&plume_cli::resume::Kept>,
 ) -> Result<(), CmdError> {
+    let need = shot.flat_film_bytes() + kept.map_or(0, plume_cli::resume::Kept::bytes);
+    check_film_memory(&a.shot, shot, need)
+}
+
+/// Refuses a film of `need` bytes that the memory left would not hold, with how many
+/// crops would: before the volumes are read (the flat film), and once they are (with the
+/// deep slabs they can fill, [`scene::check_scene`]).
+fn check_film_memory(shot_path: &Path, shot: &Shot, need: u64) -> Result<(), CmdError> {
     let [x0, y0, x1, y1] = shot.render_window();
-    let need = shot.film_bytes() + kept.map_or(0, plume_cli::resume::Kept::bytes);
     let Some(free) = plume_cli::memory::short_of(need) else {
         return Ok(());
     };
     // Crops of half what is free, so that the volume and the rest keep room.
     let crops = need.div_ceil((free.bytes / 2).max(1)).max(2);
+    let deep = match shot.deep_slabs() {
+        0 => String::new(),
+        n => format!(" (with its deep image's {n} slabs where the volumes are)"),
+    };
     Err(format!(
-        "{}: the {}x{} film needs about {} and {} leaves {}: render it in about {crops} \
-         crops (--crop X0,Y0,X1,Y1), on several machines or one after another, and join them \
-         with plume merge",
-        a.shot.display(),
+        "{}: the {}x{} film needs about {}{deep} and {} leaves {}: render it in about \
+         {crops} crops (--crop X0,Y0,X1,Y1), on several machines or one after another, and \
+         join them with plume merge",
+        shot_path.display(),
         x1 - x0,
         y1 - y0,
         plume_cli::memory::shown(need),
@@ -840,7 +851,7 @@ fn check_shot(
         "crop": c.crop,
         "spp": shot.render.spp,
         "time_limit": shot.render.time_limit,
-        "film_bytes": shot.film_bytes(),
+        "film_bytes": loaded.film_bytes,
         "pixels": pixels,
         "pixels_left": pixels_left,
     });
@@ -861,7 +872,7 @@ fn check_shot(
             Some(t) => format!("passes of {} spp for {t} s", shot.render.spp),
             None => format!("{} spp", shot.render.spp),
         },
-        plume_cli::memory::shown(shot.film_bytes()),
+        plume_cli::memory::shown(loaded.film_bytes),
     );
     Ok(figures)
 }

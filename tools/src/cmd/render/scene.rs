@@ -175,6 +175,9 @@ pub struct Loaded {
     pub structure: &'static str,
     /// How many volumes.
     pub volumes: usize,
+    /// About the most memory the film holds: [`Shot::flat_film_bytes`] and the deep slabs
+    /// the volumes can fill ([`integrator::deep::reach`]).
+    pub film_bytes: u64,
 }
 
 /// Loads the shot's scene, checks it as a render does, and hands it to `then`: every
@@ -387,6 +390,19 @@ fn with_scene<R>(
         )
         .into());
     }
+    // The deep slabs the volumes can fill, now that they are read: a tighter bound than
+    // every slab of every pixel, which the check before the load left out.
+    let film_bytes = shot.flat_film_bytes()
+        + match settings.deep {
+            0 => 0,
+            _ => {
+                let [x0, y0, x1, y1] = settings.window();
+                let pixels = u64::from(x1 - x0) * u64::from(y1 - y0);
+                let bins = integrator::deep::reach::reach(&scene, &settings);
+                integrator::deep::DeepFilm::bytes_for(pixels, bins)
+            }
+        };
+    super::check_film_memory(shot_path, shot, film_bytes)?;
     let structure = loaded[0].1.kind();
     let volumes = loaded.len();
     then(
@@ -396,6 +412,7 @@ fn with_scene<R>(
             seconds: load,
             structure,
             volumes,
+            film_bytes,
         },
     )
 }

@@ -274,3 +274,56 @@ fn the_deep_output_follows_the_outputs_rules() {
     );
     assert_eq!(std::fs::read(dir.join("d.exr")).expect("again"), bytes);
 }
+
+#[test]
+fn the_memory_check_counts_the_deep_slabs_the_volumes_can_fill() {
+    // The fire at 512 x 512 with 64 slabs: every slab of every pixel would be 1.5 GB, the
+    // slabs its bricks can fill (seen through each pixel, at their depths) about 1.0 GB.
+    // `plume info` gives the first as a bound, `--check` the second, and under an
+    // address-space limit between them (ulimit -v 1.45 GB: about 1.2 GB left) the render
+    // goes ahead (until 2026-12-22 it was refused), while at 768 x 768 it is refused once
+    // the volumes are read, naming the deep slabs, and writes nothing.
+    let dir = tmp("deep-memory");
+    let body = transparent_fire(&dir)
+        .replace("width = 48\nheight = 48", "width = 512\nheight = 512")
+        .replace(
+            "[output]\n",
+            "[output]\ndeep = \"d.exr\"\ndeep_slabs = 64\n",
+        );
+    let s = super::shot(&dir, &body);
+    let shot = s.to_str().expect("utf-8");
+    let info = plume(&["info", shot, "--json"]);
+    let doc: serde_json::Value = serde_json::from_slice(&info.stdout).expect("json");
+    let most = doc["shots"][0]["film_bytes"].as_u64().expect("film_bytes");
+    let pixels = 512 * 512;
+    let flat = most - pixels * (4 + 64 * 84);
+    let check = plume(&["render", shot, "--check", "--json"]);
+    let doc: serde_json::Value = serde_json::from_slice(&check.stdout).expect("json");
+    let counted = doc["frames"][0]["film_bytes"].as_u64().expect("film_bytes");
+    eprintln!("flat {flat}, counted {counted}, at most {most}");
+    assert!(
+        flat < counted && counted * 10 < most * 8,
+        "flat {flat}, counted {counted}, at most {most}"
+    );
+    let limit = 1_450_000;
+    let r = crate::plume_under_ulimit_v(limit, &["render", shot, "--spp", "1"]);
+    let (out, err) = crate::streams(&r);
+    assert!(r.status.success(), "{out}{err}");
+    assert!(dir.join("d.exr").exists(), "{out}");
+    let wider = ["--set", "camera.width=768", "--set", "camera.height=768"];
+    let o = dir.join("wide.exr");
+    let o = o.to_str().expect("utf-8");
+    let r = crate::plume_under_ulimit_v(
+        limit,
+        &[&["render", shot, "--spp", "1", "-o", o][..], &wider].concat(),
+    );
+    let (out, err) = crate::streams(&r);
+    assert_eq!(r.status.code(), Some(1), "{out}{err}");
+    assert!(
+        err.contains("the 768x768 film needs about")
+            && err.contains("(with its deep image's 64 slabs where the volumes are)")
+            && err.contains("the address-space limit (ulimit -v) leaves"),
+        "{err}"
+    );
+    assert!(!dir.join("wide.exr").exists() && !dir.join("wide_deep.exr").exists());
+}

@@ -21,6 +21,8 @@
 //! that each path's opacity sums to `1 −` its transmittance estimate and the slabs' alpha
 //! composites to the flat alpha.
 
+pub mod reach;
+
 use glam::DVec3;
 use volume_core::WorldRay;
 
@@ -160,11 +162,19 @@ impl<const N: usize> DeepPath<N> {
         self.slabs.slab(self.z0 + t * self.dz)
     }
 
+    /// Light `k · e` in slab `i`. Nothing is recorded of nothing, here and in
+    /// [`Self::gathered`] and [`Self::opaque`]: a slab a path touches holds something, so
+    /// that the slabs a pixel can touch are those where the volumes hold something
+    /// ([`reach`]), not every slab a walk crosses.
     #[inline]
     fn add(&mut self, i: usize, k: &Spectrum<N>, e: &Spectrum<N>) {
+        let v: Spectrum<N> = std::array::from_fn(|j| k[j] * e[j]);
+        if v.iter().all(|&x| x == 0.0) {
+            return;
+        }
         self.touched |= 1 << i;
-        for ((a, k), e) in self.light[i].iter_mut().zip(k).zip(e) {
-            *a += k * e;
+        for (a, v) in self.light[i].iter_mut().zip(v) {
+            *a += v;
         }
     }
 
@@ -172,6 +182,9 @@ impl<const N: usize> DeepPath<N> {
     /// sent from its first vertex.
     #[inline]
     pub(crate) fn gathered(&mut self, t: f32, e: &Spectrum<N>) {
+        if e.iter().all(|&x| x == 0.0) {
+            return;
+        }
         let i = self.first.unwrap_or_else(|| self.slab_at(t));
         self.touched |= 1 << i;
         for (a, e) in self.light[i].iter_mut().zip(e) {
@@ -197,6 +210,9 @@ impl<const N: usize> DeepPath<N> {
     /// Opacity `o` of the camera ray at `t`.
     #[inline]
     pub(crate) fn opaque(&mut self, t: f32, o: f32) {
+        if o == 0.0 {
+            return;
+        }
         let i = self.slab_at(t);
         self.touched |= 1 << i;
         self.opacity[i] += o;
@@ -309,8 +325,14 @@ impl DeepFilm {
         if slabs == 0 {
             return 0;
         }
+        Self::bytes_for(pixels, pixels * u64::from(slabs))
+    }
+
+    /// [`Self::bytes_to_render`] of `pixels` pixels whose slabs filled are at most `bins`
+    /// in all ([`reach::reach`]).
+    pub fn bytes_for(pixels: u64, bins: u64) -> u64 {
         let bin = std::mem::size_of::<DeepBin>() as u64;
-        pixels * (4 + u64::from(slabs) * (3 * bin + 24))
+        4 * pixels + bins * (3 * bin + 24)
     }
 
     /// An empty deep film of `pixels` pixels.
