@@ -35,23 +35,33 @@ pub fn deep_image(film: &Film) -> Result<oiio_sys::DeepImage, String> {
 /// Writes `film`'s deep image to `path`, whole or not at all (beside it and renamed over
 /// it, as every output). The error is the cause alone.
 pub fn write_deep(path: &Path, film: &Film) -> Result<(), String> {
-    let image = deep_image(film)?;
+    let camera = film.camera.map(|c| {
+        (
+            c.world_to_camera().map(|v| v as f32),
+            c.world_to_ndc().map(|v| v as f32),
+        )
+    });
+    write_deep_image(path, &deep_image(film)?, film.settings.as_deref(), camera)
+}
+
+/// Writes `image` to `path` as plume's deep images are, with `software`, `plume/shot`
+/// (`settings`) and the camera's `worldToCamera` and `worldToNDC`, whole or not at all.
+pub fn write_deep_image(
+    path: &Path,
+    image: &oiio_sys::DeepImage,
+    settings: Option<&str>,
+    camera: Option<([f32; 16], [f32; 16])>,
+) -> Result<(), String> {
     let mut strings = vec![("software", SOFTWARE)];
-    if let Some(s) = &film.settings {
-        strings.push((SHOT_ATTRIBUTE, s.as_str()));
+    if let Some(s) = settings {
+        strings.push((SHOT_ATTRIBUTE, s));
     }
-    let matrices: Vec<(&str, [f32; 16])> = film
-        .camera
+    let matrices: Vec<(&str, [f32; 16])> = camera
         .iter()
-        .flat_map(|c| {
-            [
-                ("worldToCamera", c.world_to_camera().map(|v| v as f32)),
-                ("worldToNDC", c.world_to_ndc().map(|v| v as f32)),
-            ]
-        })
+        .flat_map(|&(to_camera, to_ndc)| [("worldToCamera", to_camera), ("worldToNDC", to_ndc)])
         .collect();
     volume_core::replace::write_replacing_at(path, |tmp| {
-        oiio_sys::write_deep(tmp, &image, &strings, &matrices)
+        oiio_sys::write_deep(tmp, image, &strings, &matrices)
             .map_err(|e| format!("{}: {}", e.kind_label(), e.message))
     })
 }

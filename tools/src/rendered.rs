@@ -51,6 +51,11 @@ fn not_plume(name: &str, why: &str) -> String {
     )
 }
 
+/// Whether the EXR at `path` is deep (its header says so; `false` when it does not read).
+pub fn is_deep(path: &Path) -> bool {
+    exr::meta::MetaData::read_from_file(path, false).is_ok_and(|m| m.headers.iter().any(|h| h.deep))
+}
+
 /// The `plume/shot` settings text of the EXR at `path`, from its header alone (the pixels
 /// are not read). The error names the file and says what is wrong: not a readable EXR
 /// (missing, truncated, foreign), or an EXR that is not plume's.
@@ -100,6 +105,18 @@ impl Render {
     /// `samples` channel and the `plume/shot` attribute. The error names the file and what
     /// is wrong. A file cut after its header reads here; [`Render::pixels`] finds the cut.
     pub fn read_header(path: &Path) -> Result<Render, String> {
+        Self::header_of(path, false)
+    }
+
+    /// [`Render::read_header`] of a deep image a render wrote (`output.deep`): its windows,
+    /// channels, camera and `plume/shot`, with no `samples` channel (its samples are read
+    /// through OpenImageIO, `oiio_sys::read_deep`). A flat EXR is refused by name.
+    pub fn read_deep_header(path: &Path) -> Result<Render, String> {
+        Self::header_of(path, true)
+    }
+
+    /// The header of a flat render, or of a deep image when `deep`.
+    fn header_of(path: &Path, deep: bool) -> Result<Render, String> {
         use exr::math::Vec2;
         use exr::meta::attribute::SampleType;
         let name = path.display().to_string();
@@ -116,13 +133,20 @@ impl Render {
         else {
             return Err(not_plume(&name, "no plume/shot attribute"));
         };
-        if header.deep {
+        if header.deep && !deep {
             return Err(format!(
-                "{name}: a deep image (a render's output.deep): plume merge and --skip-rendered \
-                 read the flat EXR rendered with it, and plume info describes it"
+                "{name}: a deep image (a render's output.deep): --skip-rendered reads the flat \
+                 EXR rendered with it, plume merge merges it with deep images only, and plume \
+                 info describes it"
             ));
         }
-        if !header.channels.list.iter().any(|c| c.name.eq("samples")) {
+        if deep && !header.deep {
+            return Err(format!(
+                "{name}: a flat EXR, not a deep image: plume merge merges deep images with \
+                 deep images only"
+            ));
+        }
+        if !deep && !header.channels.list.iter().any(|c| c.name.eq("samples")) {
             return Err(not_plume(&name, "no samples channel"));
         }
         let written: toml::Table = text

@@ -15,6 +15,7 @@ use plume_cli::merge::{plan, Plan, Render};
 pub struct Args {
     /// The EXRs `plume render` wrote: crops of one frame, renders of it under other seeds,
     /// or both. Every pixel of the box around their data windows must be in one of them.
+    /// Deep images (`output.deep`) merge with deep images: crops that tile a frame.
     #[arg(required = true, value_name = "IN.exr")]
     pub inputs: Vec<PathBuf>,
     /// The merged EXR (not one of the inputs).
@@ -51,6 +52,23 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
                 path.display()
             )
         })?;
+    }
+    // Deep images (a render's output.deep) merge with deep images only.
+    let (deep, flat): (Vec<&PathBuf>, Vec<&PathBuf>) = a
+        .inputs
+        .iter()
+        .partition(|p| plume_cli::rendered::is_deep(p));
+    if let (Some(d), Some(f)) = (deep.first(), flat.first()) {
+        return Err(format!(
+            "{} is a deep image and {} is not: merge the deep images apart from the flat \
+             EXRs (a pattern such as tile_*.exr takes tile_0_deep.exr too)",
+            d.display(),
+            f.display()
+        )
+        .into());
+    }
+    if !deep.is_empty() {
+        return merge_deep(a, t);
     }
     let headers = a
         .inputs
@@ -106,6 +124,48 @@ pub fn run(a: &Args) -> Result<ExitCode, CmdError> {
         a.png
             .as_ref()
             .map_or(String::new(), |p| format!(", {}", p.display()))
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `plume merge` of deep images: crops that tile a frame, joined sample for sample
+/// ([`Plan::merge_deep`]), written as `plume render` writes a deep image.
+fn merge_deep(a: &Args, t: Instant) -> Result<ExitCode, CmdError> {
+    if let Some(png) = &a.png {
+        return Err(format!(
+            "--png {}: a deep merge writes no preview (merge the flat EXRs for one)",
+            png.display()
+        )
+        .into());
+    }
+    let headers = a
+        .inputs
+        .par_iter()
+        .map(|p| Render::read_deep_header(p))
+        .collect::<Result<Vec<_>, String>>()?;
+    let merged = plan(&headers)?.merge_deep(|r| {
+        oiio_sys::read_deep(&r.path)
+            .map(|(image, _)| image)
+            .map_err(|e| e.to_string())
+    })?;
+    plume_cli::deep_image::write_deep_image(
+        &a.output,
+        &merged.image,
+        Some(&merged.settings),
+        merged.camera,
+    )
+    .map_err(|e| format!("{}: cannot write the deep image: {e}", a.output.display()))?;
+    let im = &merged.image;
+    let samples: u64 = im.counts.iter().map(|&n| u64::from(n)).sum();
+    println!(
+        "merged {} deep image{} into {}x{} ({} samples) in {:.2} s → {}",
+        headers.len(),
+        if headers.len() == 1 { "" } else { "s" },
+        im.full[0],
+        im.full[1],
+        samples,
+        t.elapsed().as_secs_f64(),
+        a.output.display()
     );
     Ok(ExitCode::SUCCESS)
 }

@@ -2,7 +2,7 @@
 //! its samples and the camera depths they span, read through OpenImageIO
 //! (`oiio_sys::read_deep`), and the shot it was rendered with.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use serde::Serialize;
 
@@ -27,11 +27,6 @@ pub(super) struct DeepJson {
     half: Vec<String>,
     /// The `plume/shot` text the file holds.
     shot: String,
-}
-
-/// Whether the EXR at `path` is deep (its header says so; `false` when it does not read).
-pub(super) fn is_deep(path: &Path) -> bool {
-    exr::meta::MetaData::read_from_file(path, false).is_ok_and(|m| m.headers.iter().any(|h| h.deep))
 }
 
 /// The deep image at `path`, read whole; the error names the file.

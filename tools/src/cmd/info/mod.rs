@@ -460,7 +460,8 @@ pub fn run(args: &Args) -> Result<ExitCode, CmdError> {
             }
         }
     }
-    let (deep_exrs, exrs): (Vec<_>, Vec<_>) = exrs.iter().partition(|p| deep::is_deep(p));
+    let (deep_exrs, exrs): (Vec<_>, Vec<_>) =
+        exrs.iter().partition(|p| plume_cli::rendered::is_deep(p));
     for d in deep_exrs
         .par_iter()
         .map(|p| deep::read(p))

@@ -97,11 +97,21 @@ fn a_deep_render_flattens_to_the_flat_one_and_leaves_its_bits() {
     let json = plume(&["info", "--json", deep]);
     let doc: serde_json::Value = serde_json::from_slice(&json.stdout).expect("json");
     assert_eq!(doc["deep_images"][0]["samples"], u64::from(samples));
+    // plume merge takes a deep image with deep images only.
     let merged = dir.join("merged.exr");
-    let merge = plume(&["merge", deep, "-o", merged.to_str().expect("utf-8")]);
+    let flat_exr = dir.join("out.exr");
+    let merge = plume(&[
+        "merge",
+        deep,
+        flat_exr.to_str().expect("utf-8"),
+        "-o",
+        merged.to_str().expect("utf-8"),
+    ]);
     let said = String::from_utf8_lossy(&merge.stderr);
     assert!(
-        !merge.status.success() && said.contains("a deep image"),
+        !merge.status.success()
+            && said.contains("deep.exr is a deep image and")
+            && said.contains("out.exr is not: merge the deep images apart"),
         "{said}"
     );
     // With output.half, colour and alpha are halves as in the flat EXR, the depths floats:
@@ -326,4 +336,90 @@ fn the_memory_check_counts_the_deep_slabs_the_volumes_can_fill() {
         "{err}"
     );
     assert!(!dir.join("wide.exr").exists() && !dir.join("wide_deep.exr").exists());
+}
+
+#[test]
+fn deep_crops_merge_into_the_whole_renders_deep_image() {
+    // The fire in two crops that tile its 48 x 48 frame, each with its deep image: plume
+    // merge joins the deep crops into the whole render's deep image, sample for sample.
+    // Crops sharing pixels (other seeds) and a preview are refused.
+    let dir = tmp("deep-merge");
+    let body = transparent_fire(&dir).replace("[output]\n", "[output]\ndeep = \"d.exr\"\n");
+    let s = super::shot(&dir, &body);
+    let shot = s.to_str().expect("utf-8");
+    let out = |name: &str| dir.join(name).to_str().expect("utf-8").to_string();
+    let run = |extra: &[&str]| {
+        let r = plume(&[&["render", shot][..], extra].concat());
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    };
+    run(&["-o", &out("whole.exr")]);
+    run(&["--crop", "0,0,48,20", "-o", &out("top.exr")]);
+    run(&["--crop", "0,20,48,48", "-o", &out("bottom.exr")]);
+    let merged = out("merged_deep.exr");
+    let r = plume(&[
+        "merge",
+        &out("bottom_deep.exr"),
+        &out("top_deep.exr"),
+        "-o",
+        &merged,
+    ]);
+    let said = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success() && said.contains("merged 2 deep images into 48x48"),
+        "{said}{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let (whole, _) = oiio_sys::read_deep(&dir.join("whole_deep.exr")).expect("whole");
+    let (m, _) = oiio_sys::read_deep(std::path::Path::new(&merged)).expect("merged");
+    assert_eq!((m.width, m.height, m.origin), (48, 48, [0, 0]));
+    assert_eq!(m.counts, whole.counts);
+    assert!(m.counts.iter().sum::<u32>() > 1000);
+    assert_eq!(m.channels, whole.channels);
+    assert!(
+        m.values == whole.values,
+        "the merged samples are the whole render's"
+    );
+    // It says what it merged, and is a crop of nothing.
+    let (shot_text, _) = super::shot_attribute(std::path::Path::new(&merged));
+    assert!(
+        shot_text.starts_with("# plume merge of 2 renders:") && !shot_text.contains("crop ="),
+        "{shot_text}"
+    );
+    // Under another seed, the top crop shares pixels with the whole: refused.
+    run(&[
+        "--seed",
+        "9",
+        "--crop",
+        "0,0,48,20",
+        "-o",
+        &out("seeded.exr"),
+    ]);
+    let r = plume(&[
+        "merge",
+        &out("whole_deep.exr"),
+        &out("seeded_deep.exr"),
+        "-o",
+        &out("x.exr"),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && err.contains("960 pixels are covered by two or more of the deep images"),
+        "{err}"
+    );
+    let r = plume(&[
+        "merge",
+        &out("bottom_deep.exr"),
+        &out("top_deep.exr"),
+        "-o",
+        &out("y.exr"),
+        "--png",
+        &out("y.png"),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("a deep merge writes no preview"),
+        "{err}"
+    );
+    assert!(!dir.join("x.exr").exists() && !dir.join("y.exr").exists());
 }

@@ -25,6 +25,9 @@ use integrator::film::{ColorSpace, ExrChannel, ExrCompression, ExrLayer, Preview
 pub use crate::rendered::Render;
 use crate::rendered::{spp_range, value_at, Part, MERGE_HEADER};
 
+mod deep;
+pub use deep::MergedDeep;
+
 /// The shot settings that may differ between the renders merged: what decides how many
 /// samples a pixel has and which ones (the seed), and which pixels (the crop).
 pub const FREE_KEYS: [&str; 6] = [
