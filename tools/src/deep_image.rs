@@ -32,20 +32,10 @@ pub fn deep_image(film: &Film) -> Result<oiio_sys::DeepImage, String> {
     })
 }
 
-/// Writes `film`'s deep image to `path`, whole or not at all (beside it and renamed over
-/// it, as every output). The error is the cause alone.
-pub fn write_deep(path: &Path, film: &Film) -> Result<(), String> {
-    let camera = film.camera.map(|c| {
-        (
-            c.world_to_camera().map(|v| v as f32),
-            c.world_to_ndc().map(|v| v as f32),
-        )
-    });
-    write_deep_image(path, &deep_image(film)?, film.settings.as_deref(), camera)
-}
-
 /// Writes `image` to `path` as plume's deep images are, with `software`, `plume/shot`
-/// (`settings`) and the camera's `worldToCamera` and `worldToNDC`, whole or not at all.
+/// (`settings`) and the camera's `worldToCamera` and `worldToNDC` (the flat EXR's), whole
+/// or not at all: beside it and renamed over it, as every output. The error is the cause
+/// alone.
 pub fn write_deep_image(
     path: &Path,
     image: &oiio_sys::DeepImage,

@@ -19,6 +19,9 @@ pub struct Kept {
     /// How many are.
     pub count: usize,
     channels: Vec<ExrChannel>,
+    /// The earlier render's deep image (`output.deep`), whose done pixels' samples are kept
+    /// too ([`Kept::with_deep`]).
+    deep: Option<oiio_sys::DeepImage>,
 }
 
 impl Kept {
@@ -36,13 +39,71 @@ impl Kept {
             done,
             count,
             channels,
+            deep: None,
         })
     }
 
-    /// The bytes it holds: the earlier render's channels (4 a value) and a flag a pixel.
+    /// The kept pixels with the earlier render's deep image too, whose done pixels' samples
+    /// are kept ([`Kept::fill_deep`]). `None` when it is not of the same window. A render
+    /// writes its deep image before its EXR, so an EXR's done pixels are done in the deep
+    /// image beside it, whichever write a kill came between.
+    pub fn with_deep(self, deep: oiio_sys::DeepImage) -> Option<Kept> {
+        (deep.counts.len() == self.done.len()).then_some(Kept {
+            deep: Some(deep),
+            ..self
+        })
+    }
+
+    /// The bytes it holds: the earlier render's channels (4 a value), its deep image's
+    /// counts and values (4 each), and a flag a pixel.
     pub fn bytes(&self) -> u64 {
         let values: usize = self.channels.iter().map(|c| c.values.len()).sum();
-        (4 * values + self.done.len()) as u64
+        let deep = self
+            .deep
+            .as_ref()
+            .map_or(0, |d| d.counts.len() + d.values.len());
+        (4 * (values + deep) + self.done.len()) as u64
+    }
+
+    /// Puts the done pixels' deep samples into `image`, the deep image of a render of the
+    /// others (the same window): each done pixel's samples as the earlier deep image holds
+    /// them, channel by channel by name. Nothing without an earlier deep image. The error
+    /// names the first channel the earlier one lacks.
+    pub fn fill_deep(&self, image: &mut oiio_sys::DeepImage) -> Result<(), String> {
+        let Some(old) = &self.deep else {
+            return Ok(());
+        };
+        if old.counts.len() != image.counts.len() {
+            return Err("the earlier deep image is of another window".into());
+        }
+        let order = image
+            .channels
+            .iter()
+            .map(|c| {
+                old.channel(c)
+                    .ok_or_else(|| format!("the earlier deep image has no {c} channel"))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let (ch, old_ch) = (image.channels.len(), old.channels.len());
+        let (mut counts, mut values) = (Vec::with_capacity(image.counts.len()), Vec::new());
+        let (mut at, mut old_at) = (0usize, 0usize);
+        for (i, &done) in self.done.iter().enumerate() {
+            let (n, old_n) = (image.counts[i] as usize, old.counts[i] as usize);
+            if done {
+                for s in old.values[old_at..old_at + old_n * old_ch].chunks_exact(old_ch) {
+                    values.extend(order.iter().map(|&c| s[c]));
+                }
+                counts.push(old_n as u32);
+            } else {
+                values.extend_from_slice(&image.values[at..at + n * ch]);
+                counts.push(n as u32);
+            }
+            at += n * ch;
+            old_at += old_n * old_ch;
+        }
+        image.counts = counts;
+        image.values = values;
+        Ok(())
     }
 
     /// Whether every pixel is done.

@@ -556,10 +556,27 @@ fn earlier_render(shot: &Shot, stats_json: Option<&Path>) -> Earlier {
     let window = (x1 - x0) as usize * (y1 - y0) as usize;
     match plume_cli::resume::Kept::new(pixels, window, shot.render.spp) {
         Some(k) if k.all() && outputs => Earlier::Whole,
-        // A deep image is not read back: a deep render cut short renders again whole.
-        Some(k) if k.count > 0 && shot.output.deep.is_none() => Earlier::Part(k),
+        // A deep render keeps its done pixels' deep samples too, from the deep image
+        // written with the EXR (the same settings); without it, it renders again whole.
+        Some(k) if k.count > 0 => match &shot.output.deep {
+            None => Earlier::Part(k),
+            Some(deep) => match earlier_deep(deep, &r.shot_text) {
+                Some(image) => k.with_deep(image).map_or(Earlier::Nothing, Earlier::Part),
+                None => Earlier::Nothing,
+            },
+        },
         _ => Earlier::Nothing,
     }
+}
+
+/// The deep image at `path`, read whole, when it carries the `plume/shot` text `settings`
+/// (the EXR's beside it).
+fn earlier_deep(path: &Path, settings: &str) -> Option<oiio_sys::DeepImage> {
+    let text = plume_cli::rendered::shot_text(path).ok()?;
+    if text != settings {
+        return None;
+    }
+    oiio_sys::read_deep(path).ok().map(|(image, _)| image)
 }
 
 /// [`earlier_render`] for `--skip-rendered`, refusing an EXR that is the render rendered
@@ -906,11 +923,24 @@ fn write_outputs(
         || film.samples.clone(),
         |v| v.iter().map(|&n| n as u32).collect(),
     );
-    layer.write(&shot.output.exr)?;
+    // The deep image first: an EXR on disk then has its done pixels done in the deep image
+    // beside it, whichever write a kill comes between, for --skip-rendered to keep.
     if let Some(path) = &shot.output.deep {
-        plume_cli::deep_image::write_deep(path, &film)
+        let mut image = plume_cli::deep_image::deep_image(&film)
             .map_err(|e| format!("{}: cannot write the deep image: {e}", path.display()))?;
+        if let Some(k) = kept {
+            k.fill_deep(&mut image)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+        }
+        plume_cli::deep_image::write_deep_image(
+            path,
+            &image,
+            layer.settings.as_deref(),
+            layer.camera,
+        )
+        .map_err(|e| format!("{}: cannot write the deep image: {e}", path.display()))?;
     }
+    layer.write(&shot.output.exr)?;
     if let Some(png) = &shot.output.png {
         let mut preview = film.preview();
         if let Some(k) = kept {

@@ -423,3 +423,59 @@ fn deep_crops_merge_into_the_whole_renders_deep_image() {
     );
     assert!(!dir.join("x.exr").exists() && !dir.join("y.exr").exists());
 }
+
+#[test]
+fn a_deep_render_killed_outright_is_finished_deep_image_and_all() {
+    // A deep render writes checkpoints (every 50 ms) and is killed (SIGKILL) once the first
+    // is on disk: --skip-rendered keeps its done pixels, their deep samples too, and the
+    // finished EXR and deep image are the uninterrupted render's, byte for byte.
+    let dir = tmp("deep-resume");
+    let body = transparent_fire(&dir)
+        .replace("width = 48\nheight = 48", "width = 96\nheight = 96")
+        .replace("spp = 4", "spp = 32")
+        .replace("[output]\n", "[output]\ndeep = \"d.exr\"\n");
+    let s = super::shot(&dir, &body);
+    let shot = s.to_str().expect("utf-8");
+    let out = |name: &str| dir.join(name).to_str().expect("utf-8").to_string();
+    let r = plume(&["render", shot, "-o", &out("whole.exr")]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let args = [
+        "render",
+        shot,
+        "-o",
+        &out("cut.exr"),
+        "--checkpoint",
+        "0.05",
+    ]
+    .map(String::from);
+    let r =
+        super::options::signal_after_first_checkpoint(&args, &dir.join("cut.exr"), libc::SIGKILL);
+    assert!(
+        !r.status.success(),
+        "killed before it finished: {:?}",
+        r.status
+    );
+    let samples = &super::read_exr(&dir.join("cut.exr")).channels["samples"];
+    let kept = samples.iter().filter(|&&n| n == 32.0).count();
+    assert!(
+        kept > 0 && kept < samples.len(),
+        "{kept} of {} done",
+        samples.len()
+    );
+    let r = plume(&["render", shot, "-o", &out("cut.exr"), "--skip-rendered"]);
+    let said = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success() && said.contains(&format!("kept {kept} of 9216 pixels")),
+        "{said}{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let bytes = |name: &str| std::fs::read(dir.join(name)).expect("read");
+    assert!(
+        bytes("cut.exr") == bytes("whole.exr"),
+        "the EXR is the whole render's"
+    );
+    assert!(
+        bytes("cut_deep.exr") == bytes("whole_deep.exr"),
+        "the deep image is the whole render's"
+    );
+}

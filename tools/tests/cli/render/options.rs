@@ -790,7 +790,7 @@ fn cut_render(shot: &str, out: &str, size: u32, extra: &[&str]) -> Vec<String> {
 
 /// `plume ARGS` started, sent `signal` as soon as the checkpoint `out` it writes exists
 /// (the render is under way), and waited for.
-fn signal_after_first_checkpoint(
+pub(super) fn signal_after_first_checkpoint(
     args: &[String],
     out: &std::path::Path,
     signal: i32,
