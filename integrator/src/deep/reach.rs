@@ -42,7 +42,8 @@ pub fn slab_masks<W>(scene: &Scene<'_, W>, settings: &Settings) -> Vec<u64> {
         return vec![every; cols * rows];
     }
     let mut masks = vec![0u64; cols * rows];
-    let reach = f64::from(settings.filter.radius()) + 0.5;
+    // Pixel x takes the samples seen within the filter's radius of its centre x + ½.
+    let spread = f64::from(settings.filter.radius()) + 0.5;
     let window = [x0, y0, x1, y1].map(f64::from);
     for inst in &scene.instances {
         for c in inst.volume.channels() {
@@ -56,7 +57,7 @@ pub fn slab_masks<W>(scene: &Scene<'_, W>, settings: &Settings) -> Vec<u64> {
                 settings,
                 &slabs,
                 &to_world,
-                reach,
+                spread,
                 window,
                 cols * rows,
             ) {
@@ -82,8 +83,8 @@ pub fn reach<W>(scene: &Scene<'_, W>, settings: &Settings) -> u64 {
 }
 
 /// The window pixels `[x0, y0, x1, y1)` (absolute) each block of `bricks` can be seen in
-/// and the slabs it spans, in blocks as coarse as [`MAX_BLOCKS`] and a fill of about eight
-/// times the window's `pixels` need.
+/// (`spread` pixels wider on each side) and the slabs it spans, in blocks as coarse as
+/// [`MAX_BLOCKS`] and a fill of about eight times the window's `pixels` need.
 #[allow(clippy::too_many_arguments)]
 fn seen_blocks(
     bricks: &[IVec3],
@@ -91,7 +92,7 @@ fn seen_blocks(
     settings: &Settings,
     slabs: &DeepSlabs,
     to_world: &dyn Fn(DVec3) -> DVec3,
-    reach: f64,
+    spread: f64,
     window: [f64; 4],
     pixels: usize,
 ) -> Vec<([u32; 4], u64)> {
@@ -116,13 +117,12 @@ fn seen_blocks(
                 let points = corners(lo, hi).map(to_world);
                 match camera.raster_box(&points, settings.width, settings.height) {
                     Some(([bx0, by0, bx1, by1], (near, far))) => {
-                        // Pixel x takes samples seen within `reach` of its centre x + ½.
                         let clip = |v: f64, lo: f64, hi: f64| v.clamp(lo, hi) as u32;
                         let rect = [
-                            clip((bx0 - reach).floor(), window[0], window[2]),
-                            clip((by0 - reach).floor(), window[1], window[3]),
-                            clip((bx1 + reach).ceil(), window[0], window[2]),
-                            clip((by1 + reach).ceil(), window[1], window[3]),
+                            clip((bx0 - spread).floor(), window[0], window[2]),
+                            clip((by0 - spread).floor(), window[1], window[3]),
+                            clip((bx1 + spread).ceil(), window[0], window[2]),
+                            clip((by1 + spread).ceil(), window[1], window[3]),
                         ];
                         let (a, z) = (slabs.slab(near as f32), slabs.slab(far as f32));
                         let mask = (u64::MAX >> (63 - z)) & !((1u64 << a) - 1);
