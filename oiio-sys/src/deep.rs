@@ -30,6 +30,16 @@ impl DeepImage {
     pub fn channel(&self, name: &str) -> Option<usize> {
         self.channels.iter().position(|c| c == name)
     }
+
+    /// The index here of each of `names`, in their order (OpenImageIO may give a file's
+    /// channels in another order than they were written in); the first name it lacks
+    /// otherwise.
+    pub fn channels_as<'n>(&self, names: &'n [String]) -> Result<Vec<usize>, &'n str> {
+        names
+            .iter()
+            .map(|c| self.channel(c).ok_or(c.as_str()))
+            .collect()
+    }
 }
 
 /// Writes `image` to `path` as a deep scanline OpenEXR (ZIPS), whatever its extension, its

@@ -76,14 +76,9 @@ impl Kept {
         if old.counts.len() != image.counts.len() {
             return Err("the earlier deep image is of another window".into());
         }
-        let order = image
-            .channels
-            .iter()
-            .map(|c| {
-                old.channel(c)
-                    .ok_or_else(|| format!("the earlier deep image has no {c} channel"))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let order = old
+            .channels_as(&image.channels)
+            .map_err(|c| format!("the earlier deep image has no {c} channel"))?;
         let (ch, old_ch) = (image.channels.len(), old.channels.len());
         let (mut counts, mut values) = (Vec::with_capacity(image.counts.len()), Vec::new());
         let (mut at, mut old_at) = (0usize, 0usize);
@@ -183,6 +178,38 @@ mod tests {
             .push(ExrChannel::new("key.R", vec![0.0; 4], false));
         let e = k.fill_layer(&mut layer).expect_err("a channel it lacks");
         assert!(e.contains("no key.R channel"), "{e}");
+    }
+
+    #[test]
+    fn a_done_pixels_deep_samples_come_from_the_earlier_deep_image_by_channel_name() {
+        // Two pixels, the first done: its two samples come from the earlier image, whose
+        // channels OpenImageIO gave in another order; the second keeps the new render's.
+        let deep = |channels: &[&str], counts: Vec<u32>, values: Vec<f32>| oiio_sys::DeepImage {
+            width: 2,
+            height: 1,
+            origin: [0, 0],
+            full: [2, 1],
+            channels: channels.iter().map(|c| c.to_string()).collect(),
+            half: vec![false; channels.len()],
+            counts,
+            values,
+        };
+        let k = Kept::new(channels(&[8.0, 0.0], &[1.0, 2.0]), 2, 8).expect("kept");
+        let earlier = deep(
+            &["A", "R", "Z"],
+            vec![2, 0],
+            vec![0.5, 0.1, 1.0, 0.25, 0.2, 2.0],
+        );
+        let k = k.with_deep(earlier).expect("same window");
+        let mut image = deep(&["R", "A", "Z"], vec![0, 1], vec![0.9, 0.8, 3.0]);
+        k.fill_deep(&mut image).expect("fill");
+        assert_eq!(image.counts, [2, 1]);
+        assert_eq!(image.values, [0.1, 0.5, 1.0, 0.2, 0.25, 2.0, 0.9, 0.8, 3.0]);
+        let mut other = deep(&["R", "G", "Z"], vec![0, 0], vec![]);
+        let e = k.fill_deep(&mut other).expect_err("a channel it lacks");
+        assert!(e.contains("no G channel"), "{e}");
+        let k = Kept::new(channels(&[8.0; 3], &[0.0; 3]), 3, 8).expect("kept");
+        assert!(k.with_deep(deep(&["R"], vec![0, 0], vec![])).is_none());
     }
 
     #[test]

@@ -64,18 +64,12 @@ impl Plan<'_> {
             .iter()
             .zip(renders)
             .map(|(im, r)| {
-                first
-                    .channels
-                    .iter()
-                    .map(|c| {
-                        im.channel(c).ok_or_else(|| {
-                            format!(
-                                "{}: no {c} channel, which the others have",
-                                r.path.display()
-                            )
-                        })
-                    })
-                    .collect::<Result<Vec<_>, _>>()
+                im.channels_as(&first.channels).map_err(|c| {
+                    format!(
+                        "{}: no {c} channel, which the others have",
+                        r.path.display()
+                    )
+                })
             })
             .collect::<Result<_, _>>()?;
         let ch = first.channels.len();
