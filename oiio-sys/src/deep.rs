@@ -126,9 +126,19 @@ pub fn write_deep(
     ImageError::check(shim, path, status)
 }
 
-/// Reads the deep image at `path`: its samples, and OpenImageIO's flattening of it, every
-/// channel of every pixel interleaved.
-pub fn read_deep(path: &Path) -> Result<(DeepImage, Vec<f32>), ImageError> {
+/// Reads the deep image at `path`: its samples.
+pub fn read_deep(path: &Path) -> Result<DeepImage, ImageError> {
+    read(path, false).map(|(image, _)| image)
+}
+
+/// [`read_deep`], and OpenImageIO's flattening of the image, every channel of every pixel
+/// interleaved (the tests' compositor, independent of plume's).
+pub fn read_deep_flattened(path: &Path) -> Result<(DeepImage, Vec<f32>), ImageError> {
+    read(path, true)
+}
+
+/// The deep image at `path`, and its flattening when `flatten` (else empty).
+fn read(path: &Path, flatten: bool) -> Result<(DeepImage, Vec<f32>), ImageError> {
     let c_path = c_path(path)?;
     let shim = shim_for(path)?;
     let check = |status| ImageError::check(shim, path, status);
@@ -161,10 +171,13 @@ pub fn read_deep(path: &Path) -> Result<(DeepImage, Vec<f32>), ImageError> {
         )
     };
     check(status)?;
-    let mut flat = vec![0.0f32; w * h * ch];
-    // SAFETY: the buffer has the length given, which the shim checks.
-    let status = unsafe { shim.po_deep_flatten(open.1, flat.as_mut_ptr(), flat.len()) };
-    check(status)?;
+    let mut flat = Vec::new();
+    if flatten {
+        flat = vec![0.0f32; w * h * ch];
+        // SAFETY: the buffer has the length given, which the shim checks.
+        let status = unsafe { shim.po_deep_flatten(open.1, flat.as_mut_ptr(), flat.len()) };
+        check(status)?;
+    }
     let origin = [win.x.max(0) as u32, win.y.max(0) as u32];
     let image = DeepImage {
         width: w as u32,
@@ -181,7 +194,7 @@ pub fn read_deep(path: &Path) -> Result<(DeepImage, Vec<f32>), ImageError> {
     Ok((image, flat))
 }
 
-/// Closes a deep handle however [`read_deep`] returns.
+/// Closes a deep handle however [`read`] returns.
 struct DeepHandle(&'static ffi::Shim, *mut ffi::PoDeep);
 
 impl Drop for DeepHandle {

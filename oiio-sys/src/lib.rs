@@ -6,7 +6,7 @@
 //! reader for (Radiance HDR, TIFF, PNG, JPEG, OpenEXR, …) and returns its first subimage
 //! as float pixels, with its channel names and the colour space OpenImageIO gives it;
 //! [`write_deep`] writes a deep OpenEXR (the exr crate writes no deep data), and
-//! [`read_deep`] reads one back with OpenImageIO's own flattening of it.
+//! [`read_deep`] reads one back, [`read_deep_flattened`] with OpenImageIO's own flattening of it.
 //!
 //! plume reads and writes its own EXRs with the `exr` crate; OpenImageIO reads the other
 //! formats a pipeline hands it (environment maps from HDRI libraries come as `.hdr`), and
@@ -26,7 +26,7 @@
 mod deep;
 mod ffi;
 
-pub use deep::{read_deep, write_deep, DeepImage};
+pub use deep::{read_deep, read_deep_flattened, write_deep, DeepImage};
 
 use std::ffi::{c_char, CStr, CString};
 use std::fmt;

@@ -1,8 +1,8 @@
 //! The deep OpenEXR a render writes beside its flat one (`output.deep`), through
 //! OpenImageIO (`oiio_sys::write_deep`; the exr crate writes no deep data): each pixel's
 //! slabs of camera depth as samples `R, G, B, A, Z, ZBack` ([`integrator::deep`]), in the
-//! EXR's colour space (`R, G, B, A` as half floats with `output.half`, the depths float), with the flat EXR's `software`, `plume/shot`, `worldToCamera` and
-//! `worldToNDC`.
+//! EXR's colour space (`R, G, B, A` as half floats with `output.half`, the depths float),
+//! with the flat EXR's `software`, `plume/shot`, `worldToCamera` and `worldToNDC`.
 
 use std::path::Path;
 

@@ -114,7 +114,7 @@ fn bad_files_are_named_with_what_is_wrong() {
 
 #[test]
 fn a_deep_exr_reads_back_as_written_and_flattens_front_to_back() {
-    use oiio_sys::{read_deep, write_deep, DeepImage};
+    use oiio_sys::{read_deep, read_deep_flattened, write_deep, DeepImage};
     let d = Scratch::new("oiio-deep");
     let path = d.join("deep.exr");
     // A 3 × 2 window at (1, 1) of a 5 × 4 frame: pixel 0 with two volume samples, pixel 1
@@ -149,7 +149,7 @@ fn a_deep_exr_reads_back_as_written_and_flattens_front_to_back() {
         &[("worldToCamera", m)],
     )
     .expect("write the deep EXR");
-    let (back, flat) = read_deep(&path).expect("read it back");
+    let (back, flat) = read_deep_flattened(&path).expect("read it back");
     assert_eq!(
         (back.width, back.height, back.origin, back.full),
         (3, 2, [1, 1], [5, 4])
@@ -189,7 +189,7 @@ fn a_deep_exr_reads_back_as_written_and_flattens_front_to_back() {
     let halves = d.join("deep_half.exr");
     let half = channels.iter().map(|c| !c.starts_with('Z')).collect();
     write_deep(&halves, &DeepImage { half, ..image }, &[], &[]).expect("write half");
-    let (back, _) = read_deep(&halves).expect("read it back");
+    let back = read_deep(&halves).expect("read it back");
     for (s, sample) in values.chunks_exact(6).enumerate() {
         for (c, name) in channels.iter().enumerate() {
             let k = back.channel(name).expect("channel");

@@ -143,11 +143,8 @@ fn merge_deep(a: &Args, t: Instant) -> Result<ExitCode, CmdError> {
         .par_iter()
         .map(|p| Render::read_deep_header(p))
         .collect::<Result<Vec<_>, String>>()?;
-    let merged = plan(&headers)?.merge_deep(|r| {
-        oiio_sys::read_deep(&r.path)
-            .map(|(image, _)| image)
-            .map_err(|e| e.to_string())
-    })?;
+    let merged =
+        plan(&headers)?.merge_deep(|r| oiio_sys::read_deep(&r.path).map_err(|e| e.to_string()))?;
     plume_cli::deep_image::write_deep_image(
         &a.output,
         &merged.image,

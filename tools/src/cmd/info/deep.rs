@@ -34,7 +34,7 @@ pub(super) fn read(path: &PathBuf) -> Result<DeepJson, String> {
     let name = path.display().to_string();
     let shot = plume_cli::rendered::shot_text(path)?;
     let bytes = std::fs::metadata(path).map_or(0, |m| m.len());
-    let (image, _) = oiio_sys::read_deep(path).map_err(|e| e.to_string())?;
+    let image = oiio_sys::read_deep(path).map_err(|e| e.to_string())?;
     let (z, zb) = match (image.channel("Z"), image.channel("ZBack")) {
         (Some(z), Some(zb)) => (z, zb),
         _ => return Err(format!("{name}: a deep image without Z and ZBack channels")),

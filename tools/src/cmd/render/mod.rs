@@ -576,7 +576,7 @@ fn earlier_deep(path: &Path, settings: &str) -> Option<oiio_sys::DeepImage> {
     if text != settings {
         return None;
     }
-    oiio_sys::read_deep(path).ok().map(|(image, _)| image)
+    oiio_sys::read_deep(path).ok()
 }
 
 /// [`earlier_render`] for `--skip-rendered`, refusing an EXR that is the render rendered

@@ -402,7 +402,10 @@ fn with_scene<R>(
                 integrator::deep::DeepFilm::bytes_for(pixels, bins)
             }
         };
-    super::check_film_memory(shot_path, shot, film_bytes)?;
+    // (Without deep output the check before the load was this one.)
+    if settings.deep > 0 {
+        super::check_film_memory(shot_path, shot, film_bytes)?;
+    }
     let structure = loaded[0].1.kind();
     let volumes = loaded.len();
     then(

@@ -39,7 +39,8 @@ fn a_deep_render_flattens_to_the_flat_one_and_leaves_its_bits() {
     for (name, values) in &flat {
         assert_eq!(with_deep.get(name), Some(values), "{name} changed");
     }
-    let (image, flattened) = oiio_sys::read_deep(&dir.join("deep.exr")).expect("read the deep EXR");
+    let (image, flattened) =
+        oiio_sys::read_deep_flattened(&dir.join("deep.exr")).expect("read the deep EXR");
     assert_eq!((image.width, image.height), (48, 48));
     let ch = image.channels.len();
     let [r, g, b, a, z, zb] = ["R", "G", "B", "A", "Z", "ZBack"]
@@ -129,7 +130,8 @@ fn a_deep_render_flattens_to_the_flat_one_and_leaves_its_bits() {
         ],
     );
     let half_path = dir.join("deep_half.exr");
-    let (image, flattened) = oiio_sys::read_deep(&half_path).expect("read the half deep EXR");
+    let (image, flattened) =
+        oiio_sys::read_deep_flattened(&half_path).expect("read the half deep EXR");
     for (name, &half) in image.channels.iter().zip(&image.half) {
         assert_eq!(half, !name.starts_with('Z'), "{name}");
     }
@@ -369,8 +371,8 @@ fn deep_crops_merge_into_the_whole_renders_deep_image() {
         "{said}{}",
         String::from_utf8_lossy(&r.stderr)
     );
-    let (whole, _) = oiio_sys::read_deep(&dir.join("whole_deep.exr")).expect("whole");
-    let (m, _) = oiio_sys::read_deep(std::path::Path::new(&merged)).expect("merged");
+    let whole = oiio_sys::read_deep(&dir.join("whole_deep.exr")).expect("whole");
+    let m = oiio_sys::read_deep(std::path::Path::new(&merged)).expect("merged");
     assert_eq!((m.width, m.height, m.origin), (48, 48, [0, 0]));
     assert_eq!(m.counts, whole.counts);
     assert!(m.counts.iter().sum::<u32>() > 1000);
