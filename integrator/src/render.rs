@@ -622,6 +622,10 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
     let rows: Vec<std::sync::OnceLock<Row>> = (y0..y1).map(|_| Default::default()).collect();
     // The rows done so far, as a film.
     let film_of_rows = || {
+        // The rows done as this begins, read once: a row another thread finishes meanwhile
+        // is in neither the flat sums nor the deep slabs (until 2026-12-22 the deep slabs
+        // were read first, so a checkpoint could hold a row's samples without its slabs).
+        let done: Vec<Option<&Row>> = rows.iter().map(std::sync::OnceLock::get).collect();
         let mut film = Film::window([wd, ht], window);
         if parts > 0 {
             film.parts = vec![[0.0; 3]; film.xyz.len() * parts];
@@ -632,21 +636,21 @@ pub(crate) fn render_pass<W: MajorantWalk + Sync, const N: usize>(
         film.deep = deep.map(|sl| crate::deep::DeepFilm::new(sl, film.xyz.len()));
         if let Some(d) = &mut film.deep {
             // Each row's slabs after those of the rows above (a row not done has none).
-            for (y, row) in rows.iter().enumerate() {
+            for (y, row) in done.iter().enumerate() {
                 let o = y * cols;
-                let done = row.get().map(|r| &r.7);
+                let slabs = row.map(|r| &r.7);
                 for i in 0..cols {
-                    let n = done.map_or(0, |(counts, _)| counts[i]);
+                    let n = slabs.map_or(0, |(counts, _)| counts[i]);
                     d.offsets[o + i + 1] = d.offsets[o + i] + n;
                 }
-                if let Some((_, bins)) = done {
+                if let Some((_, bins)) = slabs {
                     d.bins.extend_from_slice(bins);
                 }
             }
         }
         let mut stats = Stats::default();
-        for (y, row) in rows.iter().enumerate() {
-            let Some((xyz, exyz, tr, y2, cost, taken, sums, _, st)) = row.get() else {
+        for (y, row) in done.iter().enumerate() {
+            let Some((xyz, exyz, tr, y2, cost, taken, sums, _, st)) = row else {
                 continue;
             };
             let o = y * cols;

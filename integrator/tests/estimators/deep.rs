@@ -312,3 +312,44 @@ fn a_pixels_deep_slabs_are_among_those_its_reach_allows() {
         assert!(counted < most, "{what}: {counted} of {every} counted");
     }
 }
+
+#[test]
+fn a_checkpoint_holds_each_done_rows_deep_slabs_with_its_samples() {
+    // Checkpoints due at every row, two threads rendering: each snapshot's pixels with
+    // samples hold the finished render's slabs, and its pixels without hold none (a row
+    // finished while a snapshot was being assembled was once in its flat sums but not in
+    // its slabs, and a render finished from that checkpoint lost the row's deep samples).
+    let v = cube(2.0, 2.0);
+    let (kd, _) = walks(&v);
+    let view = camera([0.5, -2.5, 0.5], [0.5, 0.5, 0.5], 30.0, 24, 48);
+    let s = common::scene(&v, &kd, grey(3.0, 0.8, 0.0), view, 1.0);
+    let set = integrator::render::Settings {
+        deep: 16,
+        ..settings(24, 48, 2, 3, 0)
+    };
+    let snapshots = std::sync::Mutex::new(Vec::new());
+    let write = |f: integrator::film::Film| snapshots.lock().expect("lock").push(f);
+    let every = integrator::render::Checkpoints {
+        every: std::time::Duration::ZERO,
+        write: &write,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("pool");
+    let (whole, _) = pool
+        .install(|| {
+            integrator::render::render_rows::<_, 4>(&s, &set, &|_| true, &|| true, Some(&every))
+        })
+        .expect("render");
+    let whole_deep = whole.deep.as_ref().expect("deep");
+    let taken = snapshots.into_inner().expect("lock");
+    assert!(taken.len() > 10, "{} snapshots", taken.len());
+    for (k, f) in taken.iter().enumerate() {
+        let d = f.deep.as_ref().expect("deep");
+        for (i, &n) in f.samples.iter().enumerate() {
+            let want = if n > 0 { whole_deep.pixel(i) } else { &[][..] };
+            assert_eq!(d.pixel(i), want, "snapshot {k}, pixel {i} ({n} samples)");
+        }
+    }
+}
